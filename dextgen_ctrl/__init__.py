@@ -1,0 +1,21 @@
+"""DextGen control side: scenes, rotations, palm-pose controller, hand maps, envs, CLI.
+
+Importing the package registers the ``DextGen/...`` Gymnasium environments.
+"""
+
+from __future__ import annotations
+
+import os
+
+# Offscreen rendering without a display: EGL (Mesa) unless the user chose a backend.
+if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+    os.environ["MUJOCO_GL"] = "egl"
+
+__version__ = "0.1.0"
+
+try:  # the envs module is optional while the package is being assembled
+    from .envs import register_envs as _register_envs
+except ImportError:  # pragma: no cover
+    _register_envs = None
+if _register_envs is not None:
+    _register_envs()
