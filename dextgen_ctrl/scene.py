@@ -216,6 +216,11 @@ def _shadow_spec() -> mujoco.MjSpec:
     rot = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])  # columns: x, y, z of the site
     palm.add_site(name="palm", pos=[0.011, -0.0121, 0.045], quat=matrix_to_quat(rot), size=[0.005, 0, 0],
                   rgba=[1, 0, 0, 0.5], group=4)
+    # Distal coupling: the description limits each coupling tendon T_xFJ1c = r0*J0 - r1*J1 to
+    # +-1 mm (up to 0.14 rad of slack); an equality on the tendon makes J0 = (r1/r0) J1 exact.
+    for finger in ("FF", "MF", "RF", "LF"):
+        spec.add_equality(type=mujoco.mjtEq.mjEQ_TENDON, name=f"robot0:{finger}_distal_coupling",
+                          name1=f"robot0:T_{finger}J1c", data=[0.0] * 12, solref=[0.004, 1.0])
     # Paper gains: wrist kp = 5, fingers kp = 1 (the description's own values). Fingertip
     # collision capsules get condim 4.
     for a in spec.actuators:

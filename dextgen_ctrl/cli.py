@@ -1,0 +1,257 @@
+"""The ``dextgen`` command line.
+
+Subcommands: ``scene``, ``scripted``, ``train``, ``eval``, ``render``, ``plot``, ``bench``.
+Every command that measures prints one JSON object with ``--json``. ``train``, ``eval``,
+``plot`` and ``bench update`` are the trainer's (package ``policies``) and get the rest of the
+command line as it is: ``dextgen train --help`` shows their options.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any, Sequence
+
+__all__ = ["main", "scene_summary", "bench_physics"]
+
+_FORWARDED = {"train": "train_main", "eval": "eval_main", "plot": "plot_main"}
+
+
+def _print(result: dict[str, Any], as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(result))
+    else:
+        for k, v in result.items():
+            print(f"{k}: {v}")
+
+
+# --------------------------------------------------------------------------- scene
+
+
+def scene_summary(hand: str, obj: str | None) -> dict[str, Any]:
+    """nq, nv, nu, joint and actuator names, masses, palm pose at the home keyframe."""
+    import mujoco
+    import numpy as np
+
+    from . import scene
+    from .rotations import matrix_to_quat
+
+    model = scene.load_scene(hand, obj)
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    mujoco.mj_forward(model, data)
+    names = lambda objtype, n: [mujoco.mj_id2name(model, objtype, i) for i in range(n)]  # noqa: E731
+    hand_root = model.body(scene.HAND_PREFIX + scene.hand_info(hand).root_body).id
+    masses = {
+        "arm": float(model.body("panda_link0").subtreemass[0] - model.body_subtreemass[hand_root]),
+        "hand": float(model.body_subtreemass[hand_root]),
+    }
+    if obj is not None:
+        masses["object"] = float(model.body("object").subtreemass[0])
+    masses["total"] = float(model.body_subtreemass[0])
+    palm = data.site("palm")
+    return {
+        "hand": hand,
+        "object": obj,
+        "nq": int(model.nq),
+        "nv": int(model.nv),
+        "nu": int(model.nu),
+        "joints": names(mujoco.mjtObj.mjOBJ_JOINT, model.njnt),
+        "actuators": names(mujoco.mjtObj.mjOBJ_ACTUATOR, model.nu),
+        "masses_kg": masses,
+        "palm_home": {
+            "position": np.round(palm.xpos, 6).tolist(),
+            "quat_wxyz": np.round(matrix_to_quat(palm.xmat.reshape(3, 3)), 6).tolist(),
+        },
+        "timestep": float(model.opt.timestep),
+    }
+
+
+def render_scene_image(hand: str, obj: str | None, out: Path, camera: str = "front",
+                       width: int = 960, height: int = 720) -> Path:
+    """One offscreen picture of the scene at its home keyframe."""
+    import mujoco
+
+    from . import scene
+    from .video import make_renderer, write_image
+
+    model = scene.load_scene(hand, obj)
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    mujoco.mj_forward(model, data)
+    renderer = make_renderer(model, height, width)
+    renderer.update_scene(data, camera=camera)
+    write_image(out, renderer.render())
+    renderer.close()
+    return out
+
+
+def bench_physics(hand: str, obj: str | None, steps: int = 20000, seed: int = 0) -> dict[str, Any]:
+    """Raw ``mj_step`` rate of a scene from its home keyframe, hand commands held."""
+    import mujoco
+    import numpy as np
+
+    from . import scene
+
+    model = scene.load_scene(hand, obj)
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    rng = np.random.default_rng(seed)
+    for _ in range(200):  # settle
+        mujoco.mj_step(model, data)
+    best = 0.0
+    for _ in range(3):
+        data.qvel += rng.normal(scale=1e-3, size=model.nv)
+        t0 = time.perf_counter()
+        for _ in range(steps // 3):
+            mujoco.mj_step(model, data)
+        best = max(best, (steps // 3) / (time.perf_counter() - t0))
+    return {"hand": hand, "object": obj, "steps_per_s": round(best, 1), "steps": steps,
+            "warnings": int(data.warning.number.sum()), "nq": int(model.nq), "ncon_final": int(data.ncon)}
+
+
+# --------------------------------------------------------------------------- parser
+
+
+def _parser() -> argparse.ArgumentParser:
+    from .scene import HANDS, OBJECTS
+
+    p = argparse.ArgumentParser(prog="dextgen", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    s = sub.add_parser("scene", help="describe a scene (and render one picture)")
+    s.add_argument("--hand", required=True, choices=list(HANDS))
+    s.add_argument("--object", choices=list(OBJECTS), default=None)
+    s.add_argument("--image", type=Path, default=None, help="write an offscreen PNG of the home pose")
+    s.add_argument("--camera", default="front", help="camera name (front, side, close)")
+    s.add_argument("--json", action="store_true", help="print one JSON object")
+
+    s = sub.add_parser("scripted", help="run the scripted pick-and-place and report its success rate")
+    s.add_argument("--hand", required=True, choices=list(HANDS))
+    s.add_argument("--object", required=True, choices=list(OBJECTS))
+    s.add_argument("--episodes", type=int, default=100)
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--max-steps", type=int, default=150, help="control steps per episode (0.04 s each)")
+    s.add_argument("--video", type=Path, default=None, help="record the episodes to this mp4")
+    s.add_argument("--json", action="store_true")
+
+    for name, help_ in (("train", "train DDPG+HER (see `dextgen train --help`)"),
+                        ("eval", "evaluate a trained policy (see `dextgen eval --help`)"),
+                        ("plot", "plot success curves of runs (see `dextgen plot --help`)")):
+        sub.add_parser(name, help=help_, add_help=False)
+
+    s = sub.add_parser("render", help="record a video of an environment (scripted or a trained policy)")
+    s.add_argument("--env", default=None, help="Gymnasium id, e.g. DextGen/ParallelJawCube-v0 "
+                                               "(default: the checkpoint's env)")
+    g = s.add_mutually_exclusive_group(required=True)
+    g.add_argument("--scripted", action="store_true", help="drive the env with the scripted policy")
+    g.add_argument("--checkpoint", type=Path, help="run directory with policy.pt")
+    s.add_argument("--out", type=Path, required=True, help="output .mp4")
+    s.add_argument("--episodes", type=int, default=2)
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--camera", default="front")
+    s.add_argument("--env-kwargs", default="{}", help="JSON dict of keyword arguments for gymnasium.make")
+
+    s = sub.add_parser("bench", help="benchmarks: physics, ik, env, update")
+    bsub = s.add_subparsers(dest="bench", required=True, metavar="WHAT")
+    b = bsub.add_parser("physics", help="mj_step per second of a scene")
+    b.add_argument("--hand", required=True, choices=list(HANDS))
+    b.add_argument("--object", choices=list(OBJECTS), default=None)
+    b.add_argument("--steps", type=int, default=20000)
+    b.add_argument("--json", action="store_true")
+    b = bsub.add_parser("ik", help="palm-pose controller speed and accuracy (with physics)")
+    b.add_argument("--hand", required=True, choices=list(HANDS))
+    b.add_argument("--targets", type=int, default=200)
+    b.add_argument("--seed", type=int, default=0)
+    b.add_argument("--json", action="store_true")
+    b = bsub.add_parser("env", help="environment step rate and overhead over the physics")
+    b.add_argument("--env", required=True)
+    b.add_argument("--steps", type=int, default=5000)
+    b.add_argument("--seed", type=int, default=0)
+    b.add_argument("--json", action="store_true")
+    bsub.add_parser("update", help="one DDPG optimisation step (see `dextgen bench update --help`)",
+                    add_help=False)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in _FORWARDED:
+        from policies import cli as pcli
+
+        return int(getattr(pcli, _FORWARDED[argv[0]])(argv[1:]) or 0)
+    if len(argv) >= 2 and argv[0] == "bench" and argv[1] == "update":
+        from policies import cli as pcli
+
+        return int(pcli.bench_update_main(argv[2:]) or 0)
+    args = _parser().parse_args(argv)
+    try:
+        return _dispatch(args)
+    except (ValueError, FileNotFoundError) as e:
+        print(f"dextgen {args.command}: error: {e}", file=sys.stderr)
+        return 2
+
+
+def _dispatch(args: argparse.Namespace) -> int:
+    if args.command == "scene":
+        result = scene_summary(args.hand, args.object)
+        if args.image is not None:
+            result["image"] = str(render_scene_image(args.hand, args.object, args.image, args.camera))
+        if args.json:
+            print(json.dumps(result))
+        else:
+            for k in ("hand", "object", "nq", "nv", "nu", "masses_kg", "palm_home", "image"):
+                if k in result:
+                    print(f"{k}: {result[k]}")
+            print(f"joints ({len(result['joints'])}): {' '.join(result['joints'])}")
+            print(f"actuators ({len(result['actuators'])}): {' '.join(result['actuators'])}")
+        return 0
+    if args.command == "scripted":
+        from .scripted import evaluate_scripted
+
+        result = evaluate_scripted(args.hand, args.object, args.episodes, args.seed, video=args.video,
+                                   max_steps=args.max_steps, progress=not args.json)
+        _print(result, args.json)
+        return 0
+    if args.command == "render":
+        import json as _json
+
+        from .render import render_episodes
+
+        kwargs = _json.loads(args.env_kwargs)
+        policy = None
+        env_id = args.env
+        if args.checkpoint is not None:
+            from policies.evaluate import load_policy
+
+            loaded = load_policy(args.checkpoint)
+            policy = loaded.act
+            env_id = env_id or loaded.env_id
+            kwargs = {**getattr(loaded, "env_kwargs", {}), **kwargs}
+        if env_id is None:
+            raise ValueError("--env is required with --scripted")
+        out = render_episodes(env_id, args.out, scripted=args.scripted, policy=policy, episodes=args.episodes,
+                              seed=args.seed, camera=args.camera, env_kwargs=kwargs)
+        print(f"wrote {out}")
+        return 0
+    if args.command == "bench":
+        if args.bench == "physics":
+            _print(bench_physics(args.hand, args.object, args.steps), args.json)
+        elif args.bench == "ik":
+            from .ik_bench import bench_ik
+
+            _print(bench_ik(args.hand, n_targets=args.targets, seed=args.seed), args.json)
+        elif args.bench == "env":
+            from .envs.bench import bench_env
+
+            _print(bench_env(args.env, steps=args.steps, seed=args.seed), args.json)
+        return 0
+    raise AssertionError(args.command)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
