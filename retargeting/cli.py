@@ -1,0 +1,257 @@
+"""``dextgen-retarget``: human grasps -> robot hand joints -> eigengrasp files.
+
+Subcommands (each with ``--hand H --out DIR``; ``--json`` prints one summary object):
+
+* ``contactpose ROOT``: a ContactPose tree;
+* ``keypoints FILE``: an ``.npy`` / ``.npz`` array of (N, 21, 3) right-hand keypoints (metres);
+* ``synthetic --n N --seed S``: grasps of the built-in synthetic human hand;
+* ``joints FILE.npz``: PCA only, of ``commands`` (N, nu) or ``joints`` (N, nq) in the file
+  (e.g. a ``retargeted.npz`` written by this tool);
+* ``designed``: the hand-designed eigengrasps of ``retargeting/postures.py`` (barrett, parallel_jaw);
+* ``bench``: IK speed and accuracy on synthetic grasps and on the robot's own keypoints.
+
+Outputs in ``DIR``: ``eigengrasps.json``, ``retargeted.npz`` (joints, commands, residuals,
+source index), ``covariance.png``, ``variance.png``, ``eigengrasps.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from collections import Counter
+from typing import Any
+
+import numpy as np
+
+from retargeting.hand_source import hand_names
+from retargeting.files import sha256_of_array, sha256_of_files
+from retargeting.pca import Eigengrasps, fit_pca, variance_explained
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="dextgen-retarget", description=__doc__.split("\n\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def common(sp: argparse.ArgumentParser, out_required: bool = True) -> None:
+        sp.add_argument("--hand", default="shadow", choices=hand_names())
+        sp.add_argument("--out", required=out_required, help="output folder")
+        sp.add_argument("--json", action="store_true", help="print one JSON summary")
+        sp.add_argument("--seed", type=int, default=0)
+
+    def ik(sp: argparse.ArgumentParser) -> None:
+        sp.add_argument("--jobs", type=int, default=1, help="worker processes")
+        sp.add_argument("--threshold-mm", type=float, default=20.0, help="reject grasps whose weighted RMS residual is above this")
+        sp.add_argument("--free-wrist", action="store_true", help="let the IK rotate the targets about the wrist")
+        sp.add_argument("--starts", type=int, default=3, help="IK starts per grasp (at most)")
+        sp.add_argument("--no-plots", action="store_true")
+
+    s = sub.add_parser("contactpose", help="retarget a ContactPose tree")
+    s.add_argument("root")
+    common(s), ik(s)
+    s = sub.add_parser("keypoints", help="retarget an (N, 21, 3) .npy/.npz file")
+    s.add_argument("file")
+    common(s), ik(s)
+    s = sub.add_parser("synthetic", help="retarget synthetic human grasps")
+    s.add_argument("--n", type=int, default=500)
+    common(s), ik(s)
+    s = sub.add_parser("joints", help="PCA of a joint / command dataset")
+    s.add_argument("file")
+    common(s)
+    s.add_argument("--no-plots", action="store_true")
+    s = sub.add_parser("designed", help="hand-designed eigengrasps from named postures")
+    common(s)
+    s.add_argument("--no-plots", action="store_true")
+    s = sub.add_parser("bench", help="IK speed and accuracy")
+    s.add_argument("--n", type=int, default=200)
+    common(s, out_required=False)
+    return p
+
+
+def _options(args: argparse.Namespace):
+    from retargeting.ik import IKOptions
+
+    return IKOptions(free_wrist=args.free_wrist, n_starts=args.starts, seed=args.seed)
+
+
+def _write_outputs(args, e: Eigengrasps, commands: np.ndarray, robot) -> dict[str, Any]:
+    path = os.path.join(args.out, "eigengrasps.json")
+    e.save(path)
+    info: dict[str, Any] = {"eigengrasps": path}
+    if not getattr(args, "no_plots", False):
+        from retargeting.plots import plot_covariance, plot_eigengrasps, plot_variance
+
+        plot_covariance(commands, e.actuators, os.path.join(args.out, "covariance.png"))
+        plot_variance(e, os.path.join(args.out, "variance.png"))
+        info["eigengrasp_plot"] = plot_eigengrasps(e, robot, os.path.join(args.out, "eigengrasps.png"))
+    return info
+
+
+def _summary(result, e: Eigengrasps | None, extra: dict[str, Any]) -> dict[str, Any]:
+    res_mm = 1000.0 * result.residuals
+    out = {
+        "hand": result.hand,
+        "n_input": result.n_input,
+        "kept": result.kept,
+        "rejected": dict(result.rejected),
+        "residual_mm_median": float(np.median(res_mm)) if res_mm.size else None,
+        "residual_mm_p95": float(np.percentile(res_mm, 95)) if res_mm.size else None,
+        "ms_per_grasp": round(result.ms_per_grasp, 4),
+        "converged_fraction": float(np.mean(result.converged)) if result.kept else None,
+        "variance_2": variance_explained(e, 2) if e else None,
+        "variance_7": variance_explained(e, 7) if e else None,
+    }
+    out.update(extra)
+    return out
+
+
+def _retarget_and_fit(args, points: np.ndarray, skipped: Counter, source: dict[str, Any]) -> dict[str, Any]:
+    from retargeting.pipeline import retarget
+    from retargeting.robot_hand import RobotHand
+
+    if len(points) == 0:
+        raise ValueError("no hands to retarget (the input is empty or every hand was skipped)")
+    robot = RobotHand.from_hand(args.hand)
+    result = retarget(
+        points,
+        args.hand,
+        robot=robot,
+        options=_options(args),
+        residual_threshold=args.threshold_mm / 1000.0,
+        jobs=args.jobs,
+        progress=not args.json and len(points) > 50,
+    )
+    result.rejected.update(skipped)
+    os.makedirs(args.out, exist_ok=True)
+    result.save_npz(os.path.join(args.out, "retargeted.npz"))
+    if result.kept < 2:
+        raise ValueError(f"only {result.kept} grasp(s) kept out of {result.n_input}; rejected: {dict(result.rejected)}")
+    source = dict(source)
+    source.update(
+        kept=result.kept,
+        rejected=dict(result.rejected),
+        residual_mm_median=float(np.median(1000 * result.residuals)),
+        tool="dextgen-retarget (Pinocchio keypoint IK, retargeting/)",
+        command=args.command_line,
+    )
+    e = fit_pca(result.commands, args.hand, robot.actuator_names, source=source)
+    info = _write_outputs(args, e, result.commands, robot)
+    return _summary(result, e, info)
+
+
+def _cmd_joints(args) -> dict[str, Any]:
+    from retargeting.robot_hand import RobotHand
+
+    robot = RobotHand.from_hand(args.hand)
+    if not os.path.isfile(args.file):
+        raise FileNotFoundError(f"{args.file}: no such file")
+    try:
+        data = np.load(args.file, allow_pickle=False)
+    except Exception as e:
+        raise ValueError(f"{args.file}: not a readable .npz file ({e})") from e
+    if not hasattr(data, "keys"):
+        raise ValueError(f"{args.file}: expected an .npz archive with 'commands' or 'joints'")
+    if "commands" in data:
+        U = np.asarray(data["commands"], dtype=float)
+        if U.ndim != 2 or U.shape[1] != robot.nu:
+            raise ValueError(f"{args.file}: field 'commands' has shape {U.shape}, expected (N, {robot.nu}) for {args.hand}")
+        if "actuator_names" in data and list(data["actuator_names"]) != robot.actuator_names:
+            raise ValueError(f"{args.file}: field 'actuator_names' does not match the {args.hand} actuators {robot.actuator_names}")
+    elif "joints" in data:
+        Q = np.asarray(data["joints"], dtype=float)
+        if "joint_names" in data:
+            names = [str(n) for n in data["joint_names"]]
+            missing = [n for n in robot.joint_names if n not in names]
+            if missing:
+                raise ValueError(f"{args.file}: field 'joint_names' lacks {missing}")
+            Q = Q[:, [names.index(n) for n in robot.joint_names]]
+        if Q.ndim != 2 or Q.shape[1] != robot.nq:
+            raise ValueError(f"{args.file}: field 'joints' has shape {Q.shape}, expected (N, {robot.nq}) for {args.hand}")
+        U = np.array([robot.actuator_commands(q) for q in Q])
+    else:
+        raise ValueError(f"{args.file}: needs a field 'commands' (N, {robot.nu}) or 'joints' (N, {robot.nq})")
+    if not np.all(np.isfinite(U)):
+        raise ValueError(f"{args.file}: contains NaN or inf")
+    source = {"description": f"PCA of the joint dataset {os.path.abspath(args.file)}", "inputs_sha256": sha256_of_files([args.file])}
+    e = fit_pca(U, args.hand, robot.actuator_names, source=source)
+    os.makedirs(args.out, exist_ok=True)
+    info = _write_outputs(args, e, U, robot)
+    return {
+        "hand": args.hand,
+        "kept": int(len(U)),
+        "rejected": {},
+        "residual_mm_median": None,
+        "residual_mm_p95": None,
+        "ms_per_grasp": None,
+        "variance_2": variance_explained(e, 2),
+        "variance_7": variance_explained(e, 7),
+        **info,
+    }
+
+
+def _cmd_designed(args) -> dict[str, Any]:
+    from retargeting.postures import designed_eigengrasps, posture_commands, POSTURES
+    from retargeting.robot_hand import RobotHand
+
+    robot = RobotHand.from_hand(args.hand)
+    e = designed_eigengrasps(args.hand, robot)
+    _, U = posture_commands(robot, POSTURES[args.hand])
+    os.makedirs(args.out, exist_ok=True)
+    info = _write_outputs(args, e, U, robot)
+    return {"hand": args.hand, "kept": len(U), "rejected": {}, "residual_mm_median": None, "residual_mm_p95": None,
+            "ms_per_grasp": None, "variance_2": variance_explained(e, 2), "variance_7": variance_explained(e, 7), **info}
+
+
+def _cmd_bench(args) -> dict[str, Any]:
+    from retargeting.bench import run_bench
+
+    return run_bench(args.hand, n=args.n, seed=args.seed)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    args.command_line = "dextgen-retarget " + " ".join(sys.argv[1:] if argv is None else argv)
+    try:
+        if args.command == "contactpose":
+            from retargeting.readers import read_contactpose
+
+            ks = read_contactpose(args.root)
+            src = {"description": ks.description, "inputs_sha256": sha256_of_files(ks.files), "n_files": len(ks.files)}
+            summary = _retarget_and_fit(args, ks.points, ks.skipped, src)
+        elif args.command == "keypoints":
+            from retargeting.readers import read_keypoints
+
+            ks = read_keypoints(args.file)
+            src = {"description": ks.description, "inputs_sha256": sha256_of_files(ks.files)}
+            summary = _retarget_and_fit(args, ks.points, ks.skipped, src)
+        elif args.command == "synthetic":
+            from retargeting.human_hand import synthetic_grasps
+
+            g = synthetic_grasps(args.n, args.seed)
+            counts = Counter(g.labels)
+            src = {
+                "description": f"SYNTHETIC grasps, not human data: {args.n} grasps of the kinematic human hand "
+                f"of retargeting/human_hand.py (seed {args.seed}; types {dict(sorted(counts.items()))})",
+                "inputs_sha256": sha256_of_array(g.points),
+            }
+            summary = _retarget_and_fit(args, g.points, Counter(), src)
+        elif args.command == "joints":
+            summary = _cmd_joints(args)
+        elif args.command == "designed":
+            summary = _cmd_designed(args)
+        else:
+            summary = _cmd_bench(args)
+    except (ValueError, FileNotFoundError, KeyError, RuntimeError) as e:
+        print(f"dextgen-retarget: error: {e}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        for k, v in summary.items():
+            print(f"{k}: {v}")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

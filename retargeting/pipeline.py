@@ -1,0 +1,180 @@
+"""Human keypoints -> robot joints -> normalised actuator commands -> eigengrasps, in one place.
+
+:func:`retarget` checks every hand (rejections counted per reason), makes the IK targets, solves
+the IK (warm-started from the previous grasp of the same worker), rejects solutions whose weighted
+RMS keypoint residual exceeds ``residual_threshold`` (reason ``residual``) and converts the kept
+ones to the env's actuator commands. ``jobs > 1`` splits the grasps over worker processes.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from retargeting.correspondence import Correspondence, correspondence
+from retargeting.ik import IKOptions, Retargeter
+from retargeting.preprocess import TargetMaker, check_hand
+from retargeting.robot_hand import RobotHand
+
+
+@dataclass
+class RetargetResult:
+    hand: str
+    joint_names: list[str]
+    actuator_names: list[str]
+    link_names: list[str]  # robot frame of every residual column
+    joints: np.ndarray  # (K, nq) kept grasps, full configuration (Pinocchio / MuJoCo joint order)
+    commands: np.ndarray  # (K, nu) normalised actuator commands
+    residuals: np.ndarray  # (K, L) distance of each link to its target (m)
+    source_index: np.ndarray  # (K,) index of the grasp in the input
+    converged: np.ndarray  # (K,) bool
+    rejected: Counter = field(default_factory=Counter)
+    n_input: int = 0
+    seconds_ik: float = 0.0  # total IK time (summed over workers)
+
+    @property
+    def kept(self) -> int:
+        return int(self.joints.shape[0])
+
+    @property
+    def ms_per_grasp(self) -> float:
+        n = self.n_input - sum(v for k, v in self.rejected.items() if k != "residual")
+        return 1000.0 * self.seconds_ik / max(n, 1)
+
+    def save_npz(self, path: str) -> None:
+        from retargeting.files import atomic_write
+
+        def write(f):
+            np.savez(
+                f,
+                joints=self.joints,
+                joint_names=np.array(self.joint_names),
+                commands=self.commands,
+                actuator_names=np.array(self.actuator_names),
+                residuals=self.residuals,
+                link_names=np.array(self.link_names),
+                source_index=self.source_index,
+                converged=self.converged,
+            )
+
+        atomic_write(path, write)
+
+
+@dataclass
+class _Job:
+    mjcf: str
+    hand: str
+    table: Correspondence
+    options: IKOptions
+    residual_threshold: float
+
+
+_WORKER: dict = {}
+
+
+def _setup(job: _Job) -> tuple[RobotHand, TargetMaker, Retargeter]:
+    key = (job.hand, id(job))
+    if _WORKER.get("key") != key:
+        robot = RobotHand(job.mjcf, job.hand)
+        maker = TargetMaker(robot, job.table)
+        origin = maker.robot_points[0] if job.table.mode == "chain" else None
+        solver = Retargeter(robot, maker.frame_ids, maker.weights, job.options, origin=origin)
+        _WORKER.update(key=key, parts=(robot, maker, solver))
+    return _WORKER["parts"]
+
+
+def _run_chunk(args: tuple[_Job, np.ndarray, np.ndarray]) -> dict:
+    job, idx, points = args
+    robot, maker, solver = _setup(job)
+    out = {"idx": [], "q": [], "u": [], "res": [], "conv": [], "rejected": Counter(), "seconds": 0.0}
+    wsum = float(maker.weights.sum())
+    z_prev = None
+    for i, p in zip(idx, points):
+        reason = check_hand(p)
+        if reason is not None:
+            out["rejected"][reason] += 1
+            continue
+        t0 = time.perf_counter()
+        sol = solver.solve(maker.targets(p), z_prev)
+        out["seconds"] += time.perf_counter() - t0
+        rms = float(np.sqrt(np.sum(maker.weights * sol.residuals**2) / wsum))
+        if rms > job.residual_threshold:
+            out["rejected"]["residual"] += 1
+            continue
+        z_prev = sol.z
+        out["idx"].append(int(i))
+        out["q"].append(sol.q)
+        out["u"].append(robot.actuator_commands(sol.q))
+        out["res"].append(sol.residuals)
+        out["conv"].append(sol.converged)
+    return out
+
+
+def retarget(
+    points: np.ndarray,
+    hand: str,
+    robot: RobotHand | None = None,
+    table: Correspondence | None = None,
+    options: IKOptions | None = None,
+    residual_threshold: float = 0.02,
+    jobs: int = 1,
+    progress: bool = False,
+    chunk: int = 64,
+) -> RetargetResult:
+    """Retarget (N, 21, 3) human keypoints to ``hand`` (see module docstring)."""
+    points = np.asarray(points, dtype=float)
+    if points.ndim != 3 or points.shape[1:] != (21, 3):
+        raise ValueError(f"keypoints must have shape (N, 21, 3), got {points.shape}")
+    robot = robot or RobotHand.from_hand(hand)
+    table = table or correspondence(hand)
+    job = _Job(robot.mjcf, hand, table, options or IKOptions(), residual_threshold)
+    n = len(points)
+    pieces = [(job, np.arange(s, min(s + chunk, n)), points[s : s + chunk]) for s in range(0, n, chunk)]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n, unit="grasp", desc=f"retarget {hand}", leave=False)
+    results = []
+    if jobs > 1 and len(pieces) > 1:
+        with ProcessPoolExecutor(max_workers=jobs) as ex:
+            for r in ex.map(_run_chunk, pieces):
+                results.append(r)
+                if bar:
+                    bar.update(chunk)
+    else:
+        _WORKER.clear()
+        for piece in pieces:
+            results.append(_run_chunk(piece))
+            if bar:
+                bar.update(len(piece[1]))
+    if bar:
+        bar.close()
+    maker = TargetMaker(robot, table)
+    L = len(maker.frame_ids)
+    rejected: Counter = Counter()
+    for r in results:
+        rejected.update(r["rejected"])
+
+    def cat(key: str, shape: tuple[int, ...], dtype=float) -> np.ndarray:
+        rows = [x for r in results for x in r[key]]
+        return np.array(rows, dtype=dtype).reshape((len(rows),) + shape)
+
+    return RetargetResult(
+        hand=hand,
+        joint_names=list(robot.joint_names),
+        actuator_names=list(robot.actuator_names),
+        link_names=[robot.model.frames[f].name for f in maker.frame_ids],
+        joints=cat("q", (robot.nq,)),
+        commands=cat("u", (robot.nu,)),
+        residuals=cat("res", (L,)),
+        source_index=cat("idx", (), int),
+        converged=cat("conv", (), bool),
+        rejected=rejected,
+        n_input=n,
+        seconds_ik=float(sum(r["seconds"] for r in results)),
+    )
