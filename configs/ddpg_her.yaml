@@ -1,0 +1,47 @@
+# DDPG + HER, the paper's defaults (Dext-Gen, CoRL 2022, appendix C; HER baselines).
+# Every field of policies.train.TrainConfig may appear here; CLI flags override.
+name: ddpg_her
+env_id: DextGen/ParallelJawReach-v0
+env_kwargs: {}
+seed: 0
+device: cpu
+threads: 0
+
+# loop: epochs x cycles x (rollouts per worker, then n_batches optimisation steps)
+epochs: 50
+cycles: 50
+rollouts_per_worker: 2
+envs_per_worker: 2          # env instances stepped in lockstep per worker
+n_batches: 40
+batch_size: 256
+test_episodes: 160          # greedy episodes per epoch, in total over the workers
+episode_length: 0           # 0 = the env's max_episode_steps
+early_stop_success: 0.95
+
+# replay (HER "future" strategy, k = 4 -> 80 % relabelled)
+buffer_size: 1000000
+replay_k: 4
+
+# networks and DDPG
+hidden: [256, 256, 256, 256]
+lr_actor: 0.001
+lr_critic: 0.001
+gamma: 0.98
+polyak_tau: 0.05
+target_clip: auto           # [-1/(1-gamma), 0]; the paper's alternative: [-200, 200]
+action_l2: 1.0
+preact_reg: 0.01            # on the orientation head's pre-activations
+noise_eps: 0.2
+random_eps: 0.3
+clip_obs: 5.0
+norm_eps: 0.01
+
+# orientation curriculum (Orient tasks: envs with an angle_threshold attribute)
+curriculum_start: 3.141592653589793
+curriculum_factor: 1.25
+curriculum_success: 0.75
+curriculum_floor: 0.2
+
+checkpoint_replay: true
+tensorboard: true
+progress: true

@@ -1,0 +1,42 @@
+"""DDPG + hindsight experience replay for goal-conditioned Gymnasium envs (Dext-Gen).
+
+The learning side of DextGen; it never imports ``dextgen_ctrl`` and trains any
+Gymnasium goal env (see :mod:`policies.train` for the env contract and the optional
+attributes ``action_layout``, ``orientation_repr``, ``observation_layout``,
+``orientation_obs_indices``, ``goal_orientation_indices`` and ``angle_threshold``).
+
+Modules (one concept each):
+
+* :mod:`policies.rotations` — torch 6D <-> rotation matrix (Gram–Schmidt), geodesic angle
+* :mod:`policies.networks` — 3-head actor (translation / orientation / hand), critic
+* :mod:`policies.normalizer` — running mean / std, orientation entries raw
+* :mod:`policies.her` — episode replay buffer, HER "future" relabelling
+* :mod:`policies.ddpg` — the agent: update step, targets, Polyak, exploration
+* :mod:`policies.distributed` — torch.distributed helpers (no-ops in one process)
+* :mod:`policies.checkpoint` — atomic files with ``format_version``
+* :mod:`policies.train` — the training loop and ``python -m policies.train``
+* :mod:`policies.evaluate` — :func:`load_policy` and greedy evaluation
+* :mod:`policies.plot`, :mod:`policies.bench`, :mod:`policies.cli`
+* :mod:`policies.toy_env` — tiny goal envs (``policies.toy_env:PointGoal-v0``) for tests
+"""
+
+from __future__ import annotations
+
+import importlib
+
+__all__ = ["load_policy", "Policy", "DDPGAgent", "HERReplayBuffer", "Normalizer", "FORMAT_VERSION"]
+
+_LAZY = {
+    "load_policy": "policies.evaluate",
+    "Policy": "policies.evaluate",
+    "DDPGAgent": "policies.ddpg",
+    "HERReplayBuffer": "policies.her",
+    "Normalizer": "policies.normalizer",
+    "FORMAT_VERSION": "policies.checkpoint",
+}
+
+
+def __getattr__(name: str):  # lazy, so that ``import policies`` stays cheap
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'policies' has no attribute {name!r}")

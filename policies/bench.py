@@ -1,0 +1,169 @@
+"""Benchmark of one DDPG optimisation step against its matrix-multiply floor.
+
+``dextgen bench update --json`` prints ``update_ms`` (median wall time of one
+:meth:`policies.ddpg.DDPGAgent.update` at batch 256 with the 4×256 networks: target
+actor and critic forward, critic forward + backward + Adam, actor forward through the
+critic + backward + Adam), ``matmul_floor_ms`` (the same matrix products alone, one
+``torch.mm`` each, on preallocated tensors: forward, data-gradient and
+weight-gradient products exactly as autograd needs them) and ``ratio``. The two are
+timed interleaved (update, floor, update, ...) so that both see the same machine load
+and cache state; ``matmul_floor_hot_ms`` / ``ratio_hot`` time the floor back to back
+(hot caches, an optimistic floor). Default: one
+thread (``torch.set_num_threads(1)``), obs 40, goal 3, action 10
+(translation 3 + 6D orientation + hand 1).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from typing import Sequence
+
+import numpy as np
+import torch
+
+from .ddpg import AgentConfig, DDPGAgent
+from .networks import parse_action_layout
+
+__all__ = ["matmul_shapes", "bench_update", "main"]
+
+
+def _layers(in_dim: int, hidden: Sequence[int], out_dim: int) -> list[tuple[int, int]]:
+    dims = [in_dim, *hidden, out_dim]
+    return list(zip(dims[:-1], dims[1:]))
+
+
+def matmul_shapes(obs: int, goal: int, act: int, hidden: Sequence[int], batch: int) -> list[tuple[int, int, int]]:
+    """``(m, k, n)`` of every matrix product in one update (``[m, k] @ [k, n]``)."""
+    actor = _layers(obs + goal, hidden, act)
+    critic = _layers(obs + goal + act, hidden, 1)
+    B = batch
+    fwd = lambda layers: [(B, i, o) for i, o in layers]  # noqa: E731
+    dgrad = lambda layers, first: [(B, o, i) for j, (i, o) in enumerate(layers) if first or j > 0]  # noqa: E731
+    wgrad = lambda layers: [(o, B, i) for i, o in layers]  # noqa: E731
+    shapes = []
+    shapes += fwd(actor) + fwd(critic)  # targets
+    shapes += fwd(critic) + wgrad(critic) + dgrad(critic, first=False)  # critic step
+    shapes += fwd(actor) + fwd(critic) + dgrad(critic, first=True)  # actor through the critic
+    shapes += wgrad(actor) + dgrad(actor, first=False)  # actor backward
+    return shapes
+
+
+def _median_ms(fn, iters: int, warmup: int) -> float:
+    """Median wall time of ``fn()`` in milliseconds."""
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(iters):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return 1000.0 * float(np.median(times))
+
+
+def bench_update(obs: int = 40, goal: int = 3, act_layout: dict | None = None, hidden: Sequence[int] = (256,) * 4,
+                 batch: int = 256, iters: int = 50, warmup: int = 10, threads: int | None = 1,
+                 device: str = "cpu", seed: int = 0) -> dict:
+    old_threads = None
+    if threads:
+        old_threads = torch.get_num_threads()
+        torch.set_num_threads(threads)
+    torch.manual_seed(seed)
+    layout = act_layout or {"translation": slice(0, 3), "orientation": slice(3, 9), "hand": slice(9, 10)}
+    act = max(s.stop for s in layout.values())
+    heads = parse_action_layout(layout, act, "6d")
+    agent = DDPGAgent(obs, goal, heads, -np.ones(act), np.ones(act), AgentConfig(hidden=list(hidden)), device=device)
+    rng = np.random.default_rng(seed)
+    agent.o_norm.update(rng.standard_normal((1000, obs)))
+    agent.g_norm.update(rng.standard_normal((1000, goal)))
+    agent.sync_normalizers()
+    a = rng.uniform(-1, 1, (batch, act)).astype(np.float32)
+    a = agent.actor.project(torch.as_tensor(a)).numpy()
+    batch_np = {
+        "obs": rng.standard_normal((batch, obs)).astype(np.float32),
+        "obs_next": rng.standard_normal((batch, obs)).astype(np.float32),
+        "g": rng.standard_normal((batch, goal)).astype(np.float32),
+        "actions": a,
+        "rewards": -(rng.random(batch) < 0.5).astype(np.float32),
+    }
+    tb = agent.batch_to_torch(batch_np)
+    sync = torch.cuda.synchronize if device.startswith("cuda") else (lambda: None)
+
+    def step():
+        agent.update(tb)
+        sync()
+
+    shapes = matmul_shapes(obs, goal, act, hidden, batch)
+    mats = [(torch.randn(m, k, device=device), torch.randn(k, n, device=device), torch.empty(m, n, device=device))
+            for m, k, n in shapes]
+
+    def floor():
+        for x, y, z in mats:
+            torch.mm(x, y, out=z)
+        sync()
+
+    # Interleave the two measurements so that both see the same machine load.
+    for _ in range(warmup):
+        step()
+        floor()
+    t_up, t_fl = [], []
+    for _ in range(iters):
+        t = time.perf_counter()
+        step()
+        t_up.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        floor()
+        t_fl.append(time.perf_counter() - t)
+    update_ms, floor_ms = 1000.0 * float(np.median(t_up)), 1000.0 * float(np.median(t_fl))
+    floor_hot_ms = _median_ms(floor, iters, warmup)  # back to back: caches hot, optimistic
+    if old_threads is not None:
+        torch.set_num_threads(old_threads)
+    return {
+        "update_ms": round(update_ms, 3),
+        "matmul_floor_ms": round(floor_ms, 3),
+        "ratio": round(update_ms / floor_ms, 3),
+        "matmul_floor_hot_ms": round(floor_hot_ms, 3),
+        "ratio_hot": round(update_ms / floor_hot_ms, 3),
+        "n_matmuls": len(shapes),
+        "gflop_per_update": round(sum(2 * m * k * n for m, k, n in shapes) / 1e9, 4),
+        "batch": batch,
+        "hidden": list(hidden),
+        "obs_dim": obs,
+        "goal_dim": goal,
+        "act_dim": act,
+        "threads": threads or torch.get_num_threads(),
+        "device": device,
+        "torch": torch.__version__,
+        "iters": iters,
+    }
+
+
+def build_parser(prog: str = "dextgen bench update") -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=prog, description="Time one DDPG update against its matmul floor.")
+    p.add_argument("--batch-size", type=int, default=256)
+    p.add_argument("--hidden", type=int, nargs="+", default=[256] * 4)
+    p.add_argument("--obs", type=int, default=40)
+    p.add_argument("--goal", type=int, default=3)
+    p.add_argument("--iters", type=int, default=100)
+    p.add_argument("--threads", type=int, default=1, help="torch threads (0 = torch's default)")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--json", action="store_true")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    res = bench_update(args.obs, args.goal, None, args.hidden, args.batch_size, args.iters,
+                       threads=args.threads or None, device=args.device)
+    if args.json:
+        print(json.dumps(res))
+    else:
+        print(f"update {res['update_ms']:.2f} ms, matmul floor {res['matmul_floor_ms']:.2f} ms, "
+              f"ratio {res['ratio']:.2f} ({res['threads']} thread(s))")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

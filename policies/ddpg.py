@@ -1,0 +1,266 @@
+"""DDPG agent for goal-conditioned tasks (the learning side of HER / Dext-Gen).
+
+One optimisation step (:meth:`DDPGAgent.update`), on a HER batch:
+
+1. ``y = r + gamma * Q'(o', g, pi'(o', g))``, clipped to ``target_clip``
+   (default ``[-1/(1-gamma), 0]`` for rewards in ``{-1, 0}``; the paper's ``[-200, 200]``
+   is ``target_clip: [-200, 200]``).
+2. Critic loss ``(Q(o, g, a) - y)^2``.
+3. Actor loss ``-Q(o, g, pi(o, g)) + action_l2 * mean(pi^2) + preact_reg * mean(z^2)``
+   where ``pi`` is in normalised action units (``a / max_action``) and ``z`` are the
+   orientation head's pre-activations (keeps ``tanh`` out of saturation, paper
+   appendix C). As in HER baselines both losses use the same networks; the actor's
+   path through the critic treats the critic's weights as constants.
+4. One backward pass, gradients averaged over workers (one all_reduce), one Adam step
+   (two parameter groups: ``lr_actor``, ``lr_critic``).
+
+Target networks follow with a Polyak update ``theta' <- (1 - tau) theta' + tau theta``
+(:meth:`DDPGAgent.soft_update`, once per cycle).
+
+Exploration (:meth:`DDPGAgent.act`): with probability ``random_eps`` a uniform random
+action in ``[-1, 1]``, otherwise ``pi + N(0, noise_eps)``, clipped to ``[-1, 1]``. For a
+6D orientation head the noisy (or random) 6D vector is re-orthonormalised by
+Gram–Schmidt so the env always receives a valid rotation.
+
+Actions are produced in normalised units and mapped affinely to the env's Box bounds;
+a 6D orientation part must have bounds ``[-1, 1]`` (it is a pair of unit vectors).
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+import torch
+
+from . import distributed as D
+from .networks import Actor, Critic, HeadSpec
+from .normalizer import Normalizer
+
+__all__ = ["AgentConfig", "DDPGAgent"]
+
+
+@dataclass
+class AgentConfig:
+    """Hyper-parameters of the agent (the trainer's config holds the same keys)."""
+
+    hidden: Sequence[int] = (256, 256, 256, 256)
+    lr_actor: float = 1e-3
+    lr_critic: float = 1e-3
+    gamma: float = 0.98
+    polyak_tau: float = 0.05
+    target_clip: Sequence[float] | str | None = "auto"  # "auto" = [-1/(1-gamma), 0]
+    action_l2: float = 1.0
+    preact_reg: float = 0.01
+    noise_eps: float = 0.2
+    random_eps: float = 0.3
+    clip_obs: float = 5.0
+    norm_eps: float = 0.01
+
+    def target_bounds(self) -> tuple[float, float]:
+        tc = self.target_clip
+        if tc is None or (isinstance(tc, str) and tc.lower() == "none"):
+            return (-float("inf"), float("inf"))
+        if isinstance(tc, str):
+            if tc.lower() != "auto":
+                raise ValueError(f"target_clip: expected 'auto', null or [low, high], got {tc!r}")
+            return (-1.0 / (1.0 - self.gamma), 0.0)
+        lo, hi = tc
+        return (float(lo), float(hi))
+
+
+def _make_adam(groups: list[dict]) -> torch.optim.Optimizer:
+    try:
+        return torch.optim.Adam(groups, fused=True)
+    except (RuntimeError, TypeError, ValueError):  # fused not supported on this device/build
+        return torch.optim.Adam(groups, foreach=True)
+
+
+class DDPGAgent:
+    """Actor, critic, their targets, optimisers and the observation / goal normalisers."""
+
+    def __init__(
+        self,
+        obs_dim: int,
+        goal_dim: int,
+        heads: Sequence[HeadSpec],
+        action_low: np.ndarray,
+        action_high: np.ndarray,
+        config: AgentConfig | None = None,
+        obs_raw_indices: Sequence[int] | np.ndarray | None = None,
+        goal_raw_indices: Sequence[int] | np.ndarray | None = None,
+        device: str | torch.device = "cpu",
+    ):
+        self.cfg = config or AgentConfig()
+        self.device = torch.device(device)
+        self.obs_dim, self.goal_dim = int(obs_dim), int(goal_dim)
+        self.heads = list(heads)
+        self.act_dim = self.heads[-1].stop
+        in_dim = self.obs_dim + self.goal_dim
+        hidden = list(self.cfg.hidden)
+        self.actor = Actor(in_dim, self.heads, hidden).to(self.device)
+        self.critic = Critic(in_dim, self.act_dim, hidden).to(self.device)
+        D.broadcast_module(self.actor)
+        D.broadcast_module(self.critic)
+        self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
+        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        # One Adam with two parameter groups (one fused kernel call per step).
+        self._params = list(self.actor.parameters()) + list(self.critic.parameters())
+        self.opt = _make_adam(
+            [
+                {"params": list(self.actor.parameters()), "lr": self.cfg.lr_actor},
+                {"params": list(self.critic.parameters()), "lr": self.cfg.lr_critic},
+            ],
+        )
+        self.o_norm = Normalizer(obs_dim, self.cfg.norm_eps, self.cfg.clip_obs, obs_raw_indices, self.device)
+        self.g_norm = Normalizer(goal_dim, self.cfg.norm_eps, self.cfg.clip_obs, goal_raw_indices, self.device)
+        self._set_action_bounds(action_low, action_high)
+        self._tlo, self._thi = self.cfg.target_bounds()
+
+    # -- actions ----------------------------------------------------------------------
+    def _set_action_bounds(self, low: np.ndarray, high: np.ndarray) -> None:
+        low = np.broadcast_to(np.asarray(low, np.float64), (self.act_dim,)).copy()
+        high = np.broadcast_to(np.asarray(high, np.float64), (self.act_dim,)).copy()
+        finite = np.isfinite(low) & np.isfinite(high)
+        self.action_scale = np.where(finite, (high - low) / 2.0, 1.0).astype(np.float32)
+        self.action_offset = np.where(finite, (high + low) / 2.0, 0.0).astype(np.float32)
+        for h in self.heads:
+            if h.kind == "rot6d":
+                sl = slice(h.start, h.stop)
+                if not (np.allclose(self.action_scale[sl], 1.0) and np.allclose(self.action_offset[sl], 0.0)):
+                    raise ValueError(
+                        f"action space bounds of the 6D orientation part [{h.start}, {h.stop}) must be "
+                        f"[-1, 1]; got low={low[sl].tolist()} high={high[sl].tolist()}"
+                    )
+
+    def to_env_action(self, a: np.ndarray) -> np.ndarray:
+        """Normalised action ``[-1, 1]`` -> env units."""
+        return a * self.action_scale + self.action_offset
+
+    def _input(self, obs: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+        return torch.cat((self.o_norm.normalize_torch(obs), self.g_norm.normalize_torch(goal)), dim=-1)
+
+    @torch.no_grad()
+    def act(
+        self,
+        obs: np.ndarray,
+        goal: np.ndarray,
+        explore: bool = False,
+        rng: np.random.Generator | None = None,
+    ) -> np.ndarray:
+        """Actions in normalised units for a batch ``obs (n, obs_dim)``, ``goal (n, goal_dim)``."""
+        o = torch.as_tensor(np.asarray(obs, np.float32), device=self.device)
+        g = torch.as_tensor(np.asarray(goal, np.float32), device=self.device)
+        a = self.actor(self._input(o, g))
+        if explore:
+            if rng is None:
+                raise ValueError("act(explore=True) needs an rng")
+            n = a.shape[0]
+            noise = torch.as_tensor(
+                self.cfg.noise_eps * rng.standard_normal((n, self.act_dim)), dtype=a.dtype, device=a.device
+            )
+            rand = torch.as_tensor(rng.uniform(-1.0, 1.0, (n, self.act_dim)), dtype=a.dtype, device=a.device)
+            use_rand = torch.as_tensor(rng.random(n) < self.cfg.random_eps, device=a.device)
+            a = torch.where(use_rand[:, None], rand, a + noise)
+            a = self.actor.project(a)
+        return a.cpu().numpy()
+
+    # -- learning ---------------------------------------------------------------------
+    def batch_to_torch(self, batch: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
+        keys = ("obs", "obs_next", "g", "actions", "rewards")
+        return {k: torch.as_tensor(batch[k], device=self.device) for k in keys}
+
+    def update(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        """One critic step and one actor step. Returns a detached tensor
+        ``[critic_loss, actor_loss, mean_q, regulariser]`` (no host sync)."""
+        cfg = self.cfg
+        g = self.g_norm.normalize_torch(batch["g"])
+        x = torch.cat((self.o_norm.normalize_torch(batch["obs"]), g), dim=-1)
+        x2 = torch.cat((self.o_norm.normalize_torch(batch["obs_next"]), g), dim=-1)
+
+        with torch.no_grad():
+            q2 = self.critic_target(x2, self.actor_target(x2))
+            y = (batch["rewards"] + cfg.gamma * q2).clamp_(self._tlo, self._thi)
+
+        # Critic and actor losses on the same (pre-update) networks, as in HER baselines;
+        # the actor's path through the critic uses detached critic weights, so one
+        # backward pass gives each network exactly the gradient of its own loss.
+        q = self.critic(x, batch["actions"])
+        critic_loss = (q - y).square().mean()
+        actor_loss, reg = self.actor_loss(x)
+        grads = torch.autograd.grad(critic_loss + actor_loss, self._params)
+        for p, gr in zip(self._params, grads):
+            p.grad = gr
+        D.all_reduce_grads(self._params)  # one collective for both networks
+        self.opt.step()
+        return torch.stack((critic_loss.detach(), actor_loss.detach(), q.detach().mean(), reg.detach()))
+
+    def actor_loss(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(loss, regulariser)`` for normalised inputs ``x``; the critic's weights are constants.
+
+        ``regulariser = action_l2 * mean(pi^2) + preact_reg * mean(z^2)``, ``z`` the
+        orientation head's pre-activations (absent without an orientation head).
+        """
+        cfg = self.cfg
+        pi, pre = self.actor.forward_with_preact(x)
+        q_pi = self.critic(x, pi, detach_params=True)
+        reg = cfg.action_l2 * pi.square().mean()
+        if pre is not None and cfg.preact_reg:
+            reg = reg + cfg.preact_reg * pre.square().mean()
+        return -q_pi.mean() + reg, reg
+
+    @torch.no_grad()
+    def soft_update(self, tau: float | None = None) -> None:
+        """Polyak averaging of both target networks: ``t <- (1 - tau) t + tau p``."""
+        tau = self.cfg.polyak_tau if tau is None else tau
+        for net, tgt in ((self.actor, self.actor_target), (self.critic, self.critic_target)):
+            tp = [p.data for p in tgt.parameters()]
+            sp = [p.data for p in net.parameters()]
+            torch._foreach_lerp_(tp, sp, tau)
+
+    def sync_normalizers(self) -> None:
+        """Fold the local normaliser sums in, summed over workers."""
+        self.o_norm.recompute_stats(D.all_reduce_sum)
+        self.g_norm.recompute_stats(D.all_reduce_sum)
+
+    # -- persistence ------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        return {
+            "actor": self.actor.state_dict(),
+            "critic": self.critic.state_dict(),
+            "actor_target": self.actor_target.state_dict(),
+            "critic_target": self.critic_target.state_dict(),
+            "opt": self.opt.state_dict(),
+            "o_norm": self.o_norm.state_dict(),
+            "g_norm": self.g_norm.state_dict(),
+        }
+
+    def load_state_dict(self, sd: dict, networks_only: bool = False) -> None:
+        """Load a saved agent. ``networks_only`` (pre-training) loads networks and normalisers
+        but keeps fresh optimisers. Shape mismatches raise one error naming every tensor."""
+        problems = []
+        for name in ("actor", "critic", "actor_target", "critic_target"):
+            own = getattr(self, name).state_dict()
+            theirs = sd[name]
+            for k in sorted(set(own) | set(theirs)):
+                if k not in theirs:
+                    problems.append(f"{name}.{k}: missing from the checkpoint (model has {tuple(own[k].shape)})")
+                elif k not in own:
+                    problems.append(f"{name}.{k}: not in the model (checkpoint has {tuple(theirs[k].shape)})")
+                elif tuple(own[k].shape) != tuple(theirs[k].shape):
+                    problems.append(
+                        f"{name}.{k}: checkpoint has shape {tuple(theirs[k].shape)}, model needs {tuple(own[k].shape)}"
+                    )
+        for name, norm in (("o_norm", self.o_norm), ("g_norm", self.g_norm)):
+            if int(sd[name]["size"]) != norm.size:
+                problems.append(f"{name}: checkpoint has size {int(sd[name]['size'])}, model needs {norm.size}")
+        if problems:
+            raise ValueError("incompatible checkpoint:\n  " + "\n  ".join(problems))
+        for name in ("actor", "critic", "actor_target", "critic_target"):
+            getattr(self, name).load_state_dict(sd[name])
+        self.o_norm.load_state_dict(sd["o_norm"])
+        self.g_norm.load_state_dict(sd["g_norm"])
+        if not networks_only:
+            self.opt.load_state_dict(sd["opt"])

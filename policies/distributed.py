@@ -1,0 +1,150 @@
+"""Thin torch.distributed helpers; every function is a no-op in a single process.
+
+Start a multi-worker run with ``torchrun --nproc-per-node N -m policies.train ...`` (or
+``dextgen train --workers N``). :func:`init_from_env` reads torchrun's environment
+variables (``RANK``, ``WORLD_SIZE``, ``LOCAL_RANK``, ``MASTER_ADDR``, ``MASTER_PORT``)
+and initialises a process group: gloo on CPU, nccl on CUDA.
+
+The trainer uses: :func:`broadcast_module` (rank 0's initial weights to every worker),
+:func:`all_reduce_grads` (average gradients after each backward pass) and
+:func:`all_reduce_sum` (normaliser sums, success counts, statistics).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Iterable
+
+import numpy as np
+import torch
+import torch.distributed as dist
+from torch import nn
+
+__all__ = [
+    "DistInfo",
+    "init_from_env",
+    "is_initialized",
+    "get_rank",
+    "get_world_size",
+    "is_main_process",
+    "broadcast_module",
+    "broadcast_object",
+    "all_reduce_grads",
+    "all_reduce_sum",
+    "barrier",
+    "cleanup",
+]
+
+
+@dataclass(frozen=True)
+class DistInfo:
+    rank: int
+    world_size: int
+    local_rank: int
+    backend: str | None
+
+
+def is_initialized() -> bool:
+    return dist.is_available() and dist.is_initialized()
+
+
+def get_rank() -> int:
+    return dist.get_rank() if is_initialized() else 0
+
+
+def get_world_size() -> int:
+    return dist.get_world_size() if is_initialized() else 1
+
+
+def is_main_process() -> bool:
+    return get_rank() == 0
+
+
+def init_from_env(device: str = "cpu") -> DistInfo:
+    """Initialise the default process group from torchrun's variables, if ``WORLD_SIZE > 1``.
+
+    ``device`` picks the backend: ``"cuda..."`` -> nccl, otherwise gloo. Already
+    initialised groups are kept.
+    """
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    local_rank = int(os.environ.get("LOCAL_RANK", "0"))
+    if world <= 1 and not is_initialized():
+        return DistInfo(0, 1, 0, None)
+    if not is_initialized():
+        backend = "nccl" if str(device).startswith("cuda") else "gloo"
+        if backend == "nccl":
+            torch.cuda.set_device(local_rank)
+        dist.init_process_group(backend=backend, init_method="env://")
+    return DistInfo(dist.get_rank(), dist.get_world_size(), local_rank, dist.get_backend())
+
+
+def _flat(tensors: list[torch.Tensor]) -> torch.Tensor:
+    return torch.cat([t.reshape(-1) for t in tensors])
+
+
+def _unflat_into(flat: torch.Tensor, tensors: list[torch.Tensor]) -> None:
+    off = 0
+    for t in tensors:
+        n = t.numel()
+        t.copy_(flat[off : off + n].view_as(t))
+        off += n
+
+
+@torch.no_grad()
+def broadcast_module(module: nn.Module, src: int = 0) -> None:
+    """Copy ``src``'s parameters and buffers to every worker (one collective)."""
+    if not is_initialized() or get_world_size() == 1:
+        return
+    tensors = [p.data for p in module.parameters()] + [b for b in module.buffers()]
+    if not tensors:
+        return
+    flat = _flat(tensors)
+    dist.broadcast(flat, src)
+    _unflat_into(flat, tensors)
+
+
+def broadcast_object(obj, src: int = 0):
+    """Rank ``src``'s picklable ``obj`` on every worker."""
+    if not is_initialized() or get_world_size() == 1:
+        return obj
+    box = [obj]
+    dist.broadcast_object_list(box, src)
+    return box[0]
+
+
+@torch.no_grad()
+def all_reduce_grads(params: Iterable[torch.Tensor]) -> None:
+    """Average the gradients of ``params`` over workers, in one flattened all_reduce."""
+    if not is_initialized() or get_world_size() == 1:
+        return
+    grads = [p.grad for p in params if p.grad is not None]
+    if not grads:
+        return
+    flat = _flat(grads)
+    dist.all_reduce(flat, op=dist.ReduceOp.SUM)
+    flat /= get_world_size()
+    _unflat_into(flat, grads)
+
+
+def all_reduce_sum(x: np.ndarray | float) -> np.ndarray:
+    """Sum a numpy array (or scalar) over workers; returns a float64 numpy array."""
+    arr = np.asarray(x, np.float64)
+    if not is_initialized() or get_world_size() == 1:
+        return arr.copy()
+    backend = dist.get_backend()
+    dev = torch.device("cuda", torch.cuda.current_device()) if backend == "nccl" else torch.device("cpu")
+    t = torch.as_tensor(arr, dtype=torch.float64, device=dev).reshape(-1).clone()
+    dist.all_reduce(t, op=dist.ReduceOp.SUM)
+    return t.cpu().numpy().reshape(arr.shape)
+
+
+def barrier() -> None:
+    if is_initialized() and get_world_size() > 1:
+        dist.barrier()
+
+
+def cleanup() -> None:
+    """Destroy the process group if one was created."""
+    if is_initialized():
+        dist.destroy_process_group()

@@ -1,0 +1,174 @@
+"""Load a trained policy and run greedy evaluation episodes.
+
+>>> from policies.evaluate import load_policy
+>>> policy = load_policy("runs/reach")           # a run directory or a policy.pt file
+>>> env = policy.make_env(render_mode="rgb_array")
+>>> obs, info = env.reset(seed=0)
+>>> obs, r, term, trunc, info = env.step(policy.act(obs))
+
+``dextgen eval --policy RUN --episodes 160 --json`` prints one JSON object with
+``success_rate``, ``episodes``, ``mean_return`` and more.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+import torch
+
+from .checkpoint import POLICY_NAME, load_file, resolve_run_file
+from .networks import Actor, HeadSpec
+from .normalizer import Normalizer
+
+__all__ = ["Policy", "load_policy", "evaluate", "main"]
+
+
+class Policy:
+    """A trained deterministic actor with its normalisers: ``act(obs_dict) -> action``."""
+
+    def __init__(self, payload: dict, device: str | torch.device = "cpu"):
+        self.device = torch.device(device)
+        self.heads = [HeadSpec.from_list(h) for h in payload["heads"]]
+        self.obs_dim, self.goal_dim, self.act_dim = (int(payload[k]) for k in ("obs_dim", "goal_dim", "act_dim"))
+        self.actor = Actor(self.obs_dim + self.goal_dim, self.heads, list(payload["hidden"])).to(self.device)
+        self.actor.load_state_dict(payload["actor"])
+        self.actor.eval()
+        self.o_norm = Normalizer.from_state_dict(payload["o_norm"], self.device)
+        self.g_norm = Normalizer.from_state_dict(payload["g_norm"], self.device)
+        low = np.asarray(payload["action_low"], np.float64)
+        high = np.asarray(payload["action_high"], np.float64)
+        finite = np.isfinite(low) & np.isfinite(high)
+        self.action_scale = np.where(finite, (high - low) / 2.0, 1.0).astype(np.float32)
+        self.action_offset = np.where(finite, (high + low) / 2.0, 0.0).astype(np.float32)
+        self.env_id: str = payload["env_id"]
+        self.env_kwargs: dict = json.loads(payload["env_kwargs"]) if payload.get("env_kwargs") else {}
+        self.angle_threshold: float | None = payload.get("angle_threshold")
+        self.orientation_repr: str | None = payload.get("orientation_repr")
+        self.observation_layout: dict = payload.get("observation_layout") or {}
+        self.episode_length: int = int(payload.get("episode_length") or 0)
+        self.epoch: int = int(payload.get("epoch") or 0)
+        self.train_success_rate = payload.get("success_rate")
+
+    @torch.no_grad()
+    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """Greedy action in env units for one observation dict (or a batch with a leading axis)."""
+        o = np.asarray(obs["observation"], np.float32)
+        g = np.asarray(obs["desired_goal"], np.float32)
+        single = o.ndim == 1
+        o, g = o.reshape(-1, self.obs_dim), g.reshape(-1, self.goal_dim)
+        x = torch.cat(
+            (self.o_norm.normalize_torch(torch.as_tensor(o, device=self.device)),
+             self.g_norm.normalize_torch(torch.as_tensor(g, device=self.device))), dim=-1)
+        a = self.actor(x).cpu().numpy() * self.action_scale + self.action_offset
+        return a[0] if single else a
+
+    __call__ = act
+
+    def make_env(self, **kwargs):
+        """The env this policy was trained on (``kwargs`` override its env kwargs), with the
+        curriculum's final ``angle_threshold`` applied when the env has one."""
+        from .train import make_env
+
+        env = make_env(self.env_id, {**self.env_kwargs, **kwargs})
+        if self.angle_threshold is not None and hasattr(env.unwrapped, "angle_threshold"):
+            env.unwrapped.angle_threshold = float(self.angle_threshold)
+        return env
+
+
+def load_policy(run: str | Path, device: str | torch.device = "cpu") -> Policy:
+    """Load ``RUN/policy.pt`` (or a ``policy.pt`` path) as a :class:`Policy`."""
+    payload = load_file(resolve_run_file(run, POLICY_NAME), "policy", "cpu", weights_only=True)
+    return Policy(payload, device)
+
+
+def evaluate(
+    policy: Policy,
+    episodes: int = 160,
+    seed: int = 0,
+    env_id: str | None = None,
+    env_kwargs: dict | None = None,
+    angle_threshold: float | None = None,
+) -> dict[str, Any]:
+    """Greedy episodes; success is the final step's ``info['is_success']``."""
+    from .train import make_env
+
+    env_id = env_id or policy.env_id
+    kwargs = {**policy.env_kwargs, **(env_kwargs or {})}
+    env = make_env(env_id, kwargs)
+    thr = angle_threshold if angle_threshold is not None else policy.angle_threshold
+    if thr is not None and hasattr(env.unwrapped, "angle_threshold"):
+        env.unwrapped.angle_threshold = float(thr)
+    else:
+        thr = None
+    T = policy.episode_length or (env.spec.max_episode_steps if env.spec else 0) or 10**9
+    successes, returns, lengths = [], [], []
+    t0 = time.perf_counter()
+    for i in range(episodes):
+        obs, info = env.reset(seed=seed + i)
+        ret, succ, t = 0.0, 0.0, 0
+        for t in range(1, T + 1):
+            obs, r, term, trunc, info = env.step(policy.act(obs))
+            ret += float(r)
+            succ = float(info.get("is_success", 0.0))
+            if term or trunc:
+                break
+        successes.append(succ)
+        returns.append(ret)
+        lengths.append(t)
+    env.close()
+    return {
+        "env_id": env_id,
+        "env_kwargs": kwargs,
+        "episodes": episodes,
+        "success_rate": float(np.mean(successes)) if episodes else float("nan"),
+        "mean_return": float(np.mean(returns)) if episodes else float("nan"),
+        "std_return": float(np.std(returns)) if episodes else float("nan"),
+        "mean_length": float(np.mean(lengths)) if episodes else float("nan"),
+        "angle_threshold": thr,
+        "seed": seed,
+        "policy_epoch": policy.epoch,
+        "wall_s": round(time.perf_counter() - t0, 3),
+    }
+
+
+def build_parser(prog: str = "dextgen eval") -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=prog, description="Greedy evaluation of a trained policy.")
+    p.add_argument("--policy", required=True, metavar="RUN", help="run directory or policy.pt")
+    p.add_argument("--episodes", type=int, default=160)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--env", dest="env_id", help="evaluate on another env id (default: the training env)")
+    p.add_argument("--env-kwargs", help="JSON dict overriding the training env kwargs")
+    p.add_argument("--threshold", type=float, help="angle_threshold for Orient tasks (default: final curriculum value)")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        kw = json.loads(args.env_kwargs) if args.env_kwargs else None
+        if kw is not None and not isinstance(kw, dict):
+            raise ValueError(f"--env-kwargs: expected a JSON object, got {args.env_kwargs!r}")
+        policy = load_policy(args.policy, args.device)
+        res = evaluate(policy, args.episodes, args.seed, args.env_id, kw, args.threshold)
+    except (ValueError, FileNotFoundError, json.JSONDecodeError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    res["policy"] = str(args.policy)
+    if args.json:
+        print(json.dumps(res))
+    else:
+        print(f"{res['env_id']}: success {res['success_rate']:.3f} over {res['episodes']} episodes, "
+              f"mean return {res['mean_return']:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

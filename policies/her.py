@@ -1,0 +1,159 @@
+"""Episode replay buffer with hindsight experience replay ("future" strategy).
+
+Episodes are stored as fixed-size numpy arrays (no per-transition Python objects):
+
+* ``obs``  ``(capacity, T + 1, obs_dim)``   observations ``o_0 .. o_T``
+* ``ag``   ``(capacity, T + 1, goal_dim)``  achieved goals ``ag_0 .. ag_T``
+* ``g``    ``(capacity, T, goal_dim)``      desired goal at each step
+* ``actions`` ``(capacity, T, act_dim)``    actions in normalised units ``[-1, 1]``
+* ``lengths`` ``(capacity,)``               steps actually taken (``<= T``)
+
+Sampling draws an episode and a step ``t < length`` uniformly; with probability
+``future_p = 1 - 1 / (1 + k)`` (k = 4 -> 0.8) the goal is replaced by an achieved goal
+``ag[t']`` of the *same* episode with ``t + 1 <= t' <= length`` (that is, achieved at or
+after the transition ``t -> t + 1``). Rewards are then recomputed for the whole batch
+with the env's vectorised ``compute_reward(ag[t + 1], g, info)``; ``info`` is an empty
+dict, so an env's reward must depend on the goals only (and on its current settings,
+e.g. ``angle_threshold``, which makes relabelled rewards follow the curriculum).
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+__all__ = ["future_p_from_k", "sample_her_indices", "HERReplayBuffer"]
+
+RewardFn = Callable[[np.ndarray, np.ndarray, dict], np.ndarray]
+
+
+def future_p_from_k(k: float) -> float:
+    """Probability of relabelling for ``k`` relabelled goals per real one: ``1 - 1/(1+k)``."""
+    return 1.0 - 1.0 / (1.0 + float(k))
+
+
+def sample_her_indices(
+    lengths: np.ndarray, n_episodes: int, batch_size: int, future_p: float, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Pure index sampling for HER.
+
+    Returns ``(ep, t, her_mask, t_future)``: episode indices in ``[0, n_episodes)``, steps
+    ``0 <= t < lengths[ep]``, which samples are relabelled, and for those the index into
+    ``ag`` of the new goal, ``t + 1 <= t_future <= lengths[ep]`` (for the others
+    ``t_future`` is ``t + 1`` and unused).
+    """
+    ep = rng.integers(0, n_episodes, size=batch_size)
+    L = lengths[ep]
+    t = np.minimum((rng.random(batch_size) * L).astype(np.int64), L - 1)
+    her = rng.random(batch_size) < future_p
+    offset = (rng.random(batch_size) * (L - t)).astype(np.int64)  # in [0, L - t - 1]
+    t_future = np.where(her, t + 1 + offset, t + 1)
+    return ep, t, her, t_future
+
+
+class HERReplayBuffer:
+    """Ring buffer of whole episodes with HER sampling.
+
+    ``size_in_transitions // T`` episodes are kept; the oldest are overwritten first.
+    """
+
+    def __init__(
+        self,
+        obs_dim: int,
+        goal_dim: int,
+        act_dim: int,
+        T: int,
+        size_in_transitions: int = 1_000_000,
+        future_p: float = 0.8,
+        seed: int | np.random.Generator | None = None,
+    ):
+        self.T = int(T)
+        self.capacity = max(1, int(size_in_transitions) // self.T)
+        self.future_p = float(future_p)
+        self.dims = (int(obs_dim), int(goal_dim), int(act_dim))
+        c = self.capacity
+        self.obs = np.zeros((c, T + 1, obs_dim), np.float32)
+        self.ag = np.zeros((c, T + 1, goal_dim), np.float32)
+        self.g = np.zeros((c, T, goal_dim), np.float32)
+        self.actions = np.zeros((c, T, act_dim), np.float32)
+        self.lengths = np.zeros(c, np.int64)
+        self.n_episodes = 0  # filled slots
+        self.next_idx = 0  # next slot to write
+        self.rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+
+    def __len__(self) -> int:
+        """Number of stored transitions."""
+        return int(self.lengths[: self.n_episodes].sum())
+
+    def store_episodes(
+        self,
+        obs: np.ndarray,
+        ag: np.ndarray,
+        g: np.ndarray,
+        actions: np.ndarray,
+        lengths: np.ndarray | None = None,
+    ) -> None:
+        """Add ``n`` episodes: ``obs``/``ag`` ``(n, T+1, .)``, ``g``/``actions`` ``(n, T, .)``."""
+        n = obs.shape[0]
+        if lengths is None:
+            lengths = np.full(n, self.T, np.int64)
+        if np.any(lengths < 1) or np.any(lengths > self.T):
+            raise ValueError(f"episode lengths must lie in [1, {self.T}], got {np.asarray(lengths).tolist()}")
+        idx = (self.next_idx + np.arange(n)) % self.capacity
+        self.obs[idx], self.ag[idx], self.g[idx], self.actions[idx] = obs, ag, g, actions
+        self.lengths[idx] = lengths
+        self.next_idx = int((self.next_idx + n) % self.capacity)
+        self.n_episodes = int(min(self.capacity, self.n_episodes + n))
+
+    def sample(self, batch_size: int, reward_fn: RewardFn) -> dict[str, np.ndarray]:
+        """A HER batch: ``obs, obs_next, g, ag, ag_next, actions, rewards`` (float32 arrays)."""
+        if self.n_episodes == 0:
+            raise RuntimeError("cannot sample from an empty replay buffer")
+        ep, t, her, t_future = sample_her_indices(
+            self.lengths, self.n_episodes, batch_size, self.future_p, self.rng
+        )
+        g = self.g[ep, t].copy()
+        g[her] = self.ag[ep[her], t_future[her]]
+        ag_next = self.ag[ep, t + 1]
+        rewards = np.asarray(reward_fn(ag_next, g, {}), np.float32).reshape(batch_size)
+        return {
+            "obs": self.obs[ep, t],
+            "obs_next": self.obs[ep, t + 1],
+            "ag": self.ag[ep, t],
+            "ag_next": ag_next,
+            "g": g,
+            "actions": self.actions[ep, t],
+            "rewards": rewards,
+        }
+
+    # -- persistence (for exact resume) -----------------------------------------------
+    def state_dict(self) -> dict:
+        """The filled part of the buffer plus its write position and RNG state."""
+        n = self.n_episodes
+        return {
+            "T": self.T,
+            "capacity": self.capacity,
+            "dims": list(self.dims),
+            "obs": self.obs[:n].copy(),
+            "ag": self.ag[:n].copy(),
+            "g": self.g[:n].copy(),
+            "actions": self.actions[:n].copy(),
+            "lengths": self.lengths[:n].copy(),
+            "n_episodes": n,
+            "next_idx": self.next_idx,
+            "rng": self.rng.bit_generator.state,
+        }
+
+    def load_state_dict(self, sd: dict) -> None:
+        if int(sd["T"]) != self.T or list(sd["dims"]) != list(self.dims):
+            raise ValueError(
+                f"replay buffer shapes: saved T={sd['T']} dims={list(sd['dims'])}, "
+                f"expected T={self.T} dims={list(self.dims)}"
+            )
+        n = min(int(sd["n_episodes"]), self.capacity)
+        for k in ("obs", "ag", "g", "actions", "lengths"):
+            getattr(self, k)[:n] = np.asarray(sd[k])[:n]
+        self.n_episodes = n
+        self.next_idx = int(sd["next_idx"]) % self.capacity
+        self.rng.bit_generator.state = sd["rng"]

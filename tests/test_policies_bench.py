@@ -1,0 +1,34 @@
+"""policies.bench: the update benchmark runs, and its matmul floor counts the update's products."""
+
+import json
+
+import numpy as np
+import torch
+
+from policies import cli
+from policies.bench import bench_update, matmul_shapes
+from policies.ddpg import AgentConfig, DDPGAgent
+from policies.networks import parse_action_layout
+
+
+def test_floor_has_the_updates_matrix_products():
+    layout = {"translation": slice(0, 3), "orientation": slice(3, 9), "hand": slice(9, 10)}
+    agent = DDPGAgent(7, 3, parse_action_layout(layout, 10), -np.ones(10), np.ones(10), AgentConfig(hidden=[16, 16]))
+    rng = np.random.default_rng(0)
+    batch = agent.batch_to_torch({
+        "obs": rng.normal(size=(8, 7)).astype(np.float32), "obs_next": rng.normal(size=(8, 7)).astype(np.float32),
+        "g": rng.normal(size=(8, 3)).astype(np.float32),
+        "actions": rng.uniform(-1, 1, (8, 10)).astype(np.float32), "rewards": -np.ones(8, np.float32)})
+    agent.update(batch)
+    with torch.profiler.profile(activities=[torch.profiler.ProfilerActivity.CPU]) as prof:
+        agent.update(batch)
+    n = sum(e.count for e in prof.key_averages() if e.key in ("aten::mm", "aten::addmm"))
+    assert n == len(matmul_shapes(7, 3, 10, [16, 16], 8))
+
+
+def test_bench_update_json(capsys):
+    res = bench_update(hidden=[32, 32], batch=32, iters=3, warmup=1)
+    assert {"update_ms", "matmul_floor_ms", "ratio"} <= set(res) and res["ratio"] > 0
+    assert cli.bench_update_main(["--hidden", "16", "--batch-size", "16", "--iters", "2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["threads"] == 1 and out["update_ms"] > 0

@@ -1,0 +1,98 @@
+"""policies.her: HER "future" relabelling and reward recomputation."""
+
+import numpy as np
+import pytest
+
+from policies.her import HERReplayBuffer, future_p_from_k, sample_her_indices
+
+
+def _encoded_episodes(n: int, T: int, offset: int = 0):
+    """Achieved goals encode (episode, step): ag[e, t] = [e, t]."""
+    e = np.arange(offset, offset + n, dtype=np.float32)[:, None, None]
+    t = np.arange(T + 1, dtype=np.float32)[None, :, None]
+    ag = np.concatenate([np.broadcast_to(e, (n, T + 1, 1)), np.broadcast_to(t, (n, T + 1, 1))], -1)
+    obs = ag.copy()
+    g = np.full((n, T, 2), -1.0, np.float32)  # the original goal, recognisable
+    actions = np.zeros((n, T, 1), np.float32)
+    return obs, ag, g, actions
+
+
+def test_future_p():
+    assert future_p_from_k(4) == pytest.approx(0.8)
+    assert future_p_from_k(0) == 0.0
+
+
+def test_index_sampling_bounds():
+    rng = np.random.default_rng(0)
+    lengths = np.array([10, 3, 1, 7])
+    ep, t, her, tf = sample_her_indices(lengths, 4, 20000, 0.8, rng)
+    L = lengths[ep]
+    assert np.all((t >= 0) & (t < L))
+    assert np.all((tf >= t + 1) & (tf <= L))
+    assert her.mean() == pytest.approx(0.8, abs=0.02)
+    # every future step is reachable, including the last one
+    sel = (ep == 0) & (t == 0) & her
+    assert set(tf[sel]) == set(range(1, 11))
+
+
+def test_relabelled_goals_come_from_same_episode_at_or_after_t():
+    T = 10
+    buf = HERReplayBuffer(2, 2, 1, T, size_in_transitions=5 * T, future_p=0.8, seed=1)
+    buf.store_episodes(*_encoded_episodes(5, T), lengths=np.array([10, 10, 4, 10, 1]))
+    seen = []
+
+    def reward_fn(ag_next, g, info):
+        assert info == {}
+        seen.append((ag_next.copy(), g.copy()))
+        return -(np.linalg.norm(ag_next - g, axis=-1) > 0.5).astype(np.float32)
+
+    b = buf.sample(4096, reward_fn)
+    ep_of_obs, t_of_obs = b["obs"][:, 0], b["obs"][:, 1]
+    relabelled = b["g"][:, 0] >= 0
+    assert relabelled.mean() == pytest.approx(0.8, abs=0.03)
+    # same episode, step strictly after t (achieved after the transition t -> t+1)
+    assert np.all(b["g"][relabelled, 0] == ep_of_obs[relabelled])
+    assert np.all(b["g"][relabelled, 1] >= t_of_obs[relabelled] + 1)
+    assert np.all(b["g"][~relabelled] == -1.0)
+    # next observation and achieved goal follow the observation
+    assert np.all(b["obs_next"][:, 1] == t_of_obs + 1)
+    assert np.all(b["ag_next"] == b["obs_next"])
+    # steps never exceed the episode's length
+    lengths = np.array([10, 10, 4, 10, 1])
+    assert np.all(b["g"][relabelled, 1] <= lengths[ep_of_obs[relabelled].astype(int)])
+    assert np.all(t_of_obs < lengths[ep_of_obs.astype(int)])
+
+
+def test_rewards_are_recomputed_with_compute_reward():
+    T = 10
+    buf = HERReplayBuffer(2, 2, 1, T, size_in_transitions=100, future_p=0.8, seed=2)
+    buf.store_episodes(*_encoded_episodes(3, T))
+    calls = []
+
+    def reward_fn(ag_next, g, info):  # vectorised over the batch
+        calls.append(ag_next.shape)
+        return -(np.abs(ag_next - g).sum(-1) > 0).astype(np.float32)
+
+    b = buf.sample(512, reward_fn)
+    assert calls == [(512, 2)]
+    expected = -(np.abs(b["ag_next"] - b["g"]).sum(-1) > 0).astype(np.float32)
+    np.testing.assert_array_equal(b["rewards"], expected)
+    assert (b["rewards"] == 0).any() and (b["rewards"] == -1).any()  # t' = t+1 gives reward 0
+
+
+def test_ring_buffer_overwrites_oldest_and_state_round_trip():
+    T = 4
+    buf = HERReplayBuffer(2, 2, 1, T, size_in_transitions=3 * T, seed=3)
+    assert buf.capacity == 3
+    buf.store_episodes(*_encoded_episodes(2, T, offset=0))
+    buf.store_episodes(*_encoded_episodes(2, T, offset=2))
+    assert buf.n_episodes == 3 and len(buf) == 3 * T
+    assert sorted(buf.ag[:, 0, 0].tolist()) == [1.0, 2.0, 3.0]  # episode 0 overwritten
+    other = HERReplayBuffer(2, 2, 1, T, size_in_transitions=3 * T, seed=99)
+    other.load_state_dict(buf.state_dict())
+    f = lambda a, g, i: np.zeros(len(a), np.float32)  # noqa: E731
+    b1, b2 = buf.sample(64, f), other.sample(64, f)
+    for k in b1:
+        np.testing.assert_array_equal(b1[k], b2[k])
+    with pytest.raises(ValueError, match="lengths"):
+        buf.store_episodes(*_encoded_episodes(1, T), lengths=np.array([T + 1]))

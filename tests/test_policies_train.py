@@ -1,0 +1,176 @@
+"""policies.train end to end on the toy goal envs: learning, checkpoints, resume, CLIs."""
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from policies import cli
+from policies.checkpoint import FORMAT_VERSION, load_file
+from policies.evaluate import evaluate, load_policy
+from policies.train import TrainConfig, load_config, train
+
+POINT = "policies.toy_env:PointGoal-v0"
+ORIENT = "policies.toy_env:PointGoalOrient-v0"
+
+
+def _tiny(**kw) -> TrainConfig:
+    base = dict(env_id=POINT, epochs=2, cycles=3, rollouts_per_worker=2, envs_per_worker=2, n_batches=5,
+                batch_size=32, test_episodes=4, buffer_size=2000, hidden=[16, 16], progress=False,
+                tensorboard=False, threads=1, early_stop_success=None)
+    base.update(kw)
+    return TrainConfig(**base)
+
+
+def _rows(run: Path) -> list[dict]:
+    with (run / "metrics.csv").open() as f:
+        return list(csv.DictReader(f))
+
+
+def test_learns_point_reaching(tmp_path):
+    """Smoke test of learning: the 2D point reaches >= 0.9 success in a few small epochs."""
+    cfg = load_config("configs/toy_point.yaml", {"threads": 1, "progress": False, "tensorboard": False,
+                                                 "epochs": 15, "test_episodes": 40})
+    summary = train(cfg, tmp_path / "run")
+    assert summary["success_rate"] >= 0.9, _rows(tmp_path / "run")
+    res = evaluate(load_policy(tmp_path / "run"), episodes=50, seed=123)
+    assert res["success_rate"] >= 0.8
+
+
+def test_outputs_and_same_seed_same_result(tmp_path):
+    s1 = train(_tiny(seed=3), tmp_path / "a")
+    s2 = train(_tiny(seed=3), tmp_path / "b")
+    r1, r2 = _rows(tmp_path / "a"), _rows(tmp_path / "b")
+    assert list(r1[0]) == ["epoch", "env_steps", "wall_s", "success_rate", "threshold", "critic_loss",
+                           "actor_loss", "mean_q", "regulariser"]
+    for a, b in zip(r1, r2):
+        assert {k: v for k, v in a.items() if k != "wall_s"} == {k: v for k, v in b.items() if k != "wall_s"}
+    assert s1["env_steps"] == 2 * 3 * 2 * 10
+    ck = load_file(tmp_path / "a" / "checkpoint.pt", "checkpoint", weights_only=False)
+    assert ck["format_version"] == FORMAT_VERSION and ck["epoch"] == 2
+    assert {"agent", "threshold", "torch_rng", "config", "metrics"} <= set(ck)
+    pol = torch.load(tmp_path / "a" / "policy.pt", weights_only=True)  # safe to load
+    assert pol["env_id"] == POINT and pol["heads"] == [["translation", 0, 2, "tanh"]]
+    assert not list(tmp_path.glob("a/.*.tmp"))  # atomic writes leave no temporaries
+    with pytest.raises(ValueError, match="already holds a run"):
+        train(_tiny(seed=3), tmp_path / "a")
+
+
+def test_resume_continues_exactly(tmp_path):
+    full = tmp_path / "full"
+    part = tmp_path / "part"
+    train(_tiny(seed=5), full)
+    train(_tiny(seed=5), part, stop_after_epochs=1)  # "killed" after epoch 1
+    assert len(_rows(part)) == 1
+    train(_tiny(seed=5), part, resume=part)
+    ra, rb = _rows(full), _rows(part)
+    assert len(rb) == 2
+    for a, b in zip(ra, rb):
+        assert {k: v for k, v in a.items() if k != "wall_s"} == {k: v for k, v in b.items() if k != "wall_s"}
+    pa, pb = load_policy(full), load_policy(part)
+    for x, y in zip(pa.actor.parameters(), pb.actor.parameters()):
+        assert torch.equal(x, y)
+
+
+def test_orientation_curriculum_and_init_from(tmp_path):
+    cfg = _tiny(env_id=ORIENT, epochs=3, curriculum_success=0.0, curriculum_factor=2.0, curriculum_floor=0.5)
+    s = train(cfg, tmp_path / "o")
+    thr = [float(r["threshold"]) for r in _rows(tmp_path / "o")]
+    assert thr == pytest.approx([np.pi, np.pi / 2, np.pi / 4])
+    assert s["threshold"] == pytest.approx(0.5)  # floor
+    pol = load_policy(tmp_path / "o")
+    assert pol.angle_threshold == pytest.approx(0.5)
+    env = pol.make_env()
+    assert env.unwrapped.angle_threshold == pytest.approx(0.5)
+    obs, _ = env.reset(seed=0)
+    a = pol.act(obs)
+    assert a.shape == (8,) and abs(np.linalg.norm(a[2:5]) - 1) < 1e-5
+    # pre-training from a compatible run works; an incompatible one names the tensors
+    train(_tiny(env_id=ORIENT, epochs=1), tmp_path / "o2", init_from=tmp_path / "o")
+    with pytest.raises(ValueError, match=r"actor\.net\.0\.weight"):
+        train(_tiny(epochs=1), tmp_path / "p", init_from=tmp_path / "o")
+
+
+def test_euler_repr_and_config_errors(tmp_path):
+    s = train(_tiny(env_id=ORIENT, epochs=1, env_kwargs={"orientation_repr": "euler"}), tmp_path / "e")
+    pol = load_policy(tmp_path / "e")
+    assert [h.kind for h in pol.heads] == ["tanh", "euler"]
+    assert s["epochs"] == 1
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("epochs: 3\nlearning_rate: 0.1\n")
+    with pytest.raises(ValueError, match=r"bad\.yaml.*'learning_rate'"):
+        load_config(bad)
+    bad.write_text("epochs: many\n")
+    with pytest.raises(ValueError, match="'epochs' expected a int"):
+        load_config(bad)
+
+
+def test_cli_train_eval_plot(tmp_path, capsys):
+    run = tmp_path / "run"
+    args = ["--env", POINT, "--epochs", "1", "--cycles", "2", "--batches", "3", "--batch-size", "16",
+            "--test-episodes", "2", "--set", "hidden=[8]", "--set", "buffer_size=1000", "--no-progress",
+            "--no-tensorboard", "--threads", "1", "--out", str(run), "--json"]
+    assert cli.train_main(args) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["epochs"] == 1
+    # resume with more epochs
+    assert cli.train_main(["--resume", str(run), "--epochs", "2", "--no-progress", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["epochs"] == 2
+    assert cli.eval_main(["--policy", str(run), "--episodes", "5", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["episodes"] == 5 and 0.0 <= res["success_rate"] <= 1.0 and "mean_return" in res
+    fig = tmp_path / "fig.png"
+    assert cli.plot_main([str(run), str(run), "--out", str(fig), "--csv", str(tmp_path / "c.csv")]) == 0
+    assert fig.stat().st_size > 1000
+    assert "n_runs" in (tmp_path / "c.csv").read_text()
+    assert cli.train_main(["--env-kwargs", "[1]", "--out", str(tmp_path / "x")]) == 2
+    assert cli.eval_main(["--policy", str(tmp_path / "missing")]) == 2
+
+
+def test_two_workers_with_torchrun(tmp_path):
+    """`dextgen train --workers 2` launches torch.distributed.run with policies.train."""
+    run = tmp_path / "w2"
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    env.pop("WORLD_SIZE", None)
+    cmd = [sys.executable, "-c", "import sys; from policies.cli import train_main; sys.exit(train_main(sys.argv[1:]))",
+           "--workers", "2", "--env", POINT, "--epochs", "1", "--cycles", "2", "--batches", "2",
+           "--batch-size", "16", "--test-episodes", "3", "--set", "hidden=[8]", "--set", "buffer_size=1000",
+           "--no-progress", "--no-tensorboard", "--out", str(run), "--json"]
+    p = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=120, cwd=Path(__file__).parents[1])
+    assert p.returncode == 0, p.stderr[-3000:]
+    summary = json.loads([l for l in p.stdout.splitlines() if l.startswith("{")][-1])
+    assert summary["world_size"] == 2
+    assert summary["env_steps"] == 2 * 2 * 2 * 10  # both workers' steps counted
+    assert (run / "worker_0.pt").exists() and (run / "worker_1.pt").exists()
+    assert len(_rows(run)) == 1
+
+
+@pytest.mark.parametrize("path", sorted(str(p) for p in Path(__file__).parents[1].glob("configs/*.yaml")))
+def test_shipped_configs_load(path):
+    cfg = load_config(path)
+    assert cfg.epochs >= 1 and cfg.agent_config().target_bounds()[0] < 0
+
+
+def test_paper_defaults():
+    cfg = load_config(Path(__file__).parents[1] / "configs" / "ddpg_her.yaml")
+    assert cfg == TrainConfig()  # the YAML mirrors the dataclass defaults
+    assert (cfg.cycles, cfg.rollouts_per_worker, cfg.n_batches, cfg.batch_size) == (50, 2, 40, 256)
+    assert (cfg.gamma, cfg.polyak_tau, cfg.lr_actor, cfg.lr_critic) == (0.98, 0.05, 1e-3, 1e-3)
+    assert (cfg.noise_eps, cfg.random_eps, cfg.replay_k, cfg.buffer_size) == (0.2, 0.3, 4.0, 1_000_000)
+
+
+def test_policies_never_imports_dextgen_ctrl():
+    import ast
+
+    for f in (Path(__file__).parents[1] / "policies").glob("*.py"):
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.Import):
+                assert not any(a.name.split(".")[0] == "dextgen_ctrl" for a in node.names), f
+            if isinstance(node, ast.ImportFrom):
+                assert (node.module or "").split(".")[0] != "dextgen_ctrl", f
