@@ -119,8 +119,11 @@ def bench_physics(hand: str, obj: str | None, steps: int = 20000, seed: int = 0)
 def _parser() -> argparse.ArgumentParser:
     from .scene import HANDS, OBJECTS
 
-    p = argparse.ArgumentParser(prog="dextgen", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="dextgen",
+        description="DextGen: Panda + parallel-jaw / Barrett / Shadow hands learning to grasp from sparse "
+                    "rewards (DDPG + HER). Every command that measures prints one JSON object with --json; "
+                    "`dextgen COMMAND --help` shows a command's options.")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     s = sub.add_parser("scene", help="describe a scene (and render one picture)")

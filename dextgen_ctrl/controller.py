@@ -1,0 +1,517 @@
+"""Palm-pose controller: differential IK (mink) on the Panda's 7 arm joints.
+
+The policy (or a script) commands a 6D palm pose; :class:`PalmPoseController` turns it into
+joint targets for the arm's position servos, once per control period (0.04 s):
+
+1. the *commanded* pose is clamped above the table (palm height ``>= min_palm_height``);
+2. the *tracked* pose moves toward it by at most ``max_translation`` (m) and
+   ``max_rotation`` (rad) per period (rate limits), and stops advancing while it is more than
+   ``target_leash`` away from what the IK has reached (no wind-up on unreachable targets);
+3. mink solves one QP (or ``iterations``) on a kinematic copy of the scene (:func:`build_ik_model`):
+   a :class:`mink.FrameTask` on site ``palm``, a :class:`mink.PostureTask` toward a neutral arm
+   posture, :class:`mink.ConfigurationLimit`, :class:`mink.VelocityLimit` (the Panda's joint
+   velocity limits) and a :class:`mink.CollisionAvoidanceLimit` between the hand geoms and the
+   table; QP solver ``daqp``;
+4. the solution is integrated in the controller's own joint configuration ``q_des`` (not the
+   measured one, so the IK does not fight the servo lag; ``q_des`` is kept within ``max_lead``
+   rad of the measured joints) and written to the arm actuators' ``ctrl``.
+
+The hand's joints are not IK variables: the IK model has the hand as rigid bodies, and before
+each solve their poses are copied from the simulation (so the ShadowHand's wrist joints and the
+current finger posture are accounted for in the palm pose and in the table clearance).
+
+Example::
+
+    model = load_scene("parallel_jaw", "cube")
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    ctrl = PalmPoseController(model, data, "parallel_jaw")
+    ctrl.set_target([0.5, 0.1, 0.2], rotation_down)
+    for _ in range(25):
+        ctrl.step()
+        mujoco.mj_step(model, data, nstep=20)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import copy
+import ctypes
+import math
+from functools import lru_cache
+
+import daqp
+import mink
+import mujoco
+import numpy as np
+from mink.limits.collision_avoidance_limit import compute_contact_normal_jacobian
+from mink.solve_ik import _compute_qp_objective
+
+from .rotations import gram_schmidt
+from .scene import ARM_ACTUATORS, ARM_HOME, ARM_JOINTS, HAND_PREFIX, build_scene_spec, hand_info
+
+__all__ = [
+    "CONTROL_PERIOD",
+    "MIN_PALM_HEIGHT",
+    "PANDA_VELOCITY_LIMITS",
+    "ControllerParams",
+    "PalmPoseController",
+    "TableCollisionLimit",
+    "build_ik_model",
+]
+
+CONTROL_PERIOD = 0.04  #: one control period (s) = 20 physics steps of 0.002 s
+#: The Panda's joint velocity limits (rad/s), joints 1..7 (Franka datasheet).
+PANDA_VELOCITY_LIMITS = np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])
+#: Lowest palm-site height (m above the table) a target may ask for, per hand. The palm site of
+#: the parallel jaw is the point between the finger pads; those of the Barrett and Shadow hands
+#: are on the palm surface, so they never need to come closer to the table than this.
+MIN_PALM_HEIGHT = {"parallel_jaw": 0.012, "barrett": 0.03, "shadow": 0.03}
+_NO_ROWS = np.zeros((0, 7))
+#: ... and only while a hand geom's bounding sphere is less than this (m) above the table.
+FINGER_SYNC_HEIGHT = 0.1
+#: The finger bodies of the IK model are re-synchronised once a hand joint moved this much (rad).
+FINGER_SYNC_TOL = 0.02
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Tuning of :class:`PalmPoseController` (defaults are what the envs and scripts use)."""
+
+    max_translation: float = 0.05  #: rate limit of the tracked palm position, m per period
+    max_rotation: float = 0.3  #: rate limit of the tracked palm orientation, rad per period
+    target_leash: tuple[float, float] = (0.1, 0.6)  #: tracked target stops advancing beyond (m, rad)
+    position_cost: float = 1.0  #: FrameTask position cost (per m)
+    orientation_cost: float = 0.5  #: FrameTask orientation cost (per rad)
+    posture_cost: float = 1e-2  #: PostureTask cost (per rad): resolves the redundancy
+    lm_damping: float = 1e-2  #: FrameTask Levenberg-Marquardt damping (unreachable targets)
+    damping: float = 1e-6  #: global QP damping
+    iterations: int = 1  #: QP solves per period (each with dt = period / iterations)
+    limit_margin: float = 0.01  #: rad kept free from each joint limit by the IK
+    max_lead: float = 0.25  #: max |q_des - q_measured| (rad) per joint
+    velocity_feedforward: bool = True  #: ctrl = q_des + kv/kp * (IK joint velocity): no servo lag
+    collision_avoidance: bool = True  #: hand geoms vs the table (mink CollisionAvoidanceLimit)
+    table_clearance: float = 0.003  #: minimum hand-table distance (m) the IK keeps
+    collision_detection_distance: float = 0.03  #: distance (m) from which the limit is active
+    min_palm_height: float | None = None  #: None: :data:`MIN_PALM_HEIGHT` of the hand
+    neutral_posture: tuple[float, ...] = field(default_factory=lambda: tuple(ARM_HOME))
+    solver: str = "daqp"  #: QP solver (qpsolvers name) of the ``qp="mink"`` path
+    qp: str = "bounds"  #: ``"bounds"``: fast path of :meth:`PalmPoseController.solve`; ``"mink"``: mink.solve_ik
+
+
+class TableCollisionLimit(mink.CollisionAvoidanceLimit):
+    """mink's collision avoidance between the hand geoms and the table, made cheap.
+
+    Two differences from :class:`mink.CollisionAvoidanceLimit`:
+
+    * broadphase: a hand geom takes part only if its bounding sphere reaches below the table
+      top + ``collision_detection_distance`` (mink's sphere test never culls anything against
+      the large table box); when none does, the limit is inactive and costs ~3 us;
+    * the bound is on the displacement (the QP variable of :func:`mink.solve_ik` is
+      ``dq = v dt``): ``-n^T J dq <= gain (d - d_min)``, so a geom never approaches the table
+      by more than ``gain`` times its free distance per solve (mink divides by ``dt``).
+    """
+
+    def __init__(self, model: mujoco.MjModel, hand_geoms: list[int], table: str = "table",
+                 gain: float = 0.85, minimum_distance_from_collisions: float = 0.003,
+                 collision_detection_distance: float = 0.03) -> None:
+        table_id = model.geom(table).id
+        super().__init__(model, [(hand_geoms, [table_id])], gain=gain,
+                         minimum_distance_from_collisions=minimum_distance_from_collisions,
+                         collision_detection_distance=collision_detection_distance)
+        pairs = np.array(self.geom_id_pairs, dtype=int).reshape(-1, 2)
+        self._g1, self._g2 = pairs[:, 0], pairs[:, 1]
+        self._hand = np.where(self._g1 == table_id, self._g2, self._g1)
+        self._rbound = model.geom_rbound[self._hand]
+        self._lowest = self._rbound + collision_detection_distance
+        self._table_top = float(model.geom_pos[table_id, 2] + model.geom_size[table_id, 2])
+
+    def near(self, data: mujoco.MjData, height: float) -> bool:
+        """Whether a hand geom's bounding sphere is less than ``height`` above the table."""
+        z = data.geom_xpos[self._hand, 2] - self._rbound
+        return bool(z.min() < self._table_top + height)
+
+    def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> mink.Constraint:
+        del dt  # the bound is on the displacement
+        data = configuration.data
+        near = np.flatnonzero(data.geom_xpos[self._hand, 2] - self._lowest < self._table_top)
+        if near.size == 0:
+            return mink.Constraint()
+        rows, bounds = [], []
+        for idx in near:
+            g1, g2 = int(self._g1[idx]), int(self._g2[idx])
+            dist = mujoco.mj_geomDistance(self.model, data, g1, g2, self.collision_detection_distance,
+                                          self._fromto)
+            if dist >= self.collision_detection_distance:
+                continue
+            row = compute_contact_normal_jacobian(self.model, data, g1, g2, self._fromto, self._normal,
+                                                  self._jac1, self._jac2)
+            rows.append(-row if dist >= 0 else row)
+            bounds.append(self.gain * max(dist - self.minimum_distance_from_collisions, 0.0))
+        if not rows:
+            return mink.Constraint()
+        return mink.Constraint(G=np.array(rows), h=np.array(bounds))
+
+
+def build_ik_model(hand: str) -> mujoco.MjModel:
+    """A fresh copy of :func:`_ik_model_template` (the controller edits its body poses)."""
+    return copy.deepcopy(_ik_model_template(hand))
+
+
+@lru_cache(maxsize=8)
+def _ik_model_template(hand: str) -> mujoco.MjModel:
+    """Kinematic copy of the scene for the IK: the arm's 7 joints are its only degrees of
+    freedom; the hand is a set of rigid bodies (their poses are set from the simulation by
+    :class:`PalmPoseController`); the world has the table and no object."""
+    spec = build_scene_spec(hand)
+    for group in (spec.actuators, spec.tendons, spec.equalities, spec.sensors, spec.pairs, spec.excludes):
+        for element in list(group):
+            spec.delete(element)
+    for joint in list(spec.joints):
+        if joint.name not in ARM_JOINTS:
+            spec.delete(joint)
+    model = spec.compile()
+    assert model.nv == len(ARM_JOINTS)
+    return model
+
+
+def _hand_bodies(model: mujoco.MjModel) -> list[str]:
+    return [model.body(b).name for b in range(model.nbody) if model.body(b).name.startswith(HAND_PREFIX)]
+
+
+class PalmPoseController:
+    """Tracks a commanded palm pose (site ``palm``) with the arm, by differential IK.
+
+    Args:
+        model: the simulation model (:func:`dextgen_ctrl.scene.load_scene`).
+        data: its data; ``step`` reads ``qpos`` and body poses, writes the arm's ``ctrl``.
+        hand: ``parallel_jaw``, ``barrett`` or ``shadow``.
+        params: tuning; see :class:`ControllerParams`.
+
+    Attributes:
+        configuration: the mink :class:`~mink.Configuration` the IK runs on (its ``q`` is
+            ``q_des``, the joint targets last sent to the servos).
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, hand: str,
+                 params: ControllerParams | None = None) -> None:
+        hand_info(hand)
+        self.model, self.data, self.hand = model, data, hand
+        self.params = p = params or ControllerParams()
+        self.min_palm_height = MIN_PALM_HEIGHT[hand] if p.min_palm_height is None else p.min_palm_height
+
+        self._jnt = np.array([model.joint(j).id for j in ARM_JOINTS])
+        self._qadr = model.jnt_qposadr[self._jnt]
+        self._act = np.array([model.actuator(a).id for a in ARM_ACTUATORS])
+
+        self.ik_model = build_ik_model(hand)
+        self.configuration = mink.Configuration(self.ik_model, np.asarray(p.neutral_posture, float))
+        self._palm_ik = self.ik_model.site("palm").id
+        self.frame_task = mink.FrameTask("palm", "site", position_cost=p.position_cost,
+                                         orientation_cost=p.orientation_cost, lm_damping=p.lm_damping)
+        self.posture_task = mink.PostureTask(self.ik_model, cost=p.posture_cost)
+        self.posture_task.set_target(np.asarray(p.neutral_posture, float))
+        self.tasks = [self.frame_task, self.posture_task]
+        self.limits: list[mink.Limit] = [
+            mink.ConfigurationLimit(self.ik_model, min_distance_from_limits=p.limit_margin),
+            mink.VelocityLimit(self.ik_model, dict(zip(ARM_JOINTS, PANDA_VELOCITY_LIMITS))),
+        ]
+        self._table_limit: TableCollisionLimit | None = None
+        if p.collision_avoidance:
+            hand_geoms = [g for g in range(self.ik_model.ngeom)
+                          if self.ik_model.geom_contype[g] != 0
+                          and self.ik_model.body(self.ik_model.geom_bodyid[g]).name.startswith(HAND_PREFIX)]
+            self._table_limit = TableCollisionLimit(
+                self.ik_model, hand_geoms, minimum_distance_from_collisions=p.table_clearance,
+                collision_detection_distance=p.collision_detection_distance)
+            self.limits.append(self._table_limit)
+        if p.qp not in ("bounds", "mink"):
+            raise ValueError(f"ControllerParams.qp must be 'bounds' or 'mink', got {p.qp!r}")
+        self._sense_box = np.zeros(7, dtype=ctypes.c_int)
+        # Servo velocity feed-forward: a position servo (kp, kv) lags a ramp by kv/kp * velocity.
+        kp = model.actuator_gainprm[self._act, 0]
+        kv = -model.actuator_biasprm[self._act, 2]
+        self._ff = np.where(kp > 0, kv / np.maximum(kp, 1e-12), 0.0)
+        self._ctrl_lo, self._ctrl_hi = model.actuator_ctrlrange[self._act].T.copy()
+        self._lo = self.ik_model.jnt_range[:, 0] + p.limit_margin
+        self._hi = self.ik_model.jnt_range[:, 1] - p.limit_margin
+
+        # Hand bodies that move relative to their parent in the simulation (they carry joints):
+        # their relative poses are set in the IK model before each solve. Those between the
+        # flange and the palm site (the ShadowHand's wrist) at their actuators' targets; the
+        # fingers as measured, when a hand joint moved by more than FINGER_SYNC_TOL (their poses
+        # only matter for the table clearance, so only near the table).
+        names = _hand_bodies(self.ik_model)
+        palm_chain: set[int] = set()
+        b = int(model.site_bodyid[model.site("palm").id])
+        while b > 0:
+            palm_chain.add(b)
+            b = int(model.body_parentid[b])
+        self._chain: list[tuple[int, int, int]] = []  # (sim body, sim parent, ik body)
+        fingers: list[tuple[int, int]] = []
+        for n in names:
+            sid = model.body(n).id
+            if model.body_jntnum[sid] == 0:
+                continue
+            if sid in palm_chain:
+                self._chain.append((sid, int(model.body_parentid[sid]), self.ik_model.body(n).id))
+            else:
+                fingers.append((sid, self.ik_model.body(n).id))
+        self._fing_sim = np.array([f[0] for f in fingers], dtype=int)
+        self._fing_parent = model.body_parentid[self._fing_sim]
+        self._fing_ik = np.array([f[1] for f in fingers], dtype=int)
+        hand_j = [j for j in range(model.njnt) if model.joint(j).name.startswith(HAND_PREFIX)]
+        self._hand_qadr = model.jnt_qposadr[hand_j].astype(int)
+        self._synced_chain_q: np.ndarray | None = None
+        self._synced_hand_q: np.ndarray | None = None
+        self._qc, self._dp = np.zeros(4), np.zeros(3)
+        # Palm-chain bodies: one hinge each, driven by a position actuator; posed at the
+        # actuator's target (ctrl), not at the measured angle: following a weak wrist servo's
+        # measured angle closes a loop (arm moves -> wrist swings -> IK chases it) that oscillates.
+        act_of_joint = {int(model.actuator_trnid[a, 0]): a for a in range(model.nu)
+                        if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT}
+        self._chain_views, chain_act = [], []
+        for sid, _, iid in self._chain:
+            j = int(model.body_jntadr[sid])
+            if (model.body_jntnum[sid] != 1 or model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE
+                    or j not in act_of_joint):
+                raise NotImplementedError(f"palm-chain body {model.body(sid).name!r} needs one actuated hinge")
+            self._chain_views.append((model.jnt_axis[j].copy(), model.jnt_pos[j].copy(), model.body_pos[sid].copy(),
+                                      model.body_quat[sid].copy(), self.ik_model.body_quat[iid],
+                                      self.ik_model.body_pos[iid]))
+            chain_act.append(act_of_joint[j])
+        self._chain_act = np.array(chain_act, dtype=int)
+
+        self._target_pos = np.zeros(3)
+        self._target_quat = np.array([1.0, 0.0, 0.0, 0.0])
+        self._tracked_pos = np.zeros(3)
+        self._tracked_quat = np.array([1.0, 0.0, 0.0, 0.0])
+        self._target_se3 = np.zeros(7)  # wxyz_xyz buffer for the frame task
+        self._dq = np.zeros(3)
+        self.reset()
+
+    # ------------------------------------------------------------------ public API
+
+    @property
+    def q_des(self) -> np.ndarray:
+        """The arm joint targets (rad) the controller sent last (a copy)."""
+        return self.configuration.q.copy()
+
+    @property
+    def tracked_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """(position (3,), rotation (3, 3)) of the rate-limited target the IK tracks now."""
+        mat = np.empty(9)
+        mujoco.mju_quat2Mat(mat, self._tracked_quat)
+        return self._tracked_pos.copy(), mat.reshape(3, 3)
+
+    @property
+    def target_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """(position, rotation) of the commanded target, after the table clamp."""
+        mat = np.empty(9)
+        mujoco.mju_quat2Mat(mat, self._target_quat)
+        return self._target_pos.copy(), mat.reshape(3, 3)
+
+    def palm_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Measured palm site pose in the simulation (``data`` must be forwarded)."""
+        site = self.data.site("palm")
+        return site.xpos.copy(), site.xmat.reshape(3, 3).copy()
+
+    def reset(self, q_arm: np.ndarray | None = None) -> np.ndarray:
+        """Restart from the arm configuration ``q_arm`` (rad, (7,)).
+
+        With ``q_arm`` the arm is placed there in ``data`` (qpos set, qvel zeroed, forward
+        kinematics run); without, the measured arm joints in ``data.qpos`` are used. The
+        internal joint targets, the tracked and the commanded pose are set to that palm pose,
+        and the arm ``ctrl`` to the configuration. Returns the configuration (a copy).
+        """
+        if q_arm is not None:
+            q_arm = np.asarray(q_arm, dtype=float)
+            if q_arm.shape != (7,) or not np.all(np.isfinite(q_arm)):
+                raise ValueError(f"q_arm must be 7 finite joint angles, got {q_arm!r}")
+            self.data.qpos[self._qadr] = q_arm
+            self.data.qvel[self.model.jnt_dofadr[self._jnt]] = 0.0
+            mujoco.mj_forward(self.model, self.data)
+        else:  # body poses of the current qpos (after mj_step they lag by one physics step)
+            mujoco.mj_kinematics(self.model, self.data)
+        q = np.clip(self.data.qpos[self._qadr], self.ik_model.jnt_range[:, 0], self.ik_model.jnt_range[:, 1])
+        self._sync_hand(force=True)
+        self.configuration.update(q)
+        pos, quat = self._achieved()
+        self._tracked_pos[:], self._tracked_quat[:] = pos, quat
+        self._target_pos[:], self._target_quat[:] = pos, quat
+        self.data.ctrl[self._act] = q
+        return q.copy()
+
+    def set_target(self, position: np.ndarray, rotation: np.ndarray) -> None:
+        """Command the palm pose: ``position`` (3,) in m (world frame), ``rotation`` (3, 3)
+        (columns: the palm axes in the world; z = approach direction). A rotation that is not
+        orthonormal is projected by Gram–Schmidt of its first two columns. The height is
+        clamped to ``min_palm_height``."""
+        position = np.asarray(position, dtype=float).reshape(-1)
+        rotation = np.asarray(rotation, dtype=float)
+        if position.shape != (3,) or not np.all(np.isfinite(position)):
+            raise ValueError(f"target position must be 3 finite numbers, got {position!r}")
+        if rotation.shape != (3, 3) or not np.all(np.isfinite(rotation)):
+            raise ValueError(f"target rotation must be a finite 3x3 matrix, got {rotation!r}")
+        if abs(np.linalg.det(rotation) - 1.0) > 1e-6 or np.abs(rotation.T @ rotation - np.eye(3)).max() > 1e-6:
+            rotation = gram_schmidt(rotation[:, 0], rotation[:, 1])
+        self._target_pos[:] = position
+        self._target_pos[2] = max(position[2], self.min_palm_height)
+        mujoco.mju_mat2Quat(self._target_quat, rotation.reshape(-1))
+
+    def step(self) -> np.ndarray:
+        """One control period: advance the tracked target, solve the IK, write the arm ctrl.
+
+        Returns the 7 arm joint targets (rad) written to the arm actuators' ``ctrl``: ``q_des``
+        plus, with ``velocity_feedforward``, ``kv/kp`` times the IK joint velocity (the lag of a
+        position servo behind a ramp), clipped to the ctrl range.
+        """
+        p = self.params
+        self._sync_hand()
+        q_meas = self.data.qpos[self._qadr]
+        q = np.clip(self.configuration.q, q_meas - p.max_lead, q_meas + p.max_lead)
+        np.clip(q, self.ik_model.jnt_range[:, 0], self.ik_model.jnt_range[:, 1], out=q)
+        self.configuration.update(q)
+        q_start = q.copy()
+        self._advance_target(*self._achieved())
+        self._target_se3[:4] = self._tracked_quat
+        self._target_se3[4:] = self._tracked_pos
+        self.frame_task.set_target(mink.SE3(self._target_se3))
+        dt = CONTROL_PERIOD / p.iterations
+        for it in range(p.iterations):
+            if it:
+                self.configuration.update(q)
+            v = self.solve(dt)
+            if v is not None:
+                q = q + v * dt  # hinge joints: integration is addition
+            np.clip(q, self._lo, self._hi, out=q)
+        v_mean = (q - q_start) / CONTROL_PERIOD
+        self.configuration.data.qpos[:] = q  # FK of the new q runs at the next step
+        ctrl = q + self._ff * v_mean if p.velocity_feedforward else q
+        np.clip(ctrl, self._ctrl_lo, self._ctrl_hi, out=ctrl)
+        self.data.ctrl[self._act] = ctrl
+        return ctrl
+
+    def solve(self, dt: float = CONTROL_PERIOD) -> np.ndarray | None:
+        """One differential-IK solve at the current :attr:`configuration`: joint velocities
+        (rad/s) for ``dt``, or ``None`` when the QP has no solution.
+
+        ``params.qp == "mink"`` calls :func:`mink.solve_ik`. ``"bounds"`` (default) solves the
+        same QP faster: the objective is mink's (tasks and damping), the ConfigurationLimit and
+        VelocityLimit, both boxes on ``dq``, go to daqp as its simple bounds (their
+        intersection), the table rows as general constraints; no qpsolvers layer.
+        """
+        p = self.params
+        if p.qp == "mink":
+            try:
+                v = mink.solve_ik(self.configuration, self.tasks, dt, p.solver, damping=p.damping,
+                                  limits=self.limits)
+            except mink.NoSolutionFound:
+                return None
+            return v if np.all(np.isfinite(v)) else None
+        H, c = _compute_qp_objective(self.configuration, self.tasks, p.damping)
+        q = self.configuration.data.qpos
+        cl, vl = self.limits[0], self.limits[1]
+        step_max = vl.limit * dt
+        ub = np.minimum(step_max, cl.gain * (cl.upper - q))
+        lb = np.minimum(np.maximum(-step_max, cl.gain * (cl.lower - q)), ub)
+        rows = self.limits[2].compute_qp_inequalities(self.configuration, dt) if len(self.limits) > 2 else None
+        if rows is None or rows.inactive:
+            x, _, flag, _ = daqp.solve(H, c, _NO_ROWS, ub, lb, self._sense_box)
+        else:
+            n = rows.G.shape[0]
+            bupper = np.concatenate([ub, rows.h])
+            blower = np.concatenate([lb, np.full(n, -1e30)])
+            sense = np.zeros(7 + n, dtype=ctypes.c_int)
+            x, _, flag, _ = daqp.solve(H, c, rows.G, bupper, blower, sense)
+        if flag <= 0 or not np.all(np.isfinite(x)):
+            return None
+        return x / dt
+
+    # ------------------------------------------------------------------ internals
+
+    def _achieved(self) -> tuple[np.ndarray, np.ndarray]:
+        """Palm pose (position, wxyz) of the IK configuration (after ``configuration.update``)."""
+        d = self.configuration.data
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, d.site_xmat[self._palm_ik])
+        return d.site_xpos[self._palm_ik].copy(), quat
+
+    def _advance_target(self, pos_now: np.ndarray, quat_now: np.ndarray) -> None:
+        """Move the tracked target toward the commanded one within the rate limits; do not let
+        it run further than the leash from the pose the IK reached."""
+        p = self.params
+        # Translation.
+        tp = self._tracked_pos
+        delta = self._target_pos - tp
+        dist = math.sqrt(float(delta @ delta))
+        if dist > p.max_translation:
+            delta *= p.max_translation / dist
+        new_pos = tp + delta
+        gap_new, gap_old = new_pos - pos_now, tp - pos_now
+        gap_new2 = float(gap_new @ gap_new)
+        if gap_new2 <= p.target_leash[0] ** 2 or gap_new2 <= float(gap_old @ gap_old):
+            tp[:] = new_pos
+        # Rotation: about a fixed axis, at most max_rotation.
+        dq = self._dq
+        mujoco.mju_subQuat(dq, self._target_quat, self._tracked_quat)  # tracked * exp(dq) = target
+        ang = math.sqrt(float(dq @ dq))
+        if ang > p.max_rotation:
+            dq *= p.max_rotation / ang
+        new_quat = self._tracked_quat.copy()
+        mujoco.mju_quatIntegrate(new_quat, dq, 1.0)
+        cos_new = abs(float(new_quat @ quat_now))  # cos of half the angle to the reached pose
+        if cos_new >= math.cos(p.target_leash[1] / 2) or cos_new >= abs(float(self._tracked_quat @ quat_now)):
+            self._tracked_quat[:] = new_quat
+
+    def _sync_hand(self, force: bool = False) -> None:
+        """Copy the poses of the moving hand bodies relative to their parents from the
+        simulation into the IK model (see ``__init__``)."""
+        d, ik = self.data, self.ik_model
+        if self._chain_views:
+            cq = d.ctrl[self._chain_act]
+            if force or self._synced_chain_q is None or np.abs(cq - self._synced_chain_q).max() > 1e-7:
+                self._synced_chain_q = cq.copy()
+                qrot, tmp = self._qc, self._dp
+                for (axis, anchor, bpos, bquat, out_quat, out_pos), angle in zip(self._chain_views, cq):
+                    # child pose = body frame * rotation about the joint axis through its anchor
+                    mujoco.mju_axisAngle2Quat(qrot, axis, float(angle))
+                    mujoco.mju_mulQuat(out_quat, bquat, qrot)
+                    mujoco.mju_rotVecQuat(tmp, anchor, qrot)
+                    np.subtract(anchor, tmp, out=tmp)
+                    mujoco.mju_rotVecQuat(out_pos, tmp, bquat)
+                    out_pos += bpos
+        if len(self._fing_sim) and (force or self._table_limit is not None
+                                    and self._table_limit.near(self.configuration.data, FINGER_SYNC_HEIGHT)):
+            hq = d.qpos[self._hand_qadr]
+            if force or self._synced_hand_q is None or np.abs(hq - self._synced_hand_q).max() > FINGER_SYNC_TOL:
+                self._synced_hand_q = hq.copy()
+                qp_conj = d.xquat[self._fing_parent] * np.array([1.0, -1.0, -1.0, -1.0])
+                dp = d.xpos[self._fing_sim] - d.xpos[self._fing_parent]
+                ik.body_pos[self._fing_ik] = _quat_rotate(qp_conj, dp)
+                ik.body_quat[self._fing_ik] = _quat_mul(qp_conj, d.xquat[self._fing_sim])
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    bw, bx, by, bz = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
+                     aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def _quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4)."""
+    u, w = q[..., 1:], q[..., :1]
+    t = 2.0 * _cross(u, v)
+    return v + w * t + _cross(u, t)

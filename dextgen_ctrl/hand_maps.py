@@ -1,0 +1,298 @@
+"""Hand command maps: normalised actuator commands, couplings, eigengrasps.
+
+* :class:`HandCommandMap`: per-actuator normalised commands in [-1, 1] (-1 = lower, +1 = upper
+  ctrl limit) and back, for the hand actuators of a scene (those named ``hand/...``, in the
+  model's order: the env order).
+* :func:`hand_couplings`: the kinematic couplings of the hand (joint equalities such as the
+  parallel jaw's mimic finger or the Barrett's distal joints, and the ShadowHand's J1/J0
+  tendons), for documentation, tests and the retargeter.
+* :class:`Eigengrasps` / :func:`load_eigengrasps`: the eigengrasp file (written by the
+  retargeting tools) and its projection
+  ``cmd = clip(mean + sum_i w_i * scale_i * component_i, -1, 1)`` (:func:`eigengrasp_command`).
+
+File format (JSON, ``format_version`` 1): ``hand``; ``actuators`` (n hand actuator names without
+the scene's ``hand/`` prefix, in env order); ``mean`` (n,); ``components`` (k, n); ``scale`` (k,);
+``explained_variance_ratio`` (k,); optional ``singular_values`` (k,), ``n_samples``, ``source``,
+``created``. Errors name the file, the field and what was expected.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from .scene import HAND_PREFIX
+
+__all__ = [
+    "EIGENGRASP_FORMAT_VERSION",
+    "Coupling",
+    "EigengraspFileError",
+    "Eigengrasps",
+    "HandCommandMap",
+    "eigengrasp_command",
+    "eigengrasps_from_dict",
+    "hand_couplings",
+    "load_eigengrasps",
+]
+
+EIGENGRASP_FORMAT_VERSION = 1
+
+
+# --------------------------------------------------------------------------- normalisation
+
+
+class HandCommandMap:
+    """Normalised commands <-> ctrl values for the hand actuators of ``model``.
+
+    Attributes:
+        names: actuator names without the ``hand/`` prefix, in the model's (env) order.
+        actuator_ids: their ids in ``model``.
+        low, high: their ctrl ranges.
+    """
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        ids = [a for a in range(model.nu) if model.actuator(a).name.startswith(HAND_PREFIX)]
+        if not ids:
+            raise ValueError("the model has no hand actuators (names starting with 'hand/')")
+        self.actuator_ids = np.array(ids, dtype=int)
+        self.names = tuple(model.actuator(a).name[len(HAND_PREFIX):] for a in ids)
+        rng = model.actuator_ctrlrange[self.actuator_ids].copy()
+        unlimited = ~model.actuator_ctrllimited[self.actuator_ids].astype(bool)
+        if unlimited.any():
+            bad = [self.names[i] for i in np.flatnonzero(unlimited)]
+            raise ValueError(f"hand actuators without a ctrl range cannot be normalised: {bad}")
+        self.low, self.high = rng[:, 0], rng[:, 1]
+
+    @property
+    def n(self) -> int:
+        """Number of hand actuators."""
+        return len(self.names)
+
+    def to_ctrl(self, command: np.ndarray) -> np.ndarray:
+        """ctrl values of normalised commands (..., n); commands are clipped to [-1, 1]."""
+        c = np.clip(self._check(command), -1.0, 1.0)
+        return self.low + (c + 1.0) * 0.5 * (self.high - self.low)
+
+    def from_ctrl(self, ctrl: np.ndarray) -> np.ndarray:
+        """Normalised commands of ctrl values (..., n) (not clipped)."""
+        width = np.where(self.high > self.low, self.high - self.low, 1.0)
+        return 2.0 * (self._check(ctrl) - self.low) / width - 1.0
+
+    def apply(self, data: mujoco.MjData, command: np.ndarray) -> np.ndarray:
+        """Write the ctrl of ``command`` (n,) into ``data.ctrl``; returns the ctrl values."""
+        ctrl = self.to_ctrl(command)
+        data.ctrl[self.actuator_ids] = ctrl
+        return ctrl
+
+    def read(self, data: mujoco.MjData) -> np.ndarray:
+        """Current normalised command in ``data.ctrl``."""
+        return self.from_ctrl(data.ctrl[self.actuator_ids])
+
+    def _check(self, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        if x.shape[-1:] != (self.n,):
+            raise ValueError(f"expected {self.n} hand values ({', '.join(self.names)}), got shape {x.shape}")
+        return x
+
+
+# --------------------------------------------------------------------------- couplings
+
+
+@dataclass(frozen=True)
+class Coupling:
+    """A kinematic coupling between hand joints.
+
+    ``kind == "joint"``: MuJoCo joint equality ``q[joints[0]] = polynomial(q[joints[1]])`` with
+    ``coefficients`` (c0..c4). ``kind == "tendon"``: a fixed tendon
+    ``sum_i coefficients[i] * q[joints[i]]`` held in ``range`` (the ShadowHand's J1/J0 links).
+    Joint names are without the ``hand/`` prefix.
+    """
+
+    name: str
+    kind: str
+    joints: tuple[str, ...]
+    coefficients: tuple[float, ...]
+    range: tuple[float, float] | None = None
+
+
+def hand_couplings(model: mujoco.MjModel) -> list[Coupling]:
+    """The hand's joint equalities and coupling tendons (limited fixed tendons over >= 2 joints
+    whose range is narrower than 0.01)."""
+
+    def short(name: str) -> str:
+        return name[len(HAND_PREFIX):] if name.startswith(HAND_PREFIX) else name
+
+    out: list[Coupling] = []
+    for e in range(model.neq):
+        if model.eq_type[e] != mujoco.mjtEq.mjEQ_JOINT:
+            continue
+        j1 = model.joint(model.eq_obj1id[e]).name
+        if not j1.startswith(HAND_PREFIX):
+            continue
+        j2 = model.joint(model.eq_obj2id[e]).name if model.eq_obj2id[e] >= 0 else ""
+        out.append(Coupling(short(model.eq(e).name), "joint", (short(j1), short(j2)),
+                            tuple(float(c) for c in model.eq_data[e, :5])))
+    for t in range(model.ntendon):
+        adr, num = model.tendon_adr[t], model.tendon_num[t]
+        if num < 2 or not model.tendon_limited[t]:
+            continue
+        if not np.all(model.wrap_type[adr:adr + num] == mujoco.mjtWrap.mjWRAP_JOINT):
+            continue
+        lo, hi = model.tendon_range[t]
+        if hi - lo > 0.01:
+            continue
+        joints = tuple(short(model.joint(model.wrap_objid[adr + i]).name) for i in range(num))
+        out.append(Coupling(short(model.tendon(t).name), "tendon", joints,
+                            tuple(float(model.wrap_prm[adr + i]) for i in range(num)), (float(lo), float(hi))))
+    return out
+
+
+# --------------------------------------------------------------------------- eigengrasps
+
+
+class EigengraspFileError(ValueError):
+    """An eigengrasp file (or dict) that does not fit: names the file, the field, the expectation."""
+
+
+def eigengrasp_command(weights: np.ndarray, mean: np.ndarray, components: np.ndarray,
+                       scale: np.ndarray) -> np.ndarray:
+    """``clip(mean + sum_i w_i * scale_i * component_i, -1, 1)``.
+
+    ``weights`` (..., m) with m <= k uses the first m components (k = len(components)).
+    """
+    w = np.asarray(weights, dtype=float)
+    m = w.shape[-1]
+    if m > components.shape[0]:
+        raise ValueError(f"{m} eigengrasp weights for {components.shape[0]} components")
+    return np.clip(mean + (w * scale[:m]) @ components[:m], -1.0, 1.0)
+
+
+@dataclass(frozen=True)
+class Eigengrasps:
+    """Eigengrasps of one hand (see the module docstring for the fields)."""
+
+    hand: str
+    actuators: tuple[str, ...]
+    mean: np.ndarray  #: (n,)
+    components: np.ndarray  #: (k, n)
+    scale: np.ndarray  #: (k,)
+    explained_variance_ratio: np.ndarray  #: (k,)
+    extra: dict[str, Any] = field(default_factory=dict)  #: the optional fields
+    path: str = ""  #: file it was loaded from
+
+    @property
+    def k(self) -> int:
+        return int(self.components.shape[0])
+
+    @property
+    def n(self) -> int:
+        return len(self.actuators)
+
+    def command(self, weights: np.ndarray) -> np.ndarray:
+        """Normalised hand command (..., n) of eigengrasp weights (..., m), m <= k."""
+        return eigengrasp_command(weights, self.mean, self.components, self.scale)
+
+    def truncated(self, n_eigengrasps: int) -> Eigengrasps:
+        """The first ``n_eigengrasps`` components."""
+        if not 1 <= n_eigengrasps <= self.k:
+            raise EigengraspFileError(f"{self.path or 'eigengrasps'}: n_eigengrasps = {n_eigengrasps}, "
+                                      f"expected 1 <= n_eigengrasps <= k = {self.k}")
+        m = n_eigengrasps
+        return Eigengrasps(self.hand, self.actuators, self.mean, self.components[:m], self.scale[:m],
+                           self.explained_variance_ratio[:m], dict(self.extra), self.path)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"format_version": EIGENGRASP_FORMAT_VERSION, "hand": self.hand, "actuators": list(self.actuators),
+                "mean": self.mean.tolist(), "components": self.components.tolist(), "scale": self.scale.tolist(),
+                "explained_variance_ratio": self.explained_variance_ratio.tolist(), **self.extra}
+
+
+_REQUIRED = ("format_version", "hand", "actuators", "mean", "components", "scale", "explained_variance_ratio")
+
+
+def _array(d: dict, key: str, where: str, shape: tuple[int, ...] | None, what: str) -> np.ndarray:
+    try:
+        a = np.asarray(d[key], dtype=float)
+    except (TypeError, ValueError):
+        raise EigengraspFileError(f"{where}: field {key!r} must be {what} of numbers") from None
+    if shape is not None and a.shape != shape:
+        raise EigengraspFileError(f"{where}: field {key!r} has shape {a.shape}, expected {shape} ({what})")
+    if not np.all(np.isfinite(a)):
+        raise EigengraspFileError(f"{where}: field {key!r} has non-finite values (NaN or inf)")
+    return a
+
+
+def eigengrasps_from_dict(d: Any, where: str = "eigengrasps", hand: str | None = None,
+                          actuators: tuple[str, ...] | list[str] | None = None,
+                          n_eigengrasps: int | None = None) -> Eigengrasps:
+    """Validate a dict in the file format; optionally check it against ``hand``, the env's
+    hand ``actuators`` (names without prefix, env order) and truncate to ``n_eigengrasps``."""
+    if not isinstance(d, dict):
+        raise EigengraspFileError(f"{where}: expected a JSON object, got {type(d).__name__}")
+    missing = [k for k in _REQUIRED if k not in d]
+    if missing:
+        raise EigengraspFileError(f"{where}: missing field(s) {', '.join(map(repr, missing))}")
+    if d["format_version"] != EIGENGRASP_FORMAT_VERSION:
+        raise EigengraspFileError(f"{where}: field 'format_version' is {d['format_version']!r}, "
+                                  f"expected {EIGENGRASP_FORMAT_VERSION}")
+    if not isinstance(d["hand"], str):
+        raise EigengraspFileError(f"{where}: field 'hand' must be a string, got {d['hand']!r}")
+    if hand is not None and d["hand"] != hand:
+        raise EigengraspFileError(f"{where}: field 'hand' is {d['hand']!r}, expected {hand!r}")
+    names = d["actuators"]
+    if not isinstance(names, list) or not names or not all(isinstance(a, str) for a in names):
+        raise EigengraspFileError(f"{where}: field 'actuators' must be a non-empty list of actuator names")
+    if len(set(names)) != len(names):
+        dup = sorted({a for a in names if names.count(a) > 1})
+        raise EigengraspFileError(f"{where}: field 'actuators' has duplicates: {dup}")
+    if actuators is not None and list(names) != list(actuators):
+        exp = list(actuators)
+        extra = [a for a in names if a not in exp]
+        lacking = [a for a in exp if a not in names]
+        msg = f"{where}: field 'actuators' does not match the hand's actuators"
+        if extra:
+            msg += f"; not in the hand: {extra}"
+        if lacking:
+            msg += f"; missing: {lacking}"
+        if not extra and not lacking:
+            msg += f"; same names in another order: got {list(names)}, expected {exp} (env order)"
+        raise EigengraspFileError(msg)
+    n = len(names)
+    mean = _array(d, "mean", where, (n,), f"one value per actuator (n = {n})")
+    comps = _array(d, "components", where, None, "a k x n matrix")
+    if comps.ndim != 2 or comps.shape[1] != n or comps.shape[0] < 1:
+        raise EigengraspFileError(f"{where}: field 'components' has shape {comps.shape}, expected (k, {n}) "
+                                  f"with k >= 1")
+    k = comps.shape[0]
+    scale = _array(d, "scale", where, (k,), f"one value per component (k = {k})")
+    evr = _array(d, "explained_variance_ratio", where, (k,), f"one value per component (k = {k})")
+    if "singular_values" in d:
+        _array(d, "singular_values", where, (k,), f"one value per component (k = {k})")
+    extra = {key: d[key] for key in d if key not in _REQUIRED}
+    e = Eigengrasps(d["hand"], tuple(names), mean, comps, scale, evr, extra, where)
+    if n_eigengrasps is not None:
+        if not isinstance(n_eigengrasps, (int, np.integer)) or not 1 <= n_eigengrasps <= k:
+            raise EigengraspFileError(f"{where}: n_eigengrasps = {n_eigengrasps!r}, expected an integer in "
+                                      f"[1, {k}] (the file has k = {k} components)")
+        e = e.truncated(int(n_eigengrasps))
+    return e
+
+
+def load_eigengrasps(path: str | os.PathLike, hand: str | None = None,
+                     actuators: tuple[str, ...] | list[str] | None = None,
+                     n_eigengrasps: int | None = None) -> Eigengrasps:
+    """Read and validate an eigengrasp JSON file (see :func:`eigengrasps_from_dict`)."""
+    where = os.fspath(path)
+    try:
+        with open(where, encoding="utf-8") as f:
+            d = json.load(f)
+    except FileNotFoundError:
+        raise EigengraspFileError(f"{where}: no such eigengrasp file") from None
+    except json.JSONDecodeError as e:
+        raise EigengraspFileError(f"{where}: not valid JSON ({e})") from None
+    return eigengrasps_from_dict(d, where, hand, actuators, n_eigengrasps)

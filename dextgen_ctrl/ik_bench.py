@@ -1,0 +1,121 @@
+"""Benchmark of :class:`~dextgen_ctrl.controller.PalmPoseController`, with physics.
+
+For each of ``n_targets`` random reachable palm poses (:func:`sample_palm_target`: the palm
+of a random arm configuration, over the table, palm within 90 degrees of facing down), the scene is reset to its ``home``
+keyframe and the controller tracks the target for up to 25 control periods, each period one
+``controller.step()`` followed by 20 physics steps. Errors are those of the *simulated* palm
+site after the last period; a target counts as reached at the first period after which the
+palm is within 5 mm and 0.05 rad.
+
+``dextgen bench ik --hand H --json`` prints :func:`bench_ik`'s dictionary.
+"""
+
+from __future__ import annotations
+
+import time
+
+import mujoco
+import numpy as np
+
+from .controller import PalmPoseController
+from .rotations import geodesic_angle
+from .scene import load_scene
+
+__all__ = ["bench_ik", "sample_palm_target", "track"]
+
+POS_TOL, ROT_TOL = 0.005, 0.05  #: "reached": palm within 5 mm and 0.05 rad
+N_PERIODS = 25  #: periods per target (1 s)
+PHYSICS_STEPS = 20  #: physics steps per control period
+
+
+#: Spread (rad) of the random arm configurations around the neutral posture (per joint): at
+#: most what the Panda's joint velocity limits allow in 0.7 s, so a target can be reached in 1 s.
+JOINT_SPREAD = np.array([1.0, 0.9, 1.0, 0.9, 1.3, 0.9, 1.5])
+
+
+def sample_palm_target(rng: np.random.Generator, controller: PalmPoseController,
+                       max_tilt: float = np.pi / 2) -> tuple[np.ndarray, np.ndarray]:
+    """A reachable palm pose: the palm site of a random arm configuration (neutral posture
+    + uniform noise of :data:`JOINT_SPREAD`, inside the joint limits) whose palm is over the
+    table (x in [0.3, 0.75], |y| <= 0.3, z in [0.12, 0.5] m), within ``max_tilt`` of facing down,
+    with the flange and the wrist links at least 0.1 m and the hand at least 0.03 m above the table. Uses the controller's
+    kinematic model (the hand posture of its last sync)."""
+    m = controller.ik_model
+    d = mujoco.MjData(m)
+    lo, hi = m.jnt_range[:, 0] + 0.05, m.jnt_range[:, 1] - 0.05
+    neutral = np.asarray(controller.params.neutral_posture)
+    palm = m.site("palm").id
+    links = [m.body(f"panda_link{i}").id for i in (4, 5, 6, 7, 8)]
+    table = m.geom("table").id
+    hand_geoms = [g for g in range(m.ngeom) if m.geom_contype[g] and m.body(m.geom_bodyid[g]).name.startswith("hand/")]
+    fromto = np.zeros(6)
+    for _ in range(10000):
+        d.qpos[:] = np.clip(neutral + rng.uniform(-1, 1, 7) * JOINT_SPREAD, lo, hi)
+        mujoco.mj_kinematics(m, d)
+        pos, rot = d.site_xpos[palm].copy(), d.site_xmat[palm].reshape(3, 3).copy()
+        if not (0.3 <= pos[0] <= 0.75 and abs(pos[1]) <= 0.3 and 0.12 <= pos[2] <= 0.5):
+            continue
+        if np.arccos(np.clip(-rot[2, 2], -1, 1)) > max_tilt or d.xpos[links, 2].min() < 0.1:
+            continue
+        if min(mujoco.mj_geomDistance(m, d, g, table, 0.05, fromto) for g in hand_geoms) < 0.03:
+            continue
+        return pos, rot
+    raise RuntimeError("no reachable palm target found")  # pragma: no cover
+
+
+def track(controller: PalmPoseController, position: np.ndarray, rotation: np.ndarray,
+          n_periods: int = N_PERIODS, timings: list[float] | None = None) -> dict:
+    """Track one target with physics; returns the final errors and the first period at which
+    the palm was within tolerance (``None`` if never)."""
+    model, data = controller.model, controller.data
+    controller.set_target(position, rotation)
+    reached = None
+    pos_err = rot_err = float("nan")
+    for k in range(n_periods):
+        t0 = time.perf_counter()
+        controller.step()
+        if timings is not None:
+            timings.append(time.perf_counter() - t0)
+        mujoco.mj_step(model, data, nstep=PHYSICS_STEPS)
+        mujoco.mj_kinematics(model, data)
+        pos, rot = controller.palm_pose()
+        pos_err = float(np.linalg.norm(pos - position))
+        rot_err = float(geodesic_angle(rot, rotation))
+        if reached is None and pos_err < POS_TOL and rot_err < ROT_TOL:
+            reached = k + 1
+    return {"pos_err": pos_err, "rot_err": rot_err, "reached": reached}
+
+
+def bench_ik(hand: str, n_targets: int = 200, seed: int = 0) -> dict:
+    """Time ``PalmPoseController.step`` and measure tracking with physics (see module doc)."""
+    model = load_scene(hand)
+    data = mujoco.MjData(model)
+    controller = PalmPoseController(model, data, hand)
+    rng = np.random.default_rng(seed)
+    timings: list[float] = []
+    pos_errs, rot_errs, steps = [], [], []
+    for _ in range(n_targets):
+        mujoco.mj_resetDataKeyframe(model, data, 0)
+        mujoco.mj_forward(model, data)
+        controller.reset()
+        pos, rot = sample_palm_target(rng, controller)
+        r = track(controller, pos, rot, timings=timings)
+        pos_errs.append(r["pos_err"])
+        rot_errs.append(r["rot_err"])
+        steps.append(np.inf if r["reached"] is None else r["reached"])
+    t_us = np.array(timings) * 1e6
+    steps_arr = np.array(steps, dtype=float)
+    return {
+        "hand": hand,
+        "n_targets": n_targets,
+        "seed": seed,
+        "step_us_median": float(np.median(t_us)),
+        "step_us_p99": float(np.percentile(t_us, 99)),
+        "pos_err_mm_p95": float(np.percentile(pos_errs, 95) * 1e3),
+        "rot_err_rad_p95": float(np.percentile(rot_errs, 95)),
+        "pos_err_mm_max": float(np.max(pos_errs) * 1e3),
+        "rot_err_rad_max": float(np.max(rot_errs)),
+        "steps_to_converge_median": float(np.median(steps_arr)),
+        "converged_fraction": float(np.mean(np.isfinite(steps_arr))),
+        "periods_per_target": N_PERIODS,
+    }

@@ -1,0 +1,333 @@
+"""Scripted pick-and-place over :class:`~dextgen_ctrl.controller.PalmPoseController`.
+
+A state machine, one decision per control period (0.04 s):
+
+``pregrasp`` (palm above the object, facing down, turned to the object's yaw: for the cube to a
+face; hand open) -> ``descend`` (to the grasp height) -> ``close`` (hand-specific closing
+posture: parallel jaw closes; Barrett closes its three fingers; Shadow makes a power grasp with
+the thumb opposed) -> ``lift`` -> ``carry`` (the object to the goal, keeping the palm-object
+offset measured after the lift) -> ``hold``.
+
+Episodes start like the envs': the object at a random table position (x in [0.4, 0.7],
+y in [-0.2, 0.2] m) with a random yaw; the goal on the table with probability 0.5, else above it
+(up to 0.3 m). Success: object centre within 0.05 m of the goal at the end (at most
+``max_steps`` control periods).
+
+``dextgen scripted --hand H --object O --episodes N --seed S --json [--video out.mp4]`` prints
+:func:`evaluate_scripted`'s dictionary.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from .controller import PalmPoseController
+from .hand_maps import HandCommandMap
+from .rotations import rotation_about
+from .scene import HAND_PREFIX, load_scene, object_info
+
+__all__ = [
+    "GOAL_TOLERANCE",
+    "GRASPS",
+    "Episode",
+    "GraspSpec",
+    "PickAndPlace",
+    "evaluate_scripted",
+    "run_episode",
+    "sample_episode",
+]
+
+GOAL_TOLERANCE = 0.05  #: success: object centre within this distance of the goal (m)
+OBJECT_RANGE = ((0.4, 0.7), (-0.2, 0.2))  #: object x, y ranges on the table (m)
+GOAL_MAX_HEIGHT = 0.3  #: goals in the air are up to this high above the object's rest height (m)
+PHYSICS_STEPS = 20  #: physics steps per control period
+
+
+@dataclass(frozen=True)
+class GraspSpec:
+    """How one hand grasps one object.
+
+    Postures are hand ctrl values by actuator name (without the ``hand/`` prefix); actuators
+    not named keep their ``open`` value (default: the keyframe's ctrl).
+    """
+
+    open: dict[str, float] = field(default_factory=dict)
+    closed: dict[str, float] = field(default_factory=dict)
+    grasp_height: float = 0.0  #: palm site height above the object centre at the grasp (m)
+    approach_height: float = 0.10  #: pregrasp: this much above the grasp height (m)
+    yaw_symmetry: float = math.pi / 2  #: object yaw symmetry used for the palm yaw (0: ignore yaw)
+    yaw_offset: float = 0.0  #: palm yaw relative to the object's (rad)
+    palm_offset: tuple[float, float] = (0.0, 0.0)  #: palm xy offset from the object centre, palm frame (m)
+    close_steps: int = 8  #: periods spent closing at least (the command ramps over close_steps - 2)
+    close_max_steps: int = 25  #: ... at most: the lift starts once the hand joints are still
+    lift_height: float = 0.10  #: lift this much before carrying (m)
+    #: speed of the commanded palm position per phase, m per period (the object must not slip)
+    speeds: dict[str, float] = field(default_factory=lambda: {
+        "pregrasp": 0.05, "descend": 0.02, "close": 0.0, "lift": 0.01, "carry": 0.02, "hold": 0.02})
+
+
+_PJ = GraspSpec(open={"finger_act": 0.04}, closed={"finger_act": 0.0}, grasp_height=0.0)
+#: slow lift and carry: a sphere held by three fingertips slips under larger accelerations
+_SLOW = {"pregrasp": 0.05, "descend": 0.02, "close": 0.0, "lift": 0.005, "carry": 0.01, "hold": 0.01}
+_BARRETT_SPHERE = GraspSpec(open={"spread": 0.85, "f1_prox": 0.4, "f2_prox": 0.4, "f3_prox": 0.4},
+                            closed={"spread": 0.85, "f1_prox": 2.0, "f2_prox": 2.0, "f3_prox": 2.0},
+                            grasp_height=0.045, yaw_symmetry=0.0, speeds=_SLOW)
+_BARRETT_CYL = GraspSpec(open={"spread": 0.0, "f1_prox": 0.4, "f2_prox": 0.4, "f3_prox": 0.4},
+                         closed={"spread": 0.0, "f1_prox": 2.0, "f2_prox": 2.0, "f3_prox": 2.0},
+                         grasp_height=0.055, yaw_symmetry=0.0, close_max_steps=8)  # longer squeezing topples it
+_SHADOW_POWER = GraspSpec(  # palm over the object, fingers curl under it, the thumb opposes them
+    open={},
+    closed={"robot0:A_FFJ2": 1.2, "robot0:A_FFJ1": 1.2, "robot0:A_MFJ2": 1.2, "robot0:A_MFJ1": 1.2,
+            "robot0:A_RFJ2": 1.2, "robot0:A_RFJ1": 1.2, "robot0:A_LFJ2": 1.2, "robot0:A_LFJ1": 1.2,
+            "robot0:A_THJ4": 1.0, "robot0:A_THJ3": 1.2, "robot0:A_THJ2": 0.2, "robot0:A_THJ1": 0.5,
+            "robot0:A_THJ0": -0.5},
+    grasp_height=0.04, palm_offset=(-0.045, 0.0), yaw_symmetry=0.0, speeds=_SLOW)
+
+#: Grasp of each (hand, object); objects not listed for a hand use the hand's ``default``.
+GRASPS: dict[str, dict[str, GraspSpec]] = {
+    "parallel_jaw": {"default": _PJ},
+    "barrett": {"default": _BARRETT_SPHERE, "cylinder": _BARRETT_CYL, "cube": _BARRETT_CYL},
+    "shadow": {"default": _SHADOW_POWER},
+}
+
+
+def grasp_spec(hand: str, obj: str) -> GraspSpec:
+    table = GRASPS[hand]
+    return table.get(obj, table["default"])
+
+
+@dataclass(frozen=True)
+class Episode:
+    """Initial object pose and goal of one episode."""
+
+    object_pos: np.ndarray  #: (3,) m
+    object_yaw: float  #: rad
+    goal: np.ndarray  #: (3,) m, the object centre's goal
+
+
+def sample_episode(rng: np.random.Generator, rest_height: float) -> Episode:
+    """Object uniform on :data:`OBJECT_RANGE` with a uniform yaw; goal xy on the same range,
+    on the table (probability 0.5) or up to :data:`GOAL_MAX_HEIGHT` above the rest height."""
+    (x0, x1), (y0, y1) = OBJECT_RANGE
+    obj = np.array([rng.uniform(x0, x1), rng.uniform(y0, y1), rest_height])
+    yaw = float(rng.uniform(-math.pi, math.pi))
+    goal = np.array([rng.uniform(x0, x1), rng.uniform(y0, y1), rest_height])
+    if rng.uniform() >= 0.5:
+        goal[2] += rng.uniform(0.0, GOAL_MAX_HEIGHT)
+    return Episode(obj, yaw, goal)
+
+
+class PickAndPlace:
+    """The state machine. Call :meth:`act` once per control period, then step the physics."""
+
+    def __init__(self, controller: PalmPoseController, hand_map: HandCommandMap, spec: GraspSpec,
+                 goal: np.ndarray, object_body: str = "object") -> None:
+        self.controller, self.hand_map, self.spec = controller, hand_map, spec
+        self.goal = np.asarray(goal, dtype=float)
+        data, model = controller.data, controller.model
+        self._obj = data.body(object_body)
+        self._open = self._posture(spec.open, base=data.ctrl[hand_map.actuator_ids].copy())
+        self._closed = self._posture(spec.closed, base=self._open)
+        # The hand's palm-down orientation at yaw 0: its home palm frame (palm z straight down).
+        _, rot_home = controller.tracked_pose
+        self._down = rot_home
+        self._cmd, _ = controller.tracked_pose
+        self._hand_dofs = np.array([model.jnt_dofadr[j] for j in range(model.njnt)
+                                    if model.joint(j).name.startswith(HAND_PREFIX)], dtype=int)
+        self.phase = "pregrasp"
+        self._t = 0  # periods in the current phase
+        self._grip_offset: np.ndarray | None = None  # palm - object, world frame, after the lift
+        self.max_object_height = float(self._obj.xpos[2])
+
+    def _posture(self, values: dict[str, float], base: np.ndarray) -> np.ndarray:
+        ctrl = base.copy()
+        for name, v in values.items():
+            ctrl[self.hand_map.names.index(name)] = v
+        return ctrl
+
+    def _palm_rotation(self) -> np.ndarray:
+        s = self.spec
+        if s.yaw_symmetry <= 0:
+            yaw = s.yaw_offset
+        else:
+            q = self._obj.xquat
+            obj_yaw = math.atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2))
+            # the symmetric copy of the object's yaw closest to the home palm yaw
+            yaw = (obj_yaw + s.yaw_offset + s.yaw_symmetry / 2) % s.yaw_symmetry - s.yaw_symmetry / 2
+        return rotation_about((0, 0, 1), yaw) @ self._down
+
+    def _next(self, phase: str) -> None:
+        self.phase, self._t = phase, 0
+
+    def act(self) -> None:
+        """Decide this period's palm target and hand command, then run the controller."""
+        c, s = self.controller, self.spec
+        obj = self._obj.xpos.copy()
+        self.max_object_height = max(self.max_object_height, float(obj[2]))
+        palm, _ = c.palm_pose()
+        hand = self._open
+        if self.phase in ("pregrasp", "descend"):
+            self._rot = self._palm_rotation()
+            off = self._rot[:, :2] @ np.asarray(s.palm_offset)
+            grasp = obj + off + np.array([0.0, 0.0, s.grasp_height])
+            if self.phase == "pregrasp":
+                target = grasp + np.array([0.0, 0.0, s.approach_height])
+                err = np.linalg.norm(palm - target)
+                if (err < 0.01 and self._t >= 3) or self._t >= 40:
+                    self._next("descend")
+            else:
+                target = grasp
+                if np.linalg.norm(palm - target) < 0.006 or self._t >= 20:
+                    self._next("close")
+            self._grasp_target = target
+        elif self.phase == "close":
+            target = self._grasp_target
+            a = min(1.0, (self._t + 1) / max(1, s.close_steps - 2))
+            hand = self._open + a * (self._closed - self._open)
+            still = float(np.abs(c.data.qvel[self._hand_dofs]).max()) < 0.05 if len(self._hand_dofs) else True
+            if (self._t + 1 >= s.close_steps and still) or self._t + 1 >= s.close_max_steps:
+                self._next("lift")
+        elif self.phase == "lift":
+            hand = self._closed
+            target = self._grasp_target + np.array([0.0, 0.0, s.lift_height])
+            if np.linalg.norm(palm - target) < 0.01 or self._t >= 15:
+                self._grip_offset = palm - obj
+                self._next("carry")
+        else:  # carry, hold
+            hand = self._closed
+            assert self._grip_offset is not None
+            target = self.goal + self._grip_offset
+            if self.phase == "carry" and (np.linalg.norm(palm - target) < 0.01 or self._t >= 60):
+                self._next("hold")
+        self._t += 1
+        # the commanded palm position moves toward the phase's target at the phase's speed
+        step = target - self._cmd
+        dist = float(np.linalg.norm(step))
+        v = s.speeds.get(self.phase, 0.05)
+        self._cmd = target.copy() if dist <= v else self._cmd + step * (v / dist)
+        c.set_target(self._cmd, self._rot)
+        c.step()
+        self.hand_map.apply(c.data, self.hand_map.from_ctrl(hand))
+
+    @property
+    def done(self) -> bool:
+        return self.phase == "hold" and self._t >= 10
+
+
+def _place_object(model: mujoco.MjModel, data: mujoco.MjData, ep: Episode) -> None:
+    adr = model.joint("object_joint").qposadr[0]
+    data.qpos[adr:adr + 3] = ep.object_pos
+    data.qpos[adr + 3:adr + 7] = [math.cos(ep.object_yaw / 2), 0.0, 0.0, math.sin(ep.object_yaw / 2)]
+    dadr = model.joint("object_joint").dofadr[0]
+    data.qvel[dadr:dadr + 6] = 0.0
+
+
+def run_episode(model: mujoco.MjModel, data: mujoco.MjData, controller: PalmPoseController,
+                hand_map: HandCommandMap, spec: GraspSpec, ep: Episode, max_steps: int = 150,
+                renderer: mujoco.Renderer | None = None, camera: str = "front",
+                frames: list | None = None) -> dict:
+    """One scripted episode from the home keyframe; returns its outcome."""
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    _place_object(model, data, ep)
+    mujoco.mj_forward(model, data)
+    controller.reset()
+    machine = PickAndPlace(controller, hand_map, spec, ep.goal)
+    obj = data.body("object")
+    lifted = False
+    rest = float(ep.object_pos[2])
+    steps = 0
+    for steps in range(1, max_steps + 1):
+        machine.act()
+        mujoco.mj_step(model, data, nstep=PHYSICS_STEPS)
+        if not np.all(np.isfinite(data.qpos)):
+            return {"success": False, "reason": "unstable", "steps": steps, "final_distance": float("nan")}
+        lifted = lifted or obj.xpos[2] > rest + 0.03
+        if renderer is not None and frames is not None:
+            renderer.update_scene(data, camera=camera)
+            frames.append(renderer.render().copy())
+        if machine.done:
+            break
+    dist = float(np.linalg.norm(obj.xpos - ep.goal))
+    success = dist < GOAL_TOLERANCE
+    if success:
+        reason = None
+    elif machine.phase in ("pregrasp", "descend", "close"):
+        reason = "timeout_before_lift"
+    elif not lifted:
+        reason = "not_lifted"
+    elif obj.xpos[2] < rest + 0.01 and ep.goal[2] > rest + GOAL_TOLERANCE:
+        reason = "dropped"
+    else:
+        reason = "goal_missed"
+    return {"success": bool(success), "reason": reason, "steps": steps, "final_distance": dist,
+            "phase": machine.phase}
+
+
+def evaluate_scripted(hand: str, obj: str, episodes: int, seed: int, video: str | None = None,
+                      max_steps: int = 150, progress: bool = True, *, camera: str = "front",
+                      video_episodes: int = 5) -> dict:
+    """Run ``episodes`` seeded scripted pick-and-place episodes; returns the statistics.
+
+    With ``video`` (a path ending in .mp4), the first ``video_episodes`` episodes are recorded
+    from ``camera`` ("front" or "close"), one frame per control period (25 fps).
+    """
+    model = load_scene(hand, obj)
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    mujoco.mj_forward(model, data)
+    controller = PalmPoseController(model, data, hand)
+    hand_map = HandCommandMap(model)
+    spec = grasp_spec(hand, obj)
+    rng = np.random.default_rng(seed)
+    rest = object_info(obj, hand).half_height
+    renderer = mujoco.Renderer(model, 480, 640) if video else None
+    frames: list = []
+    results = []
+    iterator = range(episodes)
+    if progress:
+        from tqdm import tqdm
+
+        iterator = tqdm(iterator, desc=f"scripted {hand}/{obj}", file=sys.stderr, leave=False)
+    for i in iterator:
+        ep = sample_episode(rng, rest)
+        rec = renderer is not None and i < video_episodes
+        results.append(run_episode(model, data, controller, hand_map, spec, ep, max_steps,
+                                   renderer if rec else None, camera, frames if rec else None))
+    if renderer is not None:
+        renderer.close()
+        _write_video(video, frames)
+    failures: dict[str, int] = {}
+    for r in results:
+        if not r["success"]:
+            failures[r["reason"]] = failures.get(r["reason"], 0) + 1
+    dists = np.array([r["final_distance"] for r in results])
+    out = {
+        "success_rate": float(np.mean([r["success"] for r in results])) if results else 0.0,
+        "episodes": episodes,
+        "hand": hand,
+        "object": obj,
+        "seed": seed,
+        "max_steps": max_steps,
+        "mean_final_distance": float(np.nanmean(dists)) if results else float("nan"),
+        "mean_steps": float(np.mean([r["steps"] for r in results])) if results else 0.0,
+        "failures": failures,
+    }
+    if video:
+        out["video"] = video
+    return out
+
+
+def _write_video(path: str, frames: list) -> None:
+    import imageio.v2 as imageio
+
+    tmp = f"{path}.tmp{os.getpid()}.mp4"
+    with imageio.get_writer(tmp, fps=25, codec="libx264", macro_block_size=8) as w:
+        for f in frames:
+            w.append_data(f)
+    os.replace(tmp, path)

@@ -1,0 +1,211 @@
+"""PalmPoseController: IK convergence, limits, rate limits, the fast QP path, speed."""
+
+from __future__ import annotations
+
+import dextgen_ctrl  # noqa: F401  (first: sets MUJOCO_GL before mujoco is imported)
+import dataclasses
+import time
+from functools import lru_cache
+
+import mujoco
+import numpy as np
+import pytest
+
+from dextgen_ctrl.controller import (CONTROL_PERIOD, MIN_PALM_HEIGHT, PANDA_VELOCITY_LIMITS, ControllerParams,
+                                     PalmPoseController)
+from dextgen_ctrl.ik_bench import sample_palm_target, track
+from dextgen_ctrl.rotations import geodesic_angle, random_rotation, rotation_about
+from dextgen_ctrl.scene import ARM_JOINTS, load_scene
+
+HANDS = ("parallel_jaw", "barrett", "shadow")
+
+
+@lru_cache(maxsize=None)
+def model_of(hand: str) -> mujoco.MjModel:
+    return load_scene(hand)
+
+
+def make(hand: str, params: ControllerParams | None = None) -> tuple[mujoco.MjModel, mujoco.MjData, PalmPoseController]:
+    model = model_of(hand)
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    mujoco.mj_forward(model, data)
+    return model, data, PalmPoseController(model, data, hand, params)
+
+
+def arm_qpos(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    return np.array([data.qpos[model.joint(j).qposadr[0]] for j in ARM_JOINTS])
+
+
+def ik_only_step(model: mujoco.MjModel, data: mujoco.MjData, ctrl: PalmPoseController) -> np.ndarray:
+    """One period with a perfect servo: the arm is placed at the joint targets."""
+    q = ctrl.step()
+    data.qpos[ctrl._qadr] = ctrl.q_des
+    mujoco.mj_kinematics(model, data)
+    return q
+
+
+@pytest.mark.parametrize("hand", HANDS)
+def test_tracks_random_reachable_targets_with_physics(hand: str) -> None:
+    """Palm within 5 mm and 0.05 rad within 25 periods, with physics (8 targets per hand)."""
+    model, data, ctrl = make(hand)
+    rng = np.random.default_rng(1)
+    for _ in range(8):
+        mujoco.mj_resetDataKeyframe(model, data, 0)
+        mujoco.mj_forward(model, data)
+        ctrl.reset()
+        pos, rot = sample_palm_target(rng, ctrl)
+        r = track(ctrl, pos, rot)
+        assert r["reached"] is not None and r["reached"] <= 25, (hand, pos, r)
+        assert r["pos_err"] < 0.005 and r["rot_err"] < 0.05, r
+
+
+def test_limits_under_1000_random_targets_ik_only() -> None:
+    """Absurd targets (far, inside the table, any orientation): joint targets stay inside the
+    limits, never NaN, per-period joint steps within the velocity limits."""
+    model, data, ctrl = make("parallel_jaw")
+    lo, hi = ctrl.ik_model.jnt_range.T
+    rng = np.random.default_rng(0)
+    q_prev = ctrl.q_des
+    for i in range(1000):
+        kind = i % 3
+        if kind == 0:
+            pos = rng.uniform(-3, 3, 3)  # mostly far away
+        elif kind == 1:
+            pos = rng.uniform([0.2, -0.5, -0.5], [0.8, 0.5, 0.0])  # inside the table
+        else:
+            pos = rng.uniform([0.2, -0.4, 0.0], [0.8, 0.4, 0.6])
+        ctrl.set_target(pos, random_rotation(rng))
+        for _ in range(2):
+            ik_only_step(model, data, ctrl)
+            q = ctrl.q_des
+            assert np.all(np.isfinite(q))
+            assert np.all(q >= lo - 1e-9) and np.all(q <= hi + 1e-9)
+            assert np.all(np.abs(q - q_prev) <= PANDA_VELOCITY_LIMITS * CONTROL_PERIOD + 1e-9)
+            q_prev = q
+
+
+@pytest.mark.parametrize("hand", ["parallel_jaw", "shadow"])
+def test_absurd_targets_with_physics_stay_in_limits(hand: str) -> None:
+    model, data, ctrl = make(hand)
+    jids = [model.joint(j).id for j in ARM_JOINTS]
+    lo, hi = model.jnt_range[jids].T
+    rng = np.random.default_rng(2)
+    for target in ([3.0, 0.0, 0.5], [0.5, 0.0, -0.4], [-1.0, -1.0, 2.0], [0.0, 0.0, 0.0]):
+        ctrl.set_target(np.array(target), random_rotation(rng))
+        for _ in range(25):
+            ctrl.step()
+            mujoco.mj_step(model, data, nstep=20)
+            q = arm_qpos(model, data)
+            assert np.all(np.isfinite(data.qpos))
+            assert np.all(q >= lo - 1e-3) and np.all(q <= hi + 1e-3), (target, q)
+    # the hand stays off the table for a target inside it
+    ctrl.set_target(np.array([0.5, 0.0, -0.3]), rotation_about((0, 0, 1), 0.0) @ np.diag([1.0, -1.0, -1.0]))
+    for _ in range(40):
+        ctrl.step()
+        mujoco.mj_step(model, data, nstep=20)
+    mujoco.mj_kinematics(model, data)
+    assert data.site("palm").xpos[2] > MIN_PALM_HEIGHT[hand] - 0.005
+
+
+def test_unreachable_target_settles_at_nearest_pose() -> None:
+    model, data, ctrl = make("parallel_jaw")
+    down = np.diag([1.0, -1.0, -1.0])
+    ctrl.set_target(np.array([2.0, 0.0, 0.3]), down)  # 2 m away along +x
+    for _ in range(80):
+        ik_only_step(model, data, ctrl)
+    q1 = ctrl.q_des
+    for _ in range(10):
+        ik_only_step(model, data, ctrl)
+    assert np.abs(ctrl.q_des - q1).max() < 1e-3  # settled
+    palm = data.site("palm").xpos
+    assert palm[0] > 0.75  # stretched toward the target
+    assert abs(palm[1]) < 0.02
+
+
+def test_rate_limits() -> None:
+    model, data, ctrl = make("parallel_jaw")
+    p = ctrl.params
+    pos0, rot0 = ctrl.tracked_pose
+    ctrl.set_target(pos0 + np.array([0.25, 0.15, -0.25]), rotation_about((0, 0, 1), 1.5) @ rotation_about((1, 0, 0), 0.4) @ rot0)
+    prev_p, prev_r = pos0, rot0
+    for _ in range(30):
+        ik_only_step(model, data, ctrl)
+        tp, tr = ctrl.tracked_pose
+        assert np.linalg.norm(tp - prev_p) <= p.max_translation + 1e-9
+        assert geodesic_angle(tr, prev_r) <= p.max_rotation + 1e-6
+        prev_p, prev_r = tp, tr
+    target_p, target_r = ctrl.target_pose
+    assert np.linalg.norm(prev_p - target_p) < 1e-9 and geodesic_angle(prev_r, target_r) < 1e-6
+
+
+def test_target_clamped_above_table_and_validated() -> None:
+    _, _, ctrl = make("parallel_jaw")
+    ctrl.set_target([0.5, 0.0, -1.0], np.eye(3))
+    assert ctrl.target_pose[0][2] == pytest.approx(MIN_PALM_HEIGHT["parallel_jaw"])
+    with pytest.raises(ValueError):
+        ctrl.set_target([np.nan, 0, 0], np.eye(3))
+    with pytest.raises(ValueError):
+        ctrl.set_target([0, 0], np.eye(3))
+    ctrl.set_target([0.5, 0, 0.3], 2.0 * np.eye(3))  # not orthonormal: projected
+    assert np.allclose(ctrl.target_pose[1], np.eye(3))
+
+
+def test_fast_qp_equals_mink_solve_ik() -> None:
+    model, data, fast = make("barrett")
+    slow = PalmPoseController(model, data, "barrett", dataclasses.replace(fast.params, qp="mink"))
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        pos, rot = rng.uniform([0.3, -0.3, 0.0], [0.7, 0.3, 0.4]), random_rotation(rng)
+        for c in (fast, slow):
+            c.configuration.update(rng.uniform(*c.ik_model.jnt_range.T) * 0.5)
+            c.frame_task.set_target(c.configuration.get_transform_frame_to_world("palm", "site"))
+        import mink
+
+        T = mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rot), pos)
+        for c in (fast, slow):
+            c.frame_task.set_target(T)
+        q = fast.configuration.q
+        slow.configuration.update(q)
+        v_fast, v_slow = fast.solve(), slow.solve()
+        assert v_fast is not None and v_slow is not None
+        np.testing.assert_allclose(v_fast, v_slow, atol=1e-6)
+
+
+def test_shadow_palm_chain_follows_wrist_command() -> None:
+    """The IK model's palm matches the simulated palm once the wrist has settled at its target."""
+    model, data, ctrl = make("shadow")
+    wr = [model.actuator("hand/robot0:A_WRJ1").id, model.actuator("hand/robot0:A_WRJ0").id]
+    data.ctrl[wr] = [-0.3, 0.2]
+    for _ in range(40):
+        ctrl.step()
+        mujoco.mj_step(model, data, nstep=20)
+    mujoco.mj_kinematics(model, data)
+    ctrl.configuration.update(ctrl.q_des)
+    ik_palm = ctrl.configuration.data.site("palm")
+    assert np.linalg.norm(ik_palm.xpos - data.site("palm").xpos) < 2e-3
+    assert geodesic_angle(ik_palm.xmat.reshape(3, 3), data.site("palm").xmat.reshape(3, 3)) < 0.01
+
+
+def test_reset_places_arm() -> None:
+    model, data, ctrl = make("parallel_jaw")
+    q = np.array([0.2, -0.5, 0.1, -2.0, 0.1, 1.6, 0.5])
+    out = ctrl.reset(q)
+    np.testing.assert_allclose(out, q)
+    np.testing.assert_allclose(arm_qpos(model, data), q)
+    np.testing.assert_allclose(ctrl.q_des, q)
+    pos, _ = ctrl.tracked_pose
+    np.testing.assert_allclose(pos, data.site("palm").xpos, atol=1e-9)
+
+
+def test_step_speed() -> None:
+    """Median step() well under 1 ms even on a loaded machine (the bench measures ~100 us)."""
+    model, data, ctrl = make("parallel_jaw")
+    pos, rot = sample_palm_target(np.random.default_rng(0), ctrl)
+    ctrl.set_target(pos, rot)
+    ts = []
+    for _ in range(100):
+        t = time.perf_counter()
+        ctrl.step()
+        ts.append(time.perf_counter() - t)
+    assert np.median(ts) < 1e-3

@@ -1,0 +1,149 @@
+"""Hand command maps: normalisation round trips, couplings, eigengrasp projection and files."""
+
+from __future__ import annotations
+
+import dextgen_ctrl  # noqa: F401  (first: sets MUJOCO_GL before mujoco is imported)
+import json
+from functools import lru_cache
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from dextgen_ctrl.hand_maps import (EigengraspFileError, HandCommandMap, eigengrasp_command, hand_couplings,
+                                    load_eigengrasps)
+from dextgen_ctrl.scene import load_scene
+
+HANDS = ("parallel_jaw", "barrett", "shadow")
+
+
+@lru_cache(maxsize=None)
+def model_of(hand: str) -> mujoco.MjModel:
+    return load_scene(hand)
+
+
+@pytest.mark.parametrize("hand", HANDS)
+def test_round_trip_and_ends(hand: str) -> None:
+    model = model_of(hand)
+    hm = HandCommandMap(model)
+    assert hm.n == sum(model.actuator(a).name.startswith("hand/") for a in range(model.nu))
+    rng = np.random.default_rng(0)
+    cmd = rng.uniform(-1, 1, (50, hm.n))
+    np.testing.assert_allclose(hm.from_ctrl(hm.to_ctrl(cmd)), cmd, atol=1e-12)
+    ctrl = rng.uniform(hm.low, hm.high, (50, hm.n))
+    np.testing.assert_allclose(hm.to_ctrl(hm.from_ctrl(ctrl)), ctrl, atol=1e-12)
+    np.testing.assert_allclose(hm.to_ctrl(-np.ones(hm.n)), hm.low)
+    np.testing.assert_allclose(hm.to_ctrl(np.ones(hm.n)), hm.high)
+    np.testing.assert_allclose(hm.to_ctrl(5 * np.ones(hm.n)), hm.high)  # clipped
+    data = mujoco.MjData(model)
+    hm.apply(data, cmd[0])
+    np.testing.assert_allclose(hm.read(data), cmd[0], atol=1e-12)
+    with pytest.raises(ValueError, match="expected"):
+        hm.to_ctrl(np.zeros(hm.n + 1))
+
+
+def test_names_are_env_order_without_prefix() -> None:
+    assert HandCommandMap(model_of("parallel_jaw")).names == ("finger_act",)
+    assert HandCommandMap(model_of("barrett")).names == ("spread", "f1_prox", "f2_prox", "f3_prox")
+    names = HandCommandMap(model_of("shadow")).names
+    assert len(names) == 20 and names[0] == "robot0:A_WRJ1"
+
+
+def test_couplings() -> None:
+    pj = hand_couplings(model_of("parallel_jaw"))
+    assert [c.kind for c in pj] == ["joint"] and pj[0].coefficients[1] == pytest.approx(1.0)
+    br = {c.name: c for c in hand_couplings(model_of("barrett"))}
+    assert br["f1_distal_coupling"].coefficients[1] == pytest.approx(1 / 3)
+    sh = hand_couplings(model_of("shadow"))
+    assert len(sh) == 4 and all(c.kind == "tendon" and len(c.joints) == 2 for c in sh)
+
+
+# ----------------------------------------------------------------------------- eigengrasps
+
+ACT = ["spread", "f1_prox", "f2_prox", "f3_prox"]
+
+
+def good() -> dict:
+    return {"format_version": 1, "hand": "barrett", "actuators": list(ACT),
+            "mean": [0.1, -0.2, 0.0, 0.3], "components": [[0.5, 0.5, 0.5, 0.5], [1.0, 0.0, 0.0, 0.0]],
+            "scale": [2.0, 0.5], "explained_variance_ratio": [0.8, 0.15], "singular_values": [3.0, 1.0],
+            "n_samples": 10, "source": {"kind": "test"}, "created": "2026-01-01T00:00:00+00:00"}
+
+
+def write(tmp_path: Path, d: dict | str, name: str = "e.json") -> Path:
+    p = tmp_path / name
+    p.write_text(d if isinstance(d, str) else json.dumps(d))
+    return p
+
+
+def test_projection_formula() -> None:
+    mean = np.array([0.1, -0.2, 0.0, 0.3])
+    comps = np.array([[0.5, 0.5, 0.5, 0.5], [1.0, 0.0, 0.0, 0.0]])
+    scale = np.array([2.0, 0.5])
+    w = np.array([0.3, -0.4])
+    expected = np.clip(mean + 0.3 * 2.0 * comps[0] - 0.4 * 0.5 * comps[1], -1, 1)
+    np.testing.assert_allclose(eigengrasp_command(w, mean, comps, scale), expected)
+    np.testing.assert_allclose(eigengrasp_command(w[:1], mean, comps, scale), np.clip(mean + 0.6 * comps[0], -1, 1))
+    assert np.all(eigengrasp_command(np.array([10.0, 10.0]), mean, comps, scale) <= 1.0)
+    batch = np.random.default_rng(0).uniform(-1, 1, (5, 2))
+    out = eigengrasp_command(batch, mean, comps, scale)
+    assert out.shape == (5, 4)
+    np.testing.assert_allclose(out[2], eigengrasp_command(batch[2], mean, comps, scale))
+    with pytest.raises(ValueError):
+        eigengrasp_command(np.zeros(3), mean, comps, scale)
+
+
+def test_load_good_file(tmp_path: Path) -> None:
+    e = load_eigengrasps(write(tmp_path, good()), hand="barrett", actuators=ACT)
+    assert e.k == 2 and e.n == 4 and e.extra["n_samples"] == 10
+    np.testing.assert_allclose(e.command([0.0, 0.0]), [0.1, -0.2, 0.0, 0.3])
+    e1 = load_eigengrasps(write(tmp_path, good()), n_eigengrasps=1)
+    assert e1.k == 1
+    # the model's own names work as the expected actuators
+    load_eigengrasps(write(tmp_path, good()), hand="barrett", actuators=HandCommandMap(model_of("barrett")).names)
+
+
+def mutate(**changes) -> dict:
+    d = good()
+    for k, v in changes.items():
+        if v is None:
+            del d[k]
+        else:
+            d[k] = v
+    return d
+
+
+@pytest.mark.parametrize("d, kwargs, pattern", [
+    (mutate(hand="shadow"), {"hand": "barrett"}, r"'hand' is 'shadow', expected 'barrett'"),
+    (mutate(actuators=["spread", "f1_prox", "f2_prox", "thumb"]), {"actuators": ACT},
+     r"'actuators'.*not in the hand: \['thumb'\].*missing: \['f3_prox'\]"),
+    (mutate(actuators=["f1_prox", "spread", "f2_prox", "f3_prox"]), {"actuators": ACT}, r"another order"),
+    (mutate(actuators=["spread", "spread", "f2_prox", "f3_prox"]), {}, r"duplicates"),
+    (mutate(mean=[0.0, 0.0, 0.0]), {}, r"'mean' has shape \(3,\), expected \(4,\)"),
+    (mutate(components=[[0.5, 0.5, 0.5]]), {}, r"'components' has shape \(1, 3\), expected \(k, 4\)"),
+    (mutate(scale=[1.0]), {}, r"'scale' has shape \(1,\), expected \(2,\)"),
+    (mutate(explained_variance_ratio=[0.1, 0.2, 0.3]), {}, r"'explained_variance_ratio' has shape"),
+    (mutate(singular_values=[1.0]), {}, r"'singular_values' has shape"),
+    (mutate(mean=[0.0, float("nan"), 0.0, 0.0]), {}, r"'mean' has non-finite"),
+    (mutate(components=[[0.5, 0.5, 0.5, float("inf")], [1, 0, 0, 0]]), {}, r"'components' has non-finite"),
+    (mutate(scale=["a", "b"]), {}, r"'scale' must be"),
+    (mutate(format_version=2), {}, r"'format_version' is 2, expected 1"),
+    (mutate(mean=None), {}, r"missing field\(s\) 'mean'"),
+    (good(), {"n_eigengrasps": 3}, r"n_eigengrasps = 3, expected an integer in \[1, 2\]"),
+    (good(), {"n_eigengrasps": 0}, r"n_eigengrasps = 0"),
+])
+def test_file_errors(tmp_path: Path, d: dict, kwargs: dict, pattern: str) -> None:
+    path = write(tmp_path, d)
+    with pytest.raises(EigengraspFileError, match=pattern) as err:
+        load_eigengrasps(path, **kwargs)
+    assert str(path) in str(err.value)
+
+
+def test_not_json_and_missing_file(tmp_path: Path) -> None:
+    with pytest.raises(EigengraspFileError, match="not valid JSON"):
+        load_eigengrasps(write(tmp_path, "{nope"))
+    with pytest.raises(EigengraspFileError, match="no such eigengrasp file"):
+        load_eigengrasps(tmp_path / "absent.json")
+    with pytest.raises(EigengraspFileError, match="expected a JSON object"):
+        load_eigengrasps(write(tmp_path, "[1, 2]"))
