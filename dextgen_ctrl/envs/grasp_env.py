@@ -1,0 +1,556 @@
+"""The grasping tasks of Dext-Gen as Gymnasium goal-conditioned environments.
+
+:class:`GraspEnv` follows the contract of Gymnasium-Robotics' Fetch envs (``GoalEnv``): a Dict
+observation with ``observation``, ``achieved_goal`` and ``desired_goal``, a sparse reward
+``0`` / ``-1``, a vectorised :meth:`GraspEnv.compute_reward` and ``info["is_success"]``.
+It does not import ``gymnasium_robotics`` (slow to import); it subclasses :class:`gymnasium.Env`
+and has the same three ``compute_*`` methods.
+
+One step (0.04 s): the action moves the commanded palm pose (see :mod:`.layout` for the exact
+action and observation layouts and every sampling box), the
+:class:`~dextgen_ctrl.controller.PalmPoseController` turns it into arm joint targets by
+differential IK, the hand command goes to the hand actuators, and the physics runs 20 steps of
+0.002 s holding both. There is no mocap: the real arm moves the hand.
+
+Tasks (``DextGen/<Hand><Object>[Orient]-v0`` and ``DextGen/<Hand>Reach[Orient]-v0``):
+
+* grasp: bring the object to the goal position (Orient: and orientation);
+* Reach: bring the palm to the goal position (Orient: and orientation); no object in the scene,
+  no hand part in the action (the hand stays open).
+
+Reward: ``0`` when ``|achieved - desired| < 0.05 m`` (and, on Orient tasks, the geodesic angle
+between the two orientations ``< angle_threshold``), else ``-1``. ``angle_threshold`` is a
+settable attribute (default ``pi``, i.e. any orientation) for the paper's curriculum; it is
+reported in ``info["angle_threshold"]`` on Orient tasks and used by :meth:`compute_reward`.
+
+Reset: the arm is placed (by a few damped least-squares IK iterations from the home posture,
+no physics) with the palm facing down at a random position of ``PALM_START``; the hand open;
+the object at rest on the table at a random position of ``OBJECT_AREA`` with a random yaw; the
+goal on the table (probability 0.5) or up to 0.3 m above it, over the same area. Orient goals:
+the object's rest orientation (Reach: the palm facing down) turned by a random yaw in
+``+-pi/2`` and roll and pitch in ``+-pi/10`` (world axes). ``reset(options={"goal": g})``
+sets the desired goal explicitly (a (3,) or (9,) array like ``desired_goal``).
+
+Faults: a NaN or inf action raises ``ValueError`` naming the entry; a wrong shape raises
+``ValueError``. A physics blow-up (MuJoCo's bad-state auto-reset, a warning counter going
+up, a controller failure or a non-finite state) ends the episode: ``truncated=True`` with
+``info["physics_error"]`` (a message) and the last finite observation, never an exception.
+Stepping again before ``reset`` keeps returning that.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from .. import rotations
+from ..controller import MIN_PALM_HEIGHT, PalmPoseController
+from ..scene import ARM_JOINTS, HAND_PREFIX, hand_info, load_scene, object_info
+from . import layout as L
+
+__all__ = ["GraspEnv", "default_eigengrasp_file", "fast_euler_to_matrix", "fast_rot6d_to_matrix"]
+
+N_SUBSTEPS = 20  #: physics steps per env step (0.002 s each)
+_WATCHED_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
+                     mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_CONTACTFULL,
+                     mujoco.mjtWarning.mjWARN_CNSTRFULL)
+
+
+@lru_cache(maxsize=None)
+def _scene(hand: str, obj: str | None) -> mujoco.MjModel:
+    return load_scene(hand, obj)
+
+
+def _model(hand: str, obj: str | None) -> mujoco.MjModel:
+    """A private copy of the (cached) compiled scene."""
+    return copy.copy(_scene(hand, obj))
+
+
+# --------------------------------------------------------------------------- fast rotations
+# Scalar twins of rotations.gram_schmidt / euler_to_matrix for one rotation (the step path: the
+# batched versions cost ~30-50 us per call). Same conventions, tested against them; degenerate
+# 6D input is handed to rotations.gram_schmidt, whose documented fallback applies.
+
+
+def fast_rot6d_to_matrix(v: list[float], out: np.ndarray) -> np.ndarray:
+    """Write the Gram–Schmidt rotation of the 6D vector ``v`` (6 floats) into ``out`` (3, 3)."""
+    ax, ay, az, bx, by, bz = v
+    na = math.sqrt(ax * ax + ay * ay + az * az)
+    if na > rotations.EPS:
+        ax, ay, az = ax / na, ay / na, az / na
+        d = bx * ax + by * ay + bz * az
+        px, py, pz = bx - d * ax, by - d * ay, bz - d * az
+        nb = math.sqrt(px * px + py * py + pz * pz)
+        nb_raw = math.sqrt(bx * bx + by * by + bz * bz)
+        if nb > 1e-6 * max(nb_raw, rotations.EPS) + rotations.EPS:
+            px, py, pz = px / nb, py / nb, pz / nb
+            out[0, 0], out[1, 0], out[2, 0] = ax, ay, az
+            out[0, 1], out[1, 1], out[2, 1] = px, py, pz
+            out[0, 2], out[1, 2], out[2, 2] = ay * pz - az * py, az * px - ax * pz, ax * py - ay * px
+            return out
+    out[:] = rotations.gram_schmidt(np.asarray(v[:3], float), np.asarray(v[3:], float))
+    return out
+
+
+def fast_euler_to_matrix(roll: float, pitch: float, yaw: float, out: np.ndarray) -> np.ndarray:
+    """``R = Rz(yaw) Ry(pitch) Rx(roll)`` into ``out`` (3, 3), as :func:`rotations.euler_to_matrix`."""
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    out[0, 0], out[0, 1], out[0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
+    out[1, 0], out[1, 1], out[1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
+    out[2, 0], out[2, 1], out[2, 2] = -sp, cp * sr, cp * cr
+    return out
+
+
+_COL6 = np.array([0, 3, 6, 1, 4, 7])  # row-major 3x3 flat -> 6D (first two columns, column by column)
+
+
+# --------------------------------------------------------------------------- the env
+
+
+class GraspEnv(gym.Env):
+    """Panda + hand; grasp-and-place (or Reach) to a goal position [and orientation].
+
+    Args:
+        hand: ``parallel_jaw``, ``barrett`` or ``shadow``.
+        object: ``cube``, ``sphere``, ``cylinder``, ``mesh``; ``None`` for the Reach task.
+        orient: the goal includes an orientation (the Orient tasks).
+        orientation_repr: ``"6d"`` (default) or ``"euler"``: the orientation part of the action.
+        orientation_control: whether the action commands the palm orientation. Default
+            (``None``): on Orient tasks only; otherwise the palm is held facing down (its home
+            orientation) and the action has no orientation part.
+        eigengrasps: path of an eigengrasp file (``policies/eigengrasps/<hand>.json`` format);
+            with it the hand action is ``n_eigengrasps`` weights (``-1..1``, scaled by the
+            file's ``scale``). ``None``: one entry per hand actuator (``-1`` = the lower,
+            ``+1`` = the upper ctrl limit), unless ``n_eigengrasps`` is given: then the
+            default file ``policies/eigengrasps/<hand>.json`` is used (the paper's ShadowHand
+            setting; the parallel jaw and Barrett have files too).
+        n_eigengrasps: how many eigengrasps of the file (default: all of them).
+        render_mode: ``None`` or ``"rgb_array"`` (offscreen, camera ``camera``).
+        width, height, camera: of the rendered images.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
+
+    def __init__(self, hand: str, object: str | None = None, orient: bool = False, *,  # noqa: A002
+                 orientation_repr: str = "6d", orientation_control: bool | None = None,
+                 eigengrasps: str | Path | None = None, n_eigengrasps: int | None = None,
+                 render_mode: str | None = None, width: int = 640, height: int = 480,
+                 camera: str = "front") -> None:
+        hand_info(hand)
+        if object is not None:
+            object_info(object, hand)
+        if orientation_repr not in ("6d", "euler"):
+            raise ValueError(f"orientation_repr: expected '6d' or 'euler', got {orientation_repr!r}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode: expected None or 'rgb_array', got {render_mode!r}")
+        self.task = L.TaskSpec(hand, object, bool(orient))
+        self.hand, self.object_name, self.orient = hand, object, bool(orient)
+        self.reach = object is None
+        self.orientation_repr = orientation_repr
+        self.orientation_control = self.orient if orientation_control is None else bool(orientation_control)
+        self.render_mode = render_mode
+        self._width, self._height, self._camera = int(width), int(height), camera
+        self._renderer = None
+
+        self.model = m = _model(hand, object)
+        self.data = d = mujoco.MjData(m)
+        self._dt = m.opt.timestep
+        self._key = m.key("home").id
+        self._palm = m.site("palm").id
+        arm_j = [m.joint(j).id for j in ARM_JOINTS]
+        self._arm_qadr = m.jnt_qposadr[arm_j].copy()
+        self._arm_dof = m.jnt_dofadr[arm_j].copy()
+        self._arm_lo, self._arm_hi = m.jnt_range[arm_j, 0].copy(), m.jnt_range[arm_j, 1].copy()
+        hand_j = [j for j in range(m.njnt) if m.joint(j).name.startswith(HAND_PREFIX)
+                  and int(m.jnt_type[j]) in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))]
+        self._hand_qadr = _as_index(m.jnt_qposadr[hand_j])
+        self._hand_act = [a for a in range(m.nu) if m.actuator(a).name.startswith(HAND_PREFIX)]
+        self.hand_actuators = tuple(m.actuator(a).name[len(HAND_PREFIX):] for a in self._hand_act)
+        self._hand_act_idx = _as_index(np.array(self._hand_act, dtype=int))
+        if not self.reach:
+            self._obj_body = m.body("object").id
+            jid = m.joint("object_joint").id
+            self._obj_qadr = int(m.jnt_qposadr[jid])
+            self._obj_rest_z = object_info(object, hand).half_height
+
+        # Hand command: normalised per-actuator commands or eigengrasp weights -> ctrl.
+        self._hand_map = None
+        n_hand = 0
+        if not self.reach:
+            self._hand_map = _make_hand_map(m, hand, self.hand_actuators, eigengrasps, n_eigengrasps)
+            n_hand = self._hand_map.n_inputs
+        self.n_eigengrasps = None if self._hand_map is None or not self._hand_map.eigengrasps else n_hand
+
+        # Layouts.
+        self.action_layout = L.action_layout(self.orientation_control, orientation_repr, n_hand)
+        n_act = max(s.stop for s in self.action_layout.values())
+        self.observation_layout = L.observation_layout(len(m.jnt_qposadr[hand_j]), not self.reach)
+        n_obs = max(s.stop for s in self.observation_layout.values())
+        self.goal_layout = L.goal_layout(self.orient)
+        n_goal = max(s.stop for s in self.goal_layout.values())
+        self.orientation_obs_indices = L.slices_to_indices(
+            self.observation_layout, ("palm_rot6d", "object_rot6d", "object_rel_rot6d"))
+        self.goal_orientation_indices = L.slices_to_indices(self.goal_layout, ("rot6d",))
+        self.angle_threshold = float(np.pi)
+        self.distance_threshold = L.DISTANCE_THRESHOLD
+
+        self.action_space = spaces.Box(-1.0, 1.0, (n_act,), np.float32)
+        box = lambda n: spaces.Box(-np.inf, np.inf, (n,), np.float64)  # noqa: E731
+        self.observation_space = spaces.Dict(
+            {"observation": box(n_obs), "achieved_goal": box(n_goal), "desired_goal": box(n_goal)})
+
+        # Workspace (the z floor is the controller's minimum palm height of the hand).
+        self.workspace = L.WORKSPACE.copy()
+        self.workspace[2, 0] = max(self.workspace[2, 0], MIN_PALM_HEIGHT[hand])
+        self._ws_lo, self._ws_hi = self.workspace[:, 0].copy(), self.workspace[:, 1].copy()
+
+        # Cached slices for the step path.
+        al = self.action_layout
+        self._a_rot = (al["orientation"].start, al["orientation"].stop) if "orientation" in al else None
+        self._a_hand = al.get("hand")
+        ol = self.observation_layout
+        names = ("palm_pos", "palm_rot6d", "hand_qpos", "palm_linvel", "palm_angvel", "object_pos", "object_rot6d",
+                 "object_rel_pos", "object_rel_rot6d", "object_linvel", "object_angvel")
+        self._sl = tuple(ol.get(k, slice(0, 0)) for k in names)
+
+        # Preallocated buffers.
+        self._obs = np.zeros(n_obs)
+        self._ag = np.zeros(n_goal)
+        self._goal = np.zeros(n_goal)
+        self._goal_mat = np.eye(3)
+        self._target_pos = np.zeros(3)
+        self._target_rot = np.eye(3)
+        self._vel6 = np.zeros(6)
+        self._act_shape = (n_act,)
+        self._dead: str | None = None  # physics error message of this episode
+        self._warn0 = 0
+        self._t_next = 0.0
+
+        # Home palm orientation (facing down) from the keyframe.
+        mujoco.mj_resetDataKeyframe(m, d, self._key)
+        mujoco.mj_forward(m, d)
+        self.home_rotation = d.site_xmat[self._palm].reshape(3, 3).copy()
+        self._target_rot[:] = self.home_rotation
+        self.controller = PalmPoseController(m, d, hand)
+        self._jac = np.zeros((6, m.nv))
+        self._warn_stats = tuple(d.warning[i] for i in _WATCHED_WARNINGS)  # live views
+
+    # ------------------------------------------------------------------ Gymnasium API
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        rng = self.np_random
+        m, d = self.model, self.data
+        mujoco.mj_resetDataKeyframe(m, d, self._key)
+        self._dead = None
+
+        palm_pos = rng.uniform(L.PALM_START[:, 0], L.PALM_START[:, 1])
+        q_arm = self._arm_ik(palm_pos, self.home_rotation)
+        d.qpos[self._arm_qadr] = q_arm  # (the controller's reset places it again and forwards)
+        if not self.reach:
+            xy = rng.uniform(L.OBJECT_AREA[:, 0], L.OBJECT_AREA[:, 1])
+            yaw = rng.uniform(-np.pi, np.pi)
+            a = self._obj_qadr
+            d.qpos[a:a + 3] = (xy[0], xy[1], self._obj_rest_z)
+            d.qpos[a + 3:a + 7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+        self._sample_goal(rng)
+        if options and options.get("goal") is not None:
+            self._set_goal(np.asarray(options["goal"], dtype=np.float64))
+
+        self.controller.reset(q_arm)  # arm qpos, zero arm qvel, mj_forward, arm ctrl
+        self._target_pos[:] = d.site_xpos[self._palm]
+        self._target_rot[:] = self.home_rotation
+        self.controller.set_target(self._target_pos, self._target_rot)
+        self._warn0 = self._warnings()
+        self._t_next = d.time
+        self._fill_obs()
+        info: dict[str, Any] = {"is_success": float(self._reward() == 0.0)}
+        if self.orient:
+            info["angle_threshold"] = self.angle_threshold
+        return self._obs_dict(), info
+
+    def step(self, action):
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self._act_shape:
+            raise ValueError(f"action: expected shape {self._act_shape}, got {a.shape}")
+        if not np.isfinite(a).all():
+            raise ValueError(self._bad_action_message(a))
+        if self._dead is not None:
+            return self._error_return(self._dead)
+        a = np.clip(a, -1.0, 1.0)
+        m, d = self.model, self.data
+
+        t = self._target_pos
+        t += L.ACTION_SCALE * a[:3]
+        np.clip(t, self._ws_lo, self._ws_hi, out=t)
+        if self._a_rot is not None:
+            v = a[self._a_rot[0]:self._a_rot[1]].tolist()
+            if len(v) == 6:
+                fast_rot6d_to_matrix(v, self._target_rot)
+            else:
+                fast_euler_to_matrix(np.pi * v[0], np.pi * v[1], np.pi * v[2], self._target_rot)
+        if self._a_hand is not None:
+            d.ctrl[self._hand_act_idx] = self._hand_map(a[self._a_hand])
+
+        try:
+            self.controller.set_target(t, self._target_rot)
+            self.controller.step()
+            mujoco.mj_step(m, d, nstep=N_SUBSTEPS)
+        except Exception as e:  # noqa: BLE001 - a controller or physics failure ends the episode
+            return self._error_return(f"{type(e).__name__}: {e}")
+        self._t_next += N_SUBSTEPS * self._dt
+        if abs(d.time - self._t_next) > 1e-9:  # MuJoCo reset the data after a bad state
+            return self._error_return(self._warning_message())
+        if self._warnings() != self._warn0:
+            return self._error_return(self._warning_message())
+
+        self._fill_obs()
+        if not np.isfinite(self._obs).all():
+            return self._error_return("non-finite state")
+        r = self._reward()
+        info = {"is_success": float(r == 0.0)}
+        if self.orient:
+            info["angle_threshold"] = self.angle_threshold
+        return self._obs_dict(), r, False, False, info
+
+    def compute_reward(self, achieved_goal, desired_goal, info) -> np.ndarray:
+        """Sparse reward, vectorised over any leading batch shape: ``0.0`` where the goal is
+        reached, else ``-1.0`` (float64). Uses the env's current ``angle_threshold``; ``info``
+        is ignored (HER may pass anything)."""
+        ag = np.asarray(achieved_goal, dtype=np.float64)
+        g = np.asarray(desired_goal, dtype=np.float64)
+        diff = ag[..., :3] - g[..., :3]
+        ok = np.sqrt(np.sum(diff * diff, axis=-1)) < self.distance_threshold
+        if self.orient:
+            ang = rotations.geodesic_angle(rotations.matrix_from_rot6d(ag[..., 3:9]),
+                                           rotations.matrix_from_rot6d(g[..., 3:9]))
+            ok &= ang < self.angle_threshold
+        return np.where(ok, 0.0, -1.0)
+
+    def compute_terminated(self, achieved_goal, desired_goal, info) -> np.ndarray:
+        """Never terminates (as the Fetch tasks): episodes end by the 50-step time limit."""
+        return np.zeros(np.shape(achieved_goal)[:-1], dtype=bool)
+
+    def compute_truncated(self, achieved_goal, desired_goal, info) -> np.ndarray:
+        """Truncation comes from the time limit (and physics errors), not from the goals."""
+        return np.zeros(np.shape(achieved_goal)[:-1], dtype=bool)
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            from ..video import make_renderer
+
+            self._renderer = make_renderer(self.model, self._height, self._width)
+        self._renderer.update_scene(self.data, camera=self._camera)
+        return self._renderer.render()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # ------------------------------------------------------------------ helpers
+
+    @property
+    def palm_target(self) -> np.ndarray:
+        """The commanded palm position the translation action is relative to (a copy)."""
+        return self._target_pos.copy()
+
+    @property
+    def goal(self) -> np.ndarray:
+        """The desired goal (a copy)."""
+        return self._goal.copy()
+
+    def _obs_dict(self) -> dict[str, np.ndarray]:
+        return {"observation": self._obs.copy(), "achieved_goal": self._ag.copy(), "desired_goal": self._goal.copy()}
+
+    def _fill_obs(self) -> None:
+        """Write the observation and the achieved goal into their preallocated buffers (slices
+        cached at init; all quantities from the same kinematics pass)."""
+        m, d, obs, sl = self.model, self.data, self._obs, self._sl
+        pxmat = d.site_xmat[self._palm]
+        ppos = d.site_xpos[self._palm]
+        obs[sl[0]] = ppos
+        obs[sl[1]] = pxmat[_COL6]
+        obs[sl[2]] = d.qpos[self._hand_qadr]
+        v = self._vel6
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self._palm, v, 0)  # [ang, lin], world
+        obs[sl[3]] = v[3:]
+        obs[sl[4]] = v[:3]
+        if self.reach:
+            self._ag[:3] = ppos
+            if self.orient:
+                self._ag[3:9] = obs[sl[1]]
+            return
+        b = self._obj_body
+        opos = d.xpos[b]
+        oxmat = d.xmat[b]
+        obs[sl[5]] = opos
+        obs[sl[6]] = oxmat[_COL6]
+        rp = pxmat.reshape(3, 3).T
+        obs[sl[7]] = rp @ (opos - ppos)
+        obs[sl[8]] = (rp @ oxmat.reshape(3, 3)).T[:2].reshape(6)
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b, v, 0)
+        obs[sl[9]] = v[3:]
+        obs[sl[10]] = v[:3]
+        self._ag[:3] = opos
+        if self.orient:
+            self._ag[3:9] = obs[sl[6]]
+
+    def _reward(self) -> float:
+        """The step reward, from the state (same rule and arithmetic as :meth:`compute_reward`;
+        the angle from the exact rotation matrices rather than their 6D)."""
+        diff = self._ag[:3] - self._goal[:3]
+        ok = bool(np.sqrt(np.sum(diff * diff, axis=-1)) < self.distance_threshold)
+        if ok and self.orient:
+            rot = self.data.site_xmat[self._palm] if self.reach else self.data.xmat[self._obj_body]
+            tr = float(rot @ self._goal_mat.reshape(9))
+            ok = math.acos(min(1.0, max(-1.0, (tr - 1.0) / 2.0))) < self.angle_threshold
+        return 0.0 if ok else -1.0
+
+    def _sample_goal(self, rng: np.random.Generator) -> None:
+        g = self._goal
+        if self.reach:
+            g[:3] = rng.uniform(L.REACH_GOAL[:, 0], L.REACH_GOAL[:, 1])
+            base = self.home_rotation
+        else:
+            xy = rng.uniform(L.OBJECT_AREA[:, 0], L.OBJECT_AREA[:, 1])
+            z = self._obj_rest_z
+            if rng.uniform() < L.GOAL_IN_AIR_PROB:
+                z += rng.uniform(0.0, L.GOAL_HEIGHT_MAX)
+            g[:3] = (xy[0], xy[1], z)
+            base = np.eye(3)
+        if self.orient:
+            yaw = rng.uniform(-L.ORIENT_GOAL_YAW, L.ORIENT_GOAL_YAW)
+            roll, pitch = rng.uniform(-L.ORIENT_GOAL_ROLL_PITCH, L.ORIENT_GOAL_ROLL_PITCH, 2)
+            turn = fast_euler_to_matrix(roll, pitch, yaw, np.empty((3, 3)))
+            self._goal_mat[:] = turn @ base
+            g[3:9] = rotations.rot6d_from_matrix(self._goal_mat)
+
+    def _set_goal(self, goal: np.ndarray) -> None:
+        if goal.shape != self._goal.shape or not np.isfinite(goal).all():
+            raise ValueError(f"options['goal']: expected {self._goal.shape[0]} finite numbers "
+                             f"(desired_goal), got shape {goal.shape}")
+        self._goal[:] = goal
+        if self.orient:
+            self._goal_mat[:] = rotations.matrix_from_rot6d(goal[3:9])
+            self._goal[3:9] = rotations.rot6d_from_matrix(self._goal_mat)
+
+    def _arm_ik(self, pos: np.ndarray, rot: np.ndarray, iters: int = 30, tol: float = 1e-4) -> np.ndarray:
+        """Arm joints placing the palm at (pos, rot): damped least squares from the home
+        posture, on ``self.data`` (kinematics only)."""
+        m, d = self.model, self.data
+        q = d.qpos[self._arm_qadr].copy()
+        jac = self._jac
+        err = np.zeros(6)
+        lam2 = 1e-4
+        for _ in range(iters):
+            d.qpos[self._arm_qadr] = q
+            mujoco.mj_kinematics(m, d)
+            cur = d.site_xmat[self._palm].reshape(3, 3)
+            err[:3] = pos - d.site_xpos[self._palm]
+            err[3:] = 0.5 * np.cross(cur.T, rot.T).sum(axis=0)
+            if np.abs(err).max() < tol:
+                break
+            mujoco.mj_comPos(m, d)
+            mujoco.mj_jacSite(m, d, jac[:3], jac[3:], self._palm)
+            J = jac[:, self._arm_dof]
+            q += J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(6), err)
+            np.clip(q, self._arm_lo, self._arm_hi, out=q)
+        return q
+
+    def _warnings(self) -> int:
+        a, b, c, e, f = self._warn_stats
+        return a.number + b.number + c.number + e.number + f.number
+
+    def _warning_message(self) -> str:
+        w = self.data.warning
+        parts = [f"{mujoco.mjtWarning(i).name} x{w[i].number}" for i in _WATCHED_WARNINGS if w[i].number]
+        return "MuJoCo physics error" + (f" ({', '.join(parts)})" if parts else " (state reset by MuJoCo)")
+
+    def _error_return(self, message: str):
+        self._dead = message
+        r = self._reward()
+        info: dict[str, Any] = {"is_success": float(r == 0.0), "physics_error": message}
+        if self.orient:
+            info["angle_threshold"] = self.angle_threshold
+        return self._obs_dict(), r, False, True, info
+
+    def _bad_action_message(self, a: np.ndarray) -> str:
+        i = int(np.flatnonzero(~np.isfinite(a))[0])
+        part = next(f"{k}[{i - s.start}]" for k, s in self.action_layout.items() if s.start <= i < s.stop)
+        return f"action[{i}] ({part}) is {a[i]}: actions must be finite numbers in [-1, 1]"
+
+
+def _as_index(idx: np.ndarray):
+    """A slice when ``idx`` is a contiguous ascending range (cheaper), else the int array."""
+    idx = np.asarray(idx, dtype=int)
+    if len(idx) and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
+        return slice(int(idx[0]), int(idx[0]) + len(idx))
+    return idx
+
+
+class _HandMap:
+    """Normalised hand action (per-actuator commands or eigengrasp weights) -> hand ctrl.
+
+    Built from :class:`~dextgen_ctrl.hand_maps.HandCommandMap` and
+    :func:`~dextgen_ctrl.hand_maps.load_eigengrasps` (validation, the eigengrasp projection
+    ``clip(mean + sum_i w_i scale_i component_i, -1, 1)``); the step path evaluates the same
+    arithmetic with the constants folded once (``tests/test_envs.py`` checks it is identical).
+    """
+
+    def __init__(self, n_inputs: int, fn, eigengrasps: bool) -> None:
+        self.n_inputs, self._fn, self.eigengrasps = n_inputs, fn, eigengrasps
+
+    def __call__(self, a: np.ndarray) -> np.ndarray:
+        return self._fn(a)
+
+
+def default_eigengrasp_file(hand: str) -> Path:
+    """``policies/eigengrasps/<hand>.json`` (located without importing ``policies``)."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("policies")
+    roots = list(spec.submodule_search_locations or []) if spec is not None else []
+    roots.append(str(Path(__file__).resolve().parents[2] / "policies"))
+    for root in roots:
+        path = Path(root) / "eigengrasps" / f"{hand}.json"
+        if path.is_file():
+            return path
+    raise FileNotFoundError(f"no default eigengrasp file for hand {hand!r} (policies/eigengrasps/{hand}.json)")
+
+
+def _make_hand_map(model: mujoco.MjModel, hand: str, actuators: tuple[str, ...],
+                   eigengrasps: str | Path | None, n_eigengrasps: int | None) -> _HandMap:
+    from ..hand_maps import HandCommandMap, load_eigengrasps
+
+    cmd_map = HandCommandMap(model)
+    if cmd_map.names != actuators:
+        raise ValueError(f"hand actuators {cmd_map.names} differ from the env's {actuators}")
+    low = cmd_map.low.copy()
+    half = 0.5 * (cmd_map.high - cmd_map.low)
+    if eigengrasps is None and n_eigengrasps is not None:
+        eigengrasps = default_eigengrasp_file(hand)
+    if eigengrasps is None:
+        return _HandMap(cmd_map.n, lambda a: low + (a + 1.0) * half, False)  # a is already in [-1, 1]
+    eg = load_eigengrasps(eigengrasps, hand=hand, actuators=actuators, n_eigengrasps=n_eigengrasps)
+    mean = eg.mean.copy()
+    basis = eg.scale[:, None] * eg.components  # (k, n): w @ basis = sum_i w_i scale_i component_i
+
+    def fn(w: np.ndarray) -> np.ndarray:
+        c = mean + w @ basis
+        np.clip(c, -1.0, 1.0, out=c)
+        return low + (c + 1.0) * half
+
+    return _HandMap(eg.k, fn, True)

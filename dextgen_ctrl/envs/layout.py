@@ -1,0 +1,143 @@
+"""Task descriptions of the DextGen envs: names, action and observation layouts, sampling boxes.
+
+Everything here is plain data computed once per env (no MuJoCo state), so the trainer, the
+docs and the tests read the same numbers the env uses.
+
+Action (``[-1, 1]^n``, values outside are clipped), in this order, each part present or not:
+
+=============== ======================================================================
+``translation`` 3 entries; the palm *target* moves by ``0.05 m * a`` (world frame) and is then
+                clipped to :data:`WORKSPACE` (``z`` floor per hand, see there).
+``orientation`` the absolute palm orientation in the world frame: 6 entries (``"6d"``: the
+                first two columns of the rotation matrix, Gram–Schmidt; degenerate input —
+                zero or parallel columns — is mapped to a valid rotation as
+                :func:`dextgen_ctrl.rotations.gram_schmidt` documents) or 3 entries
+                (``"euler"``: roll, pitch, yaw = ``pi * a``, ``R = Rz Ry Rx``).
+                Present on Orient tasks (and wherever ``orientation_control=True``); otherwise
+                the palm is held at its home orientation (facing down).
+``hand``        one entry per hand actuator (normalised command, :mod:`dextgen_ctrl.hand_maps`)
+                or ``n_eigengrasps`` eigengrasp weights. Absent on Reach tasks (the hand stays
+                open): a Reach task is the fast learning check of the arm part alone.
+=============== ======================================================================
+
+Observation (world frame, SI units; rotations as 6D = first two columns of the matrix):
+
+==================== =====================================================================
+``palm_pos``         3   palm site position
+``palm_rot6d``       6   palm site orientation                                    (orientation)
+``hand_qpos``        nh  every hand joint angle (``hand/...`` joints, model order)
+``palm_linvel``      3   palm site linear velocity
+``palm_angvel``      3   palm site angular velocity
+``object_pos``       3   object position                                   (not on Reach)
+``object_rot6d``     6   object orientation                   (orientation, not on Reach)
+``object_rel_pos``   3   object position in the palm frame                 (not on Reach)
+``object_rel_rot6d`` 6   object orientation in the palm frame (orientation, not on Reach)
+``object_linvel``    3   object linear velocity                            (not on Reach)
+``object_angvel``    3   object angular velocity                           (not on Reach)
+==================== =====================================================================
+
+Goal: ``position`` (3) and, on Orient tasks, ``rot6d`` (6) — of the object, or of the palm on
+Reach tasks; ``achieved_goal`` is the same quantity measured now.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "ACTION_SCALE",
+    "DISTANCE_THRESHOLD",
+    "GOAL_HEIGHT_MAX",
+    "GOAL_IN_AIR_PROB",
+    "HAND_NAMES",
+    "OBJECT_AREA",
+    "OBJECT_NAMES",
+    "ORIENT_GOAL_ROLL_PITCH",
+    "ORIENT_GOAL_YAW",
+    "PALM_START",
+    "REACH_GOAL",
+    "TaskSpec",
+    "WORKSPACE",
+    "action_layout",
+    "env_id",
+    "goal_layout",
+    "observation_layout",
+    "slices_to_indices",
+]
+
+#: Gymnasium name part -> scene name.
+HAND_NAMES = {"ParallelJaw": "parallel_jaw", "Barrett": "barrett", "Shadow": "shadow"}
+OBJECT_NAMES = {"Cube": "cube", "Sphere": "sphere", "Cylinder": "cylinder", "Mesh": "mesh"}
+
+ACTION_SCALE = 0.05  #: metres of palm-target translation per unit of the translation action
+DISTANCE_THRESHOLD = 0.05  #: success radius (m)
+#: Box the palm target is clipped to (world frame, m): rows x, y, z. The z floor is raised per
+#: hand to the controller's ``MIN_PALM_HEIGHT`` (parallel jaw 0.012 m: its palm site is between
+#: the finger pads; Barrett, Shadow 0.03 m: their palm site is on the palm surface).
+WORKSPACE = np.array([[0.25, 0.80], [-0.40, 0.40], [0.0, 0.55]])
+#: Palm start box at reset (facing down): rows x, y, z.
+PALM_START = np.array([[0.35, 0.60], [-0.15, 0.15], [0.15, 0.35]])
+#: Object start area (x, y) on the table; the object rests on it with a random yaw.
+OBJECT_AREA = np.array([[0.40, 0.70], [-0.20, 0.20]])
+GOAL_IN_AIR_PROB = 0.5  #: else the goal lies on the table (object at its rest height)
+GOAL_HEIGHT_MAX = 0.30  #: an in-air goal is up to this high above the rest height (uniform)
+#: Reach goals for the palm: rows x, y, z (uniform).
+REACH_GOAL = np.array([[0.35, 0.70], [-0.25, 0.25], [0.05, 0.35]])
+ORIENT_GOAL_YAW = np.pi / 2  #: Orient goals: yaw uniform in +-this about the world z
+ORIENT_GOAL_ROLL_PITCH = np.pi / 10  #: ... and roll, pitch uniform in +-this
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """What one registered id means."""
+
+    hand: str  #: scene hand name
+    object: str | None  #: scene object name, ``None`` for Reach
+    orient: bool  #: the goal includes an orientation
+
+    @property
+    def reach(self) -> bool:
+        return self.object is None
+
+
+def env_id(hand: str, obj: str | None, orient: bool) -> str:
+    """``DextGen/<Hand><Object|Reach>[Orient]-v0`` from scene names."""
+    h = {v: k for k, v in HAND_NAMES.items()}[hand]
+    o = "Reach" if obj is None else {v: k for k, v in OBJECT_NAMES.items()}[obj]
+    return f"DextGen/{h}{o}{'Orient' if orient else ''}-v0"
+
+
+def _tile(parts: list[tuple[str, int]]) -> dict[str, slice]:
+    out, i = {}, 0
+    for name, n in parts:
+        if n > 0:
+            out[name] = slice(i, i + n)
+            i += n
+    return out
+
+
+def action_layout(orientation: bool, orientation_repr: str, n_hand: int) -> dict[str, slice]:
+    """``{"translation": slice, ["orientation": slice], ["hand": slice]}`` tiling the action."""
+    n_rot = (6 if orientation_repr == "6d" else 3) if orientation else 0
+    return _tile([("translation", 3), ("orientation", n_rot), ("hand", n_hand)])
+
+
+def observation_layout(n_hand_joints: int, with_object: bool) -> dict[str, slice]:
+    parts = [("palm_pos", 3), ("palm_rot6d", 6), ("hand_qpos", n_hand_joints), ("palm_linvel", 3),
+             ("palm_angvel", 3)]
+    if with_object:
+        parts += [("object_pos", 3), ("object_rot6d", 6), ("object_rel_pos", 3), ("object_rel_rot6d", 6),
+                  ("object_linvel", 3), ("object_angvel", 3)]
+    return _tile(parts)
+
+
+def goal_layout(orient: bool) -> dict[str, slice]:
+    return _tile([("position", 3), ("rot6d", 6 if orient else 0)])
+
+
+def slices_to_indices(layout: dict[str, slice], names) -> np.ndarray:
+    """Concatenated indices of the named slices present in ``layout`` (int64, sorted)."""
+    idx = [np.arange(layout[n].start, layout[n].stop) for n in names if n in layout]
+    return np.concatenate(idx).astype(np.int64) if idx else np.zeros(0, dtype=np.int64)

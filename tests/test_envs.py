@@ -1,0 +1,459 @@
+"""The DextGen Gymnasium envs: registration, check_env, layouts, rewards, seeding, faults."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from functools import lru_cache
+
+import dextgen_ctrl  # noqa: F401  (first: registers the ids, picks MUJOCO_GL=egl before mujoco loads)
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from dextgen_ctrl import rotations
+from dextgen_ctrl.envs import ENV_IDS, register_envs
+from dextgen_ctrl.envs import grasp_env as ge
+from dextgen_ctrl.envs import layout as L
+
+
+@lru_cache(maxsize=None)
+def _barrett_available() -> bool:
+    try:
+        ge._scene("barrett", None)
+        return True
+    except Exception:  # noqa: BLE001 - the Barrett MJCF is being written elsewhere
+        return False
+
+
+def _skip_missing(env_id: str) -> None:
+    if "Barrett" in env_id and not _barrett_available():
+        pytest.skip("robots/barrett/barrett.xml missing or not loadable")
+
+
+@lru_cache(maxsize=None)
+def _env(env_id: str, **kwargs) -> gym.Env:
+    """One env per (id, kwargs) for the whole module (models and controllers are slow to build)."""
+    return gym.make(env_id, disable_env_checker=True, **kwargs)
+
+
+def _make(env_id: str, **kwargs) -> gym.Env:
+    _skip_missing(env_id)
+    return _env(env_id, **kwargs)
+
+
+# ----------------------------------------------------------------------------- registration
+
+
+def test_every_id_registered_and_idempotent() -> None:
+    hands, objects = ("ParallelJaw", "Barrett", "Shadow"), ("Cube", "Sphere", "Cylinder", "Mesh", "Reach")
+    expected = {f"DextGen/{h}{o}{s}-v0" for h in hands for o in objects for s in ("", "Orient")}
+    assert set(ENV_IDS) == expected and len(ENV_IDS) == 30
+    register_envs()
+    register_envs()
+    for eid in expected:
+        spec = gym.spec(eid)
+        assert spec.max_episode_steps == 50
+        assert spec.entry_point == "dextgen_ctrl.envs.grasp_env:GraspEnv"
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_check_env(env_id: str) -> None:
+    from gymnasium.utils.env_checker import check_env
+
+    env = _make(env_id)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*infinity.*")  # unbounded observation boxes
+        check_env(env.unwrapped, skip_render_check=True)
+
+
+# ----------------------------------------------------------------------------- layouts
+
+
+def _tiles(layout: dict[str, slice], n: int) -> bool:
+    pos = 0
+    for sl in sorted(layout.values(), key=lambda s: s.start):
+        if sl.start != pos or sl.step not in (None, 1):
+            return False
+        pos = sl.stop
+    return pos == n
+
+
+@pytest.mark.parametrize("env_id,kwargs,expected", [
+    ("DextGen/ParallelJawReach-v0", {}, {"translation": 3}),
+    ("DextGen/ParallelJawReachOrient-v0", {}, {"translation": 3, "orientation": 6}),
+    ("DextGen/ParallelJawReachOrient-v0", {"orientation_repr": "euler"}, {"translation": 3, "orientation": 3}),
+    ("DextGen/ParallelJawCube-v0", {}, {"translation": 3, "hand": 1}),
+    ("DextGen/ParallelJawCubeOrient-v0", {}, {"translation": 3, "orientation": 6, "hand": 1}),
+    ("DextGen/ParallelJawCube-v0", {"orientation_control": True}, {"translation": 3, "orientation": 6, "hand": 1}),
+    ("DextGen/ShadowSphere-v0", {}, {"translation": 3, "hand": 20}),
+    ("DextGen/BarrettCylinderOrient-v0", {"orientation_repr": "euler"},
+     {"translation": 3, "orientation": 3, "hand": 4}),
+])
+def test_action_layout(env_id: str, kwargs: dict, expected: dict) -> None:
+    env = _make(env_id, **kwargs)
+    u = env.unwrapped
+    assert {k: s.stop - s.start for k, s in u.action_layout.items()} == expected
+    assert list(u.action_layout) == [k for k in ("translation", "orientation", "hand") if k in expected]
+    assert _tiles(u.action_layout, env.action_space.shape[0])
+    assert u.orientation_repr == kwargs.get("orientation_repr", "6d")
+    assert env.action_space.dtype == np.float32
+    assert np.all(env.action_space.low == -1) and np.all(env.action_space.high == 1)
+
+
+@pytest.mark.parametrize("env_id", ["DextGen/ParallelJawCubeOrient-v0", "DextGen/ShadowReachOrient-v0",
+                                    "DextGen/BarrettMesh-v0"])
+def test_observation_layout_and_values(env_id: str) -> None:
+    env = _make(env_id)
+    u = env.unwrapped
+    obs, _ = env.reset(seed=3)
+    for _ in range(3):
+        obs, *_ = env.step(env.action_space.sample())
+    ol = u.observation_layout
+    n = env.observation_space["observation"].shape[0]
+    assert _tiles(ol, n)
+    o = obs["observation"]
+    d, m = u.data, u.model
+    n_hand_joints = sum(1 for j in range(m.njnt) if m.joint(j).name.startswith("hand/"))
+    assert ol["hand_qpos"].stop - ol["hand_qpos"].start == n_hand_joints
+    np.testing.assert_allclose(o[ol["palm_pos"]], d.site("palm").xpos)
+    rp = d.site("palm").xmat.reshape(3, 3)
+    np.testing.assert_allclose(rotations.matrix_from_rot6d(o[ol["palm_rot6d"]]), rp, atol=1e-9)
+    orient_names = ["palm_rot6d"]
+    if u.reach:
+        assert not any(k.startswith("object") for k in ol)
+        np.testing.assert_allclose(obs["achieved_goal"][:3], o[ol["palm_pos"]])
+    else:
+        orient_names += ["object_rot6d", "object_rel_rot6d"]
+        ro = d.body("object").xmat.reshape(3, 3)
+        po = d.body("object").xpos
+        np.testing.assert_allclose(o[ol["object_pos"]], po)
+        np.testing.assert_allclose(o[ol["object_rel_pos"]], rp.T @ (po - d.site("palm").xpos), atol=1e-12)
+        np.testing.assert_allclose(rotations.matrix_from_rot6d(o[ol["object_rel_rot6d"]]), rp.T @ ro, atol=1e-9)
+        np.testing.assert_allclose(obs["achieved_goal"][:3], po)
+    want = np.concatenate([np.arange(ol[k].start, ol[k].stop) for k in orient_names])
+    np.testing.assert_array_equal(np.sort(u.orientation_obs_indices), want)
+    assert u.orientation_obs_indices.dtype.kind == "i"
+    n_goal = 9 if u.orient else 3
+    assert obs["desired_goal"].shape == obs["achieved_goal"].shape == (n_goal,)
+    np.testing.assert_array_equal(u.goal_orientation_indices, np.arange(3, 9) if u.orient else [])
+    if u.orient:
+        np.testing.assert_allclose(rotations.matrix_from_rot6d(obs["achieved_goal"][3:]),
+                                   rp if u.reach else ro, atol=1e-9)
+
+
+# ----------------------------------------------------------------------------- rewards
+
+
+@pytest.mark.parametrize("env_id", ["DextGen/ParallelJawReach-v0", "DextGen/ParallelJawReachOrient-v0",
+                                    "DextGen/ParallelJawCubeOrient-v0"])
+def test_compute_reward_batch_equals_step_rewards(env_id: str) -> None:
+    env = _make(env_id)
+    u = env.unwrapped
+    u.angle_threshold = 0.6 if u.orient else math.pi
+    from dextgen_ctrl.render import reach_policy
+
+    greedy = reach_policy(env) if u.reach else None
+    ags, dgs, rs, succ = [], [], [], []
+    obs, _ = env.reset(seed=1)
+    rng = np.random.default_rng(0)
+    for t in range(40):
+        a = greedy(obs) if (greedy is not None and t % 2) else rng.uniform(-1, 1, env.action_space.shape)
+        obs, r, _, _, info = env.step(a.astype(np.float32))
+        ags.append(obs["achieved_goal"])
+        dgs.append(obs["desired_goal"])
+        rs.append(r)
+        succ.append(info["is_success"])
+    ags, dgs, rs = np.array(ags), np.array(dgs), np.array(rs)
+    batch = u.compute_reward(ags, dgs, None)
+    np.testing.assert_array_equal(batch, rs)
+    np.testing.assert_array_equal(np.array(succ), (rs == 0).astype(float))
+    u.angle_threshold = math.pi
+    # Any batch shape; HER-style relabelling against achieved goals of the same episode.
+    rel = u.compute_reward(ags.reshape(5, 8, -1), ags[::-1].reshape(5, 8, -1), {})
+    assert rel.shape == (5, 8)
+    np.testing.assert_array_equal(rel.reshape(-1), u.compute_reward(ags, ags[::-1], {}))
+    assert np.all(u.compute_reward(ags, ags, {}) == 0.0)
+    if u.reach:
+        assert 0.0 in rs  # the greedy half reaches the goal
+
+
+def test_success_labels_distance() -> None:
+    env = _make("DextGen/ParallelJawCube-v0")
+    u = env.unwrapped
+    obs, info = env.reset(seed=0)
+    ag = obs["achieved_goal"]
+    obs, info = env.reset(seed=0, options={"goal": ag + [0.0, 0.0, 0.03]})
+    assert info["is_success"] == 1.0 and "angle_threshold" not in info
+    obs, r, term, trunc, info = env.step(np.zeros(env.action_space.shape, np.float32))
+    assert r == 0.0 and info["is_success"] == 1.0 and not term
+    obs, info = env.reset(seed=0, options={"goal": ag + [0.0, 0.0, 0.06]})
+    assert info["is_success"] == 0.0
+    g = obs["achieved_goal"]
+    assert u.compute_reward(g, g + [0.049, 0, 0], None) == 0.0
+    assert u.compute_reward(g, g + [0.051, 0, 0], None) == -1.0
+
+
+def test_angle_threshold_orient() -> None:
+    assert ge.GraspEnv("parallel_jaw", "cube", True).angle_threshold == math.pi  # the default
+    env = _make("DextGen/ParallelJawCubeOrient-v0")
+    u = env.unwrapped
+    u.angle_threshold = math.pi
+    obs, _ = env.reset(seed=0)
+    ag = obs["achieved_goal"]
+    turned = rotations.rotation_about((0, 0, 1), 0.5) @ rotations.matrix_from_rot6d(ag[3:])
+    goal = np.concatenate([ag[:3], rotations.rot6d_from_matrix(turned)])
+    obs, info = env.reset(seed=0, options={"goal": goal})
+    assert info["angle_threshold"] == pytest.approx(math.pi) and info["is_success"] == 1.0
+    u.angle_threshold = 0.4
+    obs, r, *_, info = env.step(np.concatenate([[0, 0, 0], u.home_rotation[:, 0], u.home_rotation[:, 1], [1]]
+                                                ).astype(np.float32))
+    assert info["angle_threshold"] == 0.4 and r == -1.0 and info["is_success"] == 0.0
+    assert u.compute_reward(obs["achieved_goal"], obs["desired_goal"], None) == -1.0
+    u.angle_threshold = 0.6
+    assert u.compute_reward(obs["achieved_goal"], obs["desired_goal"], None) == 0.0
+    u.angle_threshold = math.pi
+
+
+@pytest.mark.parametrize("env_id", ["DextGen/ParallelJawReachOrient-v0", "DextGen/ShadowCubeOrient-v0"])
+def test_orient_goals_distribution(env_id: str) -> None:
+    env = _make(env_id)
+    u = env.unwrapped
+    base = u.home_rotation if u.reach else np.eye(3)
+    for seed in range(10):
+        obs, _ = env.reset(seed=seed)
+        g = obs["desired_goal"]
+        rel = rotations.matrix_from_rot6d(g[3:]) @ base.T  # the turn, in the world frame
+        roll, pitch, yaw = rotations.matrix_to_euler(rel)
+        assert abs(yaw) <= math.pi / 2 + 1e-9
+        assert abs(roll) <= math.pi / 10 + 1e-9 and abs(pitch) <= math.pi / 10 + 1e-9
+        box = L.REACH_GOAL if u.reach else np.vstack([L.OBJECT_AREA, [[0.0, 1.0]]])
+        assert np.all(g[:2] >= box[:2, 0]) and np.all(g[:2] <= box[:2, 1])
+
+
+def test_object_goal_heights() -> None:
+    env = _make("DextGen/ParallelJawSphere-v0")
+    rest = env.unwrapped._obj_rest_z
+    zs = np.array([env.reset(seed=s)[0]["desired_goal"][2] for s in range(40)])
+    on_table = np.isclose(zs, rest)
+    assert 5 < on_table.sum() < 35
+    assert np.all(zs >= rest - 1e-12) and np.all(zs <= rest + L.GOAL_HEIGHT_MAX + 1e-12)
+    obs, _ = env.reset(seed=0)
+    o = obs["observation"]
+    ol = env.unwrapped.observation_layout
+    assert o[ol["object_pos"]][2] == pytest.approx(rest, abs=2e-3)
+    palm = o[ol["palm_pos"]]
+    assert np.all(palm >= L.PALM_START[:, 0] - 1e-3) and np.all(palm <= L.PALM_START[:, 1] + 1e-3)
+    np.testing.assert_allclose(rotations.matrix_from_rot6d(o[ol["palm_rot6d"]]), env.unwrapped.home_rotation,
+                               atol=1e-3)
+
+
+# ----------------------------------------------------------------------------- hand / eigengrasps
+
+
+@pytest.mark.parametrize("env_id,kwargs,n_hand", [
+    ("DextGen/ShadowCube-v0", {"n_eigengrasps": 5}, 5),
+    ("DextGen/ShadowMeshOrient-v0", {"n_eigengrasps": 3}, 3),
+    ("DextGen/BarrettSphere-v0", {"eigengrasps": str(ge.default_eigengrasp_file("barrett")), "n_eigengrasps": 2}, 2),
+    ("DextGen/BarrettSphere-v0", {"eigengrasps": str(ge.default_eigengrasp_file("barrett"))}, 4),
+])
+def test_eigengrasp_action_size_and_map(env_id: str, kwargs: dict, n_hand: int) -> None:
+    from dextgen_ctrl.hand_maps import HandCommandMap, load_eigengrasps
+
+    env = _make(env_id, **kwargs)
+    u = env.unwrapped
+    hs = u.action_layout["hand"]
+    assert hs.stop - hs.start == n_hand == u.n_eigengrasps
+    assert hs.stop == env.action_space.shape[0]
+    path = kwargs.get("eigengrasps") or ge.default_eigengrasp_file(u.hand)
+    eg = load_eigengrasps(path, u.hand, u.hand_actuators, n_hand)
+    cmd = HandCommandMap(u.model)
+    w = np.random.default_rng(0).uniform(-1, 1, n_hand)
+    np.testing.assert_allclose(u._hand_map(w), cmd.to_ctrl(eg.command(w)), atol=1e-12)
+    env.reset(seed=0)
+    a = np.zeros(env.action_space.shape, np.float32)
+    a[hs] = w
+    env.step(a)
+    np.testing.assert_allclose(u.data.ctrl[cmd.actuator_ids], cmd.to_ctrl(eg.command(a[hs].astype(float))),
+                               atol=1e-12)
+
+
+def test_per_actuator_hand_map() -> None:
+    from dextgen_ctrl.hand_maps import HandCommandMap
+
+    for env_id in ("DextGen/ParallelJawCube-v0", "DextGen/ShadowSphere-v0"):
+        u = _make(env_id).unwrapped
+        cmd = HandCommandMap(u.model)
+        assert u.n_eigengrasps is None and u.action_layout["hand"].stop - u.action_layout["hand"].start == cmd.n
+        w = np.random.default_rng(1).uniform(-1, 1, cmd.n)
+        np.testing.assert_allclose(u._hand_map(w), cmd.to_ctrl(w), atol=1e-15)
+
+
+def test_bad_eigengrasp_arguments(tmp_path) -> None:
+    from dextgen_ctrl.hand_maps import EigengraspFileError
+
+    with pytest.raises(EigengraspFileError, match="n_eigengrasps"):
+        ge.GraspEnv("parallel_jaw", "cube", n_eigengrasps=3)
+    with pytest.raises(EigengraspFileError, match="no such eigengrasp file"):
+        ge.GraspEnv("parallel_jaw", "cube", eigengrasps=tmp_path / "missing.json")
+    with pytest.raises(EigengraspFileError, match="'hand'"):
+        ge.GraspEnv("parallel_jaw", "cube", eigengrasps=ge.default_eigengrasp_file("shadow"))
+    with pytest.raises(ValueError, match="orientation_repr"):
+        ge.GraspEnv("parallel_jaw", "cube", orientation_repr="quat")
+
+
+# ----------------------------------------------------------------------------- seeding
+
+
+@pytest.mark.parametrize("env_id", ["DextGen/ParallelJawCubeOrient-v0", "DextGen/ShadowReach-v0"])
+def test_seeding_same_actions_same_observations(env_id: str) -> None:
+    env = _make(env_id)
+    actions = np.random.default_rng(5).uniform(-1, 1, (8,) + env.action_space.shape).astype(np.float32)
+
+    def rollout(seed: int) -> np.ndarray:
+        obs, _ = env.reset(seed=seed)
+        out = [np.concatenate([obs["observation"], obs["desired_goal"]])]
+        for a in actions:
+            obs, *_ = env.step(a)
+            out.append(np.concatenate([obs["observation"], obs["desired_goal"]]))
+        return np.array(out)
+
+    a, b = rollout(7), rollout(7)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(rollout(8)[0], a[0])
+
+
+# ----------------------------------------------------------------------------- faults
+
+
+def test_bad_actions() -> None:
+    env = _make("DextGen/ParallelJawCubeOrient-v0")
+    env.reset(seed=0)
+    a = np.zeros(env.action_space.shape, np.float32)
+    bad = a.copy()
+    bad[4] = np.nan
+    with pytest.raises(ValueError, match=r"action\[4\] \(orientation\[1\]\)"):
+        env.step(bad)
+    bad = a.copy()
+    bad[9] = np.inf
+    with pytest.raises(ValueError, match=r"action\[9\] \(hand\[0\]\) is inf"):
+        env.step(bad)
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(3, np.float32))
+    # Degenerate 6D (zero and parallel columns) and out-of-range values: valid rotations.
+    for rot in (np.zeros(6), np.array([1.0, 0, 0, 2.0, 0, 0]), np.array([0, 0, 0, 0, 1.0, 0])):
+        obs, r, term, trunc, info = env.step(np.concatenate([[5.0, -5.0, 0.0], rot, [3.0]]).astype(np.float32))
+        assert np.all(np.isfinite(obs["observation"])) and "physics_error" not in info
+        R = env.unwrapped._target_rot
+        np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+        assert np.linalg.det(R) == pytest.approx(1.0)
+    t = env.unwrapped._target_pos
+    ws = env.unwrapped.workspace
+    assert np.all(t >= ws[:, 0]) and np.all(t <= ws[:, 1])
+
+
+def test_fast_rotations_match_rotations_module() -> None:
+    rng = np.random.default_rng(0)
+    out = np.empty((3, 3))
+    cases = list(rng.normal(size=(200, 6))) + [np.zeros(6), np.array([1.0, 2, 3, 2, 4, 6]),
+                                                np.array([0, 0, 0, 1.0, 0, 0]), np.array([1e-12, 0, 0, 0, 1, 0])]
+    for v in cases:
+        np.testing.assert_allclose(ge.fast_rot6d_to_matrix(list(v), out), rotations.matrix_from_rot6d(v),
+                                   atol=1e-12)
+    for e in rng.uniform(-np.pi, np.pi, size=(100, 3)):
+        np.testing.assert_allclose(ge.fast_euler_to_matrix(*e, out), rotations.euler_to_matrix(e), atol=1e-12)
+
+
+def test_physics_blow_up_truncates() -> None:
+    env = _make("DextGen/ParallelJawCube-v0")
+    u = env.unwrapped
+    obs0, _ = env.reset(seed=0)
+    obs1, *_ = env.step(np.zeros(env.action_space.shape, np.float32))
+    u.data.qvel[:] = 1e12  # MuJoCo: "Nan, Inf or huge value in QVEL" -> auto-reset, warning
+    obs, r, term, trunc, info = env.step(np.zeros(env.action_space.shape, np.float32))
+    assert trunc and not term and "physics_error" in info and "QVEL" in info["physics_error"]
+    assert np.all(np.isfinite(obs["observation"]))
+    np.testing.assert_array_equal(obs["observation"], obs1["observation"])  # the last finite one
+    obs, r, term, trunc, info = env.step(np.zeros(env.action_space.shape, np.float32))
+    assert trunc and "physics_error" in info
+    obs, info = env.reset(seed=0)
+    np.testing.assert_array_equal(obs["observation"], obs0["observation"])
+    obs, r, term, trunc, info = env.step(np.zeros(env.action_space.shape, np.float32))
+    assert not trunc and "physics_error" not in info
+
+
+def test_controller_failure_truncates(monkeypatch) -> None:
+    env = _make("DextGen/ParallelJawReach-v0")
+    env.reset(seed=0)
+
+    def boom():
+        raise RuntimeError("QP infeasible")
+
+    monkeypatch.setattr(env.unwrapped.controller, "step", boom)
+    obs, r, term, trunc, info = env.step(np.zeros(3, np.float32))
+    assert trunc and "QP infeasible" in info["physics_error"] and np.all(np.isfinite(obs["observation"]))
+    monkeypatch.undo()
+    env.reset(seed=0)
+
+
+# ----------------------------------------------------------------------------- rendering, bench
+
+
+def test_render_rgb_array() -> None:
+    env = gym.make("DextGen/ParallelJawReach-v0", render_mode="rgb_array", width=64, height=48,
+                   disable_env_checker=True)
+    try:
+        env.reset(seed=0)
+        try:
+            frame = env.render()
+        except Exception as e:  # noqa: BLE001
+            pytest.skip(f"offscreen rendering unavailable: {e}")
+        assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8 and frame.std() > 0
+    finally:
+        env.close()
+    assert _make("DextGen/ParallelJawReach-v0").unwrapped.render() is None
+
+
+def test_bench_env_fields() -> None:
+    from dextgen_ctrl.envs.bench import bench_env
+
+    out = bench_env("DextGen/ParallelJawReach-v0", steps=60, seed=0)
+    for k in ("steps_per_s", "env_step_us", "physics_us", "overhead_ratio", "controller_us", "reset_us"):
+        assert np.isfinite(out[k]) and out[k] > 0, k
+    assert out["overhead_ratio"] == pytest.approx(out["env_step_us"] / out["physics_us"])
+    assert out["physics_errors"] == 0
+
+
+def test_render_episodes_writes_mp4(tmp_path) -> None:
+    from dextgen_ctrl.render import render_episodes
+
+    calls = []
+
+    def policy(obs):
+        calls.append(obs["observation"].shape)
+        return np.zeros(3, np.float32)
+
+    try:
+        out = render_episodes("DextGen/ParallelJawReach-v0", tmp_path / "v.mp4", policy=policy, episodes=2,
+                              env_kwargs={"width": 64, "height": 48}, max_steps=2)
+    except Exception as e:  # noqa: BLE001
+        if "render" in str(e).lower() or "EGL" in str(e):
+            pytest.skip(f"offscreen rendering unavailable: {e}")
+        raise
+    assert out.is_file() and out.stat().st_size > 0 and len(calls) == 4
+    with pytest.raises(ValueError, match="exactly one"):
+        render_episodes("DextGen/ParallelJawReach-v0", tmp_path / "w.mp4")
+
+
+def test_scripted_pick_policy_succeeds() -> None:
+    from dextgen_ctrl.render import PickPolicy, _scripted_policy
+
+    env = _make("DextGen/ParallelJawCube-v0")
+    policy = _scripted_policy(env)
+    assert isinstance(policy, PickPolicy)
+    obs, _ = env.reset(seed=0)
+    policy.reset()
+    for _ in range(50):
+        obs, r, term, trunc, info = env.step(policy(obs))
+    assert info["is_success"] == 1.0 and r == 0.0
+    assert not isinstance(_scripted_policy(_make("DextGen/ParallelJawReach-v0")), PickPolicy)
