@@ -75,9 +75,16 @@ class GraspSpec:
 _PJ = GraspSpec(open={"finger_act": 0.04}, closed={"finger_act": 0.0}, grasp_height=0.0)
 #: slow lift and carry: a sphere held by three fingertips slips under larger accelerations
 _SLOW = {"pregrasp": 0.05, "descend": 0.02, "close": 0.0, "lift": 0.005, "carry": 0.01, "hold": 0.01}
-_BARRETT_SPHERE = GraspSpec(open={"spread": 0.85, "f1_prox": 0.4, "f2_prox": 0.4, "f3_prox": 0.4},
-                            closed={"spread": 0.85, "f1_prox": 2.0, "f2_prox": 2.0, "f3_prox": 2.0},
-                            grasp_height=0.045, yaw_symmetry=0.0, speeds=_SLOW)
+#: Barrett sphere: fingers spread narrowly (0.55 rad: f1 and f2 close enough together that the
+#: sphere cannot squeeze out between them), open flat (prox 0: the fingertips clear the table on
+#: the descent), palm touching the sphere's top, the palm shifted 8 mm toward f1/f2 (the sphere
+#: sits a little toward f3, away from the f1-f2 gap), closing to prox 1.7 rather than 2.0: the
+#: fingers hold position (kp 200) around the sphere instead of pushing at the 5 N·m limit, which
+#: let the sphere creep sideways out of the grasp during the carry.
+_BARRETT_SPHERE = GraspSpec(open={"spread": 0.55, "f1_prox": 0.0, "f2_prox": 0.0, "f3_prox": 0.0},
+                            closed={"spread": 0.55, "f1_prox": 1.7, "f2_prox": 1.7, "f3_prox": 1.7},
+                            grasp_height=0.045, palm_offset=(0.0, -0.008), yaw_symmetry=0.0,
+                            speeds=_SLOW)
 _BARRETT_CYL = GraspSpec(open={"spread": 0.0, "f1_prox": 0.4, "f2_prox": 0.4, "f3_prox": 0.4},
                          closed={"spread": 0.0, "f1_prox": 2.0, "f2_prox": 2.0, "f3_prox": 2.0},
                          grasp_height=0.055, yaw_symmetry=0.0, close_max_steps=8)  # longer squeezing topples it
