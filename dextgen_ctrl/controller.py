@@ -48,6 +48,11 @@ import numpy as np
 from mink.limits.collision_avoidance_limit import compute_contact_normal_jacobian
 from mink.solve_ik import _compute_qp_objective
 
+try:  # mink's compiled SE(3) operations (what FrameTask itself calls); None: pure-Python mink path
+    from mink.lie import _lie_ops_c as _lie
+except ImportError:  # pragma: no cover - mink built without its C extension
+    _lie = None
+
 from .rotations import gram_schmidt
 from .scene import ARM_ACTUATORS, ARM_HOME, ARM_JOINTS, HAND_PREFIX, build_scene_spec, hand_info
 
@@ -126,18 +131,47 @@ class TableCollisionLimit(mink.CollisionAvoidanceLimit):
         self._rbound = model.geom_rbound[self._hand]
         self._lowest = self._rbound + collision_detection_distance
         self._table_top = float(model.geom_pos[table_id, 2] + model.geom_size[table_id, 2])
+        self._z = np.empty(len(self._hand))
+        # Quick broadphase: the hand is rigid between two syncs of its moving bodies (see
+        # :meth:`invalidate`), so every hand geom centre is within ``_reach`` of the first one's,
+        # and all are above a level when the first one is ``_reach`` + the largest lift above it.
+        self._ref = int(self._hand[0])
+        self._reach: float | None = None
+        self._rbound_max = float(self._rbound.max())
+        self._lowest_max = float(self._lowest.max())
+
+    def invalidate(self) -> None:
+        """The hand's shape changed (its moving bodies were re-posed): recompute the reach."""
+        self._reach = None
+
+    def _lowest_gap(self, data: mujoco.MjData, lift: np.ndarray) -> np.ndarray:
+        """Per hand geom: height of its centre above the table top minus ``lift``."""
+        z = self._z
+        np.take(data.geom_xpos[:, 2], self._hand, out=z)
+        z -= lift
+        return z
 
     def near(self, data: mujoco.MjData, height: float) -> bool:
         """Whether a hand geom's bounding sphere is less than ``height`` above the table."""
-        z = data.geom_xpos[self._hand, 2] - self._rbound
-        return bool(z.min() < self._table_top + height)
+        level = self._table_top + height
+        if self._reach is not None and data.geom_xpos[self._ref, 2] - self._reach - self._rbound_max >= level:
+            return False
+        return bool(self._lowest_gap(data, self._rbound).min() < level)
 
     def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> mink.Constraint:
         del dt  # the bound is on the displacement
         data = configuration.data
-        near = np.flatnonzero(data.geom_xpos[self._hand, 2] - self._lowest < self._table_top)
-        if near.size == 0:
+        top = self._table_top
+        if self._reach is not None:
+            if data.geom_xpos[self._ref, 2] - self._reach - self._lowest_max >= top:
+                return mink.Constraint()
+        else:  # data has the forward kinematics of the current hand shape
+            d = data.geom_xpos[self._hand] - data.geom_xpos[self._ref]
+            self._reach = math.sqrt(float(np.einsum("ij,ij->i", d, d).max())) + 1e-9
+        z = self._lowest_gap(data, self._lowest)
+        if z.min() >= top:
             return mink.Constraint()
+        near = np.flatnonzero(z < self._table_top)
         rows, bounds = [], []
         for idx in near:
             g1, g2 = int(self._g1[idx]), int(self._g2[idx])
@@ -285,10 +319,38 @@ class PalmPoseController:
 
         self._target_pos = np.zeros(3)
         self._target_quat = np.array([1.0, 0.0, 0.0, 0.0])
-        self._tracked_pos = np.zeros(3)
-        self._tracked_quat = np.array([1.0, 0.0, 0.0, 0.0])
-        self._target_se3 = np.zeros(7)  # wxyz_xyz buffer for the frame task
+        self._tracked7 = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # wxyz_xyz, as mink's SE3
+        self._tracked_quat, self._tracked_pos = self._tracked7[:4], self._tracked7[4:]
         self._dq = np.zeros(3)
+        self._new_quat = np.zeros(4)
+        self._quat_now = np.zeros(4)
+
+        # Preallocated buffers of step() and of the "bounds" QP path of solve().
+        self._ikd = self.configuration.data
+        self._ik_qpos = self._ikd.qpos  # a view (MjData buffers are never reallocated)
+        self._ff_per_period = self._ff / CONTROL_PERIOD
+        self._qsl = _as_slice(self._qadr)  # arm qpos / ctrl as views when contiguous (they are)
+        self._asl = _as_slice(self._act)
+        self._rlo, self._rhi = self.ik_model.jnt_range[:, 0].copy(), self.ik_model.jnt_range[:, 1].copy()
+        self._q, self._q0, self._tmp7 = np.zeros(7), np.zeros(7), np.zeros(7)
+        self._ctrl = np.zeros(7)
+        self._ctrl_view = self.data.ctrl[self._asl] if isinstance(self._asl, slice) else self._ctrl
+        self._site_xmat = self._ikd.site_xmat[self._palm_ik]  # views into the IK data
+        self._site_xmat33 = self._site_xmat.reshape(3, 3)
+        self._site_xpos = self._ikd.site_xpos[self._palm_ik]
+        self._jac = np.zeros((6, 7))  # jacp, jacr of the palm site (MuJoCo's, world-aligned)
+        self._jb = np.zeros((6, 7))  # ... in the site frame (mink's frame Jacobian)
+        self._jac_views = (self._jac[:3], self._jac[3:], self._jb[:3], self._jb[3:])
+        self._M = np.zeros((6, 6))
+        self._W13 = np.zeros((13, 7))  # weighted Jacobians: frame task (6 rows), posture (7)
+        self._e13 = np.zeros(13)  # weighted errors
+        self._Wf, self._ef, self._ep = self._W13[:6], self._e13[:6], self._e13[6:]
+        self._Wp_diag = self._W13[6:].reshape(-1)[::8]
+        self._fcost, self._fcost_col = None, None
+        self._H, self._c = np.zeros((7, 7)), np.zeros(7)
+        self._ub, self._lb = np.zeros(7), np.zeros(7)
+        self._step_dt, self._step_vlim, self._step_max, self._step_min = None, None, None, None
+        self._H_diag = self._H.reshape(-1)[::8]
         self.reset()
 
     # ------------------------------------------------------------------ public API
@@ -350,14 +412,20 @@ class PalmPoseController:
         clamped to ``min_palm_height``."""
         position = np.asarray(position, dtype=float).reshape(-1)
         rotation = np.asarray(rotation, dtype=float)
-        if position.shape != (3,) or not np.all(np.isfinite(position)):
+        if position.shape != (3,):
             raise ValueError(f"target position must be 3 finite numbers, got {position!r}")
-        if rotation.shape != (3, 3) or not np.all(np.isfinite(rotation)):
+        x, y, z = position.tolist()
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+            raise ValueError(f"target position must be 3 finite numbers, got {position!r}")
+        if rotation.shape != (3, 3):
             raise ValueError(f"target rotation must be a finite 3x3 matrix, got {rotation!r}")
-        if abs(np.linalg.det(rotation) - 1.0) > 1e-6 or np.abs(rotation.T @ rotation - np.eye(3)).max() > 1e-6:
+        (a, b, c), (d, e, f), (g, h, i) = r = rotation.tolist()
+        if not all(map(math.isfinite, (a, b, c, d, e, f, g, h, i))):
+            raise ValueError(f"target rotation must be a finite 3x3 matrix, got {rotation!r}")
+        if not _is_rotation(r):
             rotation = gram_schmidt(rotation[:, 0], rotation[:, 1])
-        self._target_pos[:] = position
-        self._target_pos[2] = max(position[2], self.min_palm_height)
+        tp = self._target_pos
+        tp[0], tp[1], tp[2] = x, y, max(z, self.min_palm_height)
         mujoco.mju_mat2Quat(self._target_quat, rotation.reshape(-1))
 
     def step(self) -> np.ndarray:
@@ -369,29 +437,53 @@ class PalmPoseController:
         """
         p = self.params
         self._sync_hand()
-        q_meas = self.data.qpos[self._qadr]
-        q = np.clip(self.configuration.q, q_meas - p.max_lead, q_meas + p.max_lead)
-        np.clip(q, self.ik_model.jnt_range[:, 0], self.ik_model.jnt_range[:, 1], out=q)
-        self.configuration.update(q)
-        q_start = q.copy()
+        ikm, ikd, ik_qpos = self.ik_model, self._ikd, self._ik_qpos
+        q, t = self._q, self._tmp7
+        # q = clip(q_des, q_meas -+ max_lead), then clip to the joint range
+        q_meas = self.data.qpos[self._qsl]
+        np.subtract(q_meas, p.max_lead, out=t)
+        np.maximum(ik_qpos, t, out=q)
+        np.add(q_meas, p.max_lead, out=t)
+        np.minimum(q, t, out=q)
+        np.maximum(q, self._rlo, out=q)
+        np.minimum(q, self._rhi, out=q)
+        ik_qpos[:] = q  # = configuration.update(q) (the IK model has no equality constraints)
+        mujoco.mj_kinematics(ikm, ikd)
+        mujoco.mj_comPos(ikm, ikd)
+        q_start = self._q0
+        q_start[:] = q
         self._advance_target(*self._achieved())
-        self._target_se3[:4] = self._tracked_quat
-        self._target_se3[4:] = self._tracked_pos
-        self.frame_task.set_target(mink.SE3(self._target_se3))
+        # the frame task's target (its own copy, see FrameTask.set_target) is updated in place
+        target = self.frame_task.transform_target_to_world
+        if target is None:
+            self.frame_task.set_target(mink.SE3(self._tracked7))
+        else:
+            target.wxyz_xyz[:] = self._tracked7
         dt = CONTROL_PERIOD / p.iterations
+        fast = p.qp != "mink"
         for it in range(p.iterations):
             if it:
                 self.configuration.update(q)
-            v = self.solve(dt)
-            if v is not None:
-                q = q + v * dt  # hinge joints: integration is addition
-            np.clip(q, self._lo, self._hi, out=q)
-        v_mean = (q - q_start) / CONTROL_PERIOD
-        self.configuration.data.qpos[:] = q  # FK of the new q runs at the next step
-        ctrl = q + self._ff * v_mean if p.velocity_feedforward else q
-        np.clip(ctrl, self._ctrl_lo, self._ctrl_hi, out=ctrl)
-        self.data.ctrl[self._act] = ctrl
-        return ctrl
+            dq = self._solve_dq(dt) if fast else self.solve(dt)
+            if dq is not None:
+                if not fast:
+                    dq *= dt
+                q += dq  # hinge joints: integration is addition
+            np.maximum(q, self._lo, out=q)
+            np.minimum(q, self._hi, out=q)
+        ik_qpos[:] = q  # FK of the new q runs at the next step
+        ctrl = self._ctrl_view
+        if p.velocity_feedforward:  # ctrl = q + ff * (q - q_start) / period
+            np.subtract(q, q_start, out=t)
+            t *= self._ff_per_period
+            np.add(q, t, out=ctrl)
+        else:
+            ctrl[:] = q
+        np.maximum(ctrl, self._ctrl_lo, out=ctrl)
+        np.minimum(ctrl, self._ctrl_hi, out=ctrl)
+        if ctrl is self._ctrl:  # (actuators not contiguous: no view)
+            self.data.ctrl[self._act] = ctrl
+        return ctrl.copy()
 
     def solve(self, dt: float = CONTROL_PERIOD) -> np.ndarray | None:
         """One differential-IK solve at the current :attr:`configuration`: joint velocities
@@ -410,12 +502,33 @@ class PalmPoseController:
             except mink.NoSolutionFound:
                 return None
             return v if np.all(np.isfinite(v)) else None
-        H, c = _compute_qp_objective(self.configuration, self.tasks, p.damping)
-        q = self.configuration.data.qpos
+        dq = self._solve_dq(dt)
+        if dq is not None:
+            dq /= dt
+        return dq
+
+    def _solve_dq(self, dt: float) -> np.ndarray | None:
+        """The ``"bounds"`` path of :meth:`solve`: the displacement ``dq = v dt`` (or ``None``)."""
+        p = self.params
+        if _lie is not None and self.frame_task.transform_target_to_world is not None:
+            H, c = self._qp_objective()
+        else:
+            H, c = _compute_qp_objective(self.configuration, self.tasks, p.damping)
+        q = self._ik_qpos
         cl, vl = self.limits[0], self.limits[1]
-        step_max = vl.limit * dt
-        ub = np.minimum(step_max, cl.gain * (cl.upper - q))
-        lb = np.minimum(np.maximum(-step_max, cl.gain * (cl.lower - q)), ub)
+        # ub = min(vmax dt, gain (upper - q)); lb = min(max(-vmax dt, gain (lower - q)), ub)
+        ub, lb = self._ub, self._lb
+        np.subtract(cl.upper, q, out=ub)
+        ub *= cl.gain
+        if dt != self._step_dt or vl.limit is not self._step_vlim:  # vmax dt, cached per dt
+            self._step_dt, self._step_vlim = dt, vl.limit
+            self._step_max = vl.limit * dt
+            self._step_min = -self._step_max
+        np.minimum(ub, self._step_max, out=ub)
+        np.subtract(cl.lower, q, out=lb)
+        lb *= cl.gain
+        np.maximum(lb, self._step_min, out=lb)
+        np.minimum(lb, ub, out=lb)
         rows = self.limits[2].compute_qp_inequalities(self.configuration, dt) if len(self.limits) > 2 else None
         if rows is None or rows.inactive:
             x, _, flag, _ = daqp.solve(H, c, _NO_ROWS, ub, lb, self._sense_box)
@@ -425,44 +538,109 @@ class PalmPoseController:
             blower = np.concatenate([lb, np.full(n, -1e30)])
             sense = np.zeros(7 + n, dtype=ctypes.c_int)
             x, _, flag, _ = daqp.solve(H, c, rows.G, bupper, blower, sense)
-        if flag <= 0 or not np.all(np.isfinite(x)):
+        if flag <= 0 or not math.isfinite(mujoco.mju_dot(x, x)):  # (|x| <= vmax dt when solved)
             return None
-        return x / dt
+        return x
+
+    def _qp_objective(self) -> tuple[np.ndarray, np.ndarray]:
+        """mink's QP objective (:func:`mink.solve_ik._compute_qp_objective`) of the frame task
+        and the posture task, computed in place.
+
+        Frame task (:class:`mink.FrameTask`): error ``e = T_target (-) T_frame`` (mink's
+        ``se3_rminus``), Jacobian ``J = -jlog(T_target^-1 T_frame) A_fw J_mj`` with ``J_mj`` MuJoCo's
+        site Jacobian (world-aligned) and ``A_fw`` the rotation adjoint to the site frame;
+        weighted ``W = diag(cost) J``, ``w = -cost gain e``, LM term ``mu = lm_damping |w|^2``.
+        Posture task: ``W_p = cost_p I``, ``w_p = -cost_p gain_p (q - q*)`` (hinges).
+        ``H = W^T W + W_p^T W_p + (damping + mu + mu_p) I``, ``c = -(w^T W + w_p^T W_p)``.
+        """
+        ft, pt, ikd = self.frame_task, self.posture_task, self._ikd
+        xmat = self._site_xmat
+        target = ft.transform_target_to_world.wxyz_xyz
+        frame = _lie.xmat_xpos_to_wxyz_xyz(xmat, self._site_xpos)
+        T_tb = _lie.se3_inverse_multiply(target, frame)
+        err_neg = _lie.se3_log(T_tb)  # log(T_tb) = -log(T_bt) = -(mink's error se3_rminus(target, frame))
+        jlog = _lie.se3_jlog(T_tb)
+        jacp, jacr, jbp, jbr = self._jac_views
+        mujoco.mj_jacSite(self.ik_model, ikd, jacp, jacr, self._palm_ik)
+        # A_fw J_mj = [R^T jacp; R^T jacr] (R = site_xmat): the frame Jacobian in the site frame
+        R = self._site_xmat33
+        mujoco.mju_mulMatTMat(jbp, R, jacp)
+        mujoco.mju_mulMatTMat(jbr, R, jacr)
+        W, e, H, c, M = self._W13, self._e13, self._H, self._c, self._M
+        # Frame rows: W' = diag(cost) jlog (A_fw J_mj) = -W_mink, e' = cost gain log(T_tb) = e_mink
+        # (the row sign cancels in H); so c = -(W_mink^T e_mink) = W'^T e'.
+        if ft.cost is not self._fcost:
+            self._fcost, self._fcost_col = ft.cost, ft.cost[:, None]
+        np.multiply(jlog, self._fcost_col, out=M)
+        mujoco.mju_mulMatMat(self._Wf, M, self._jb)
+        ef = self._ef
+        np.multiply(err_neg, ft.cost, out=ef)
+        if ft.gain != 1.0:
+            ef *= ft.gain
+        mu = ft.lm_damping * mujoco.mju_dot(ef, ef)
+        # Posture rows: W_p = diag(cost_p) (as mink), e' = -e_mink = cost_p gain_p (q (-) q*),
+        # q (-) q* = q - q* (hinges); c = -(W_p^T e_mink) = W_p^T e'.
+        ep = self._ep
+        np.subtract(self._ik_qpos, pt.target_q, out=ep)
+        ep *= pt.cost
+        if pt.gain != 1.0:
+            ep *= pt.gain
+        self._Wp_diag[:] = pt.cost
+        if pt._v_ids is not None:
+            ep[pt._v_ids] = 0.0
+            self._Wp_diag[pt._v_ids] = 0.0
+        if pt.lm_damping:
+            mu += pt.lm_damping * mujoco.mju_dot(ep, ep)
+        mujoco.mju_mulMatTMat(H, W, W)
+        self._H_diag += self.params.damping + mu
+        mujoco.mju_mulMatTVec(c, W, e)
+        return H, c
 
     # ------------------------------------------------------------------ internals
 
     def _achieved(self) -> tuple[np.ndarray, np.ndarray]:
         """Palm pose (position, wxyz) of the IK configuration (after ``configuration.update``)."""
-        d = self.configuration.data
-        quat = np.empty(4)
+        d = self._ikd
+        quat = self._quat_now
         mujoco.mju_mat2Quat(quat, d.site_xmat[self._palm_ik])
-        return d.site_xpos[self._palm_ik].copy(), quat
+        return d.site_xpos[self._palm_ik], quat
 
     def _advance_target(self, pos_now: np.ndarray, quat_now: np.ndarray) -> None:
         """Move the tracked target toward the commanded one within the rate limits; do not let
         it run further than the leash from the pose the IK reached."""
         p = self.params
-        # Translation.
+        # Translation (scalar arithmetic: cheaper than numpy on 3-vectors).
         tp = self._tracked_pos
-        delta = self._target_pos - tp
-        dist = math.sqrt(float(delta @ delta))
+        tx, ty, tz = tp.tolist()
+        gx, gy, gz = self._target_pos.tolist()
+        nx, ny, nz = pos_now.tolist()
+        dx, dy, dz = gx - tx, gy - ty, gz - tz
+        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
         if dist > p.max_translation:
-            delta *= p.max_translation / dist
-        new_pos = tp + delta
-        gap_new, gap_old = new_pos - pos_now, tp - pos_now
-        gap_new2 = float(gap_new @ gap_new)
-        if gap_new2 <= p.target_leash[0] ** 2 or gap_new2 <= float(gap_old @ gap_old):
-            tp[:] = new_pos
+            s = p.max_translation / dist
+            dx, dy, dz = dx * s, dy * s, dz * s
+        px, py, pz = tx + dx, ty + dy, tz + dz
+        gap_new2 = (px - nx) ** 2 + (py - ny) ** 2 + (pz - nz) ** 2
+        if gap_new2 <= p.target_leash[0] ** 2 or gap_new2 <= (tx - nx) ** 2 + (ty - ny) ** 2 + (tz - nz) ** 2:
+            tp[0], tp[1], tp[2] = px, py, pz
         # Rotation: about a fixed axis, at most max_rotation.
         dq = self._dq
         mujoco.mju_subQuat(dq, self._target_quat, self._tracked_quat)  # tracked * exp(dq) = target
-        ang = math.sqrt(float(dq @ dq))
+        ax, ay, az = dq.tolist()
+        ang = math.sqrt(ax * ax + ay * ay + az * az)
         if ang > p.max_rotation:
             dq *= p.max_rotation / ang
-        new_quat = self._tracked_quat.copy()
+        new_quat = self._new_quat
+        new_quat[:] = self._tracked_quat
         mujoco.mju_quatIntegrate(new_quat, dq, 1.0)
-        cos_new = abs(float(new_quat @ quat_now))  # cos of half the angle to the reached pose
-        if cos_new >= math.cos(p.target_leash[1] / 2) or cos_new >= abs(float(self._tracked_quat @ quat_now)):
+        w0, x0, y0, z0 = quat_now.tolist()
+        a0, a1, a2, a3 = new_quat.tolist()
+        cos_new = abs(a0 * w0 + a1 * x0 + a2 * y0 + a3 * z0)  # cos of half the angle to the reached pose
+        if cos_new >= math.cos(p.target_leash[1] / 2):
+            self._tracked_quat[:] = new_quat
+            return
+        b0, b1, b2, b3 = self._tracked_quat.tolist()
+        if cos_new >= abs(b0 * w0 + b1 * x0 + b2 * y0 + b3 * z0):
             self._tracked_quat[:] = new_quat
 
     def _sync_hand(self, force: bool = False) -> None:
@@ -473,6 +651,8 @@ class PalmPoseController:
             cq = d.ctrl[self._chain_act]
             if force or self._synced_chain_q is None or np.abs(cq - self._synced_chain_q).max() > 1e-7:
                 self._synced_chain_q = cq.copy()
+                if self._table_limit is not None:
+                    self._table_limit.invalidate()
                 qrot, tmp = self._qc, self._dp
                 for (axis, anchor, bpos, bquat, out_quat, out_pos), angle in zip(self._chain_views, cq):
                     # child pose = body frame * rotation about the joint axis through its anchor
@@ -487,6 +667,8 @@ class PalmPoseController:
             hq = d.qpos[self._hand_qadr]
             if force or self._synced_hand_q is None or np.abs(hq - self._synced_hand_q).max() > FINGER_SYNC_TOL:
                 self._synced_hand_q = hq.copy()
+                if self._table_limit is not None:
+                    self._table_limit.invalidate()
                 qp_conj = d.xquat[self._fing_parent] * np.array([1.0, -1.0, -1.0, -1.0])
                 dp = d.xpos[self._fing_sim] - d.xpos[self._fing_parent]
                 ik.body_pos[self._fing_ik] = _quat_rotate(qp_conj, dp)
@@ -515,3 +697,23 @@ def _quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     u, w = q[..., 1:], q[..., :1]
     t = 2.0 * _cross(u, v)
     return v + w * t + _cross(u, t)
+
+
+def _as_slice(idx: np.ndarray) -> slice | np.ndarray:
+    """``idx`` as a slice when it is a contiguous increasing run (views instead of copies)."""
+    idx = np.asarray(idx, dtype=int)
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + idx.size)
+    return idx
+
+
+def _is_rotation(r: list[list[float]], tol: float = 1e-6) -> bool:
+    """``|det R - 1| <= tol`` and ``max |R^T R - I| <= tol`` (scalar arithmetic, R as nested lists)."""
+    (a, b, c), (d, e, f), (g, h, i) = r
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    if abs(det - 1.0) > tol:
+        return False
+    # columns u = (a, d, g), v = (b, e, h), w = (c, f, i)
+    return (abs(a * a + d * d + g * g - 1.0) <= tol and abs(b * b + e * e + h * h - 1.0) <= tol
+            and abs(c * c + f * f + i * i - 1.0) <= tol and abs(a * b + d * e + g * h) <= tol
+            and abs(a * c + d * f + g * i) <= tol and abs(b * c + e * f + h * i) <= tol)

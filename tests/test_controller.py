@@ -172,6 +172,78 @@ def test_fast_qp_equals_mink_solve_ik() -> None:
         np.testing.assert_allclose(v_fast, v_slow, atol=1e-6)
 
 
+@pytest.mark.parametrize("hand", HANDS)
+def test_fast_qp_equals_mink_on_random_states(hand: str) -> None:
+    """The "bounds" path (objective computed in place, limits as daqp bounds) equals
+    mink.solve_ik to 1e-6 on random arm states (the table limit active in some of them), random
+    targets, shifted wrist commands (Shadow) and custom tracking targets, for several dt."""
+    import mink
+
+    model, data, fast = make(hand)
+    slow = PalmPoseController(model, data, hand, dataclasses.replace(fast.params, qp="mink"))
+    rng = np.random.default_rng(11)
+    lo, hi = fast.ik_model.jnt_range.T
+    n_rows = n_cmp = 0
+    for i in range(60):
+        q = rng.uniform(lo, hi) if i % 2 else rng.uniform(lo, hi) * 0.5
+        pos, rot = rng.uniform([0.2, -0.4, -0.05], [0.8, 0.4, 0.6]), random_rotation(rng)
+        T = mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rot), pos)
+        dt = (CONTROL_PERIOD, CONTROL_PERIOD / 2, 0.01)[i % 3]
+        for c in (fast, slow):
+            c.configuration.update(q)
+            c.frame_task.set_target(T)
+        rows = fast._table_limit.compute_qp_inequalities(fast.configuration, dt)
+        v_fast, v_slow = fast.solve(dt), slow.solve(dt)
+        assert (v_fast is None) == (v_slow is None), (i, v_fast, v_slow)
+        if v_fast is None:
+            continue
+        n_cmp += 1
+        n_rows += not rows.inactive
+        np.testing.assert_allclose(v_fast, v_slow, atol=1e-6, err_msg=f"state {i}")
+    assert n_cmp >= 40 and n_rows >= 3, (n_cmp, n_rows)
+
+
+def test_fast_step_equals_mink_step_with_physics() -> None:
+    """Whole control periods: the fast controller and the mink one, fed the same simulation
+    states, send the same joint targets (1e-6) — tracking, table limit, rate limits included."""
+    model, data, fast = make("parallel_jaw")
+    slow = PalmPoseController(model, data, "parallel_jaw", dataclasses.replace(fast.params, qp="mink"))
+    rng = np.random.default_rng(5)
+    for k in range(4):
+        pos, rot = sample_palm_target(rng, fast)
+        if k == 3:
+            pos = np.array([0.5, 0.0, -0.2])  # inside the table: the table limit works
+        for c in (fast, slow):
+            c.set_target(pos, rot)
+        for _ in range(15):
+            saved = data.ctrl.copy()
+            q_slow = slow.step()
+            data.ctrl[:] = saved
+            q_fast = fast.step()
+            np.testing.assert_allclose(q_fast, q_slow, atol=1e-6)
+            np.testing.assert_allclose(fast.q_des, slow.q_des, atol=1e-6)
+            mujoco.mj_step(model, data, nstep=20)
+
+
+def test_set_target_rotation_check() -> None:
+    """set_target keeps a rotation, projects anything else (scaled, reflected, sheared)."""
+    _, _, ctrl = make("parallel_jaw")
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        r = random_rotation(rng)
+        ctrl.set_target([0.5, 0.0, 0.3], r)
+        np.testing.assert_allclose(ctrl.target_pose[1], r, atol=1e-9)
+    r = random_rotation(rng)
+    for bad in (r * 1.01, r @ np.diag([1.0, 1.0, -1.0]), r + 1e-4 * rng.normal(size=(3, 3))):
+        ctrl.set_target([0.5, 0.0, 0.3], bad)
+        got = ctrl.target_pose[1]
+        assert np.allclose(got.T @ got, np.eye(3), atol=1e-9) and np.linalg.det(got) > 0
+    with pytest.raises(ValueError):
+        ctrl.set_target([0.5, 0.0, 0.3], np.full((3, 3), np.nan))
+    with pytest.raises(ValueError):
+        ctrl.set_target([0.5, 0.0, 0.3], np.eye(4))
+
+
 def test_shadow_palm_chain_follows_wrist_command() -> None:
     """The IK model's palm matches the simulated palm once the wrist has settled at its target."""
     model, data, ctrl = make("shadow")
