@@ -64,6 +64,11 @@ class GraspSpec:
     yaw_symmetry: float = math.pi / 2  #: object yaw symmetry used for the palm yaw (0: ignore yaw)
     yaw_offset: float = 0.0  #: palm yaw relative to the object's (rad)
     palm_offset: tuple[float, float] = (0.0, 0.0)  #: palm xy offset from the object centre, palm frame (m)
+    palm_normal_offset: float = 0.0  #: ... and along the palm normal (palm z) (m)
+    #: palm orientation at yaw 0 (world frame, rows of the 3x3 matrix); None: the home palm-down one
+    palm_rotation: tuple[tuple[float, float, float], ...] | None = None
+    #: pregrasp offset from the grasp pose in the palm frame (m); None: approach_height straight up
+    approach: tuple[float, float, float] | None = None
     close_steps: int = 8  #: periods spent closing at least (the command ramps over close_steps - 2)
     close_max_steps: int = 25  #: ... at most: the lift starts once the hand joints are still
     lift_height: float = 0.10  #: lift this much before carrying (m)
@@ -88,13 +93,26 @@ _BARRETT_SPHERE = GraspSpec(open={"spread": 0.55, "f1_prox": 0.0, "f2_prox": 0.0
 _BARRETT_CYL = GraspSpec(open={"spread": 0.0, "f1_prox": 0.4, "f2_prox": 0.4, "f3_prox": 0.4},
                          closed={"spread": 0.0, "f1_prox": 2.0, "f2_prox": 2.0, "f3_prox": 2.0},
                          grasp_height=0.055, yaw_symmetry=0.0, close_max_steps=8)  # longer squeezing topples it
-_SHADOW_POWER = GraspSpec(  # palm over the object, fingers curl under it, the thumb opposes them
+#: ShadowHand sphere: a lateral tripod/cage grasp instead of palm-down. Palm-down, the thumb tip
+#: only reaches 2-3.5 cm along the fingers at grasp depth, so it cannot oppose the fingers and the
+#: sphere is squeezed out toward the wrist (1 % success). Here the hand comes from the robot's
+#: side of the sphere, fingers pointing world -y, thumb up, the palm normal tilted 1.0 rad from
+#: horizontal toward the table (palm facing forward-down), and approaches along its normal. The
+#: sphere centre sits 9 cm out along the fingers and 4 cm off the palm, so the closed thumb tip
+#: (THJ4 1.0, THJ3 1.22, THJ1 0.5, THJ0 -0.8: tip at about (0.056, 0.002, 0.049) m in the palm
+#: frame) presses its near side at the equator, the hooked fingers (J2 0.3, J1/J0 0.8) its far
+#: side, and the proximal phalanges support it from below; the palm does not touch it.
+_SHADOW_TILT = 1.0
+_SHADOW_ROT = rotation_about((1, 0, 0), -_SHADOW_TILT) @ np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
+_SHADOW_POWER = GraspSpec(
     open={},
-    closed={"robot0:A_FFJ2": 1.2, "robot0:A_FFJ1": 1.2, "robot0:A_MFJ2": 1.2, "robot0:A_MFJ1": 1.2,
-            "robot0:A_RFJ2": 1.2, "robot0:A_RFJ1": 1.2, "robot0:A_LFJ2": 1.2, "robot0:A_LFJ1": 1.2,
-            "robot0:A_THJ4": 1.0, "robot0:A_THJ3": 1.2, "robot0:A_THJ2": 0.2, "robot0:A_THJ1": 0.5,
-            "robot0:A_THJ0": -0.5},
-    grasp_height=0.04, palm_offset=(-0.045, 0.0), yaw_symmetry=0.0, speeds=_SLOW)
+    closed={**{f"robot0:A_{f}J2": 0.3 for f in ("FF", "MF", "RF", "LF")},
+            **{f"robot0:A_{f}J1": 0.8 for f in ("FF", "MF", "RF", "LF")},
+            "robot0:A_THJ4": 1.0, "robot0:A_THJ3": 1.22, "robot0:A_THJ2": 0.0, "robot0:A_THJ1": 0.5,
+            "robot0:A_THJ0": -0.8},
+    palm_rotation=tuple(tuple(float(v) for v in row) for row in _SHADOW_ROT),
+    yaw_symmetry=0.0, yaw_offset=-math.pi / 2, palm_offset=(-0.09, 0.0), palm_normal_offset=-0.04,
+    grasp_height=0.0, approach=(0.0, 0.0, -0.08), speeds=_SLOW)
 
 #: Grasp of each (hand, object); objects not listed for a hand use the hand's ``default``.
 GRASPS: dict[str, dict[str, GraspSpec]] = {
@@ -143,7 +161,7 @@ class PickAndPlace:
         self._closed = self._posture(spec.closed, base=self._open)
         # The hand's palm-down orientation at yaw 0: its home palm frame (palm z straight down).
         _, rot_home = controller.tracked_pose
-        self._down = rot_home
+        self._down = rot_home if spec.palm_rotation is None else np.asarray(spec.palm_rotation, dtype=float)
         self._cmd, _ = controller.tracked_pose
         self._hand_dofs = np.array([model.jnt_dofadr[j] for j in range(model.njnt)
                                     if model.joint(j).name.startswith(HAND_PREFIX)], dtype=int)
@@ -181,10 +199,12 @@ class PickAndPlace:
         hand = self._open
         if self.phase in ("pregrasp", "descend"):
             self._rot = self._palm_rotation()
-            off = self._rot[:, :2] @ np.asarray(s.palm_offset)
+            off = self._rot @ np.array([*s.palm_offset, s.palm_normal_offset])
             grasp = obj + off + np.array([0.0, 0.0, s.grasp_height])
             if self.phase == "pregrasp":
-                target = grasp + np.array([0.0, 0.0, s.approach_height])
+                approach = (np.array([0.0, 0.0, s.approach_height]) if s.approach is None
+                            else self._rot @ np.asarray(s.approach, dtype=float))
+                target = grasp + approach
                 err = np.linalg.norm(palm - target)
                 if (err < 0.01 and self._t >= 3) or self._t >= 40:
                     self._next("descend")
