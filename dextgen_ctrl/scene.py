@@ -31,7 +31,7 @@ import mujoco
 import numpy as np
 
 from .assets import ROBOTS_DIR, atomic_write_bytes, cache_dir, panda_urdf_path, shadow_hand_dir
-from .rotations import euler_to_matrix, matrix_to_quat
+from .rotations import matrix_to_quat
 from .urdf import add_link_tree, parse_urdf
 
 __all__ = [

@@ -20,9 +20,9 @@ y in [-0.2, 0.2] m) with a random yaw; the goal on the table with probability 0.
 from __future__ import annotations
 
 import math
-import os
 import sys
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -31,6 +31,7 @@ from .controller import PalmPoseController
 from .hand_maps import HandCommandMap
 from .rotations import rotation_about
 from .scene import HAND_PREFIX, load_scene, object_info
+from .video import make_renderer, write_video
 
 __all__ = [
     "GOAL_TOLERANCE",
@@ -313,7 +314,7 @@ def evaluate_scripted(hand: str, obj: str, episodes: int, seed: int, video: str 
     spec = grasp_spec(hand, obj)
     rng = np.random.default_rng(seed)
     rest = object_info(obj, hand).half_height
-    renderer = mujoco.Renderer(model, 480, 640) if video else None
+    renderer = make_renderer(model, 480, 640) if video else None
     frames: list = []
     results = []
     iterator = range(episodes)
@@ -328,7 +329,7 @@ def evaluate_scripted(hand: str, obj: str, episodes: int, seed: int, video: str 
                                    renderer if rec else None, camera, frames if rec else None))
     if renderer is not None:
         renderer.close()
-        _write_video(video, frames)
+        write_video(Path(video), frames, fps=1.0 / (PHYSICS_STEPS * model.opt.timestep))
     failures: dict[str, int] = {}
     for r in results:
         if not r["success"]:
@@ -348,13 +349,3 @@ def evaluate_scripted(hand: str, obj: str, episodes: int, seed: int, video: str 
     if video:
         out["video"] = video
     return out
-
-
-def _write_video(path: str, frames: list) -> None:
-    import imageio.v2 as imageio
-
-    tmp = f"{path}.tmp{os.getpid()}.mp4"
-    with imageio.get_writer(tmp, fps=25, codec="libx264", macro_block_size=8) as w:
-        for f in frames:
-            w.append_data(f)
-    os.replace(tmp, path)

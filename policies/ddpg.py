@@ -29,7 +29,7 @@ a 6D orientation part must have bounds ``[-1, 1]`` (it is a pair of unit vectors
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np

@@ -75,7 +75,7 @@ from .checkpoint import (
 )
 from .ddpg import AgentConfig, DDPGAgent
 from .her import HERReplayBuffer, future_p_from_k
-from .networks import HeadSpec, parse_action_layout
+from .networks import parse_action_layout
 
 __all__ = ["TrainConfig", "load_config", "make_env", "EnvSpec", "inspect_env", "train", "main", "METRIC_FIELDS"]
 
