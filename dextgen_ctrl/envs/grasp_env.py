@@ -353,7 +353,27 @@ class GraspEnv(gym.Env):
 
             self._renderer = make_renderer(self.model, self._height, self._width)
         self._renderer.update_scene(self.data, camera=self._camera)
+        self._draw_goal(self._renderer.scene)
         return self._renderer.render()
+
+    def _draw_goal(self, scene: mujoco.MjvScene) -> None:
+        """The goal as a translucent green sphere of the success radius (drawn, not simulated);
+        on Orient tasks with a short bar along the goal orientation's x axis."""
+        markers = [(mujoco.mjtGeom.mjGEOM_SPHERE, np.array([L.DISTANCE_THRESHOLD, 0, 0]), self._goal[:3], np.eye(3))]
+        if self.orient:
+            from ..rotations import matrix_from_rot6d
+
+            rot = matrix_from_rot6d(self._goal[3:9])
+            # A capsule's axis is its local z: turn z onto the goal frame's x axis.
+            bar = rot @ np.array([[0.0, 0, 1], [0, 1, 0], [-1, 0, 0]])
+            markers.append((mujoco.mjtGeom.mjGEOM_CAPSULE, np.array([0.006, 0.05, 0]),
+                            self._goal[:3] + 0.05 * rot[:, 0], bar))
+        for kind, size, pos, mat in markers:
+            if scene.ngeom >= scene.maxgeom:
+                return
+            mujoco.mjv_initGeom(scene.geoms[scene.ngeom], kind, size, pos, mat.ravel(),
+                                np.array([0.1, 0.85, 0.2, 0.35], dtype=np.float32))
+            scene.ngeom += 1
 
     def close(self) -> None:
         if self._renderer is not None:
