@@ -253,3 +253,22 @@ def test_arm_joint_step_settles_within_0p2s(hand: str) -> None:
         for k, (final, overshoot) in enumerate(samples):
             assert final < 1e-3, (hand, k, final)
             assert overshoot < 1e-3, (hand, k, overshoot)
+
+
+# ----------------------------------------------------------------------------- CLI summary
+
+
+@pytest.mark.parametrize("hand", HANDS)
+@pytest.mark.parametrize("obj", scene.OBJECTS)
+def test_scene_summary_every_combination(hand: str, obj: str) -> None:
+    from dextgen_ctrl.cli import scene_summary
+
+    s = scene_summary(hand, obj)
+    model = model_of(hand, obj)
+    assert (s["nq"], s["nv"], s["nu"]) == (model.nq, model.nv, model.nu)
+    assert len(s["joints"]) == model.njnt and "object_joint" in s["joints"]
+    assert set(scene.ARM_ACTUATORS) <= set(s["actuators"])
+    assert s["masses_kg"]["object"] == pytest.approx(scene.object_info(obj, hand).mass)
+    assert s["masses_kg"]["total"] == pytest.approx(
+        s["masses_kg"]["arm"] + s["masses_kg"]["hand"] + s["masses_kg"]["object"], rel=1e-9)
+    assert s["palm_home"]["position"][2] > 0.3
