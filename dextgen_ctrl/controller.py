@@ -199,6 +199,7 @@ def _ik_model_template(hand: str) -> mujoco.MjModel:
     freedom; the hand is a set of rigid bodies (their poses are set from the simulation by
     :class:`PalmPoseController`); the world has the table and no object."""
     spec = build_scene_spec(hand)
+    spec.compile()  # resolves the attached hand subtree, so its elements can be deleted
     for group in (spec.actuators, spec.tendons, spec.equalities, spec.sensors, spec.pairs, spec.excludes):
         for element in list(group):
             spec.delete(element)

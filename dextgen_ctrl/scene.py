@@ -408,15 +408,7 @@ def build_scene_spec(hand: str, object: str | None = None) -> mujoco.MjSpec:  # 
     _robot_collisions(spec, keep_pairs=(hand == "shadow"))
     if object is not None:
         _add_object(spec, object, hand)
-    # Home keyframe: arm ready pose, hand at its open posture, object on the table.
-    spec.compile()  # resolve sizes so we can write a full keyframe
     return spec
-
-
-@lru_cache(maxsize=32)
-def _compiled_xml(hand: str, object: str | None) -> str:  # noqa: A002
-    spec = build_scene_spec(hand, object)
-    return spec.to_xml()
 
 
 def load_scene(hand: str, object: str | None = None) -> mujoco.MjModel:  # noqa: A002
@@ -425,11 +417,8 @@ def load_scene(hand: str, object: str | None = None) -> mujoco.MjModel:  # noqa:
     The model has a keyframe ``home``: the arm's ready pose (palm pointing down), the hand
     open, the object at rest on the table at (0.55, 0). Raises ``ValueError`` for unknown names.
     """
-    hand_info(hand)
-    if object is not None and object not in OBJECTS:
-        raise ValueError(f"unknown object {object!r}; valid objects: {', '.join(OBJECTS)}")
     spec = build_scene_spec(hand, object)
-    model = spec.compile()
+    model = spec.compile()  # sizes of qpos and ctrl for the keyframe
     _add_home_key(spec, model, hand)
     return spec.compile()
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from .assets import resolve_package_uri, visual_mesh_parts
+from .assets import MeshPart, resolve_package_uri, visual_mesh_parts
 from .rotations import euler_to_matrix, matrix_to_quat
 
 __all__ = ["UrdfGeom", "UrdfJoint", "UrdfLink", "Urdf", "parse_urdf", "add_link_tree"]
@@ -159,7 +159,7 @@ def _add_geoms(spec: mujoco.MjSpec, body: mujoco.MjsBody, link: UrdfLink, *, col
         if link.collisions and link.collisions[0].kind == "mesh":
             stl = link.collisions[0].mesh
         parts = visual_mesh_parts(g.mesh, stl) if (visual_meshes and g.mesh.suffix.lower() == ".dae") else \
-            [type("P", (), {"file": stl or g.mesh, "rgba": (0.9, 0.9, 0.9, 1.0)})()]
+            [MeshPart(stl or g.mesh, (0.9, 0.9, 0.9, 1.0))]
         for p, part in enumerate(parts):
             mname = f"{link.name}_visual{k}_{p}"
             spec.add_mesh(name=mname, file=str(part.file))

@@ -118,19 +118,19 @@ class TrainConfig:
     # replay
     buffer_size: int = 1_000_000
     replay_k: float = 4.0
-    # agent
-    hidden: list = field(default_factory=lambda: [256, 256, 256, 256])
-    lr_actor: float = 1e-3
-    lr_critic: float = 1e-3
-    gamma: float = 0.98
-    polyak_tau: float = 0.05
-    target_clip: Any = "auto"  # "auto" = [-1/(1-gamma), 0]; [-200, 200] as in the paper; null
-    action_l2: float = 1.0
-    preact_reg: float = 0.01
-    noise_eps: float = 0.2
-    random_eps: float = 0.3
-    clip_obs: float = 5.0
-    norm_eps: float = 0.01
+    # agent (defaults are AgentConfig's: one source of truth)
+    hidden: list = field(default_factory=lambda: list(AgentConfig.hidden))
+    lr_actor: float = AgentConfig.lr_actor
+    lr_critic: float = AgentConfig.lr_critic
+    gamma: float = AgentConfig.gamma
+    polyak_tau: float = AgentConfig.polyak_tau
+    target_clip: Any = AgentConfig.target_clip  # "auto" = [-1/(1-gamma), 0]; [-200, 200] as in the paper; null
+    action_l2: float = AgentConfig.action_l2
+    preact_reg: float = AgentConfig.preact_reg
+    noise_eps: float = AgentConfig.noise_eps
+    random_eps: float = AgentConfig.random_eps
+    clip_obs: float = AgentConfig.clip_obs
+    norm_eps: float = AgentConfig.norm_eps
     # orientation curriculum (only for envs with an ``angle_threshold`` attribute)
     curriculum_start: float = math.pi
     curriculum_factor: float = 1.25
