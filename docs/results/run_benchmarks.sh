@@ -1,40 +1,53 @@
 #!/usr/bin/env bash
-# Every benchmark figure of docs/results/README.md, as JSON lines in docs/results/benchmarks.jsonl.
-# Run on an otherwise idle machine: `bash docs/results/run_benchmarks.sh` (about 15 minutes on 2 cores).
+# Every benchmark figure of docs/results/README.md, as JSON lines, one file per section:
+# docs/results/bench_<section>.jsonl. Run on an otherwise idle machine (about 15 minutes on 2 cores):
+#   bash docs/results/run_benchmarks.sh                 # all sections
+#   bash docs/results/run_benchmarks.sh env scaling     # some of them
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 B=.venv/bin/dextgen
-OUT=docs/results/benchmarks.jsonl
-: > "$OUT"
-for h in parallel_jaw barrett shadow; do
-  $B bench physics --hand $h --steps 30000 --json >> "$OUT"
-  for o in cube sphere cylinder mesh; do $B bench physics --hand $h --object $o --steps 30000 --json >> "$OUT"; done
-  $B bench ik --hand $h --json >> "$OUT"
-done
-for id in ParallelJawReach ParallelJawCube ParallelJawCubeOrient BarrettReach BarrettSphere BarrettCylinder \
-          ShadowReach ShadowSphere ShadowCube ShadowMesh; do
-  $B bench env --env DextGen/$id-v0 --steps 3000 --json >> "$OUT"
-done
-$B bench update --json >> "$OUT"
-for spec in "parallel_jaw cube" "barrett sphere" "barrett cylinder" "shadow sphere"; do
-  set -- $spec
-  $B scripted --hand $1 --object $2 --episodes 100 --seed 0 --json >> "$OUT"
-done
-.venv/bin/dextgen-retarget bench --json >> "$OUT"
-# Scaling: env steps per second of the same training epoch on 1 and on 2 workers.
-for w in 1 2; do
-  rm -rf "/tmp/dextgen_scale_$w"
-  $B train --workers $w --env DextGen/ParallelJawReach-v0 --config configs/reach_small.yaml --epochs 1 \
-    --cycles 10 --test-episodes 20 --seed 0 --out "/tmp/dextgen_scale_$w" --no-progress --no-tensorboard --json \
-    | tail -n 1 > "/tmp/dextgen_scale_$w.json"
-done
-.venv/bin/python - "$OUT" <<'PY'
+D=docs/results
+HANDS="parallel_jaw barrett shadow"
+sections=${*:-"physics ik env update scripted retarget scaling"}
+
+scaling() {  # env steps per second of the same training epochs on 1 and on 2 workers
+  local threads=$1
+  for w in 1 2; do
+    rm -rf "/tmp/dextgen_scale_$w"
+    $B train --workers $w --threads "$threads" --env DextGen/ParallelJawReach-v0 --config configs/reach_small.yaml \
+      --epochs 2 --cycles 10 --test-episodes 20 --seed 0 --out "/tmp/dextgen_scale_$w" --no-progress \
+      --no-tensorboard --json 2>/dev/null | tail -n 1 > "/tmp/dextgen_scale_$w.json"
+  done
+  .venv/bin/python - "$threads" <<'PY'
 import json, sys
 r = [json.load(open(f"/tmp/dextgen_scale_{w}.json")) for w in (1, 2)]
 rate = [x["env_steps"] / x["wall_s"] for x in r]
-line = {"bench": "scaling", "env": r[0]["env_id"], "steps_per_s_1_worker": round(rate[0], 1),
-        "steps_per_s_2_workers": round(rate[1], 1), "speedup": round(rate[1] / rate[0], 3)}
-open(sys.argv[1], "a").write(json.dumps(line) + "\n")
-print(json.dumps(line))
+print(json.dumps({"bench": "scaling", "env": r[0]["env_id"], "threads_per_worker": int(sys.argv[1]),
+                  "steps_per_s_1_worker": round(rate[0], 1), "steps_per_s_2_workers": round(rate[1], 1),
+                  "speedup": round(rate[1] / rate[0], 3)}))
 PY
-echo "wrote $OUT"
+}
+
+for s in $sections; do
+  out="$D/bench_$s.jsonl"
+  : > "$out"
+  case $s in
+    physics) for h in $HANDS; do
+               $B bench physics --hand $h --steps 30000 --json >> "$out"
+               for o in cube sphere cylinder mesh; do $B bench physics --hand $h --object $o --steps 30000 --json >> "$out"; done
+             done ;;
+    ik) for h in $HANDS; do $B bench ik --hand $h --json >> "$out"; done ;;
+    env) for h in ParallelJaw Barrett Shadow; do for o in Reach Cube Sphere Cylinder Mesh; do for v in "" Orient; do
+           $B bench env --env DextGen/$h$o$v-v0 --steps 3000 --json >> "$out"
+         done; done; done ;;
+    update) $B bench update --json >> "$out" ;;
+    scripted) for spec in "parallel_jaw cube" "barrett sphere" "barrett cylinder" "shadow sphere"; do
+                set -- $spec
+                $B scripted --hand $1 --object $2 --episodes 100 --seed 0 --json >> "$out"
+              done ;;
+    retarget) .venv/bin/dextgen-retarget bench --json >> "$out" ;;
+    scaling) scaling 1 >> "$out"; scaling 0 >> "$out" ;;
+    *) echo "unknown section $s" >&2; exit 2 ;;
+  esac
+  echo "wrote $out"
+done
