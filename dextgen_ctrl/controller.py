@@ -46,13 +46,8 @@ import mink
 import mujoco
 import numpy as np
 from mink.limits.collision_avoidance_limit import compute_contact_normal_jacobian
-from mink.solve_ik import _compute_qp_objective
 
-try:  # mink's compiled SE(3) operations (what FrameTask itself calls); None: pure-Python mink path
-    from mink.lie import _lie_ops_c as _lie
-except ImportError:  # pragma: no cover - mink built without its C extension
-    _lie = None
-
+from . import ik_kernel as _k
 from .rotations import gram_schmidt
 from .scene import ARM_ACTUATORS, ARM_HOME, ARM_JOINTS, HAND_PREFIX, build_scene_spec, hand_info
 
@@ -172,6 +167,7 @@ class TableCollisionLimit(mink.CollisionAvoidanceLimit):
         if z.min() >= top:
             return mink.Constraint()
         near = np.flatnonzero(z < self._table_top)
+        mujoco.mj_comPos(self.model, data)  # the contact Jacobians (mj_jac) need it
         rows, bounds = [], []
         for idx in near:
             g1, g2 = int(self._g1[idx]), int(self._g2[idx])
@@ -232,6 +228,7 @@ class PalmPoseController:
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, hand: str,
                  params: ControllerParams | None = None) -> None:
         hand_info(hand)
+        _k.warm_up()
         self.model, self.data, self.hand = model, data, hand
         self.params = p = params or ControllerParams()
         self.min_palm_height = MIN_PALM_HEIGHT[hand] if p.min_palm_height is None else p.min_palm_height
@@ -322,8 +319,6 @@ class PalmPoseController:
         self._target_quat = np.array([1.0, 0.0, 0.0, 0.0])
         self._tracked7 = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # wxyz_xyz, as mink's SE3
         self._tracked_quat, self._tracked_pos = self._tracked7[:4], self._tracked7[4:]
-        self._dq = np.zeros(3)
-        self._new_quat = np.zeros(4)
         self._quat_now = np.zeros(4)
 
         # Preallocated buffers of step() and of the "bounds" QP path of solve().
@@ -333,25 +328,18 @@ class PalmPoseController:
         self._qsl = _as_slice(self._qadr)  # arm qpos / ctrl as views when contiguous (they are)
         self._asl = _as_slice(self._act)
         self._rlo, self._rhi = self.ik_model.jnt_range[:, 0].copy(), self.ik_model.jnt_range[:, 1].copy()
-        self._q, self._q0, self._tmp7 = np.zeros(7), np.zeros(7), np.zeros(7)
+        self._q, self._q0 = np.zeros(7), np.zeros(7)
         self._ctrl = np.zeros(7)
         self._ctrl_view = self.data.ctrl[self._asl] if isinstance(self._asl, slice) else self._ctrl
         self._site_xmat = self._ikd.site_xmat[self._palm_ik]  # views into the IK data
-        self._site_xmat33 = self._site_xmat.reshape(3, 3)
         self._site_xpos = self._ikd.site_xpos[self._palm_ik]
-        self._jac = np.zeros((6, 7))  # jacp, jacr of the palm site (MuJoCo's, world-aligned)
-        self._jb = np.zeros((6, 7))  # ... in the site frame (mink's frame Jacobian)
-        self._jac_views = (self._jac[:3], self._jac[3:], self._jb[:3], self._jb[3:])
-        self._M = np.zeros((6, 6))
-        self._W13 = np.zeros((13, 7))  # weighted Jacobians: frame task (6 rows), posture (7)
-        self._e13 = np.zeros(13)  # weighted errors
-        self._Wf, self._ef, self._ep = self._W13[:6], self._e13[:6], self._e13[6:]
-        self._Wp_diag = self._W13[6:].reshape(-1)[::8]
-        self._fcost, self._fcost_col = None, None
+        self._xanchor, self._xaxis = self._ikd.xanchor, self._ikd.xaxis  # the 7 arm hinges (njnt = 7)
         self._H, self._c = np.zeros((7, 7)), np.zeros(7)
         self._ub, self._lb = np.zeros(7), np.zeros(7)
-        self._step_dt, self._step_vlim, self._step_max, self._step_min = None, None, None, None
-        self._H_diag = self._H.reshape(-1)[::8]
+        self._no_dq = np.zeros(0)
+        self._step_dt, self._step_vlim, self._step_max = None, None, None
+        if self.posture_task._v_ids is not None:  # pragma: no cover - the IK model has hinges only
+            raise NotImplementedError("the IK model must have hinge joints only")
         self.reset()
 
     # ------------------------------------------------------------------ public API
@@ -429,6 +417,16 @@ class PalmPoseController:
         tp[0], tp[1], tp[2] = x, y, max(z, self.min_palm_height)
         mujoco.mju_mat2Quat(self._target_quat, rotation.reshape(-1))
 
+    def set_target_quat(self, position: np.ndarray, quat: np.ndarray) -> None:
+        """:meth:`set_target` without the checks, for callers that guarantee a finite
+        ``position`` (3,) and a unit quaternion ``quat`` (wxyz, (4,)); the height is clamped to
+        ``min_palm_height``. The envs' step path uses it."""
+        tp = self._target_pos
+        tp[:] = position
+        if tp[2] < self.min_palm_height:
+            tp[2] = self.min_palm_height
+        self._target_quat[:] = quat
+
     def step(self) -> np.ndarray:
         """One control period: advance the tracked target, solve the IK, write the arm ctrl.
 
@@ -438,22 +436,15 @@ class PalmPoseController:
         """
         p = self.params
         self._sync_hand()
-        ikm, ikd, ik_qpos = self.ik_model, self._ikd, self._ik_qpos
-        q, t = self._q, self._tmp7
+        ikd, ik_qpos, q = self._ikd, self._ik_qpos, self._q
         # q = clip(q_des, q_meas -+ max_lead), then clip to the joint range
-        q_meas = self.data.qpos[self._qsl]
-        np.subtract(q_meas, p.max_lead, out=t)
-        np.maximum(ik_qpos, t, out=q)
-        np.add(q_meas, p.max_lead, out=t)
-        np.minimum(q, t, out=q)
-        np.maximum(q, self._rlo, out=q)
-        np.minimum(q, self._rhi, out=q)
+        _k.prepare_q(ik_qpos, self.data.qpos[self._qsl], p.max_lead, self._rlo, self._rhi, q)
         ik_qpos[:] = q  # = configuration.update(q) (the IK model has no equality constraints)
-        mujoco.mj_kinematics(ikm, ikd)
-        mujoco.mj_comPos(ikm, ikd)
+        mujoco.mj_kinematics(self.ik_model, ikd)  # (mj_comPos: only for the table rows)
         q_start = self._q0
         q_start[:] = q
-        self._advance_target(*self._achieved())
+        _k.advance_target(self._tracked7, self._target_pos, self._target_quat, self._site_xpos,
+                          self._site_xmat, p.max_translation, p.max_rotation, *p.target_leash)
         # the frame task's target (its own copy, see FrameTask.set_target) is updated in place
         target = self.frame_task.transform_target_to_world
         if target is None:
@@ -462,26 +453,19 @@ class PalmPoseController:
             target.wxyz_xyz[:] = self._tracked7
         dt = CONTROL_PERIOD / p.iterations
         fast = p.qp != "mink"
+        if not fast:
+            mujoco.mj_comPos(self.ik_model, ikd)  # (mink's Jacobians need it)
         for it in range(p.iterations):
             if it:
                 self.configuration.update(q)
             dq = self._solve_dq(dt) if fast else self.solve(dt)
-            if dq is not None:
-                if not fast:
-                    dq *= dt
-                q += dq  # hinge joints: integration is addition
-            np.maximum(q, self._lo, out=q)
-            np.minimum(q, self._hi, out=q)
-        ik_qpos[:] = q  # FK of the new q runs at the next step
+            if dq is not None and not fast:
+                dq *= dt
+            _k.integrate(q, self._no_dq if dq is None else dq, self._lo, self._hi)
         ctrl = self._ctrl_view
-        if p.velocity_feedforward:  # ctrl = q + ff * (q - q_start) / period
-            np.subtract(q, q_start, out=t)
-            t *= self._ff_per_period
-            np.add(q, t, out=ctrl)
-        else:
-            ctrl[:] = q
-        np.maximum(ctrl, self._ctrl_lo, out=ctrl)
-        np.minimum(ctrl, self._ctrl_hi, out=ctrl)
+        _k.servo_command(q, q_start, self._ff_per_period, p.velocity_feedforward, self._ctrl_lo,
+                         self._ctrl_hi, ctrl)
+        ik_qpos[:] = q  # FK of the new q runs at the next step
         if ctrl is self._ctrl:  # (actuators not contiguous: no view)
             self.data.ctrl[self._act] = ctrl
         return ctrl.copy()
@@ -509,27 +493,24 @@ class PalmPoseController:
         return dq
 
     def _solve_dq(self, dt: float) -> np.ndarray | None:
-        """The ``"bounds"`` path of :meth:`solve`: the displacement ``dq = v dt`` (or ``None``)."""
-        p = self.params
-        if _lie is not None and self.frame_task.transform_target_to_world is not None:
-            H, c = self._qp_objective()
-        else:
-            H, c = _compute_qp_objective(self.configuration, self.tasks, p.damping)
-        q = self._ik_qpos
+        """The ``"bounds"`` path of :meth:`solve`: the displacement ``dq = v dt`` (or ``None``).
+
+        The objective and the box are :func:`.ik_kernel.qp_problem` (compiled; the frame task,
+        the posture task, mink's damping; ConfigurationLimit and VelocityLimit as bounds), from
+        the forward kinematics in the IK data; the table rows from :class:`TableCollisionLimit`.
+        """
+        p, ft, pt = self.params, self.frame_task, self.posture_task
         cl, vl = self.limits[0], self.limits[1]
-        # ub = min(vmax dt, gain (upper - q)); lb = min(max(-vmax dt, gain (lower - q)), ub)
-        ub, lb = self._ub, self._lb
-        np.subtract(cl.upper, q, out=ub)
-        ub *= cl.gain
+        if ft.transform_target_to_world is None:
+            raise mink.TargetNotSet("the palm frame task has no target: call set_target first")
         if dt != self._step_dt or vl.limit is not self._step_vlim:  # vmax dt, cached per dt
             self._step_dt, self._step_vlim = dt, vl.limit
             self._step_max = vl.limit * dt
-            self._step_min = -self._step_max
-        np.minimum(ub, self._step_max, out=ub)
-        np.subtract(cl.lower, q, out=lb)
-        lb *= cl.gain
-        np.maximum(lb, self._step_min, out=lb)
-        np.minimum(lb, ub, out=lb)
+        H, c, ub, lb = self._H, self._c, self._ub, self._lb
+        _k.qp_problem(self._ik_qpos, self._site_xpos, self._site_xmat, self._xanchor, self._xaxis,
+                      ft.transform_target_to_world.wxyz_xyz, ft.cost, float(ft.gain), float(ft.lm_damping),
+                      pt.cost, float(pt.gain), float(pt.lm_damping), pt.target_q, p.damping,
+                      cl.lower, cl.upper, float(cl.gain), self._step_max, H, c, ub, lb)
         rows = self.limits[2].compute_qp_inequalities(self.configuration, dt) if len(self.limits) > 2 else None
         if rows is None or rows.inactive:
             x, _, flag, _ = daqp.solve(H, c, _NO_ROWS, ub, lb, self._sense_box)
@@ -543,60 +524,6 @@ class PalmPoseController:
             return None
         return x
 
-    def _qp_objective(self) -> tuple[np.ndarray, np.ndarray]:
-        """mink's QP objective (:func:`mink.solve_ik._compute_qp_objective`) of the frame task
-        and the posture task, computed in place.
-
-        Frame task (:class:`mink.FrameTask`): error ``e = T_target (-) T_frame`` (mink's
-        ``se3_rminus``), Jacobian ``J = -jlog(T_target^-1 T_frame) A_fw J_mj`` with ``J_mj`` MuJoCo's
-        site Jacobian (world-aligned) and ``A_fw`` the rotation adjoint to the site frame;
-        weighted ``W = diag(cost) J``, ``w = -cost gain e``, LM term ``mu = lm_damping |w|^2``.
-        Posture task: ``W_p = cost_p I``, ``w_p = -cost_p gain_p (q - q*)`` (hinges).
-        ``H = W^T W + W_p^T W_p + (damping + mu + mu_p) I``, ``c = -(w^T W + w_p^T W_p)``.
-        """
-        ft, pt, ikd = self.frame_task, self.posture_task, self._ikd
-        xmat = self._site_xmat
-        target = ft.transform_target_to_world.wxyz_xyz
-        frame = _lie.xmat_xpos_to_wxyz_xyz(xmat, self._site_xpos)
-        T_tb = _lie.se3_inverse_multiply(target, frame)
-        err_neg = _lie.se3_log(T_tb)  # log(T_tb) = -log(T_bt) = -(mink's error se3_rminus(target, frame))
-        jlog = _lie.se3_jlog(T_tb)
-        jacp, jacr, jbp, jbr = self._jac_views
-        mujoco.mj_jacSite(self.ik_model, ikd, jacp, jacr, self._palm_ik)
-        # A_fw J_mj = [R^T jacp; R^T jacr] (R = site_xmat): the frame Jacobian in the site frame
-        R = self._site_xmat33
-        mujoco.mju_mulMatTMat(jbp, R, jacp)
-        mujoco.mju_mulMatTMat(jbr, R, jacr)
-        W, e, H, c, M = self._W13, self._e13, self._H, self._c, self._M
-        # Frame rows: W' = diag(cost) jlog (A_fw J_mj) = -W_mink, e' = cost gain log(T_tb) = e_mink
-        # (the row sign cancels in H); so c = -(W_mink^T e_mink) = W'^T e'.
-        if ft.cost is not self._fcost:
-            self._fcost, self._fcost_col = ft.cost, ft.cost[:, None]
-        np.multiply(jlog, self._fcost_col, out=M)
-        mujoco.mju_mulMatMat(self._Wf, M, self._jb)
-        ef = self._ef
-        np.multiply(err_neg, ft.cost, out=ef)
-        if ft.gain != 1.0:
-            ef *= ft.gain
-        mu = ft.lm_damping * mujoco.mju_dot(ef, ef)
-        # Posture rows: W_p = diag(cost_p) (as mink), e' = -e_mink = cost_p gain_p (q (-) q*),
-        # q (-) q* = q - q* (hinges); c = -(W_p^T e_mink) = W_p^T e'.
-        ep = self._ep
-        np.subtract(self._ik_qpos, pt.target_q, out=ep)
-        ep *= pt.cost
-        if pt.gain != 1.0:
-            ep *= pt.gain
-        self._Wp_diag[:] = pt.cost
-        if pt._v_ids is not None:
-            ep[pt._v_ids] = 0.0
-            self._Wp_diag[pt._v_ids] = 0.0
-        if pt.lm_damping:
-            mu += pt.lm_damping * mujoco.mju_dot(ep, ep)
-        mujoco.mju_mulMatTMat(H, W, W)
-        self._H_diag += self.params.damping + mu
-        mujoco.mju_mulMatTVec(c, W, e)
-        return H, c
-
     # ------------------------------------------------------------------ internals
 
     def _achieved(self) -> tuple[np.ndarray, np.ndarray]:
@@ -605,44 +532,6 @@ class PalmPoseController:
         quat = self._quat_now
         mujoco.mju_mat2Quat(quat, d.site_xmat[self._palm_ik])
         return d.site_xpos[self._palm_ik], quat
-
-    def _advance_target(self, pos_now: np.ndarray, quat_now: np.ndarray) -> None:
-        """Move the tracked target toward the commanded one within the rate limits; do not let
-        it run further than the leash from the pose the IK reached."""
-        p = self.params
-        # Translation (scalar arithmetic: cheaper than numpy on 3-vectors).
-        tp = self._tracked_pos
-        tx, ty, tz = tp.tolist()
-        gx, gy, gz = self._target_pos.tolist()
-        nx, ny, nz = pos_now.tolist()
-        dx, dy, dz = gx - tx, gy - ty, gz - tz
-        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
-        if dist > p.max_translation:
-            s = p.max_translation / dist
-            dx, dy, dz = dx * s, dy * s, dz * s
-        px, py, pz = tx + dx, ty + dy, tz + dz
-        gap_new2 = (px - nx) ** 2 + (py - ny) ** 2 + (pz - nz) ** 2
-        if gap_new2 <= p.target_leash[0] ** 2 or gap_new2 <= (tx - nx) ** 2 + (ty - ny) ** 2 + (tz - nz) ** 2:
-            tp[0], tp[1], tp[2] = px, py, pz
-        # Rotation: about a fixed axis, at most max_rotation.
-        dq = self._dq
-        mujoco.mju_subQuat(dq, self._target_quat, self._tracked_quat)  # tracked * exp(dq) = target
-        ax, ay, az = dq.tolist()
-        ang = math.sqrt(ax * ax + ay * ay + az * az)
-        if ang > p.max_rotation:
-            dq *= p.max_rotation / ang
-        new_quat = self._new_quat
-        new_quat[:] = self._tracked_quat
-        mujoco.mju_quatIntegrate(new_quat, dq, 1.0)
-        w0, x0, y0, z0 = quat_now.tolist()
-        a0, a1, a2, a3 = new_quat.tolist()
-        cos_new = abs(a0 * w0 + a1 * x0 + a2 * y0 + a3 * z0)  # cos of half the angle to the reached pose
-        if cos_new >= math.cos(p.target_leash[1] / 2):
-            self._tracked_quat[:] = new_quat
-            return
-        b0, b1, b2, b3 = self._tracked_quat.tolist()
-        if cos_new >= abs(b0 * w0 + b1 * x0 + b2 * y0 + b3 * z0):
-            self._tracked_quat[:] = new_quat
 
     def _sync_hand(self, force: bool = False) -> None:
         """Copy the poses of the moving hand bodies relative to their parents from the

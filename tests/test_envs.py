@@ -8,6 +8,7 @@ from functools import lru_cache
 
 import dextgen_ctrl  # noqa: F401  (first: registers the ids, picks MUJOCO_GL=egl before mujoco loads)
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 
@@ -119,6 +120,13 @@ def test_observation_layout_and_values(env_id: str) -> None:
     np.testing.assert_allclose(o[ol["palm_pos"]], d.site("palm").xpos)
     rp = d.site("palm").xmat.reshape(3, 3)
     np.testing.assert_allclose(rotations.matrix_from_rot6d(o[ol["palm_rot6d"]]), rp, atol=1e-9)
+    hand_j = [j for j in range(m.njnt) if m.joint(j).name.startswith("hand/")]
+    np.testing.assert_array_equal(o[ol["hand_qpos"]], d.qpos[m.jnt_qposadr[hand_j]])
+    v = np.zeros(6)  # [angular, linear], world frame, at the site / body origin
+    mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, m.site("palm").id, v, 0)
+    assert np.abs(v).max() > 1e-3  # (the arm is moving)
+    np.testing.assert_allclose(o[ol["palm_linvel"]], v[3:], atol=1e-12)
+    np.testing.assert_allclose(o[ol["palm_angvel"]], v[:3], atol=1e-12)
     orient_names = ["palm_rot6d"]
     if u.reach:
         assert not any(k.startswith("object") for k in ol)
@@ -131,6 +139,9 @@ def test_observation_layout_and_values(env_id: str) -> None:
         np.testing.assert_allclose(o[ol["object_rel_pos"]], rp.T @ (po - d.site("palm").xpos), atol=1e-12)
         np.testing.assert_allclose(rotations.matrix_from_rot6d(o[ol["object_rel_rot6d"]]), rp.T @ ro, atol=1e-9)
         np.testing.assert_allclose(obs["achieved_goal"][:3], po)
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, m.body("object").id, v, 0)
+        np.testing.assert_allclose(o[ol["object_linvel"]], v[3:], atol=1e-12)
+        np.testing.assert_allclose(o[ol["object_angvel"]], v[:3], atol=1e-12)
     want = np.concatenate([np.arange(ol[k].start, ol[k].stop) for k in orient_names])
     np.testing.assert_array_equal(np.sort(u.orientation_obs_indices), want)
     assert u.orientation_obs_indices.dtype.kind == "i"
@@ -352,16 +363,50 @@ def test_bad_actions() -> None:
     assert np.all(t >= ws[:, 0]) and np.all(t <= ws[:, 1])
 
 
-def test_fast_rotations_match_rotations_module() -> None:
+def test_step_kernel_action_matches_reference() -> None:
+    """The compiled action arithmetic equals the reference: rotations.matrix_from_rot6d /
+    euler_to_matrix (and their quaternion), the clipped translation, the hand projection;
+    degenerate 6D and non-finite actions are reported, not written."""
+    from dextgen_ctrl.envs import step_kernel as K
+
     rng = np.random.default_rng(0)
-    out = np.empty((3, 3))
-    cases = list(rng.normal(size=(200, 6))) + [np.zeros(6), np.array([1.0, 2, 3, 2, 4, 6]),
-                                                np.array([0, 0, 0, 1.0, 0, 0]), np.array([1e-12, 0, 0, 0, 1, 0])]
-    for v in cases:
-        np.testing.assert_allclose(ge.fast_rot6d_to_matrix(list(v), out), rotations.matrix_from_rot6d(v),
-                                   atol=1e-12)
-    for e in rng.uniform(-np.pi, np.pi, size=(100, 3)):
-        np.testing.assert_allclose(ge.fast_euler_to_matrix(*e, out), rotations.euler_to_matrix(e), atol=1e-12)
+    ws_lo, ws_hi = np.array([0.2, -0.4, 0.02]), np.array([0.8, 0.4, 0.5])
+    k, n = 3, 5
+    mean, basis = rng.uniform(-0.5, 0.5, n), rng.normal(size=(k, n))
+    low, half = rng.uniform(-1, 0, n), rng.uniform(0.1, 1, n)
+    act = np.array([4, 0, 6, 2, 1], dtype=np.int64)
+    cases = list(rng.uniform(-1.3, 1.3, size=(200, 3 + 6 + k)))
+    cases += [np.r_[0, 0, 0, 1.0, 2, 3, 2, 4, 6, 0, 0, 0], np.r_[0, 0, 0, 1e-12, 0, 0, 0, 1, 0, 0, 0, 0]]
+    for i, a in enumerate(cases):
+        for dtype in (np.float32, np.float64):
+            a = a.astype(dtype)
+            x = np.clip(a.astype(np.float64), -1, 1)
+            pos, rot, quat, ctrl = np.array([0.5, 0.0, 0.3]), np.eye(3), np.zeros(4), np.zeros(7)
+            status = K.apply_action(a, 0.05, pos, ws_lo, ws_hi, 3, 6, rot, quat, 9, mean, basis, low, half,
+                                    ctrl, act)
+            np.testing.assert_allclose(pos, np.clip([0.5, 0.0, 0.3] + 0.05 * x[:3], ws_lo, ws_hi), atol=1e-15)
+            ref = rotations.matrix_from_rot6d(x[3:9])
+            if status == K.ACTION_OK:
+                np.testing.assert_allclose(rot, ref, atol=1e-12)
+                want = np.zeros(4)
+                mujoco.mju_mat2Quat(want, ref.reshape(9))
+                np.testing.assert_allclose(quat, want, atol=1e-12)
+            else:  # only the degenerate cases (the env applies rotations.gram_schmidt's fallback)
+                assert status == K.ACTION_DEGENERATE_6D and i >= 200
+            c = np.clip(mean + x[9:] @ basis, -1, 1)
+            np.testing.assert_allclose(ctrl[act], low + (c + 1) * half, atol=1e-12)
+    for e in rng.uniform(-1, 1, size=(50, 3)):
+        rot, quat = np.eye(3), np.zeros(4)
+        a = np.r_[0, 0, 0, e]
+        assert K.apply_action(a, 0.05, np.zeros(3), ws_lo - 1, ws_hi, 3, 3, rot, quat, -1, mean, basis,
+                              low, half, np.zeros(7), act) == K.ACTION_OK
+        np.testing.assert_allclose(rot, rotations.euler_to_matrix(np.pi * e), atol=1e-12)
+    pos, ctrl = np.array([0.5, 0.0, 0.3]), np.zeros(7)
+    bad = np.r_[0.1, 0, 0, 1, 0, 0, 0, 1, 0, np.nan, 0, 0]
+    assert K.apply_action(bad, 0.05, pos, ws_lo, ws_hi, 3, 6, np.eye(3), np.zeros(4), 9, mean, basis, low,
+                          half, ctrl, act) == K.ACTION_NOT_FINITE
+    np.testing.assert_array_equal(pos, [0.5, 0.0, 0.3])
+    assert not ctrl.any()
 
 
 def test_physics_blow_up_truncates() -> None:

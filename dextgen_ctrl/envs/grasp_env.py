@@ -55,8 +55,9 @@ from .. import rotations
 from ..controller import MIN_PALM_HEIGHT, PalmPoseController
 from ..scene import ARM_JOINTS, HAND_PREFIX, hand_info, load_scene, object_info
 from . import layout as L
+from . import step_kernel as K
 
-__all__ = ["GraspEnv", "default_eigengrasp_file", "fast_euler_to_matrix", "fast_rot6d_to_matrix"]
+__all__ = ["GraspEnv", "default_eigengrasp_file"]
 
 N_SUBSTEPS = 20  #: physics steps per env step (0.002 s each)
 _WATCHED_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
@@ -72,46 +73,6 @@ def _scene(hand: str, obj: str | None) -> mujoco.MjModel:
 def _model(hand: str, obj: str | None) -> mujoco.MjModel:
     """A private copy of the (cached) compiled scene."""
     return copy.copy(_scene(hand, obj))
-
-
-# --------------------------------------------------------------------------- fast rotations
-# Scalar twins of rotations.gram_schmidt / euler_to_matrix for one rotation (the step path: the
-# batched versions cost ~30-50 us per call). Same conventions, tested against them; degenerate
-# 6D input is handed to rotations.gram_schmidt, whose documented fallback applies.
-
-
-def fast_rot6d_to_matrix(v: list[float], out: np.ndarray) -> np.ndarray:
-    """Write the Gram–Schmidt rotation of the 6D vector ``v`` (6 floats) into ``out`` (3, 3)."""
-    ax, ay, az, bx, by, bz = v
-    na = math.sqrt(ax * ax + ay * ay + az * az)
-    if na > rotations.EPS:
-        ax, ay, az = ax / na, ay / na, az / na
-        d = bx * ax + by * ay + bz * az
-        px, py, pz = bx - d * ax, by - d * ay, bz - d * az
-        nb = math.sqrt(px * px + py * py + pz * pz)
-        nb_raw = math.sqrt(bx * bx + by * by + bz * bz)
-        if nb > 1e-6 * max(nb_raw, rotations.EPS) + rotations.EPS:
-            px, py, pz = px / nb, py / nb, pz / nb
-            out[0, 0], out[1, 0], out[2, 0] = ax, ay, az
-            out[0, 1], out[1, 1], out[2, 1] = px, py, pz
-            out[0, 2], out[1, 2], out[2, 2] = ay * pz - az * py, az * px - ax * pz, ax * py - ay * px
-            return out
-    out[:] = rotations.gram_schmidt(np.asarray(v[:3], float), np.asarray(v[3:], float))
-    return out
-
-
-def fast_euler_to_matrix(roll: float, pitch: float, yaw: float, out: np.ndarray) -> np.ndarray:
-    """``R = Rz(yaw) Ry(pitch) Rx(roll)`` into ``out`` (3, 3), as :func:`rotations.euler_to_matrix`."""
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    out[0, 0], out[0, 1], out[0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
-    out[1, 0], out[1, 1], out[1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
-    out[2, 0], out[2, 1], out[2, 2] = -sp, cp * sr, cp * cr
-    return out
-
-
-_COL6 = np.array([0, 3, 6, 1, 4, 7])  # row-major 3x3 flat -> 6D (first two columns, column by column)
 
 
 # --------------------------------------------------------------------------- the env
@@ -224,13 +185,14 @@ class GraspEnv(gym.Env):
         self._sl = tuple(ol.get(k, slice(0, 0)) for k in names)
 
         # Preallocated buffers.
-        self._obs = np.zeros(n_obs)
-        self._ag = np.zeros(n_goal)
+        self._obs, self._obs_new = np.zeros(n_obs), np.zeros(n_obs)
+        self._ag, self._ag_new = np.zeros(n_goal), np.zeros(n_goal)
+        self._last_reward = -1.0
         self._goal = np.zeros(n_goal)
         self._goal_mat = np.eye(3)
         self._target_pos = np.zeros(3)
         self._target_rot = np.eye(3)
-        self._vel6 = np.zeros(6)
+        self._target_quat = np.array([1.0, 0.0, 0.0, 0.0])
         self._act_shape = (n_act,)
         self._dead: str | None = None  # physics error message of this episode
         self._warn0 = 0
@@ -243,6 +205,17 @@ class GraspEnv(gym.Env):
         self._target_rot[:] = self.home_rotation
         self.controller = PalmPoseController(m, d, hand)
         self._jac = np.zeros((6, m.nv))
+        # Constants of the compiled step (step_kernel).
+        K.warm_up()
+        self._rot_len = 0 if self._a_rot is None else self._a_rot[1] - self._a_rot[0]
+        self._rot_start = 0 if self._a_rot is None else self._a_rot[0]
+        hm = self._hand_map
+        self._k_hand = ((-1, np.zeros(0), np.zeros((0, 0)), np.zeros(0), np.zeros(0), np.zeros(0, np.int64))
+                        if hm is None else (self._a_hand.start, hm.mean, hm.basis, hm.low, hm.half,
+                                            np.asarray(self._hand_act, dtype=np.int64)))
+        self._k_hand_qadr = np.asarray(m.jnt_qposadr[hand_j], dtype=np.int64)
+        self._palm_body = int(m.site_bodyid[self._palm])
+        self._k_obj = -1 if self.reach else self._obj_body
         self._warn_stats = tuple(d.warning[i] for i in _WATCHED_WARNINGS)  # live views
 
     # ------------------------------------------------------------------ Gymnasium API
@@ -271,39 +244,40 @@ class GraspEnv(gym.Env):
         self._target_pos[:] = d.site_xpos[self._palm]
         self._target_rot[:] = self.home_rotation
         self.controller.set_target(self._target_pos, self._target_rot)
+        mujoco.mju_mat2Quat(self._target_quat, self._target_rot.reshape(9))
         self._warn0 = self._warnings()
         self._t_next = d.time
-        self._fill_obs()
-        info: dict[str, Any] = {"is_success": float(self._reward() == 0.0)}
+        r = self._observe()
+        info: dict[str, Any] = {"is_success": float(r == 0.0)}
         if self.orient:
             info["angle_threshold"] = self.angle_threshold
         return self._obs_dict(), info
 
     def step(self, action):
-        a = np.asarray(action, dtype=np.float64)
+        a = np.asarray(action)
+        if a.dtype != np.float32 and a.dtype != np.float64:
+            a = a.astype(np.float64)
         if a.shape != self._act_shape:
             raise ValueError(f"action: expected shape {self._act_shape}, got {a.shape}")
-        if not np.isfinite(a).all():
-            raise ValueError(self._bad_action_message(a))
         if self._dead is not None:
+            if not np.isfinite(a).all():
+                raise ValueError(self._bad_action_message(a))
             return self._error_return(self._dead)
-        a = np.clip(a, -1.0, 1.0)
         m, d = self.model, self.data
-
-        t = self._target_pos
-        t += L.ACTION_SCALE * a[:3]
-        np.clip(t, self._ws_lo, self._ws_hi, out=t)
-        if self._a_rot is not None:
-            v = a[self._a_rot[0]:self._a_rot[1]].tolist()
-            if len(v) == 6:
-                fast_rot6d_to_matrix(v, self._target_rot)
-            else:
-                fast_euler_to_matrix(np.pi * v[0], np.pi * v[1], np.pi * v[2], self._target_rot)
-        if self._a_hand is not None:
-            d.ctrl[self._hand_act_idx] = self._hand_map(a[self._a_hand])
+        hs, mean, basis, low, half, act = self._k_hand
+        status = K.apply_action(a, L.ACTION_SCALE, self._target_pos, self._ws_lo, self._ws_hi,
+                                self._rot_start, self._rot_len, self._target_rot, self._target_quat,
+                                hs, mean, basis, low, half, d.ctrl, act)
+        if status:
+            if status == K.ACTION_NOT_FINITE:
+                raise ValueError(self._bad_action_message(a))
+            # degenerate 6D: rotations.gram_schmidt's documented fallback
+            v = np.clip(a[self._rot_start:self._rot_start + 6].astype(np.float64), -1.0, 1.0)
+            self._target_rot[:] = rotations.gram_schmidt(v[:3], v[3:])
+            mujoco.mju_mat2Quat(self._target_quat, self._target_rot.reshape(9))
 
         try:
-            self.controller.set_target(t, self._target_rot)
+            self.controller.set_target_quat(self._target_pos, self._target_quat)
             self.controller.step()
             mujoco.mj_step(m, d, nstep=N_SUBSTEPS)
         except Exception as e:  # noqa: BLE001 - a controller or physics failure ends the episode
@@ -314,14 +288,14 @@ class GraspEnv(gym.Env):
         if self._warnings() != self._warn0:
             return self._error_return(self._warning_message())
 
-        self._fill_obs()
-        if not np.isfinite(self._obs).all():
+        r = self._observe()
+        if r != r:  # NaN: the state is not finite
             return self._error_return("non-finite state")
-        r = self._reward()
         info = {"is_success": float(r == 0.0)}
         if self.orient:
             info["angle_threshold"] = self.angle_threshold
-        return self._obs_dict(), r, False, False, info
+        return {"observation": self._obs.copy(), "achieved_goal": self._ag.copy(),
+                "desired_goal": self._goal.copy()}, r, False, False, info
 
     def compute_reward(self, achieved_goal, desired_goal, info) -> np.ndarray:
         """Sparse reward, vectorised over any leading batch shape: ``0.0`` where the goal is
@@ -395,49 +369,20 @@ class GraspEnv(gym.Env):
     def _obs_dict(self) -> dict[str, np.ndarray]:
         return {"observation": self._obs.copy(), "achieved_goal": self._ag.copy(), "desired_goal": self._goal.copy()}
 
-    def _fill_obs(self) -> None:
-        """Write the observation and the achieved goal into their preallocated buffers (slices
-        cached at init; all quantities from the same kinematics pass)."""
-        m, d, obs, sl = self.model, self.data, self._obs, self._sl
-        pxmat = d.site_xmat[self._palm]
-        ppos = d.site_xpos[self._palm]
-        obs[sl[0]] = ppos
-        obs[sl[1]] = pxmat[_COL6]
-        obs[sl[2]] = d.qpos[self._hand_qadr]
-        v = self._vel6
-        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self._palm, v, 0)  # [ang, lin], world
-        obs[sl[3]] = v[3:]
-        obs[sl[4]] = v[:3]
-        if self.reach:
-            self._ag[:3] = ppos
-            if self.orient:
-                self._ag[3:9] = obs[sl[1]]
-            return
-        b = self._obj_body
-        opos = d.xpos[b]
-        oxmat = d.xmat[b]
-        obs[sl[5]] = opos
-        obs[sl[6]] = oxmat[_COL6]
-        rp = pxmat.reshape(3, 3).T
-        obs[sl[7]] = rp @ (opos - ppos)
-        obs[sl[8]] = (rp @ oxmat.reshape(3, 3)).T[:2].reshape(6)
-        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b, v, 0)
-        obs[sl[9]] = v[3:]
-        obs[sl[10]] = v[:3]
-        self._ag[:3] = opos
-        if self.orient:
-            self._ag[3:9] = obs[sl[6]]
-
-    def _reward(self) -> float:
-        """The step reward, from the state (same rule and arithmetic as :meth:`compute_reward`;
-        the angle from the exact rotation matrices rather than their 6D)."""
-        diff = self._ag[:3] - self._goal[:3]
-        ok = bool(np.sqrt(np.sum(diff * diff, axis=-1)) < self.distance_threshold)
-        if ok and self.orient:
-            rot = self.data.site_xmat[self._palm] if self.reach else self.data.xmat[self._obj_body]
-            tr = float(rot @ self._goal_mat.reshape(9))
-            ok = math.acos(min(1.0, max(-1.0, (tr - 1.0) / 2.0))) < self.angle_threshold
-        return 0.0 if ok else -1.0
+    def _observe(self) -> float:
+        """Observe (see :func:`.step_kernel.observe`: all quantities from the same kinematics
+        pass) into spare buffers; when finite they become the observation and achieved goal
+        and the step reward is returned, else the last finite ones stay and NaN is returned."""
+        d = self.data
+        r = K.observe(d.site_xpos, d.site_xmat, d.xpos, d.xmat, d.qpos, d.cvel, d.subtree_com,
+                      self.model.body_rootid, self._palm, self._palm_body, self._k_hand_qadr,
+                      self._k_obj, self.orient, self._goal, self._goal_mat, self.distance_threshold,
+                      self.angle_threshold, self._obs_new, self._ag_new)
+        if r == r:
+            self._obs, self._obs_new = self._obs_new, self._obs
+            self._ag, self._ag_new = self._ag_new, self._ag
+            self._last_reward = r
+        return r
 
     def _sample_goal(self, rng: np.random.Generator) -> None:
         g = self._goal
@@ -454,7 +399,7 @@ class GraspEnv(gym.Env):
         if self.orient:
             yaw = rng.uniform(-L.ORIENT_GOAL_YAW, L.ORIENT_GOAL_YAW)
             roll, pitch = rng.uniform(-L.ORIENT_GOAL_ROLL_PITCH, L.ORIENT_GOAL_ROLL_PITCH, 2)
-            turn = fast_euler_to_matrix(roll, pitch, yaw, np.empty((3, 3)))
+            turn = rotations.euler_to_matrix(np.array([roll, pitch, yaw]))
             self._goal_mat[:] = turn @ base
             g[3:9] = rotations.rot6d_from_matrix(self._goal_mat)
 
@@ -501,7 +446,7 @@ class GraspEnv(gym.Env):
 
     def _error_return(self, message: str):
         self._dead = message
-        r = self._reward()
+        r = self._last_reward  # of the last finite observation, which is returned
         info: dict[str, Any] = {"is_success": float(r == 0.0), "physics_error": message}
         if self.orient:
             info["angle_threshold"] = self.angle_threshold
@@ -522,19 +467,25 @@ def _as_index(idx: np.ndarray):
 
 
 class _HandMap:
-    """Normalised hand action (per-actuator commands or eigengrasp weights) -> hand ctrl.
+    """Normalised hand action (per-actuator commands or eigengrasp weights) -> hand ctrl:
+    ``ctrl = low + (clip(mean + w @ basis, -1, 1) + 1) half``.
 
     Built from :class:`~dextgen_ctrl.hand_maps.HandCommandMap` and
     :func:`~dextgen_ctrl.hand_maps.load_eigengrasps` (validation, the eigengrasp projection
-    ``clip(mean + sum_i w_i scale_i component_i, -1, 1)``); the step path evaluates the same
-    arithmetic with the constants folded once (``tests/test_envs.py`` checks it is identical).
+    ``clip(mean + sum_i w_i scale_i component_i, -1, 1)``; per-actuator commands: ``mean = 0``,
+    ``basis = I``, exact); the step evaluates it in :func:`.step_kernel.apply_action`
+    (``tests/test_envs.py`` checks both against hand_maps).
     """
 
-    def __init__(self, n_inputs: int, fn, eigengrasps: bool) -> None:
-        self.n_inputs, self._fn, self.eigengrasps = n_inputs, fn, eigengrasps
+    def __init__(self, mean: np.ndarray, basis: np.ndarray, low: np.ndarray, half: np.ndarray,
+                 eigengrasps: bool) -> None:
+        self.mean, self.basis, self.low, self.half = mean, basis, low, half
+        self.n_inputs, self.eigengrasps = basis.shape[0], eigengrasps
 
     def __call__(self, a: np.ndarray) -> np.ndarray:
-        return self._fn(a)
+        c = self.mean + np.asarray(a, dtype=np.float64) @ self.basis
+        np.clip(c, -1.0, 1.0, out=c)
+        return self.low + (c + 1.0) * self.half
 
 
 def default_eigengrasp_file(hand: str) -> Path:
@@ -563,14 +514,7 @@ def _make_hand_map(model: mujoco.MjModel, hand: str, actuators: tuple[str, ...],
     if eigengrasps is None and n_eigengrasps is not None:
         eigengrasps = default_eigengrasp_file(hand)
     if eigengrasps is None:
-        return _HandMap(cmd_map.n, lambda a: low + (a + 1.0) * half, False)  # a is already in [-1, 1]
+        return _HandMap(np.zeros(cmd_map.n), np.eye(cmd_map.n), low, half, False)
     eg = load_eigengrasps(eigengrasps, hand=hand, actuators=actuators, n_eigengrasps=n_eigengrasps)
-    mean = eg.mean.copy()
     basis = eg.scale[:, None] * eg.components  # (k, n): w @ basis = sum_i w_i scale_i component_i
-
-    def fn(w: np.ndarray) -> np.ndarray:
-        c = mean + w @ basis
-        np.clip(c, -1.0, 1.0, out=c)
-        return low + (c + 1.0) * half
-
-    return _HandMap(eg.k, fn, True)
+    return _HandMap(eg.mean.astype(np.float64), np.ascontiguousarray(basis, dtype=np.float64), low, half, True)

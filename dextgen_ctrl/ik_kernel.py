@@ -1,0 +1,376 @@
+"""Compiled (numba) inner loop of :class:`~dextgen_ctrl.controller.PalmPoseController`.
+
+One control period of the controller is a handful of small dense operations on 3-vectors,
+quaternions and 7x7 matrices. Written as numpy and MuJoCo calls it costs ~40 µs hot and ~100 µs
+inside an env step (between two physics runs the interpreter's and numpy's code and data are
+out of cache); a call into compiled code costs about 1 µs. The functions here are the same
+arithmetic as the Python path, tested equal to it and to :func:`mink.solve_ik`:
+
+* :func:`prepare_q` — the configuration the IK starts from: ``q_des`` kept within ``max_lead``
+  of the measured joints and inside the joint range;
+* :func:`advance_target` — the rate-limited tracked target (translation and rotation steps,
+  the leash to the pose the IK reached);
+* :func:`qp_problem` — mink's QP for the palm :class:`mink.FrameTask` and the
+  :class:`mink.PostureTask` (``H``, ``c``; see ``PalmPoseController._qp_objective`` for the
+  derivation) and the box of :class:`mink.ConfigurationLimit` and :class:`mink.VelocityLimit`
+  on the displacement ``dq``, from the forward kinematics of the IK model (``site_xpos``,
+  ``site_xmat``, and the hinge anchors and axes of the 7 arm joints);
+* :func:`integrate` and :func:`servo_command` — ``q += dq`` within the joint range; the arm
+  ctrl with the servo velocity feed-forward, within the ctrl range.
+
+Quaternions are ``wxyz`` like MuJoCo's and mink's. The first call compiles the functions
+(a few seconds); the machine code is cached under ``__pycache__`` (numba ``cache=True``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["advance_target", "integrate", "mat2quat", "prepare_q", "qp_problem", "servo_command"]
+
+_EPS = 1e-10  #: mink's epsilon for float64 (``mink.lie.utils.get_epsilon``)
+
+
+@njit(cache=True)
+def mat2quat(m: np.ndarray, out: np.ndarray) -> None:
+    """Unit quaternion (wxyz) of the row-major 3x3 rotation ``m`` (9,), as ``mju_mat2Quat``."""
+    tr = m[0] + m[4] + m[8]
+    if tr > 0.0:
+        out[0] = 0.5 * math.sqrt(tr + 1.0)
+        s = 0.25 / out[0]
+        out[1] = (m[7] - m[5]) * s
+        out[2] = (m[2] - m[6]) * s
+        out[3] = (m[3] - m[1]) * s
+    elif m[0] > m[4] and m[0] > m[8]:
+        out[1] = 0.5 * math.sqrt(1.0 + m[0] - m[4] - m[8])
+        s = 0.25 / out[1]
+        out[0] = (m[7] - m[5]) * s
+        out[2] = (m[1] + m[3]) * s
+        out[3] = (m[2] + m[6]) * s
+    elif m[4] > m[8]:
+        out[2] = 0.5 * math.sqrt(1.0 - m[0] + m[4] - m[8])
+        s = 0.25 / out[2]
+        out[0] = (m[2] - m[6]) * s
+        out[1] = (m[1] + m[3]) * s
+        out[3] = (m[5] + m[7]) * s
+    else:
+        out[3] = 0.5 * math.sqrt(1.0 - m[0] - m[4] + m[8])
+        s = 0.25 / out[3]
+        out[0] = (m[3] - m[1]) * s
+        out[1] = (m[2] + m[6]) * s
+        out[2] = (m[5] + m[7]) * s
+    n = math.sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2] + out[3] * out[3])
+    for i in range(4):
+        out[i] /= n
+
+
+@njit(cache=True)
+def _quat_mul(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    aw, ax, ay, az = a[0], a[1], a[2], a[3]
+    bw, bx, by, bz = b[0], b[1], b[2], b[3]
+    out[0] = aw * bw - ax * bx - ay * by - az * bz
+    out[1] = aw * bx + ax * bw + ay * bz - az * by
+    out[2] = aw * by - ax * bz + ay * bw + az * bx
+    out[3] = aw * bz + ax * by - ay * bx + az * bw
+
+
+@njit(cache=True)
+def _quat2mat(q: np.ndarray, r: np.ndarray) -> None:
+    """Row-major 3x3 (as a (3, 3) array) of the unit quaternion ``q``."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    r[0, 0] = 1 - 2 * (y * y + z * z)
+    r[0, 1] = 2 * (x * y - w * z)
+    r[0, 2] = 2 * (x * z + w * y)
+    r[1, 0] = 2 * (x * y + w * z)
+    r[1, 1] = 1 - 2 * (x * x + z * z)
+    r[1, 2] = 2 * (y * z - w * x)
+    r[2, 0] = 2 * (x * z - w * y)
+    r[2, 1] = 2 * (y * z + w * x)
+    r[2, 2] = 1 - 2 * (x * x + y * y)
+
+
+@njit(cache=True)
+def prepare_q(q_des: np.ndarray, q_meas: np.ndarray, max_lead: float, lo: np.ndarray, hi: np.ndarray,
+              q: np.ndarray) -> None:
+    """``q = clip(clip(q_des, q_meas - max_lead, q_meas + max_lead), lo, hi)``."""
+    for i in range(q.shape[0]):
+        v = min(max(q_des[i], q_meas[i] - max_lead), q_meas[i] + max_lead)
+        q[i] = min(max(v, lo[i]), hi[i])
+
+
+@njit(cache=True)
+def advance_target(tracked: np.ndarray, target_pos: np.ndarray, target_quat: np.ndarray,
+                   pos_now: np.ndarray, xmat_now: np.ndarray, max_translation: float,
+                   max_rotation: float, leash_pos: float, leash_rot: float) -> None:
+    """Move ``tracked`` (wxyz_xyz, (7,), in place) toward the commanded pose: at most
+    ``max_translation`` (m) and ``max_rotation`` (rad, about a fixed axis) per call; a step is
+    kept only if it ends within the leash (``leash_pos`` m, ``leash_rot`` rad) of the pose the
+    IK reached (``pos_now``, ``xmat_now`` (9,)) or does not move away from it."""
+    tx, ty, tz = tracked[4], tracked[5], tracked[6]
+    dx, dy, dz = target_pos[0] - tx, target_pos[1] - ty, target_pos[2] - tz
+    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if dist > max_translation:
+        s = max_translation / dist
+        dx, dy, dz = dx * s, dy * s, dz * s
+    nx, ny, nz = pos_now[0], pos_now[1], pos_now[2]
+    px, py, pz = tx + dx, ty + dy, tz + dz
+    gap_new2 = (px - nx) ** 2 + (py - ny) ** 2 + (pz - nz) ** 2
+    if gap_new2 <= leash_pos * leash_pos or gap_new2 <= (tx - nx) ** 2 + (ty - ny) ** 2 + (tz - nz) ** 2:
+        tracked[4], tracked[5], tracked[6] = px, py, pz
+
+    # rotation: tracked * exp(v) = target (mju_subQuat), v clipped to max_rotation
+    b0, b1, b2, b3 = tracked[0], tracked[1], tracked[2], tracked[3]
+    g0, g1, g2, g3 = target_quat[0], target_quat[1], target_quat[2], target_quat[3]
+    # d = conj(tracked) * target
+    d0 = b0 * g0 + b1 * g1 + b2 * g2 + b3 * g3
+    d1 = b0 * g1 - b1 * g0 - b2 * g3 + b3 * g2
+    d2 = b0 * g2 + b1 * g3 - b2 * g0 - b3 * g1
+    d3 = b0 * g3 - b1 * g2 + b2 * g1 - b3 * g0
+    s = math.sqrt(d1 * d1 + d2 * d2 + d3 * d3)
+    new = np.empty(4)
+    if s < 1e-15:  # no rotation left
+        new[0], new[1], new[2], new[3] = b0, b1, b2, b3
+    else:
+        ang = 2.0 * math.atan2(s, d0)
+        if ang > math.pi:
+            ang -= 2.0 * math.pi
+        ux, uy, uz = d1 / s, d2 / s, d3 / s
+        if ang < 0.0:
+            ang, ux, uy, uz = -ang, -ux, -uy, -uz
+        ang = min(ang, max_rotation)
+        c, sn = math.cos(0.5 * ang), math.sin(0.5 * ang)
+        r = np.empty(4)
+        r[0], r[1], r[2], r[3] = c, sn * ux, sn * uy, sn * uz
+        _quat_mul(tracked[:4], r, new)
+        n = math.sqrt(new[0] ** 2 + new[1] ** 2 + new[2] ** 2 + new[3] ** 2)
+        for i in range(4):
+            new[i] /= n
+    qn = np.empty(4)
+    mat2quat(xmat_now, qn)
+    cos_new = abs(new[0] * qn[0] + new[1] * qn[1] + new[2] * qn[2] + new[3] * qn[3])
+    if cos_new >= math.cos(leash_rot / 2) or cos_new >= abs(b0 * qn[0] + b1 * qn[1] + b2 * qn[2] + b3 * qn[3]):
+        for i in range(4):
+            tracked[i] = new[i]
+
+
+@njit(cache=True)
+def _so3_ljacinv(w: np.ndarray, out: np.ndarray) -> None:
+    """mink's ``SO3.ljacinv(w)`` into ``out`` (3, 3)."""
+    t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+    theta = math.sqrt(t2)
+    if theta < _EPS:
+        beta = (1.0 / 12.0) * (1.0 + t2 / 60.0 * (1.0 + t2 / 42.0 * (1.0 + t2 / 40.0)))
+    else:
+        beta = (1.0 / t2) * (1.0 - (theta * math.sin(theta) / (2.0 * (1.0 - math.cos(theta)))))
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = beta * (w[i] * w[j] - (t2 if i == j else 0.0))
+        out[i, i] += 1.0
+    out[0, 1] += 0.5 * w[2]
+    out[0, 2] -= 0.5 * w[1]
+    out[1, 0] -= 0.5 * w[2]
+    out[1, 2] += 0.5 * w[0]
+    out[2, 0] += 0.5 * w[1]
+    out[2, 1] -= 0.5 * w[0]
+
+
+@njit(cache=True)
+def _skew(v: np.ndarray) -> np.ndarray:
+    s = np.zeros((3, 3))
+    s[0, 1], s[0, 2] = -v[2], v[1]
+    s[1, 0], s[1, 2] = v[2], -v[0]
+    s[2, 0], s[2, 1] = -v[1], v[0]
+    return s
+
+
+@njit(cache=True)
+def _se3_q(xi: np.ndarray) -> np.ndarray:
+    """mink's ``_getQ(xi)`` (xi = [translation, rotation] tangent)."""
+    t2 = xi[3] * xi[3] + xi[4] * xi[4] + xi[5] * xi[5]
+    theta = math.sqrt(t2)
+    if t2 < _EPS:
+        b = (1.0 / 6.0) + (1.0 / 120.0) * t2
+        c = -(1.0 / 24.0) + (1.0 / 720.0) * t2
+        d = -(1.0 / 60.0)
+    else:
+        t4 = t2 * t2
+        st, ct = math.sin(theta), math.cos(theta)
+        b = (theta - st) / (t2 * theta)
+        c = (1.0 - 0.5 * t2 - ct) / t4
+        d = (2.0 * theta - 3.0 * st + theta * ct) / (2.0 * t4 * theta)
+    V = _skew(xi[:3])
+    W = _skew(xi[3:])
+    VW = V @ W
+    WV = VW.T
+    WVW = WV @ W
+    VWW = VW @ W
+    return 0.5 * V + b * (WV + VW + WVW) - c * (VWW - VWW.T - 3.0 * WVW) + d * (WVW @ W + W @ WVW)
+
+
+@njit(cache=True)
+def _se3_log_jlog(qtb: np.ndarray, ptb: np.ndarray, xi: np.ndarray, jlog: np.ndarray) -> None:
+    """``xi = log(T)`` ([translation, rotation]) and ``jlog = T.jlog()`` (mink's conventions:
+    ``jlog = ljacinv(-log T)``) of the SE(3) element ``T = (qtb, ptb)``."""
+    w, x, y, z = qtb[0], qtb[1], qtb[2], qtb[3]
+    if w < 0.0:
+        w, x, y, z = -w, -x, -y, -z
+    norm = math.sqrt(x * x + y * y + z * z)
+    om = np.zeros(3)
+    if norm >= _EPS:
+        k = 2.0 * math.atan2(norm, w) / norm
+        om[0], om[1], om[2] = k * x, k * y, k * z
+    t2 = om[0] * om[0] + om[1] * om[1] + om[2] * om[2]
+    S = _skew(om)
+    S2 = S @ S
+    if t2 < _EPS:
+        vinv = np.eye(3) - 0.5 * S + S2 / 12.0
+    else:
+        theta = math.sqrt(t2)
+        half = 0.5 * theta
+        vinv = np.eye(3) - 0.5 * S + (1.0 - 0.5 * theta * math.cos(half) / math.sin(half)) / t2 * S2
+    rho = vinv @ ptb
+    xi[:3] = rho
+    xi[3:] = om
+    # jlog = SE3.ljacinv(-xi)
+    for i in range(6):
+        for j in range(6):
+            jlog[i, j] = 1.0 if i == j else 0.0
+    if t2 < _EPS:
+        return
+    neg = -xi
+    jinv = np.empty((3, 3))
+    _so3_ljacinv(neg[3:], jinv)
+    Q = _se3_q(neg)
+    top = -(jinv @ Q @ jinv)
+    for i in range(3):
+        for j in range(3):
+            jlog[i, j] = jinv[i, j]
+            jlog[3 + i, 3 + j] = jinv[i, j]
+            jlog[i, 3 + j] = top[i, j]
+
+
+@njit(cache=True)
+def qp_problem(q: np.ndarray, site_xpos: np.ndarray, site_xmat: np.ndarray, xanchor: np.ndarray,
+               xaxis: np.ndarray, target: np.ndarray, frame_cost: np.ndarray, frame_gain: float,
+               frame_lm: float, posture_cost: np.ndarray, posture_gain: float, posture_lm: float,
+               posture_target: np.ndarray, damping: float, lower: np.ndarray, upper: np.ndarray,
+               limit_gain: float, step_max: np.ndarray, H: np.ndarray, c: np.ndarray,
+               ub: np.ndarray, lb: np.ndarray) -> None:
+    """The differential-IK QP ``min 1/2 dq^T H dq + c^T dq, lb <= dq <= ub`` at ``q``.
+
+    ``site_xpos`` (3,), ``site_xmat`` (9,): the palm site of the IK model at ``q``; ``xanchor``,
+    ``xaxis`` (7, 3): its arm hinges (world frame); ``target``: the frame task's target
+    (wxyz_xyz). Frame-task rows ``W_f = diag(cost) jlog(T_tb) [R^T Jp; R^T Jr]``,
+    ``e_f = cost gain log(T_tb)`` with ``T_tb = T_target^-1 T_site``; posture rows
+    ``W_p = diag(cost_p)``, ``e_p = cost_p gain_p (q - q*)``; ``H = W^T W + (damping + mu) I``,
+    ``c = W^T e``, ``mu`` the tasks' Levenberg-Marquardt terms ``lm |e|^2``. Box:
+    ``ub = min(step_max, gain (upper - q))``, ``lb = min(max(-step_max, gain (lower - q)), ub)``.
+    """
+    n = q.shape[0]
+    qf = np.empty(4)
+    mat2quat(site_xmat, qf)
+    qt = target[:4]
+    # T_tb = T_t^-1 T_f: rotation conj(qt) qf, translation R_t^T (p_f - p_t)
+    qtc = np.empty(4)
+    qtc[0], qtc[1], qtc[2], qtc[3] = qt[0], -qt[1], -qt[2], -qt[3]
+    qtb = np.empty(4)
+    _quat_mul(qtc, qf, qtb)
+    Rt = np.empty((3, 3))
+    _quat2mat(qt, Rt)
+    dp = np.empty(3)
+    for i in range(3):
+        dp[i] = site_xpos[i] - target[4 + i]
+    ptb = Rt.T @ dp
+    xi = np.empty(6)
+    jlog = np.empty((6, 6))
+    _se3_log_jlog(qtb, ptb, xi, jlog)
+
+    # site Jacobian (world-aligned), then in the site frame: [R^T Jp; R^T Jr]
+    R = site_xmat.reshape(3, 3)
+    J = np.empty((6, n))
+    for k in range(n):
+        ax, ay, az = xaxis[k, 0], xaxis[k, 1], xaxis[k, 2]
+        rx = site_xpos[0] - xanchor[k, 0]
+        ry = site_xpos[1] - xanchor[k, 1]
+        rz = site_xpos[2] - xanchor[k, 2]
+        jp0, jp1, jp2 = ay * rz - az * ry, az * rx - ax * rz, ax * ry - ay * rx
+        for i in range(3):
+            J[i, k] = R[0, i] * jp0 + R[1, i] * jp1 + R[2, i] * jp2
+            J[3 + i, k] = R[0, i] * ax + R[1, i] * ay + R[2, i] * az
+    Wf = jlog @ J
+    ef = np.empty(6)
+    mu = 0.0
+    for i in range(6):
+        for k in range(n):
+            Wf[i, k] *= frame_cost[i]
+        ef[i] = frame_cost[i] * frame_gain * xi[i]
+        mu += ef[i] * ef[i]
+    mu *= frame_lm
+    ep = np.empty(n)
+    mup = 0.0
+    for k in range(n):
+        ep[k] = posture_cost[k] * posture_gain * (q[k] - posture_target[k])
+        mup += ep[k] * ep[k]
+    mu += posture_lm * mup
+    for a in range(n):
+        for b in range(a, n):
+            s = 0.0
+            for i in range(6):
+                s += Wf[i, a] * Wf[i, b]
+            H[a, b] = s
+            H[b, a] = s
+        H[a, a] += posture_cost[a] * posture_cost[a] + damping + mu
+        s = 0.0
+        for i in range(6):
+            s += Wf[i, a] * ef[i]
+        c[a] = s + posture_cost[a] * ep[a]
+        u = min(step_max[a], limit_gain * (upper[a] - q[a]))
+        ub[a] = u
+        lb[a] = min(max(-step_max[a], limit_gain * (lower[a] - q[a])), u)
+
+
+@njit(cache=True)
+def integrate(q: np.ndarray, dq: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+    """``q = clip(q + dq, lo, hi)`` (hinges: integration is addition); ``dq`` empty: no step
+    (the QP had no solution), only the clip."""
+    for i in range(q.shape[0]):
+        v = q[i] + dq[i] if dq.shape[0] else q[i]
+        q[i] = min(max(v, lo[i]), hi[i])
+
+
+@njit(cache=True)
+def servo_command(q: np.ndarray, q_start: np.ndarray, ff_per_period: np.ndarray, feedforward: bool,
+                  ctrl_lo: np.ndarray, ctrl_hi: np.ndarray, ctrl: np.ndarray) -> None:
+    """Position-servo targets: ``ctrl = clip(q + ff (q - q_start) / period, ctrl range)``
+    (``ff = kv / kp``, the lag of a position servo behind a ramp; without the term when
+    ``feedforward`` is false)."""
+    for i in range(q.shape[0]):
+        u = q[i] + ff_per_period[i] * (q[i] - q_start[i]) if feedforward else q[i]
+        ctrl[i] = min(max(u, ctrl_lo[i]), ctrl_hi[i])
+
+
+_warm = False
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) every function now, not at the first control period.
+
+    :class:`~dextgen_ctrl.controller.PalmPoseController` calls it once per process."""
+    global _warm
+    if _warm:
+        return
+    z3, z7, z9 = np.zeros(3), np.zeros(7), np.eye(3).reshape(9)
+    quat = np.array([1.0, 0.0, 0.0, 0.0])
+    target = np.array([1.0, 0, 0, 0, 0, 0, 0])
+    prepare_q(z7, z7, 0.1, z7 - 1, z7 + 1, np.zeros(7))
+    advance_target(target.copy(), z3, quat, z3, z9, 0.05, 0.3, 0.1, 0.6)
+    qp_problem(z7, z3, z9, np.zeros((7, 3)), np.ones((7, 3)), target, np.ones(6), 1.0, 0.0, z7 + 1,
+               1.0, 0.0, z7, 1e-6, z7 - 1, z7 + 1, 0.95, z7 + 0.1, np.zeros((7, 7)), np.zeros(7),
+               np.zeros(7), np.zeros(7))
+    integrate(np.zeros(7), z7, z7 - 1, z7 + 1)
+    integrate(np.zeros(7), np.zeros(0), z7 - 1, z7 + 1)
+    servo_command(z7, z7, z7, True, z7 - 1, z7 + 1, np.zeros(7))
+    _warm = True
