@@ -7,11 +7,17 @@ joint targets for the arm's position servos, once per control period (0.04 s):
 2. the *tracked* pose moves toward it by at most ``max_translation`` (m) and
    ``max_rotation`` (rad) per period (rate limits), and stops advancing while it is more than
    ``target_leash`` away from what the IK has reached (no wind-up on unreachable targets);
-3. mink solves one QP (or ``iterations``) on a kinematic copy of the scene (:func:`build_ik_model`):
-   a :class:`mink.FrameTask` on site ``palm``, a :class:`mink.PostureTask` toward a neutral arm
-   posture, :class:`mink.ConfigurationLimit`, :class:`mink.VelocityLimit` (the Panda's joint
-   velocity limits) and a :class:`mink.CollisionAvoidanceLimit` between the hand geoms and the
-   table; QP solver ``daqp``;
+3. one differential-IK QP (or ``iterations``) on a kinematic copy of the scene
+   (:func:`build_ik_model`): a :class:`mink.FrameTask` on site ``palm``, a
+   :class:`mink.PostureTask` toward a neutral arm posture, :class:`mink.ConfigurationLimit`,
+   :class:`mink.VelocityLimit` (the Panda's joint velocity limits) and a
+   :class:`mink.CollisionAvoidanceLimit` between the hand geoms and the table. With
+   ``qp="mink"`` it is :func:`mink.solve_ik` with solver ``daqp``. The default ``qp="bounds"``
+   builds the same QP in compiled code (:mod:`.ik_kernel`, tested equal to mink's) with the
+   two limits as box bounds; near the table (table rows) daqp solves it; otherwise the box-only
+   QP is solved in the same compiled call (the unconstrained minimiser when it is inside the
+   box, else an exact active-set method, tested equal to daqp), which is what keeps a control
+   period at ~20 µs inside an env step;
 4. the solution is integrated in the controller's own joint configuration ``q_des`` (not the
    measured one, so the IK does not fight the servo lag; ``q_des`` is kept within ``max_lead``
    rad of the measured joints) and written to the arm actuators' ``ctrl``.
@@ -69,10 +75,9 @@ PANDA_VELOCITY_LIMITS = np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])
 #: are on the palm surface, so they never need to come closer to the table than this.
 MIN_PALM_HEIGHT = {"parallel_jaw": 0.012, "barrett": 0.03, "shadow": 0.03}
 _NO_ROWS = np.zeros((0, 7))
-#: ... and only while a hand geom's bounding sphere is less than this (m) above the table.
+#: The IK model's finger bodies are re-posed from the simulation while a hand geom's bounding
+#: sphere is less than this (m) above the table (they matter only for the table clearance).
 FINGER_SYNC_HEIGHT = 0.1
-#: The finger bodies of the IK model are re-synchronised once a hand joint moved this much (rad).
-FINGER_SYNC_TOL = 0.02
 
 
 @dataclass(frozen=True)
@@ -103,11 +108,14 @@ class ControllerParams:
 class TableCollisionLimit(mink.CollisionAvoidanceLimit):
     """mink's collision avoidance between the hand geoms and the table, made cheap.
 
-    Two differences from :class:`mink.CollisionAvoidanceLimit`:
+    Differences from :class:`mink.CollisionAvoidanceLimit` (its rows are tested equal):
 
     * broadphase: a hand geom takes part only if its bounding sphere reaches below the table
-      top + ``collision_detection_distance`` (mink's sphere test never culls anything against
-      the large table box); when none does, the limit is inactive and costs ~3 us;
+      top + ``collision_detection_distance`` (one compiled pass over the geom heights,
+      :func:`.ik_kernel.lowest`; mink's sphere test never culls anything against the large
+      table box); when none does, the limit is inactive;
+    * the rows (mink's contact normal Jacobian) are computed from the hinges' anchors and axes
+      (:func:`.ik_kernel.normal_row`): the model must have hinge joints only (the IK model);
     * the bound is on the displacement (the QP variable of :func:`mink.solve_ik` is
       ``dq = v dt``): ``-n^T J dq <= gain (d - d_min)``, so a geom never approaches the table
       by more than ``gain`` times its free distance per solve (mink divides by ``dt``).
@@ -120,63 +128,44 @@ class TableCollisionLimit(mink.CollisionAvoidanceLimit):
         super().__init__(model, [(hand_geoms, [table_id])], gain=gain,
                          minimum_distance_from_collisions=minimum_distance_from_collisions,
                          collision_detection_distance=collision_detection_distance)
+        if model.njnt != model.nv or np.any(model.jnt_type != mujoco.mjtJoint.mjJNT_HINGE):
+            raise NotImplementedError("TableCollisionLimit needs a model with hinge joints only")
         pairs = np.array(self.geom_id_pairs, dtype=int).reshape(-1, 2)
         self._g1, self._g2 = pairs[:, 0], pairs[:, 1]
-        self._hand = np.where(self._g1 == table_id, self._g2, self._g1)
-        self._rbound = model.geom_rbound[self._hand]
+        self._hand_first = self._g1 != table_id  # the moving geom is geom 1 of the pair
+        self._hand = np.where(self._hand_first, self._g1, self._g2).astype(np.int64)
+        self._rbound = model.geom_rbound[self._hand].copy()
         self._lowest = self._rbound + collision_detection_distance
         self._table_top = float(model.geom_pos[table_id, 2] + model.geom_size[table_id, 2])
-        self._z = np.empty(len(self._hand))
-        # Quick broadphase: the hand is rigid between two syncs of its moving bodies (see
-        # :meth:`invalidate`), so every hand geom centre is within ``_reach`` of the first one's,
-        # and all are above a level when the first one is ``_reach`` + the largest lift above it.
-        self._ref = int(self._hand[0])
-        self._reach: float | None = None
-        self._rbound_max = float(self._rbound.max())
-        self._lowest_max = float(self._lowest.max())
-
-    def invalidate(self) -> None:
-        """The hand's shape changed (its moving bodies were re-posed): recompute the reach."""
-        self._reach = None
-
-    def _lowest_gap(self, data: mujoco.MjData, lift: np.ndarray) -> np.ndarray:
-        """Per hand geom: height of its centre above the table top minus ``lift``."""
-        z = self._z
-        np.take(data.geom_xpos[:, 2], self._hand, out=z)
-        z -= lift
-        return z
+        # which hinges move each hand geom (its body's ancestors)
+        self._ancestor = np.zeros((len(self._hand), model.nv), dtype=np.bool_)
+        for i, g in enumerate(self._hand):
+            b = int(model.geom_bodyid[g])
+            while b > 0:
+                self._ancestor[i, model.jnt_bodyid == b] = True
+                b = int(model.body_parentid[b])
 
     def near(self, data: mujoco.MjData, height: float) -> bool:
         """Whether a hand geom's bounding sphere is less than ``height`` above the table."""
-        level = self._table_top + height
-        if self._reach is not None and data.geom_xpos[self._ref, 2] - self._reach - self._rbound_max >= level:
-            return False
-        return bool(self._lowest_gap(data, self._rbound).min() < level)
+        return _k.lowest(data.geom_xpos, self._hand, self._rbound) < self._table_top + height
 
     def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> mink.Constraint:
         del dt  # the bound is on the displacement
         data = configuration.data
         top = self._table_top
-        if self._reach is not None:
-            if data.geom_xpos[self._ref, 2] - self._reach - self._lowest_max >= top:
-                return mink.Constraint()
-        else:  # data has the forward kinematics of the current hand shape
-            d = data.geom_xpos[self._hand] - data.geom_xpos[self._ref]
-            self._reach = math.sqrt(float(np.einsum("ij,ij->i", d, d).max())) + 1e-9
-        z = self._lowest_gap(data, self._lowest)
-        if z.min() >= top:
+        if _k.lowest(data.geom_xpos, self._hand, self._lowest) >= top:
             return mink.Constraint()
-        near = np.flatnonzero(z < self._table_top)
-        mujoco.mj_comPos(self.model, data)  # the contact Jacobians (mj_jac) need it
+        z = data.geom_xpos[self._hand, 2] - self._lowest
         rows, bounds = [], []
-        for idx in near:
+        for idx in np.flatnonzero(z < top):
             g1, g2 = int(self._g1[idx]), int(self._g2[idx])
             dist = mujoco.mj_geomDistance(self.model, data, g1, g2, self.collision_detection_distance,
                                           self._fromto)
             if dist >= self.collision_detection_distance:
                 continue
-            row = compute_contact_normal_jacobian(self.model, data, g1, g2, self._fromto, self._normal,
-                                                  self._jac1, self._jac2)
+            row = np.empty(self.model.nv)
+            _k.normal_row(self._fromto, bool(self._hand_first[idx]), data.xanchor, data.xaxis,
+                          self._ancestor[idx], row)
             rows.append(-row if dist >= 0 else row)
             bounds.append(self.gain * max(dist - self.minimum_distance_from_collisions, 0.0))
         if not rows:
@@ -272,8 +261,8 @@ class PalmPoseController:
         # Hand bodies that move relative to their parent in the simulation (they carry joints):
         # their relative poses are set in the IK model before each solve. Those between the
         # flange and the palm site (the ShadowHand's wrist) at their actuators' targets; the
-        # fingers as measured, when a hand joint moved by more than FINGER_SYNC_TOL (their poses
-        # only matter for the table clearance, so only near the table).
+        # fingers as measured while the hand is within FINGER_SYNC_HEIGHT of the table (their
+        # poses only matter for the table clearance).
         names = _hand_bodies(self.ik_model)
         palm_chain: set[int] = set()
         b = int(model.site_bodyid[model.site("palm").id])
@@ -290,29 +279,29 @@ class PalmPoseController:
                 self._chain.append((sid, int(model.body_parentid[sid]), self.ik_model.body(n).id))
             else:
                 fingers.append((sid, self.ik_model.body(n).id))
-        self._fing_sim = np.array([f[0] for f in fingers], dtype=int)
-        self._fing_parent = model.body_parentid[self._fing_sim]
-        self._fing_ik = np.array([f[1] for f in fingers], dtype=int)
-        hand_j = [j for j in range(model.njnt) if model.joint(j).name.startswith(HAND_PREFIX)]
-        self._hand_qadr = model.jnt_qposadr[hand_j].astype(int)
-        self._synced_chain_q: np.ndarray | None = None
-        self._synced_hand_q: np.ndarray | None = None
-        self._qc, self._dp = np.zeros(4), np.zeros(3)
+        self._fing_sim = np.array([f[0] for f in fingers], dtype=np.int64)
+        self._fing_parent = model.body_parentid[self._fing_sim].astype(np.int64)
+        self._fing_ik = np.array([f[1] for f in fingers], dtype=np.int64)
         # Palm-chain bodies: one hinge each, driven by a position actuator; posed at the
         # actuator's target (ctrl), not at the measured angle: following a weak wrist servo's
         # measured angle closes a loop (arm moves -> wrist swings -> IK chases it) that oscillates.
         act_of_joint = {int(model.actuator_trnid[a, 0]): a for a in range(model.nu)
                         if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT}
-        self._chain_views, chain_act = [], []
+        chain_act, axes, anchors = [], [], []
         for sid, _, iid in self._chain:
             j = int(model.body_jntadr[sid])
             if (model.body_jntnum[sid] != 1 or model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE
                     or j not in act_of_joint):
                 raise NotImplementedError(f"palm-chain body {model.body(sid).name!r} needs one actuated hinge")
-            self._chain_views.append((model.jnt_axis[j].copy(), model.jnt_pos[j].copy(), model.body_pos[sid].copy(),
-                                      model.body_quat[sid].copy(), self.ik_model.body_quat[iid],
-                                      self.ik_model.body_pos[iid]))
+            axes.append(model.jnt_axis[j])
+            anchors.append(model.jnt_pos[j])
             chain_act.append(act_of_joint[j])
+        sim_ids = [c[0] for c in self._chain]
+        self._chain_axis = np.array(axes, dtype=float).reshape(-1, 3)
+        self._chain_anchor = np.array(anchors, dtype=float).reshape(-1, 3)
+        self._chain_bpos = model.body_pos[sim_ids].reshape(-1, 3).copy()
+        self._chain_bquat = model.body_quat[sim_ids].reshape(-1, 4).copy()
+        self._chain_ik = np.array([c[2] for c in self._chain], dtype=np.int64)
         self._chain_act = np.array(chain_act, dtype=int)
 
         self._target_pos = np.zeros(3)
@@ -337,6 +326,9 @@ class PalmPoseController:
         self._H, self._c = np.zeros((7, 7)), np.zeros(7)
         self._ub, self._lb = np.zeros(7), np.zeros(7)
         self._no_dq = np.zeros(0)
+        self._no_geoms = np.zeros(0, dtype=np.int64)
+        self._x = np.zeros(7)
+        self._rate = np.array([p.max_translation, p.max_rotation, *p.target_leash], dtype=float)
         self._step_dt, self._step_vlim, self._step_max = None, None, None
         if self.posture_task._v_ids is not None:  # pragma: no cover - the IK model has hinges only
             raise NotImplementedError("the IK model must have hinge joints only")
@@ -390,6 +382,7 @@ class PalmPoseController:
         self.configuration.update(q)
         pos, quat = self._achieved()
         self._tracked_pos[:], self._tracked_quat[:] = pos, quat
+        self.frame_task.set_target(mink.SE3(self._tracked7.copy()))
         self._target_pos[:], self._target_quat[:] = pos, quat
         self.data.ctrl[self._act] = q
         return q.copy()
@@ -436,39 +429,65 @@ class PalmPoseController:
         """
         p = self.params
         self._sync_hand()
-        ikd, ik_qpos, q = self._ikd, self._ik_qpos, self._q
-        # q = clip(q_des, q_meas -+ max_lead), then clip to the joint range
-        _k.prepare_q(ik_qpos, self.data.qpos[self._qsl], p.max_lead, self._rlo, self._rhi, q)
-        ik_qpos[:] = q  # = configuration.update(q) (the IK model has no equality constraints)
-        mujoco.mj_kinematics(self.ik_model, ikd)  # (mj_comPos: only for the table rows)
-        q_start = self._q0
-        q_start[:] = q
-        _k.advance_target(self._tracked7, self._target_pos, self._target_quat, self._site_xpos,
-                          self._site_xmat, p.max_translation, p.max_rotation, *p.target_leash)
-        # the frame task's target (its own copy, see FrameTask.set_target) is updated in place
-        target = self.frame_task.transform_target_to_world
-        if target is None:
-            self.frame_task.set_target(mink.SE3(self._tracked7))
-        else:
-            target.wxyz_xyz[:] = self._tracked7
-        dt = CONTROL_PERIOD / p.iterations
-        fast = p.qp != "mink"
-        if not fast:
-            mujoco.mj_comPos(self.ik_model, ikd)  # (mink's Jacobians need it)
-        for it in range(p.iterations):
-            if it:
-                self.configuration.update(q)
-            dq = self._solve_dq(dt) if fast else self.solve(dt)
-            if dq is not None and not fast:
-                dq *= dt
-            _k.integrate(q, self._no_dq if dq is None else dq, self._lo, self._hi)
+        ikd, ik_qpos, q, q_start = self._ikd, self._ik_qpos, self._q, self._q0
+        # q = q_start = q_des = clip(q_des, q_meas -+ max_lead), then clip to the joint range
+        # (= configuration.update(q): the IK model has no equality constraints)
+        _k.prepare_q(ik_qpos, self.data.qpos[self._qsl], p.max_lead, self._rlo, self._rhi, q, q_start)
+        mujoco.mj_kinematics(self.ik_model, ikd)  # (mj_comPos: only for the mink path)
         ctrl = self._ctrl_view
-        _k.servo_command(q, q_start, self._ff_per_period, p.velocity_feedforward, self._ctrl_lo,
-                         self._ctrl_hi, ctrl)
+        fast = p.qp != "mink"
+        ft = self.frame_task
+        if fast and p.iterations == 1:
+            # one compiled call does the period unless a constraint is active (then: daqp)
+            status = self._control_period(ctrl)
+            if status != _k.PERIOD_DONE:
+                dq = self._solve_dq(CONTROL_PERIOD, skip_problem=True, table=status >= _k.PERIOD_TABLE,
+                                    interior=status == _k.PERIOD_TABLE_INTERIOR)
+                _k.integrate(q, self._no_dq if dq is None else dq, self._lo, self._hi)
+                _k.servo_command(q, q_start, self._ff_per_period, p.velocity_feedforward, self._ctrl_lo,
+                                 self._ctrl_hi, ctrl)
+        else:
+            _k.advance_target(self._tracked7, self._target_pos, self._target_quat, self._site_xpos,
+                              self._site_xmat, p.max_translation, p.max_rotation, *p.target_leash)
+            ft.transform_target_to_world.wxyz_xyz[:] = self._tracked7
+            dt = CONTROL_PERIOD / p.iterations
+            if not fast:
+                mujoco.mj_comPos(self.ik_model, ikd)  # (mink's Jacobians need it)
+            for it in range(p.iterations):
+                if it:
+                    self.configuration.update(q)
+                dq = self._solve_dq(dt) if fast else self.solve(dt)
+                if dq is not None and not fast:
+                    dq *= dt
+                _k.integrate(q, self._no_dq if dq is None else dq, self._lo, self._hi)
+            _k.servo_command(q, q_start, self._ff_per_period, p.velocity_feedforward, self._ctrl_lo,
+                             self._ctrl_hi, ctrl)
         ik_qpos[:] = q  # FK of the new q runs at the next step
         if ctrl is self._ctrl:  # (actuators not contiguous: no view)
             self.data.ctrl[self._act] = ctrl
         return ctrl.copy()
+
+    def _control_period(self, ctrl: np.ndarray) -> int:
+        """:func:`.ik_kernel.control_period` on this controller's state."""
+        p, ft, pt, cl = self.params, self.frame_task, self.posture_task, self.limits[0]
+        self._check_step_max(CONTROL_PERIOD)
+        tl = self._table_limit
+        return _k.control_period(
+            self._q, self._q0, self._site_xpos, self._site_xmat, self._xanchor, self._xaxis, self._tracked7,
+            self._target_pos, self._target_quat, self._rate, ft.transform_target_to_world.wxyz_xyz, ft.cost,
+            float(ft.gain), float(ft.lm_damping), pt.cost, float(pt.gain), float(pt.lm_damping), pt.target_q,
+            p.damping, cl.lower, cl.upper, float(cl.gain), self._step_max, self._ikd.geom_xpos,
+            self._no_geoms if tl is None else tl._hand, self._no_dq if tl is None else tl._lowest,
+            -math.inf if tl is None else tl._table_top, self._lo, self._hi, self._ff_per_period,
+            p.velocity_feedforward, self._ctrl_lo, self._ctrl_hi, ctrl, self._H, self._c, self._ub, self._lb,
+            self._x)
+
+    def _check_step_max(self, dt: float) -> None:
+        """``vmax dt`` of the VelocityLimit, cached per ``dt``."""
+        vl = self.limits[1]
+        if dt != self._step_dt or vl.limit is not self._step_vlim:
+            self._step_dt, self._step_vlim = dt, vl.limit
+            self._step_max = vl.limit * dt
 
     def solve(self, dt: float = CONTROL_PERIOD) -> np.ndarray | None:
         """One differential-IK solve at the current :attr:`configuration`: joint velocities
@@ -492,27 +511,38 @@ class PalmPoseController:
             dq /= dt
         return dq
 
-    def _solve_dq(self, dt: float) -> np.ndarray | None:
+    def _solve_dq(self, dt: float, skip_problem: bool = False, table: bool = True,
+                  interior: bool = False) -> np.ndarray | None:
         """The ``"bounds"`` path of :meth:`solve`: the displacement ``dq = v dt`` (or ``None``).
 
         The objective and the box are :func:`.ik_kernel.qp_problem` (compiled; the frame task,
         the posture task, mink's damping; ConfigurationLimit and VelocityLimit as bounds), from
         the forward kinematics in the IK data; the table rows from :class:`TableCollisionLimit`.
+        daqp solves it, unless no constraint is active: when the unconstrained minimiser lies
+        strictly inside the box and the table limit has no rows, that minimiser is the unique
+        solution, and it is taken without calling daqp. ``skip_problem``: the QP is already in
+        the buffers (:func:`.ik_kernel.control_period`; ``interior``: its minimiser is inside the
+        box); ``table=False``: it found no hand geom near the table.
         """
         p, ft, pt = self.params, self.frame_task, self.posture_task
-        cl, vl = self.limits[0], self.limits[1]
-        if ft.transform_target_to_world is None:
-            raise mink.TargetNotSet("the palm frame task has no target: call set_target first")
-        if dt != self._step_dt or vl.limit is not self._step_vlim:  # vmax dt, cached per dt
-            self._step_dt, self._step_vlim = dt, vl.limit
-            self._step_max = vl.limit * dt
+        cl = self.limits[0]
         H, c, ub, lb = self._H, self._c, self._ub, self._lb
-        _k.qp_problem(self._ik_qpos, self._site_xpos, self._site_xmat, self._xanchor, self._xaxis,
-                      ft.transform_target_to_world.wxyz_xyz, ft.cost, float(ft.gain), float(ft.lm_damping),
-                      pt.cost, float(pt.gain), float(pt.lm_damping), pt.target_q, p.damping,
-                      cl.lower, cl.upper, float(cl.gain), self._step_max, H, c, ub, lb)
-        rows = self.limits[2].compute_qp_inequalities(self.configuration, dt) if len(self.limits) > 2 else None
+        if not skip_problem:
+            if ft.transform_target_to_world is None:
+                raise mink.TargetNotSet("the palm frame task has no target: call set_target first")
+            self._check_step_max(dt)
+            interior = _k.qp_problem(self._ik_qpos, self._site_xpos, self._site_xmat, self._xanchor, self._xaxis,
+                                     ft.transform_target_to_world.wxyz_xyz, ft.cost, float(ft.gain),
+                                     float(ft.lm_damping), pt.cost, float(pt.gain), float(pt.lm_damping),
+                                     pt.target_q, p.damping, cl.lower, cl.upper, float(cl.gain), self._step_max,
+                                     H, c, ub, lb, self._x)
+        if not table:
+            rows = None
+        else:
+            rows = self.limits[2].compute_qp_inequalities(self.configuration, dt) if len(self.limits) > 2 else None
         if rows is None or rows.inactive:
+            if interior:  # no constraint active: the unconstrained minimiser is the solution
+                return self._x.copy()
             x, _, flag, _ = daqp.solve(H, c, _NO_ROWS, ub, lb, self._sense_box)
         else:
             n = rows.G.shape[0]
@@ -535,58 +565,17 @@ class PalmPoseController:
 
     def _sync_hand(self, force: bool = False) -> None:
         """Copy the poses of the moving hand bodies relative to their parents from the
-        simulation into the IK model (see ``__init__``)."""
+        simulation into the IK model (see ``__init__``): the palm chain at its commanded
+        angles, every period; the fingers as measured, while the hand is near the table
+        (``force``: always)."""
         d, ik = self.data, self.ik_model
-        if self._chain_views:
-            cq = d.ctrl[self._chain_act]
-            if force or self._synced_chain_q is None or np.abs(cq - self._synced_chain_q).max() > 1e-7:
-                self._synced_chain_q = cq.copy()
-                if self._table_limit is not None:
-                    self._table_limit.invalidate()
-                qrot, tmp = self._qc, self._dp
-                for (axis, anchor, bpos, bquat, out_quat, out_pos), angle in zip(self._chain_views, cq):
-                    # child pose = body frame * rotation about the joint axis through its anchor
-                    mujoco.mju_axisAngle2Quat(qrot, axis, float(angle))
-                    mujoco.mju_mulQuat(out_quat, bquat, qrot)
-                    mujoco.mju_rotVecQuat(tmp, anchor, qrot)
-                    np.subtract(anchor, tmp, out=tmp)
-                    mujoco.mju_rotVecQuat(out_pos, tmp, bquat)
-                    out_pos += bpos
+        if len(self._chain_ik):
+            _k.pose_hinge_bodies(self._chain_axis, self._chain_anchor, self._chain_bpos, self._chain_bquat,
+                                 d.ctrl[self._chain_act], self._chain_ik, ik.body_pos, ik.body_quat)
         if len(self._fing_sim) and (force or self._table_limit is not None
-                                    and self._table_limit.near(self.configuration.data, FINGER_SYNC_HEIGHT)):
-            hq = d.qpos[self._hand_qadr]
-            if force or self._synced_hand_q is None or np.abs(hq - self._synced_hand_q).max() > FINGER_SYNC_TOL:
-                self._synced_hand_q = hq.copy()
-                if self._table_limit is not None:
-                    self._table_limit.invalidate()
-                qp_conj = d.xquat[self._fing_parent] * np.array([1.0, -1.0, -1.0, -1.0])
-                dp = d.xpos[self._fing_sim] - d.xpos[self._fing_parent]
-                ik.body_pos[self._fing_ik] = _quat_rotate(qp_conj, dp)
-                ik.body_quat[self._fing_ik] = _quat_mul(qp_conj, d.xquat[self._fing_sim])
-
-
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
-    bw, bx, by, bz = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
-                     aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw], axis=-1)
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    return out
-
-
-def _quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4)."""
-    u, w = q[..., 1:], q[..., :1]
-    t = 2.0 * _cross(u, v)
-    return v + w * t + _cross(u, t)
+                                    and self._table_limit.near(self._ikd, FINGER_SYNC_HEIGHT)):
+            _k.relative_poses(d.xpos, d.xquat, self._fing_sim, self._fing_parent, self._fing_ik,
+                              ik.body_pos, ik.body_quat)
 
 
 def _as_slice(idx: np.ndarray) -> slice | np.ndarray:

@@ -6,6 +6,8 @@ inside an env step (between two physics runs the interpreter's and numpy's code 
 out of cache); a call into compiled code costs about 1 µs. The functions here are the same
 arithmetic as the Python path, tested equal to it and to :func:`mink.solve_ik`:
 
+* :func:`control_period` — all of the below after the forward kinematics, in one call, when
+  no constraint is active (most periods);
 * :func:`prepare_q` — the configuration the IK starts from: ``q_des`` kept within ``max_lead``
   of the measured joints and inside the joint range;
 * :func:`advance_target` — the rate-limited tracked target (translation and rotation steps,
@@ -16,7 +18,10 @@ arithmetic as the Python path, tested equal to it and to :func:`mink.solve_ik`:
   on the displacement ``dq``, from the forward kinematics of the IK model (``site_xpos``,
   ``site_xmat``, and the hinge anchors and axes of the 7 arm joints);
 * :func:`integrate` and :func:`servo_command` — ``q += dq`` within the joint range; the arm
-  ctrl with the servo velocity feed-forward, within the ctrl range.
+  ctrl with the servo velocity feed-forward, within the ctrl range;
+* :func:`pose_hinge_bodies`, :func:`relative_poses` — the hand's moving bodies posed in the IK
+  model (the ShadowHand's wrist at its commanded angles, the fingers as measured);
+* :func:`lowest`, :func:`normal_row` — the table limit's broadphase and its constraint rows.
 
 Quaternions are ``wxyz`` like MuJoCo's and mink's. The first call compiles the functions
 (a few seconds); the machine code is cached under ``__pycache__`` (numba ``cache=True``).
@@ -29,7 +34,8 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["advance_target", "integrate", "mat2quat", "prepare_q", "qp_problem", "servo_command"]
+__all__ = ["PERIOD_BOX", "PERIOD_DONE", "PERIOD_TABLE", "PERIOD_TABLE_INTERIOR", "advance_target", "box_qp", "control_period", "integrate", "lowest", "mat2quat", "normal_row", "pose_hinge_bodies", "prepare_q",
+           "qp_problem", "relative_poses", "servo_command"]
 
 _EPS = 1e-10  #: mink's epsilon for float64 (``mink.lie.utils.get_epsilon``)
 
@@ -94,11 +100,15 @@ def _quat2mat(q: np.ndarray, r: np.ndarray) -> None:
 
 @njit(cache=True)
 def prepare_q(q_des: np.ndarray, q_meas: np.ndarray, max_lead: float, lo: np.ndarray, hi: np.ndarray,
-              q: np.ndarray) -> None:
-    """``q = clip(clip(q_des, q_meas - max_lead, q_meas + max_lead), lo, hi)``."""
+              q: np.ndarray, q_start: np.ndarray) -> None:
+    """``q = clip(clip(q_des, q_meas - max_lead, q_meas + max_lead), lo, hi)``; ``q_start``
+    and ``q_des`` (in place: the IK model's qpos) get the same values."""
     for i in range(q.shape[0]):
         v = min(max(q_des[i], q_meas[i] - max_lead), q_meas[i] + max_lead)
-        q[i] = min(max(v, lo[i]), hi[i])
+        v = min(max(v, lo[i]), hi[i])
+        q[i] = v
+        q_start[i] = v
+        q_des[i] = v
 
 
 @njit(cache=True)
@@ -258,7 +268,7 @@ def qp_problem(q: np.ndarray, site_xpos: np.ndarray, site_xmat: np.ndarray, xanc
                frame_lm: float, posture_cost: np.ndarray, posture_gain: float, posture_lm: float,
                posture_target: np.ndarray, damping: float, lower: np.ndarray, upper: np.ndarray,
                limit_gain: float, step_max: np.ndarray, H: np.ndarray, c: np.ndarray,
-               ub: np.ndarray, lb: np.ndarray) -> None:
+               ub: np.ndarray, lb: np.ndarray, x: np.ndarray) -> bool:
     """The differential-IK QP ``min 1/2 dq^T H dq + c^T dq, lb <= dq <= ub`` at ``q``.
 
     ``site_xpos`` (3,), ``site_xmat`` (9,): the palm site of the IK model at ``q``; ``xanchor``,
@@ -268,6 +278,10 @@ def qp_problem(q: np.ndarray, site_xpos: np.ndarray, site_xmat: np.ndarray, xanc
     ``W_p = diag(cost_p)``, ``e_p = cost_p gain_p (q - q*)``; ``H = W^T W + (damping + mu) I``,
     ``c = W^T e``, ``mu`` the tasks' Levenberg-Marquardt terms ``lm |e|^2``. Box:
     ``ub = min(step_max, gain (upper - q))``, ``lb = min(max(-step_max, gain (lower - q)), ub)``.
+
+    Returns whether the unconstrained minimiser ``x = -H^-1 c`` (written to ``x``, by Cholesky)
+    lies strictly inside the box: then it is the QP's solution (``H`` is positive definite, the
+    minimiser unique), as long as no other constraint applies.
     """
     n = q.shape[0]
     qf = np.empty(4)
@@ -330,6 +344,137 @@ def qp_problem(q: np.ndarray, site_xpos: np.ndarray, site_xmat: np.ndarray, xanc
         u = min(step_max[a], limit_gain * (upper[a] - q[a]))
         ub[a] = u
         lb[a] = min(max(-step_max[a], limit_gain * (lower[a] - q[a])), u)
+    return _solve_spd(H, c, x) and _inside(x, lb, ub)
+
+
+@njit(cache=True)
+def _solve_spd(H: np.ndarray, c: np.ndarray, x: np.ndarray) -> bool:
+    """``x = -H^-1 c`` by Cholesky; False when ``H`` is not (numerically) positive definite."""
+    n = c.shape[0]
+    L = np.zeros((n, n))
+    for j in range(n):
+        d = H[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if not d > 1e-300:
+            return False
+        L[j, j] = math.sqrt(d)
+        for i in range(j + 1, n):
+            v = H[i, j]
+            for k in range(j):
+                v -= L[i, k] * L[j, k]
+            L[i, j] = v / L[j, j]
+    for i in range(n):  # L y = -c
+        v = -c[i]
+        for k in range(i):
+            v -= L[i, k] * x[k]
+        x[i] = v / L[i, i]
+    for i in range(n - 1, -1, -1):  # L^T x = y
+        v = x[i]
+        for k in range(i + 1, n):
+            v -= L[k, i] * x[k]
+        x[i] = v / L[i, i]
+    return True
+
+
+@njit(cache=True)
+def _solve_free(H: np.ndarray, c: np.ndarray, x: np.ndarray, free: np.ndarray, out: np.ndarray) -> bool:
+    """Minimise over the free variables with the others fixed at ``x``: ``out`` = ``x`` with
+    ``H_FF out_F = -(c_F + H_FA x_A)`` (Cholesky). False if ``H_FF`` is not positive definite."""
+    n = c.shape[0]
+    idx = np.empty(n, np.int64)
+    m = 0
+    for i in range(n):
+        out[i] = x[i]
+        if free[i]:
+            idx[m] = i
+            m += 1
+    if m == 0:
+        return True
+    Hf = np.empty((m, m))
+    rhs = np.empty(m)
+    for a in range(m):
+        i = idx[a]
+        v = -c[i]
+        for j in range(n):
+            if not free[j]:
+                v -= H[i, j] * x[j]
+        rhs[a] = v
+        for b in range(m):
+            Hf[a, b] = H[i, idx[b]]
+    y = np.empty(m)
+    negr = -rhs
+    if not _solve_spd(Hf, negr, y):
+        return False
+    for a in range(m):
+        out[idx[a]] = y[a]
+    return True
+
+
+@njit(cache=True)
+def box_qp(H: np.ndarray, c: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.ndarray,
+           max_iter: int = 100) -> bool:
+    """``x = argmin 1/2 x^T H x + c^T x`` s.t. ``lb <= x <= ub`` (``H`` positive definite), by
+    the primal active-set method (Nocedal & Wright, Numerical Optimization, 16.3): from a
+    feasible point, minimise over the free variables, step to the first bound hit and fix it,
+    or, at a minimiser of the free variables, release the fixed variable whose multiplier has
+    the wrong sign; optimal when none has. Exact (up to rounding) at termination. Returns False
+    if it did not terminate within ``max_iter`` iterations or ``H`` is not positive definite."""
+    n = c.shape[0]
+    free = np.ones(n, np.bool_)
+    for i in range(n):
+        x[i] = min(max(0.0, lb[i]), ub[i])
+        if lb[i] == ub[i]:
+            free[i] = False
+    p = np.empty(n)
+    for _ in range(max_iter):
+        if not _solve_free(H, c, x, free, p):
+            return False
+        # step from x toward p, blocked by the first bound
+        alpha, block = 1.0, -1
+        for i in range(n):
+            if not free[i]:
+                continue
+            d = p[i] - x[i]
+            if d > 0.0 and p[i] > ub[i]:
+                t = (ub[i] - x[i]) / d
+            elif d < 0.0 and p[i] < lb[i]:
+                t = (lb[i] - x[i]) / d
+            else:
+                continue
+            if t < alpha:
+                alpha, block = t, i
+        for i in range(n):
+            if free[i]:
+                x[i] += alpha * (p[i] - x[i])
+        if block >= 0:
+            d = p[block] - x[block]
+            x[block] = ub[block] if p[block] > ub[block] else lb[block]
+            free[block] = False
+            continue
+        # minimiser on the free set: check the multipliers of the fixed variables
+        worst, release = 0.0, -1
+        for i in range(n):
+            if free[i] or lb[i] == ub[i]:
+                continue
+            g = c[i]
+            for j in range(n):
+                g += H[i, j] * x[j]
+            viol = -g if x[i] <= lb[i] else g  # at the lower bound g >= 0 is optimal, at the upper g <= 0
+            if viol > worst:
+                worst, release = viol, i
+        if release < 0:
+            return True
+        free[release] = True
+    return False
+
+
+@njit(cache=True)
+def _inside(x: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> bool:
+    for i in range(x.shape[0]):
+        if not (lb[i] < x[i] < ub[i]):
+            return False
+    return True
 
 
 @njit(cache=True)
@@ -352,6 +497,137 @@ def servo_command(q: np.ndarray, q_start: np.ndarray, ff_per_period: np.ndarray,
         ctrl[i] = min(max(u, ctrl_lo[i]), ctrl_hi[i])
 
 
+PERIOD_DONE = 0  #: :func:`control_period`: solved, ``q`` and ``ctrl`` written
+PERIOD_BOX = 1  #: a joint or velocity limit is active: solve the QP (daqp), then finish
+PERIOD_TABLE = 2  #: the hand is near the table: add the table rows, solve, then finish
+PERIOD_TABLE_INTERIOR = 3  #: as PERIOD_TABLE, and ``x`` (the unconstrained minimiser) is inside the box
+
+
+@njit(cache=True)
+def control_period(q: np.ndarray, q_start: np.ndarray, site_xpos: np.ndarray, site_xmat: np.ndarray,
+                   xanchor: np.ndarray, xaxis: np.ndarray, tracked: np.ndarray, target_pos: np.ndarray,
+                   target_quat: np.ndarray, rate: np.ndarray, task_target: np.ndarray,
+                   frame_cost: np.ndarray, frame_gain: float, frame_lm: float, posture_cost: np.ndarray,
+                   posture_gain: float, posture_lm: float, posture_target: np.ndarray, damping: float,
+                   lower: np.ndarray, upper: np.ndarray, limit_gain: float, step_max: np.ndarray,
+                   geom_xpos: np.ndarray, hand_geoms: np.ndarray, geom_lowest: np.ndarray,
+                   table_top: float, lo: np.ndarray, hi: np.ndarray, ff_per_period: np.ndarray,
+                   feedforward: bool, ctrl_lo: np.ndarray, ctrl_hi: np.ndarray, ctrl: np.ndarray,
+                   H: np.ndarray, c: np.ndarray, ub: np.ndarray, lb: np.ndarray, x: np.ndarray) -> int:
+    """One control period after the forward kinematics of ``q`` (the IK data): advance the
+    tracked target (``rate`` = max translation, max rotation, leash position, leash rotation;
+    the result also goes to ``task_target``, the frame task's target), build the QP
+    (:func:`qp_problem`) and, when only the box applies (no hand geom within reach of the table;
+    ``hand_geoms`` empty: no table limit), solve it (the unconstrained minimiser when it is
+    strictly inside the box, else :func:`box_qp`) and finish the period: ``q += x``
+    (:func:`integrate`) and the servo command (:func:`servo_command`). Returns
+    ``PERIOD_DONE``, or what the caller still has to do (``PERIOD_BOX``: box_qp did not terminate):
+    ``PERIOD_BOX``, ``PERIOD_TABLE`` or ``PERIOD_TABLE_INTERIOR`` (``H``, ``c``, ``ub``, ``lb``
+    hold the QP, ``x`` the unconstrained minimiser)."""
+    advance_target(tracked, target_pos, target_quat, site_xpos, site_xmat, rate[0], rate[1], rate[2], rate[3])
+    for i in range(7):
+        task_target[i] = tracked[i]
+    interior = qp_problem(q, site_xpos, site_xmat, xanchor, xaxis, task_target, frame_cost, frame_gain,
+                          frame_lm, posture_cost, posture_gain, posture_lm, posture_target, damping, lower,
+                          upper, limit_gain, step_max, H, c, ub, lb, x)
+    if hand_geoms.shape[0] and lowest(geom_xpos, hand_geoms, geom_lowest) < table_top:
+        return PERIOD_TABLE_INTERIOR if interior else PERIOD_TABLE
+    if not interior and not box_qp(H, c, lb, ub, x):
+        return PERIOD_BOX
+    integrate(q, x, lo, hi)
+    servo_command(q, q_start, ff_per_period, feedforward, ctrl_lo, ctrl_hi, ctrl)
+    return PERIOD_DONE
+
+
+@njit(cache=True)
+def _rotate(q: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
+    """``out = q v q*`` (unit quaternion ``q``)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    # t = 2 (u x v); out = v + w t + u x t
+    tx = 2.0 * (y * v[2] - z * v[1])
+    ty = 2.0 * (z * v[0] - x * v[2])
+    tz = 2.0 * (x * v[1] - y * v[0])
+    out[0] = v[0] + w * tx + (y * tz - z * ty)
+    out[1] = v[1] + w * ty + (z * tx - x * tz)
+    out[2] = v[2] + w * tz + (x * ty - y * tx)
+
+
+@njit(cache=True)
+def pose_hinge_bodies(axis: np.ndarray, anchor: np.ndarray, bpos: np.ndarray, bquat: np.ndarray,
+                      angles: np.ndarray, ids: np.ndarray, body_pos: np.ndarray, body_quat: np.ndarray) -> None:
+    """Pose bodies ``ids`` of a kinematic model as if each turned by ``angles[k]`` about its own
+    hinge (``axis``, ``anchor`` in the body frame; ``bpos``, ``bquat``: the body's pose in its
+    parent at angle 0): ``quat = bquat * rot(axis, angle)``, ``pos = bpos + bquat (anchor - rot anchor)``."""
+    qr = np.empty(4)
+    tmp = np.empty(3)
+    out = np.empty(3)
+    for k in range(ids.shape[0]):
+        h = 0.5 * angles[k]
+        sh = math.sin(h)
+        qr[0], qr[1], qr[2], qr[3] = math.cos(h), sh * axis[k, 0], sh * axis[k, 1], sh * axis[k, 2]
+        b = ids[k]
+        _quat_mul(bquat[k], qr, body_quat[b])
+        _rotate(qr, anchor[k], tmp)
+        for i in range(3):
+            tmp[i] = anchor[k, i] - tmp[i]
+        _rotate(bquat[k], tmp, out)
+        for i in range(3):
+            body_pos[b, i] = bpos[k, i] + out[i]
+
+
+@njit(cache=True)
+def relative_poses(xpos: np.ndarray, xquat: np.ndarray, child: np.ndarray, parent: np.ndarray,
+                   ids: np.ndarray, body_pos: np.ndarray, body_quat: np.ndarray) -> None:
+    """``body_pos[ids[k]], body_quat[ids[k]]`` = pose of body ``child[k]`` in body ``parent[k]``
+    from the world poses ``xpos``, ``xquat`` of a simulation."""
+    qc = np.empty(4)
+    dp = np.empty(3)
+    for k in range(ids.shape[0]):
+        c, p, b = child[k], parent[k], ids[k]
+        qc[0], qc[1], qc[2], qc[3] = xquat[p, 0], -xquat[p, 1], -xquat[p, 2], -xquat[p, 3]
+        for i in range(3):
+            dp[i] = xpos[c, i] - xpos[p, i]
+        _rotate(qc, dp, body_pos[b])
+        _quat_mul(qc, xquat[c], body_quat[b])
+
+
+@njit(cache=True)
+def lowest(geom_xpos: np.ndarray, geoms: np.ndarray, offset: np.ndarray) -> float:
+    """``min_k (z of geom geoms[k]) - offset[k]``: how high the lowest (bounding sphere of a) geom is."""
+    m = math.inf
+    for k in range(geoms.shape[0]):
+        v = geom_xpos[geoms[k], 2] - offset[k]
+        if v < m:
+            m = v
+    return m
+
+
+@njit(cache=True)
+def normal_row(fromto: np.ndarray, moving_first: bool, xanchor: np.ndarray, xaxis: np.ndarray,
+               ancestor: np.ndarray, row: np.ndarray) -> None:
+    """mink's contact normal Jacobian ``n^T (J2 - J1)`` (``n`` from point 1 to point 2 of
+    ``fromto``, as ``mju_normalize3``: (1, 0, 0) when zero) for a pair of which one geom is
+    static (the table): the point Jacobian of the moving one, point 1 if ``moving_first``, over
+    the hinges (``xanchor``, ``xaxis``) that are its ancestors (``ancestor`` mask)."""
+    nx, ny, nz = fromto[3] - fromto[0], fromto[4] - fromto[1], fromto[5] - fromto[2]
+    nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+    if nn < 1e-15:
+        nx, ny, nz = 1.0, 0.0, 0.0
+    else:
+        nx, ny, nz = nx / nn, ny / nn, nz / nn
+    o = 0 if moving_first else 3
+    sign = -1.0 if moving_first else 1.0
+    for k in range(row.shape[0]):
+        if not ancestor[k]:
+            row[k] = 0.0
+            continue
+        ax, ay, az = xaxis[k, 0], xaxis[k, 1], xaxis[k, 2]
+        rx = fromto[o] - xanchor[k, 0]
+        ry = fromto[o + 1] - xanchor[k, 1]
+        rz = fromto[o + 2] - xanchor[k, 2]
+        row[k] = sign * (nx * (ay * rz - az * ry) + ny * (az * rx - ax * rz) + nz * (ax * ry - ay * rx))
+
+
 _warm = False
 
 
@@ -365,12 +641,24 @@ def warm_up() -> None:
     z3, z7, z9 = np.zeros(3), np.zeros(7), np.eye(3).reshape(9)
     quat = np.array([1.0, 0.0, 0.0, 0.0])
     target = np.array([1.0, 0, 0, 0, 0, 0, 0])
-    prepare_q(z7, z7, 0.1, z7 - 1, z7 + 1, np.zeros(7))
+    prepare_q(np.zeros(7), z7, 0.1, z7 - 1, z7 + 1, np.zeros(7), np.zeros(7))
     advance_target(target.copy(), z3, quat, z3, z9, 0.05, 0.3, 0.1, 0.6)
     qp_problem(z7, z3, z9, np.zeros((7, 3)), np.ones((7, 3)), target, np.ones(6), 1.0, 0.0, z7 + 1,
                1.0, 0.0, z7, 1e-6, z7 - 1, z7 + 1, 0.95, z7 + 0.1, np.zeros((7, 7)), np.zeros(7),
-               np.zeros(7), np.zeros(7))
+               np.zeros(7), np.zeros(7), np.zeros(7))
     integrate(np.zeros(7), z7, z7 - 1, z7 + 1)
     integrate(np.zeros(7), np.zeros(0), z7 - 1, z7 + 1)
     servo_command(z7, z7, z7, True, z7 - 1, z7 + 1, np.zeros(7))
+    control_period(np.zeros(7), z7, z3, z9, np.zeros((7, 3)), np.ones((7, 3)), target.copy(), z3, quat,
+                   np.array([0.05, 0.3, 0.1, 0.6]), target.copy(), np.ones(6), 1.0, 0.0, z7 + 1, 1.0, 0.0, z7,
+                   1e-6, z7 - 1, z7 + 1, 0.95, z7 + 0.1, np.zeros((2, 3)), np.zeros(1, np.int64), np.zeros(1),
+                   -1.0, z7 - 1, z7 + 1, z7, True, z7 - 1, z7 + 1, np.zeros(7), np.zeros((7, 7)), np.zeros(7),
+                   np.zeros(7), np.zeros(7), np.zeros(7))
+    box_qp(np.eye(7), z7 + 1, z7 - 0.5, z7 + 0.5, np.zeros(7))
+    ids = np.zeros(1, np.int64)
+    pose_hinge_bodies(np.ones((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)), np.ones((1, 4)), np.zeros(1), ids,
+                      np.zeros((2, 3)), np.zeros((2, 4)))
+    relative_poses(np.zeros((2, 3)), np.ones((2, 4)), ids, ids, ids, np.zeros((2, 3)), np.zeros((2, 4)))
+    lowest(np.zeros((2, 3)), ids, np.zeros(1))
+    normal_row(np.arange(6.0), True, np.zeros((7, 3)), np.ones((7, 3)), np.ones(7, np.bool_), np.zeros(7))
     _warm = True

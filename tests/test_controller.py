@@ -281,3 +281,108 @@ def test_step_speed() -> None:
         ctrl.step()
         ts.append(time.perf_counter() - t)
     assert np.median(ts) < 1e-3
+
+
+@pytest.mark.parametrize("hand", HANDS)
+def test_table_limit_rows_equal_mink_collision_avoidance(hand: str) -> None:
+    """TableCollisionLimit's rows are mink.CollisionAvoidanceLimit's (same pairs, same normal
+    Jacobians) with the bound on the displacement (mink's bound times dt), on random arm
+    states near the table."""
+    import mink
+
+    _, _, ctrl = make(hand)
+    lim = ctrl._table_limit
+    ref = mink.CollisionAvoidanceLimit(ctrl.ik_model, [(list(lim._hand), ["table"])], gain=lim.gain,
+                                       minimum_distance_from_collisions=lim.minimum_distance_from_collisions,
+                                       collision_detection_distance=lim.collision_detection_distance)
+    rng = np.random.default_rng(2)
+    lo, hi = ctrl.ik_model.jnt_range.T
+    n_states = n_rows = 0
+    dt = 0.04
+    while n_states < 15:
+        q = rng.uniform(lo, hi)
+        ctrl.configuration.update(q)
+        if not lim.near(ctrl.configuration.data, 0.0):
+            continue
+        n_states += 1
+        ours = lim.compute_qp_inequalities(ctrl.configuration, dt)
+        theirs = ref.compute_qp_inequalities(ctrl.configuration, dt)
+        active = np.isfinite(theirs.h)
+        G_ref, h_ref = theirs.G[active], theirs.h[active] * dt
+        if ours.inactive:
+            assert not active.any()
+            continue
+        n_rows += len(ours.h)
+        assert ours.G.shape == G_ref.shape
+        order, order_ref = np.lexsort(ours.G.T), np.lexsort(G_ref.T)
+        np.testing.assert_allclose(ours.G[order], G_ref[order_ref], atol=1e-9)
+        np.testing.assert_allclose(ours.h[order], np.maximum(h_ref[order_ref], 0.0), atol=1e-9)
+    assert n_rows >= 5
+
+
+def test_shadow_fingers_posed_from_simulation_near_table() -> None:
+    """Near the table, the IK model's finger geoms are where the simulated ones are (the
+    fingers curled by their actuators); 0.1 mm: the wrist is posed at its commanded angles,
+    which the simulated servo holds to within a few microradians."""
+    from dextgen_ctrl.controller import build_ik_model
+
+    model, data, ctrl = make("shadow")
+    pos, rot = np.array([0.5, 0.0, 0.12]), ctrl.target_pose[1]
+    fingers = [a for a in range(model.nu)
+               if model.actuator(a).name.startswith("hand/") and "WRJ" not in model.actuator(a).name]
+    data.ctrl[fingers] = model.actuator_ctrlrange[fingers, 1]
+    ctrl.set_target(pos, rot)
+    for _ in range(40):
+        ctrl.step()
+        mujoco.mj_step(model, data, nstep=20)
+    mujoco.mj_kinematics(model, data)
+    q = arm_qpos(model, data)
+    ctrl._sync_hand()
+    ctrl.configuration.update(q)
+    open_hand = build_ik_model("shadow")  # the fingers as built (open)
+    open_data = mujoco.MjData(open_hand)
+    open_data.qpos[:] = q
+    mujoco.mj_kinematics(open_hand, open_data)
+    ik = ctrl.configuration.data
+    curled = 0
+    for g in ctrl._table_limit._hand:
+        name = ctrl.ik_model.geom(g).name
+        if not name:
+            continue
+        np.testing.assert_allclose(ik.geom_xpos[g], data.geom(name).xpos, atol=1e-4, err_msg=name)
+        curled += np.linalg.norm(ik.geom_xpos[g] - open_data.geom_xpos[g]) > 0.005
+    assert curled >= 5
+
+
+def test_box_qp_equals_daqp_and_satisfies_kkt() -> None:
+    """The compiled box-QP solver (used when only the joint and velocity limits apply) gives
+    daqp's solution and satisfies the KKT conditions: within the box, zero gradient on the free
+    variables, multipliers of the right sign on the bounds."""
+    import ctypes
+
+    import daqp
+
+    from dextgen_ctrl import ik_kernel
+
+    rng = np.random.default_rng(0)
+    n_active = 0
+    for t in range(3000):
+        A = rng.normal(size=(7, 7))
+        H = A @ A.T * rng.uniform(0.01, 10) + np.eye(7) * 10 ** rng.uniform(-6, 0)
+        c = rng.normal(size=7) * 10 ** rng.uniform(-3, 1)
+        ub = rng.uniform(0, 0.1, 7)
+        lb = -rng.uniform(0, 0.1, 7) if t % 3 else np.minimum(rng.uniform(-0.05, 0.05, 7), ub)
+        x = np.zeros(7)
+        assert ik_kernel.box_qp(H, c, lb, ub, x)
+        ref, _, flag, _ = daqp.solve(H, c, np.zeros((0, 7)), ub, lb, np.zeros(7, dtype=ctypes.c_int))
+        assert flag > 0
+        np.testing.assert_allclose(x, ref, atol=1e-6)
+        assert np.all(x >= lb) and np.all(x <= ub)
+        g = H @ x + c
+        at_lo, at_hi = x <= lb, x >= ub
+        free = ~(at_lo | at_hi)
+        scale = np.abs(H).max() * 0.1 + np.abs(c).max()
+        assert np.all(np.abs(g[free]) <= 1e-9 * scale)
+        assert np.all(g[at_lo & ~at_hi] >= -1e-9 * scale) and np.all(g[at_hi & ~at_lo] <= 1e-9 * scale)
+        n_active += int((~free).sum())
+    assert n_active > 3000  # the bounds were active in many problems
