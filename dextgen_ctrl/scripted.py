@@ -4,9 +4,9 @@ A state machine, one decision per control period (0.04 s):
 
 ``pregrasp`` (palm above the object, facing down, turned to the object's yaw: for the cube to a
 face; hand open) -> ``descend`` (to the grasp height) -> ``close`` (hand-specific closing
-posture: parallel jaw closes; Barrett closes its three fingers; Shadow makes a power grasp with
-the thumb opposed) -> ``lift`` -> ``carry`` (the object to the goal, keeping the palm-object
-offset measured after the lift) -> ``hold``.
+posture: parallel jaw closes; Barrett closes its three fingers; Shadow pinches the sphere
+between the thumb and the index/middle fingers) -> ``lift`` -> ``carry`` (the object to the goal,
+keeping the palm-object offset measured after the lift) -> ``hold``.
 
 Episodes start like the envs': the object at a random table position (x in [0.4, 0.7],
 y in [-0.2, 0.2] m) with a random yaw; the goal on the table with probability 0.5, else above it
@@ -94,32 +94,51 @@ _BARRETT_SPHERE = GraspSpec(open={"spread": 0.55, "f1_prox": 0.0, "f2_prox": 0.0
 _BARRETT_CYL = GraspSpec(open={"spread": 0.0, "f1_prox": 0.4, "f2_prox": 0.4, "f3_prox": 0.4},
                          closed={"spread": 0.0, "f1_prox": 2.0, "f2_prox": 2.0, "f3_prox": 2.0},
                          grasp_height=0.055, yaw_symmetry=0.0, close_max_steps=8)  # longer squeezing topples it
-#: ShadowHand sphere: a lateral tripod/cage grasp instead of palm-down. Palm-down, the thumb tip
-#: only reaches 2-3.5 cm along the fingers at grasp depth, so it cannot oppose the fingers and the
-#: sphere is squeezed out toward the wrist (1 % success). Here the hand comes from the robot's
-#: side of the sphere, fingers pointing world -y, thumb up, the palm normal tilted 1.0 rad from
-#: horizontal toward the table (palm facing forward-down), and approaches along its normal. The
-#: sphere centre sits 9 cm out along the fingers and 4 cm off the palm, so the closed thumb tip
-#: (THJ4 1.0, THJ3 1.22, THJ1 0.5, THJ0 -0.8: tip at about (0.056, 0.002, 0.049) m in the palm
-#: frame) presses its near side at the equator, the hooked fingers (J2 0.3, J1/J0 0.8) its far
-#: side, and the proximal phalanges support it from below; the palm does not touch it.
-_SHADOW_TILT = 1.0
+#: ShadowHand sphere: a thumb-index/middle pinch from above, the palm nearly facing down.
+#:
+#: Why not a power grasp: palm-down, the thumb tip only reaches 2-3.5 cm along the fingers at
+#: grasp depth, so it cannot oppose the fingers around a 7 cm sphere, and curling fingers roll
+#: the sphere toward the wrist (nothing stops it there; closing the thumb first as a stop did
+#: not help: at kp 1 the thumb lags and sits beside the sphere). Palm vertical beside the sphere
+#: (fingers horizontal) pushes it away along the palm normal, and a palm pitched forward puts
+#: the wrist bracket on the table before the palm reaches the sphere.
+#:
+#: What works (found by a local search over pose, offsets, postures and speeds; 96 % over 100
+#: episodes, seed 0): fingers horizontal along world -y, thumb up, the palm normal tilted 1.3 rad
+#: from horizontal toward the table (nearly palm-down, facing a little forward), approaching
+#: along its normal. The sphere centre is placed under the index side of the palm: 8.3 cm out
+#: along the fingers, 3.9 cm toward the thumb and 5.3 cm off the palm (then 1.2 cm lower).
+#: Closing, the opposed thumb (THJ4 0.63, THJ3 1.22, THJ1 0.52, THJ0 -1.57) presses the sphere
+#: (about 5 N) against the index finger (proximal and distal phalanges) and the middle
+#: fingertip (J2 0.63, J1 0.81, index abducted 0.12 rad toward the thumb): the sphere is pulled
+#: up against the index knuckle, about 6 cm along the fingers and 4 cm off the palm. The ring
+#: and little fingers curl tight (J2 0.27, J1 1.57, LFJ4 0.15) and form a wall on the far side,
+#: so the sphere cannot roll along the fingers out of the pinch during the carry (without it, the
+#: sphere slid toward the little finger and dropped in ~40 % of the episodes). The lift is slow
+#: (2 mm per period, ~3 cm before the carry starts) so the pinch settles under the load.
+#: Failures left (4 %, 9 % with seed 1): not lifted, where the sphere stays on the thumb side and
+#: only the index and thumb tips touch it; that two-point pinch slips on the lift.
+_SHADOW_TILT = 1.3
 _SHADOW_ROT = rotation_about((1, 0, 0), -_SHADOW_TILT) @ np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
-_SHADOW_POWER = GraspSpec(
+_SHADOW_PINCH = GraspSpec(
     open={},
-    closed={**{f"robot0:A_{f}J2": 0.3 for f in ("FF", "MF", "RF", "LF")},
-            **{f"robot0:A_{f}J1": 0.8 for f in ("FF", "MF", "RF", "LF")},
-            "robot0:A_THJ4": 1.0, "robot0:A_THJ3": 1.22, "robot0:A_THJ2": 0.0, "robot0:A_THJ1": 0.5,
-            "robot0:A_THJ0": -0.8},
+    closed={**{f"robot0:A_{f}J2": 0.63 for f in ("FF", "MF")},
+            **{f"robot0:A_{f}J1": 0.81 for f in ("FF", "MF")},
+            **{f"robot0:A_{f}J2": 0.27 for f in ("RF", "LF")},
+            **{f"robot0:A_{f}J1": 1.57 for f in ("RF", "LF")},
+            "robot0:A_FFJ3": 0.117, "robot0:A_RFJ3": -0.117, "robot0:A_LFJ3": -0.117, "robot0:A_LFJ4": 0.145,
+            "robot0:A_THJ4": 0.63, "robot0:A_THJ3": 1.222, "robot0:A_THJ2": 0.0, "robot0:A_THJ1": 0.524,
+            "robot0:A_THJ0": -1.571},
     palm_rotation=tuple(tuple(float(v) for v in row) for row in _SHADOW_ROT),
-    yaw_symmetry=0.0, yaw_offset=-math.pi / 2, palm_offset=(-0.09, 0.0), palm_normal_offset=-0.04,
-    grasp_height=0.0, approach=(0.0, 0.0, -0.08), speeds=_SLOW)
+    yaw_symmetry=0.0, yaw_offset=-math.pi / 2, palm_offset=(-0.083, 0.039), palm_normal_offset=-0.053,
+    grasp_height=-0.012, approach=(0.0, 0.0, -0.08), close_steps=6,
+    speeds={"pregrasp": 0.05, "descend": 0.02, "close": 0.0, "lift": 0.002, "carry": 0.011, "hold": 0.011})
 
 #: Grasp of each (hand, object); objects not listed for a hand use the hand's ``default``.
 GRASPS: dict[str, dict[str, GraspSpec]] = {
     "parallel_jaw": {"default": _PJ},
     "barrett": {"default": _BARRETT_SPHERE, "cylinder": _BARRETT_CYL, "cube": _BARRETT_CYL},
-    "shadow": {"default": _SHADOW_POWER},
+    "shadow": {"default": _SHADOW_PINCH},
 }
 
 

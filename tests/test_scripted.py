@@ -1,4 +1,5 @@
-"""Scripted pick-and-place: a seeded parallel-jaw pick succeeds; episode sampling; video."""
+"""Scripted pick-and-place: seeded parallel-jaw and ShadowHand sphere picks succeed; episode
+sampling; video."""
 
 from __future__ import annotations
 
@@ -16,6 +17,12 @@ def test_seeded_parallel_jaw_pick_succeeds() -> None:
     assert r["success_rate"] == 1.0, r
     assert r["failures"] == {}
     assert r["mean_final_distance"] < 0.05
+
+
+def test_shadow_sphere_pinch_lifts_and_places() -> None:
+    # The thumb-index/middle pinch (96 % over 100 episodes, seed 0; the old lateral grasp 12 %).
+    r = evaluate_scripted("shadow", "sphere", episodes=10, seed=0, progress=False)
+    assert r["success_rate"] >= 0.7, r
 
 
 def test_same_seed_same_result() -> None:
