@@ -304,9 +304,16 @@ class PalmPoseController:
         self._chain_ik = np.array([c[2] for c in self._chain], dtype=np.int64)
         self._chain_act = np.array(chain_act, dtype=int)
 
-        self._target_pos = np.zeros(3)
-        self._target_quat = np.array([1.0, 0.0, 0.0, 0.0])
-        self._tracked7 = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # wxyz_xyz, as mink's SE3
+        # Packed state of the compiled period (ik_kernel.control_period); the attributes below
+        # are views into it.
+        self._V = V = np.zeros((_k.V_ROWS, 7))
+        self._P = P = np.zeros(_k.P_SIZE)
+        self._S = np.zeros(_k.S_SIZE)
+        self._target_pos = P[_k.P_TARGET_POS]
+        self._target_quat = P[_k.P_TARGET_QUAT]
+        self._target_quat[0] = 1.0
+        self._tracked7 = P[_k.P_TRACKED]  # wxyz_xyz, as mink's SE3
+        self._tracked7[0] = 1.0
         self._tracked_quat, self._tracked_pos = self._tracked7[:4], self._tracked7[4:]
         self._quat_now = np.zeros(4)
 
@@ -317,19 +324,23 @@ class PalmPoseController:
         self._qsl = _as_slice(self._qadr)  # arm qpos / ctrl as views when contiguous (they are)
         self._asl = _as_slice(self._act)
         self._rlo, self._rhi = self.ik_model.jnt_range[:, 0].copy(), self.ik_model.jnt_range[:, 1].copy()
-        self._q, self._q0 = np.zeros(7), np.zeros(7)
+        V[_k.V_LO], V[_k.V_HI] = self._lo, self._hi
+        V[_k.V_FF] = self._ff_per_period
+        V[_k.V_CTRL_LO], V[_k.V_CTRL_HI] = self._ctrl_lo, self._ctrl_hi
+        self._lo, self._hi, self._ff_per_period = V[_k.V_LO], V[_k.V_HI], V[_k.V_FF]
+        self._ctrl_lo, self._ctrl_hi = V[_k.V_CTRL_LO], V[_k.V_CTRL_HI]
+        self._q, self._q0 = V[_k.V_Q], V[_k.V_Q0]
         self._ctrl = np.zeros(7)
         self._ctrl_view = self.data.ctrl[self._asl] if isinstance(self._asl, slice) else self._ctrl
         self._site_xmat = self._ikd.site_xmat[self._palm_ik]  # views into the IK data
         self._site_xpos = self._ikd.site_xpos[self._palm_ik]
         self._xanchor, self._xaxis = self._ikd.xanchor, self._ikd.xaxis  # the 7 arm hinges (njnt = 7)
-        self._H, self._c = np.zeros((7, 7)), np.zeros(7)
-        self._ub, self._lb = np.zeros(7), np.zeros(7)
+        self._H, self._c = np.zeros((7, 7)), V[_k.V_C]
+        self._ub, self._lb, self._x = V[_k.V_UB], V[_k.V_LB], V[_k.V_X]
         self._no_dq = np.zeros(0)
         self._no_geoms = np.zeros(0, dtype=np.int64)
-        self._x = np.zeros(7)
-        self._rate = np.array([p.max_translation, p.max_rotation, *p.target_leash], dtype=float)
-        self._step_dt, self._step_vlim, self._step_max = None, None, None
+        self._step_dt, self._step_vlim, self._step_max = None, None, V[_k.V_STEP_MAX]
+        self._packed: tuple = ()  # what _pack() last copied (identity of mink's arrays, scalars)
         if self.posture_task._v_ids is not None:  # pragma: no cover - the IK model has hinges only
             raise NotImplementedError("the IK model must have hinge joints only")
         self.reset()
@@ -468,26 +479,40 @@ class PalmPoseController:
         return ctrl.copy()
 
     def _control_period(self, ctrl: np.ndarray) -> int:
-        """:func:`.ik_kernel.control_period` on this controller's state."""
-        p, ft, pt, cl = self.params, self.frame_task, self.posture_task, self.limits[0]
+        """:func:`.ik_kernel.control_period` on this controller's (packed) state."""
         self._check_step_max(CONTROL_PERIOD)
+        self._pack()
+        tl, d = self._table_limit, self._ikd
+        return _k.control_period(self._V, self._P, self._S, self._site_xpos, self._site_xmat, self._xanchor,
+                                 self._xaxis, d.geom_xpos, self._no_geoms if tl is None else tl._hand,
+                                 self._no_dq if tl is None else tl._lowest, self._H, ctrl,
+                                 self.frame_task.transform_target_to_world.wxyz_xyz)
+
+    def _pack(self) -> None:
+        """Copy the tasks' and limits' parameters into the packed state when any changed (mink
+        replaces its arrays when a target or cost is set)."""
+        p, ft, pt, cl = self.params, self.frame_task, self.posture_task, self.limits[0]
+        key = (ft.cost, pt.cost, pt.target_q, cl.lower, cl.upper, ft.gain, ft.lm_damping, pt.gain,
+               pt.lm_damping, cl.gain, p)
+        old = self._packed
+        if old and all(a is b for a, b in zip(key, old)):
+            return
+        V, P, S = self._V, self._P, self._S
+        P[_k.P_FRAME_COST] = ft.cost
+        V[_k.V_POSTURE_COST], V[_k.V_POSTURE_TARGET] = pt.cost, pt.target_q
+        V[_k.V_LOWER], V[_k.V_UPPER] = cl.lower, cl.upper
         tl = self._table_limit
-        return _k.control_period(
-            self._q, self._q0, self._site_xpos, self._site_xmat, self._xanchor, self._xaxis, self._tracked7,
-            self._target_pos, self._target_quat, self._rate, ft.transform_target_to_world.wxyz_xyz, ft.cost,
-            float(ft.gain), float(ft.lm_damping), pt.cost, float(pt.gain), float(pt.lm_damping), pt.target_q,
-            p.damping, cl.lower, cl.upper, float(cl.gain), self._step_max, self._ikd.geom_xpos,
-            self._no_geoms if tl is None else tl._hand, self._no_dq if tl is None else tl._lowest,
-            -math.inf if tl is None else tl._table_top, self._lo, self._hi, self._ff_per_period,
-            p.velocity_feedforward, self._ctrl_lo, self._ctrl_hi, ctrl, self._H, self._c, self._ub, self._lb,
-            self._x)
+        S[:] = (p.max_translation, p.max_rotation, p.target_leash[0], p.target_leash[1], ft.gain, ft.lm_damping,
+                pt.gain, pt.lm_damping, p.damping, cl.gain, -math.inf if tl is None else tl._table_top,
+                float(p.velocity_feedforward))
+        self._packed = key
 
     def _check_step_max(self, dt: float) -> None:
-        """``vmax dt`` of the VelocityLimit, cached per ``dt``."""
+        """``vmax dt`` of the VelocityLimit, cached per ``dt`` (in the packed state)."""
         vl = self.limits[1]
         if dt != self._step_dt or vl.limit is not self._step_vlim:
             self._step_dt, self._step_vlim = dt, vl.limit
-            self._step_max = vl.limit * dt
+            self._step_max[:] = vl.limit * dt
 
     def solve(self, dt: float = CONTROL_PERIOD) -> np.ndarray | None:
         """One differential-IK solve at the current :attr:`configuration`: joint velocities

@@ -188,6 +188,34 @@ def _so3_ljacinv(w: np.ndarray, out: np.ndarray) -> None:
 
 
 @njit(cache=True)
+def _mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` for small matrices, as plain loops (numba's ``@`` calls BLAS: ~0.3 µs each)."""
+    n, k = a.shape
+    m = b.shape[1]
+    out = np.zeros((n, m))
+    for i in range(n):
+        for t in range(k):
+            v = a[i, t]
+            if v != 0.0:
+                for j in range(m):
+                    out[i, j] += v * b[t, j]
+    return out
+
+
+@njit(cache=True)
+def _mv(a: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``a @ x`` (matrix times vector) as loops."""
+    n, k = a.shape
+    out = np.zeros(n)
+    for i in range(n):
+        v = 0.0
+        for t in range(k):
+            v += a[i, t] * x[t]
+        out[i] = v
+    return out
+
+
+@njit(cache=True)
 def _skew(v: np.ndarray) -> np.ndarray:
     s = np.zeros((3, 3))
     s[0, 1], s[0, 2] = -v[2], v[1]
@@ -213,11 +241,11 @@ def _se3_q(xi: np.ndarray) -> np.ndarray:
         d = (2.0 * theta - 3.0 * st + theta * ct) / (2.0 * t4 * theta)
     V = _skew(xi[:3])
     W = _skew(xi[3:])
-    VW = V @ W
+    VW = _mm(V, W)
     WV = VW.T
-    WVW = WV @ W
-    VWW = VW @ W
-    return 0.5 * V + b * (WV + VW + WVW) - c * (VWW - VWW.T - 3.0 * WVW) + d * (WVW @ W + W @ WVW)
+    WVW = _mm(WV, W)
+    VWW = _mm(VW, W)
+    return 0.5 * V + b * (WV + VW + WVW) - c * (VWW - VWW.T - 3.0 * WVW) + d * (_mm(WVW, W) + _mm(W, WVW))
 
 
 @njit(cache=True)
@@ -234,14 +262,14 @@ def _se3_log_jlog(qtb: np.ndarray, ptb: np.ndarray, xi: np.ndarray, jlog: np.nda
         om[0], om[1], om[2] = k * x, k * y, k * z
     t2 = om[0] * om[0] + om[1] * om[1] + om[2] * om[2]
     S = _skew(om)
-    S2 = S @ S
+    S2 = _mm(S, S)
     if t2 < _EPS:
         vinv = np.eye(3) - 0.5 * S + S2 / 12.0
     else:
         theta = math.sqrt(t2)
         half = 0.5 * theta
         vinv = np.eye(3) - 0.5 * S + (1.0 - 0.5 * theta * math.cos(half) / math.sin(half)) / t2 * S2
-    rho = vinv @ ptb
+    rho = _mv(vinv, ptb)
     xi[:3] = rho
     xi[3:] = om
     # jlog = SE3.ljacinv(-xi)
@@ -254,7 +282,7 @@ def _se3_log_jlog(qtb: np.ndarray, ptb: np.ndarray, xi: np.ndarray, jlog: np.nda
     jinv = np.empty((3, 3))
     _so3_ljacinv(neg[3:], jinv)
     Q = _se3_q(neg)
-    top = -(jinv @ Q @ jinv)
+    top = -_mm(_mm(jinv, Q), jinv)
     for i in range(3):
         for j in range(3):
             jlog[i, j] = jinv[i, j]
@@ -297,7 +325,7 @@ def qp_problem(q: np.ndarray, site_xpos: np.ndarray, site_xmat: np.ndarray, xanc
     dp = np.empty(3)
     for i in range(3):
         dp[i] = site_xpos[i] - target[4 + i]
-    ptb = Rt.T @ dp
+    ptb = _mv(Rt.T, dp)
     xi = np.empty(6)
     jlog = np.empty((6, 6))
     _se3_log_jlog(qtb, ptb, xi, jlog)
@@ -314,7 +342,7 @@ def qp_problem(q: np.ndarray, site_xpos: np.ndarray, site_xmat: np.ndarray, xanc
         for i in range(3):
             J[i, k] = R[0, i] * jp0 + R[1, i] * jp1 + R[2, i] * jp2
             J[3 + i, k] = R[0, i] * ax + R[1, i] * ay + R[2, i] * az
-    Wf = jlog @ J
+    Wf = _mm(jlog, J)
     ef = np.empty(6)
     mu = 0.0
     for i in range(6):
@@ -344,14 +372,14 @@ def qp_problem(q: np.ndarray, site_xpos: np.ndarray, site_xmat: np.ndarray, xanc
         u = min(step_max[a], limit_gain * (upper[a] - q[a]))
         ub[a] = u
         lb[a] = min(max(-step_max[a], limit_gain * (lower[a] - q[a])), u)
-    return _solve_spd(H, c, x) and _inside(x, lb, ub)
+    return _solve_spd(H, c, x, np.empty((n, n))) and _inside(x, lb, ub)
 
 
 @njit(cache=True)
-def _solve_spd(H: np.ndarray, c: np.ndarray, x: np.ndarray) -> bool:
-    """``x = -H^-1 c`` by Cholesky; False when ``H`` is not (numerically) positive definite."""
+def _solve_spd(H: np.ndarray, c: np.ndarray, x: np.ndarray, L: np.ndarray) -> bool:
+    """``x = -H^-1 c`` by Cholesky (``L``: (>= n, >= n) scratch); False when ``H`` is not
+    (numerically) positive definite."""
     n = c.shape[0]
-    L = np.zeros((n, n))
     for j in range(n):
         d = H[j, j]
         for k in range(j):
@@ -378,11 +406,12 @@ def _solve_spd(H: np.ndarray, c: np.ndarray, x: np.ndarray) -> bool:
 
 
 @njit(cache=True)
-def _solve_free(H: np.ndarray, c: np.ndarray, x: np.ndarray, free: np.ndarray, out: np.ndarray) -> bool:
+def _solve_free(H: np.ndarray, c: np.ndarray, x: np.ndarray, free: np.ndarray, out: np.ndarray,
+                idx: np.ndarray, Hf: np.ndarray, rhs: np.ndarray, y: np.ndarray, L: np.ndarray) -> bool:
     """Minimise over the free variables with the others fixed at ``x``: ``out`` = ``x`` with
-    ``H_FF out_F = -(c_F + H_FA x_A)`` (Cholesky). False if ``H_FF`` is not positive definite."""
+    ``H_FF out_F = -(c_F + H_FA x_A)`` (Cholesky; the rest of the arguments are scratch).
+    False if ``H_FF`` is not positive definite."""
     n = c.shape[0]
-    idx = np.empty(n, np.int64)
     m = 0
     for i in range(n):
         out[i] = x[i]
@@ -391,20 +420,16 @@ def _solve_free(H: np.ndarray, c: np.ndarray, x: np.ndarray, free: np.ndarray, o
             m += 1
     if m == 0:
         return True
-    Hf = np.empty((m, m))
-    rhs = np.empty(m)
     for a in range(m):
         i = idx[a]
-        v = -c[i]
+        v = c[i]
         for j in range(n):
             if not free[j]:
-                v -= H[i, j] * x[j]
+                v += H[i, j] * x[j]
         rhs[a] = v
         for b in range(m):
             Hf[a, b] = H[i, idx[b]]
-    y = np.empty(m)
-    negr = -rhs
-    if not _solve_spd(Hf, negr, y):
+    if not _solve_spd(Hf[:m, :m], rhs[:m], y[:m], L):
         return False
     for a in range(m):
         out[idx[a]] = y[a]
@@ -427,8 +452,11 @@ def box_qp(H: np.ndarray, c: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.n
         if lb[i] == ub[i]:
             free[i] = False
     p = np.empty(n)
+    idx = np.empty(n, np.int64)
+    Hf, L = np.empty((n, n)), np.empty((n, n))
+    rhs, y = np.empty(n), np.empty(n)
     for _ in range(max_iter):
-        if not _solve_free(H, c, x, free, p):
+        if not _solve_free(H, c, x, free, p, idx, Hf, rhs, y, L):
             return False
         # step from x toward p, blocked by the first bound
         alpha, block = 1.0, -1
@@ -503,39 +531,57 @@ PERIOD_TABLE = 2  #: the hand is near the table: add the table rows, solve, then
 PERIOD_TABLE_INTERIOR = 3  #: as PERIOD_TABLE, and ``x`` (the unconstrained minimiser) is inside the box
 
 
+#: Rows of the packed (V_ROWS, 7) array of :func:`control_period` (joint-space vectors).
+V_Q, V_Q0, V_LO, V_HI, V_FF, V_CTRL_LO, V_CTRL_HI, V_LOWER, V_UPPER, V_STEP_MAX = range(10)
+V_POSTURE_COST, V_POSTURE_TARGET, V_X, V_UB, V_LB, V_C = range(10, 16)
+V_ROWS = 16
+#: Slices of the packed pose vector P: commanded position, commanded quaternion, tracked target
+#: (wxyz_xyz), frame-task cost (position, orientation).
+P_TARGET_POS, P_TARGET_QUAT, P_TRACKED, P_FRAME_COST = slice(0, 3), slice(3, 7), slice(7, 14), slice(14, 20)
+P_SIZE = 20
+#: Entries of the packed scalars S: rate limits (max translation, max rotation, leash position,
+#: leash rotation), frame-task gain and LM damping, posture gain and LM damping, QP damping,
+#: configuration-limit gain, table top height, velocity feed-forward (0 / 1).
+(S_MAX_TRANSLATION, S_MAX_ROTATION, S_LEASH_POS, S_LEASH_ROT, S_FRAME_GAIN, S_FRAME_LM, S_POSTURE_GAIN,
+ S_POSTURE_LM, S_DAMPING, S_LIMIT_GAIN, S_TABLE_TOP, S_FEEDFORWARD) = range(12)
+S_SIZE = 12
+
+
 @njit(cache=True)
-def control_period(q: np.ndarray, q_start: np.ndarray, site_xpos: np.ndarray, site_xmat: np.ndarray,
-                   xanchor: np.ndarray, xaxis: np.ndarray, tracked: np.ndarray, target_pos: np.ndarray,
-                   target_quat: np.ndarray, rate: np.ndarray, task_target: np.ndarray,
-                   frame_cost: np.ndarray, frame_gain: float, frame_lm: float, posture_cost: np.ndarray,
-                   posture_gain: float, posture_lm: float, posture_target: np.ndarray, damping: float,
-                   lower: np.ndarray, upper: np.ndarray, limit_gain: float, step_max: np.ndarray,
-                   geom_xpos: np.ndarray, hand_geoms: np.ndarray, geom_lowest: np.ndarray,
-                   table_top: float, lo: np.ndarray, hi: np.ndarray, ff_per_period: np.ndarray,
-                   feedforward: bool, ctrl_lo: np.ndarray, ctrl_hi: np.ndarray, ctrl: np.ndarray,
-                   H: np.ndarray, c: np.ndarray, ub: np.ndarray, lb: np.ndarray, x: np.ndarray) -> int:
-    """One control period after the forward kinematics of ``q`` (the IK data): advance the
-    tracked target (``rate`` = max translation, max rotation, leash position, leash rotation;
-    the result also goes to ``task_target``, the frame task's target), build the QP
-    (:func:`qp_problem`) and, when only the box applies (no hand geom within reach of the table;
-    ``hand_geoms`` empty: no table limit), solve it (the unconstrained minimiser when it is
-    strictly inside the box, else :func:`box_qp`) and finish the period: ``q += x``
-    (:func:`integrate`) and the servo command (:func:`servo_command`). Returns
-    ``PERIOD_DONE``, or what the caller still has to do (``PERIOD_BOX``: box_qp did not terminate):
-    ``PERIOD_BOX``, ``PERIOD_TABLE`` or ``PERIOD_TABLE_INTERIOR`` (``H``, ``c``, ``ub``, ``lb``
-    hold the QP, ``x`` the unconstrained minimiser)."""
-    advance_target(tracked, target_pos, target_quat, site_xpos, site_xmat, rate[0], rate[1], rate[2], rate[3])
+def control_period(V: np.ndarray, P: np.ndarray, S: np.ndarray, site_xpos: np.ndarray,
+                   site_xmat: np.ndarray, xanchor: np.ndarray, xaxis: np.ndarray, geom_xpos: np.ndarray,
+                   hand_geoms: np.ndarray, geom_lowest: np.ndarray, H: np.ndarray, ctrl: np.ndarray,
+                   task_target: np.ndarray) -> int:
+    """One control period after the forward kinematics of ``q`` (the IK data: ``site_xpos``,
+    ``site_xmat`` of the palm, ``xanchor``, ``xaxis`` of the arm hinges, ``geom_xpos``).
+
+    The controller's state is packed (one numba argument costs ~0.15 µs to pass): ``V``
+    (``V_ROWS`` x 7: ``V_*`` rows), ``P`` (``P_*`` slices), ``S`` (``S_*`` scalars). Advances
+    the tracked target (:func:`advance_target`; the result also goes to ``task_target``, the
+    frame task's own target), builds the QP (:func:`qp_problem`) and, when only the box applies
+    (no hand geom ``hand_geoms`` within ``geom_lowest`` of the table top; none given: no table
+    limit), solves it (the unconstrained minimiser when it is strictly inside the box, else
+    :func:`box_qp`) and finishes the period: ``q += x`` (:func:`integrate`) and the servo
+    command into ``ctrl`` (:func:`servo_command`). Returns ``PERIOD_DONE``, or what the caller
+    still has to do: ``PERIOD_BOX`` (box_qp did not terminate), ``PERIOD_TABLE`` or
+    ``PERIOD_TABLE_INTERIOR`` (``H``, ``V[V_C]``, ``V[V_UB]``, ``V[V_LB]`` hold the QP,
+    ``V[V_X]`` the unconstrained minimiser)."""
+    tracked = P[P_TRACKED]
+    advance_target(tracked, P[P_TARGET_POS], P[P_TARGET_QUAT], site_xpos, site_xmat, S[S_MAX_TRANSLATION],
+                   S[S_MAX_ROTATION], S[S_LEASH_POS], S[S_LEASH_ROT])
     for i in range(7):
         task_target[i] = tracked[i]
-    interior = qp_problem(q, site_xpos, site_xmat, xanchor, xaxis, task_target, frame_cost, frame_gain,
-                          frame_lm, posture_cost, posture_gain, posture_lm, posture_target, damping, lower,
-                          upper, limit_gain, step_max, H, c, ub, lb, x)
-    if hand_geoms.shape[0] and lowest(geom_xpos, hand_geoms, geom_lowest) < table_top:
+    q, x, ub, lb, c = V[V_Q], V[V_X], V[V_UB], V[V_LB], V[V_C]
+    interior = qp_problem(q, site_xpos, site_xmat, xanchor, xaxis, task_target, P[P_FRAME_COST], S[S_FRAME_GAIN],
+                          S[S_FRAME_LM], V[V_POSTURE_COST], S[S_POSTURE_GAIN], S[S_POSTURE_LM],
+                          V[V_POSTURE_TARGET], S[S_DAMPING], V[V_LOWER], V[V_UPPER], S[S_LIMIT_GAIN],
+                          V[V_STEP_MAX], H, c, ub, lb, x)
+    if hand_geoms.shape[0] and lowest(geom_xpos, hand_geoms, geom_lowest) < S[S_TABLE_TOP]:
         return PERIOD_TABLE_INTERIOR if interior else PERIOD_TABLE
     if not interior and not box_qp(H, c, lb, ub, x):
         return PERIOD_BOX
-    integrate(q, x, lo, hi)
-    servo_command(q, q_start, ff_per_period, feedforward, ctrl_lo, ctrl_hi, ctrl)
+    integrate(q, x, V[V_LO], V[V_HI])
+    servo_command(q, V[V_Q0], V[V_FF], S[S_FEEDFORWARD] != 0.0, V[V_CTRL_LO], V[V_CTRL_HI], ctrl)
     return PERIOD_DONE
 
 
@@ -649,11 +695,16 @@ def warm_up() -> None:
     integrate(np.zeros(7), z7, z7 - 1, z7 + 1)
     integrate(np.zeros(7), np.zeros(0), z7 - 1, z7 + 1)
     servo_command(z7, z7, z7, True, z7 - 1, z7 + 1, np.zeros(7))
-    control_period(np.zeros(7), z7, z3, z9, np.zeros((7, 3)), np.ones((7, 3)), target.copy(), z3, quat,
-                   np.array([0.05, 0.3, 0.1, 0.6]), target.copy(), np.ones(6), 1.0, 0.0, z7 + 1, 1.0, 0.0, z7,
-                   1e-6, z7 - 1, z7 + 1, 0.95, z7 + 0.1, np.zeros((2, 3)), np.zeros(1, np.int64), np.zeros(1),
-                   -1.0, z7 - 1, z7 + 1, z7, True, z7 - 1, z7 + 1, np.zeros(7), np.zeros((7, 7)), np.zeros(7),
-                   np.zeros(7), np.zeros(7), np.zeros(7))
+    V = np.zeros((V_ROWS, 7))
+    V[V_HI] = 1.0
+    V[V_CTRL_HI] = 1.0
+    V[V_UPPER] = 1.0
+    V[V_STEP_MAX] = 0.1
+    P = np.zeros(P_SIZE)
+    P[P_TRACKED] = target
+    P[P_TARGET_QUAT] = quat
+    control_period(V, P, np.ones(S_SIZE), z3, z9, np.zeros((7, 3)), np.ones((7, 3)), np.zeros((2, 3)),
+                   np.zeros(1, np.int64), np.zeros(1), np.zeros((7, 7)), np.zeros(7), target.copy())
     box_qp(np.eye(7), z7 + 1, z7 - 0.5, z7 + 0.5, np.zeros(7))
     ids = np.zeros(1, np.int64)
     pose_hinge_bodies(np.ones((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)), np.ones((1, 4)), np.zeros(1), ids,

@@ -5,11 +5,15 @@ end of each episode), timing every ``step`` call; after each one it replays exac
 step's 20 ``mj_step`` calls on a second ``MjData`` from the same state and the same held
 ``ctrl`` (the pure physics cost of the same motion, measured under the same machine load). ``overhead_ratio = env_step_us / physics_us``:
 what the IK, the observation and Python add on top of the physics (target <= 1.25).
+The objects made during set-up are moved out of the garbage collector's reach
+(:func:`gc.freeze`, as the trainer does), so that a collector pause, which scales with the
+whole process's heap rather than with the env, does not land inside a timed step.
 ``dextgen bench env --env ID --steps 5000 --json`` prints the dict.
 """
 
 from __future__ import annotations
 
+import gc
 import platform
 import time
 from typing import Any
@@ -57,6 +61,8 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
     phys = mujoco.MjData(m)  # the physics replay runs interleaved: same machine load as the env
     phys_t = np.empty(steps)
     reset_t, n_resets, errors, wall = 0.0, 0, 0, 0.0
+    gc.collect()
+    gc.freeze()
     try:
         t0 = time.perf_counter()
         env.reset(seed=seed)
@@ -81,6 +87,7 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
                 n_resets += 1
     finally:
         controller.step = inner
+        gc.unfreeze()
     env.close()
     wall = float(np.sum(step_t)) + reset_t
 
