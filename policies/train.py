@@ -47,6 +47,7 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import gc
 import importlib
 import importlib.metadata
 import io
@@ -555,6 +556,11 @@ def train(
             bar = None
 
     my_tests = cfg.test_episodes // world + int(rank < cfg.test_episodes % world)
+    # The set-up's objects (modules, models, buffers) will live as long as the run: take them out
+    # of the collector's full passes, whose pauses would otherwise scale with them (and, with
+    # several workers, stall every other worker at the next all_reduce).
+    gc.collect()
+    gc.freeze()
     t0 = time.perf_counter() - wall_offset
     success_rate, stopped_early, epoch = float("nan"), False, start_epoch
     epochs_this_process = 0
