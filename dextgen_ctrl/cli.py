@@ -2,8 +2,8 @@
 
 Subcommands: ``scene``, ``scripted``, ``train``, ``eval``, ``render``, ``plot``, ``bench``.
 Every command that measures prints one JSON object with ``--json``. ``train``, ``eval``,
-``plot`` and ``bench update`` are the trainer's (package ``policies``) and get the rest of the
-command line as it is: ``dextgen train --help`` shows their options.
+``plot``, ``bench update`` and ``bench allreduce`` are the trainer's (package ``policies``) and
+get the rest of the command line as it is: ``dextgen train --help`` shows their options.
 """
 
 from __future__ import annotations
@@ -159,7 +159,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--camera", default="front")
     s.add_argument("--env-kwargs", default="{}", help="JSON dict of keyword arguments for gymnasium.make")
 
-    s = sub.add_parser("bench", help="benchmarks: physics, ik, env, update")
+    s = sub.add_parser("bench", help="benchmarks: physics, ik, env, update, allreduce")
     bsub = s.add_subparsers(dest="bench", required=True, metavar="WHAT")
     b = bsub.add_parser("physics", help="mj_step per second of a scene")
     b.add_argument("--hand", required=True, choices=list(HANDS))
@@ -178,6 +178,8 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true")
     bsub.add_parser("update", help="one DDPG optimisation step (see `dextgen bench update --help`)",
                     add_help=False)
+    bsub.add_parser("allreduce", help="the multi-worker gradient all_reduce (see `dextgen bench allreduce --help`)",
+                    add_help=False)
     return p
 
 
@@ -187,10 +189,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         from policies import cli as pcli
 
         return int(getattr(pcli, _FORWARDED[argv[0]])(argv[1:]) or 0)
-    if len(argv) >= 2 and argv[0] == "bench" and argv[1] == "update":
+    if len(argv) >= 2 and argv[0] == "bench" and argv[1] in ("update", "allreduce"):
         from policies import cli as pcli
 
-        return int(pcli.bench_update_main(argv[2:]) or 0)
+        fn = pcli.bench_update_main if argv[1] == "update" else pcli.bench_allreduce_main
+        return int(fn(argv[2:]) or 0)
     args = _parser().parse_args(argv)
     try:
         return _dispatch(args)

@@ -82,3 +82,10 @@ def bench_update_main(argv: Sequence[str]) -> int:
     from .bench import main
 
     return main(list(argv))
+
+
+def bench_allreduce_main(argv: Sequence[str]) -> int:
+    """``dextgen bench allreduce [--json]``."""
+    from .comm_bench import main
+
+    return main(list(argv))

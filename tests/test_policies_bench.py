@@ -32,3 +32,14 @@ def test_bench_update_json(capsys):
     assert cli.bench_update_main(["--hidden", "16", "--batch-size", "16", "--iters", "2", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["threads"] == 1 and out["update_ms"] > 0
+
+
+def test_allreduce_bench_counts_the_agents_gradients():
+    from policies.comm_bench import gradient_numel
+
+    layout = {"translation": slice(0, 3), "orientation": slice(3, 9), "hand": slice(9, 10)}
+    for hidden in ([256] * 4, [16, 32]):
+        agent = DDPGAgent(40, 3, parse_action_layout(layout, 10), -np.ones(10), np.ones(10),
+                          AgentConfig(hidden=hidden))
+        n = sum(p.numel() for p in agent._params)
+        assert gradient_numel(40, 3, 10, hidden) == n

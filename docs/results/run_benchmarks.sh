@@ -8,7 +8,7 @@ cd "$(dirname "$0")/../.."
 B=.venv/bin/dextgen
 D=docs/results
 HANDS="parallel_jaw barrett shadow"
-sections=${*:-"physics ik env update scripted retarget scaling"}
+sections=${*:-"physics ik env update allreduce scripted retarget scaling"}
 
 scaling() {  # env steps per second of the same training epochs on 1 and on 2 workers
   local threads=$1
@@ -38,9 +38,10 @@ for s in $sections; do
              done ;;
     ik) for h in $HANDS; do $B bench ik --hand $h --json >> "$out"; done ;;
     env) for h in ParallelJaw Barrett Shadow; do for o in Reach Cube Sphere Cylinder Mesh; do for v in "" Orient; do
-           $B bench env --env DextGen/$h$o$v-v0 --steps 3000 --json >> "$out"
+           $B bench env --env DextGen/$h$o$v-v0 --steps 5000 --json >> "$out"
          done; done; done ;;
     update) $B bench update --json >> "$out" ;;
+    allreduce) $B bench allreduce --json >> "$out" ;;
     scripted) for spec in "parallel_jaw cube" "barrett sphere" "barrett cylinder" "shadow sphere"; do
                 set -- $spec
                 $B scripted --hand $1 --object $2 --episodes 100 --seed 0 --json >> "$out"

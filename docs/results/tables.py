@@ -34,7 +34,7 @@ def main() -> None:
               f"| {r['rot_err_rad_p95']:.4f} | {r['steps_to_converge_median']:.0f} "
               f"| {r['converged_fraction'] * 100:.0f} % |")
 
-    print("\n### Environments (`dextgen bench env --env ID --steps 3000 --json`)\n")
+    print("\n### Environments (`dextgen bench env --env ID --steps 5000 --json`)\n")
     print("| id | steps/s | env step µs (median) | physics µs (median) | overhead ratio (mean / median) |\n"
           "| --- | --- | --- | --- | --- |")
     for r in rows("env"):
@@ -46,6 +46,12 @@ def main() -> None:
         print(f"update {r['update_ms']} ms; matmul floor {r['matmul_floor_ms']} ms (timed interleaved with the "
               f"update) → ratio {r['ratio']}; floor timed back to back with hot caches "
               f"{r['matmul_floor_hot_ms']} ms → ratio_hot {r['ratio_hot']}.")
+
+    for r in rows("allreduce"):
+        print("\n### Gradient all_reduce (`dextgen bench allreduce --json`, 2 gloo workers)\n")
+        print(f"{r['megabytes']} MB ({r['numel']} float32: the DDPG gradients) in {r['allreduce_ms']} ms "
+              f"({r['gbytes_per_s']} GB/s; latency {r['latency_ms']} ms); launched before a "
+              f"{r['backward_ms']} ms backward pass, {r['overlap_hidden_ms']} ms of it is hidden.")
 
     print("\n### Scripted pick-and-place (`dextgen scripted --hand H --object O --episodes 100 --seed 0 --json`)\n")
     print("| hand / object | success | failures | bar |\n| --- | --- | --- | --- |")

@@ -1,0 +1,125 @@
+"""Benchmark of the gradient all_reduce that a multi-worker run does after every backward pass.
+
+``dextgen bench allreduce --json`` starts ``--workers`` processes (gloo, on this machine) and
+prints the median time of one ``all_reduce`` of the DDPG gradients (``numel``: the actor and
+critic parameters of the 4×256 networks of ``dextgen bench update``, float32), of a tiny
+tensor (the latency floor), and the same gradient all_reduce while each worker runs an
+autograd backward pass (``overlap_backward_*``: launched asynchronously, then the backward of
+the critic network, then ``wait``): how much of it a DistributedDataParallel-style overlap
+could hide. With ``update_ms`` from ``dextgen bench update`` this bounds the speedup of a
+2-worker run: ``2 * update_ms / (update_ms + allreduce_ms)`` when nothing overlaps.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import socket
+import sys
+import tempfile
+import time
+from typing import Sequence
+
+import numpy as np
+import torch
+import torch.distributed as dist
+import torch.multiprocessing as mp
+
+__all__ = ["bench_allreduce", "gradient_numel", "main"]
+
+
+def gradient_numel(obs: int = 40, goal: int = 3, act: int = 10, hidden: Sequence[int] = (256,) * 4) -> int:
+    """Number of trainable parameters of the actor and the critic (weights and biases)."""
+    def mlp(i: int, o: int) -> int:
+        dims = [i, *hidden, o]
+        return sum(a * b + b for a, b in zip(dims[:-1], dims[1:]))
+    return mlp(obs + goal, act) + mlp(obs + goal + act, 1)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _worker(rank: int, world: int, port: int, numel: int, iters: int, out: str) -> None:
+    torch.set_num_threads(1)
+    os.environ.update(MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port))
+    dist.init_process_group("gloo", rank=rank, world_size=world)
+    grads, tiny = torch.randn(numel), torch.randn(16)
+    net = torch.nn.Sequential(torch.nn.Linear(53, 256), torch.nn.ReLU(), torch.nn.Linear(256, 256), torch.nn.ReLU(),
+                              torch.nn.Linear(256, 256), torch.nn.ReLU(), torch.nn.Linear(256, 256), torch.nn.ReLU(),
+                              torch.nn.Linear(256, 1))
+    x = torch.randn(256, 53)
+
+    def timed(fn) -> float:
+        for _ in range(10):
+            fn()
+        dist.barrier()
+        ts = []
+        for _ in range(iters):
+            t = time.perf_counter()
+            fn()
+            ts.append(time.perf_counter() - t)
+        return float(np.median(ts) * 1e3)
+
+    def backward() -> None:
+        net(x).square().mean().backward()
+
+    def overlapped() -> None:
+        work = dist.all_reduce(grads, async_op=True)
+        backward()
+        work.wait()
+
+    res = {"allreduce_ms": timed(lambda: dist.all_reduce(grads)),
+           "latency_ms": timed(lambda: dist.all_reduce(tiny)),
+           "backward_ms": timed(backward),
+           "overlap_backward_ms": timed(overlapped)}
+    if rank == 0:
+        with open(out, "w") as f:
+            json.dump(res, f)
+    dist.destroy_process_group()
+
+
+def bench_allreduce(numel: int | None = None, workers: int = 2, iters: int = 200) -> dict:
+    """Time the all_reduce in ``workers`` gloo processes (see the module doc)."""
+    numel = gradient_numel() if numel is None else int(numel)
+    if workers < 2:
+        raise ValueError(f"workers must be >= 2, got {workers}")
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, "res.json")
+        mp.spawn(_worker, args=(workers, _free_port(), numel, iters, out), nprocs=workers, join=True)
+        with open(out) as f:
+            res = json.load(f)
+    mb = numel * 4 / 1e6
+    res.update(numel=numel, megabytes=round(mb, 3), workers=workers, backend="gloo",
+               gbytes_per_s=round(mb / 1e3 / (res["allreduce_ms"] / 1e3), 3),
+               overlap_hidden_ms=round(res["allreduce_ms"] + res["backward_ms"] - res["overlap_backward_ms"], 3),
+               torch=torch.__version__)
+    return {k: round(v, 3) if isinstance(v, float) else v for k, v in res.items()}
+
+
+def build_parser(prog: str = "dextgen bench allreduce") -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0])
+    p.add_argument("--numel", type=int, help="values all-reduced (default: the DDPG gradients, %(default)s)")
+    p.add_argument("--workers", type=int, default=2, help="processes (default %(default)s)")
+    p.add_argument("--iters", type=int, default=200, help="timed calls (default %(default)s)")
+    p.add_argument("--json", action="store_true", help="print one JSON line")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    res = bench_allreduce(args.numel, args.workers, args.iters)
+    if args.json:
+        print(json.dumps(res))
+    else:
+        print(f"all_reduce of {res['megabytes']} MB over {res['workers']} gloo workers: {res['allreduce_ms']} ms "
+              f"(latency {res['latency_ms']} ms); hidden behind a {res['backward_ms']} ms backward: "
+              f"{res['overlap_hidden_ms']} ms")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
