@@ -8,6 +8,10 @@ and initialises a process group: gloo on CPU, nccl on CUDA.
 The trainer uses: :func:`broadcast_module` (rank 0's initial weights to every worker),
 :func:`all_reduce_grads` (average gradients after each backward pass) and
 :func:`all_reduce_sum` (normaliser sums, success counts, statistics).
+
+:func:`set_grad_reduce` picks how :func:`all_reduce_grads` averages: ``"collective"``
+(default: ``dist.all_reduce`` of the process group, gloo or nccl) or ``"shm"`` (workers on one
+machine, CPU: :class:`~policies.shm_reduce.SharedMemoryAllReduce`, ~10x cheaper than gloo here).
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ __all__ = [
     "broadcast_object",
     "all_reduce_grads",
     "all_reduce_sum",
+    "set_grad_reduce",
     "barrier",
     "cleanup",
 ]
@@ -113,13 +118,41 @@ def broadcast_object(obj, src: int = 0):
     return box[0]
 
 
+GRAD_REDUCE_MODES = ("collective", "shm")
+_grad_reduce = "collective"
+_shm_reducer = None
+
+
+def set_grad_reduce(mode: str) -> None:
+    """How :func:`all_reduce_grads` averages: ``"collective"`` or ``"shm"`` (see the module doc).
+    Every worker must choose the same."""
+    global _grad_reduce
+    if mode not in GRAD_REDUCE_MODES:
+        raise ValueError(f"grad_reduce must be one of {GRAD_REDUCE_MODES}, got {mode!r}")
+    if mode == "shm":
+        from .shm_reduce import supported
+
+        if not supported():
+            raise ValueError("grad_reduce 'shm' needs an x86-64 machine; use 'collective'")
+    _grad_reduce = mode
+
+
 @torch.no_grad()
 def all_reduce_grads(params: Iterable[torch.Tensor]) -> None:
     """Average the gradients of ``params`` over workers, in one flattened all_reduce."""
+    global _shm_reducer
     if not is_initialized() or get_world_size() == 1:
         return
     grads = [p.grad for p in params if p.grad is not None]
     if not grads:
+        return
+    if _grad_reduce == "shm" and all(g.device.type == "cpu" and g.dtype == torch.float32 for g in grads):
+        n = sum(g.numel() for g in grads)
+        if _shm_reducer is None or _shm_reducer.numel != n:
+            from .shm_reduce import SharedMemoryAllReduce
+
+            _shm_reducer = SharedMemoryAllReduce(n)  # collective: the same call on every worker
+        _shm_reducer.average_(grads)
         return
     flat = _flat(grads)
     dist.all_reduce(flat, op=dist.ReduceOp.SUM)
@@ -145,6 +178,8 @@ def barrier() -> None:
 
 
 def cleanup() -> None:
-    """Destroy the process group if one was created."""
+    """Destroy the process group if one was created (and the shared-memory reducer)."""
+    global _shm_reducer
+    _shm_reducer = None
     if is_initialized():
         dist.destroy_process_group()

@@ -106,6 +106,7 @@ class TrainConfig:
     seed: int = 0
     device: str = "cpu"  # "cpu", "cuda", "cuda:N" or "auto"
     threads: int = 0  # torch threads per worker; 0 = torch's default
+    grad_reduce: str = "collective"  # gradient averaging: "collective" (gloo / nccl all_reduce) or "shm"
     # loop
     epochs: int = 50
     cycles: int = 50
@@ -451,6 +452,7 @@ def train(
     want_cuda = cfg.device.startswith("cuda") or (cfg.device == "auto" and torch.cuda.is_available())
     dinfo = D.init_from_env("cuda" if want_cuda else "cpu")  # nccl on CUDA, gloo on CPU
     rank, world = dinfo.rank, dinfo.world_size
+    D.set_grad_reduce(cfg.grad_reduce)
     device = _resolve_device(cfg.device, dinfo.local_rank)
     if cfg.threads > 0:
         torch.set_num_threads(cfg.threads)
@@ -699,6 +701,9 @@ def build_parser(prog: str = "python -m policies.train") -> argparse.ArgumentPar
     p.add_argument("--test-episodes", type=int, help="greedy test episodes per epoch, in total")
     p.add_argument("--device", help="cpu (default), cuda, cuda:N or auto")
     p.add_argument("--threads", type=int, help="torch threads per worker (0 = default)")
+    p.add_argument("--grad-reduce", choices=D.GRAD_REDUCE_MODES,
+                   help="how workers average gradients: collective (default: the process group's all_reduce, "
+                        "gloo on CPU) or shm (workers on one machine, CPU: through shared memory, faster)")
     p.add_argument("--out", help="run directory (default runs/<name>-<env>-s<seed>)")
     p.add_argument("--resume", metavar="RUN", help="continue the run in RUN (its config; flags override)")
     p.add_argument("--init-from", metavar="RUN", help="initialise networks and normalisers from RUN")
@@ -715,7 +720,7 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path, Path 
 
     overrides: dict[str, Any] = {}
     for key in ("env_id", "seed", "epochs", "cycles", "rollouts_per_worker", "envs_per_worker", "n_batches",
-                "batch_size", "test_episodes", "device", "threads"):
+                "batch_size", "test_episodes", "device", "threads", "grad_reduce"):
         v = getattr(args, key)
         if v is not None:
             overrides[key] = v

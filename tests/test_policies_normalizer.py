@@ -1,7 +1,6 @@
 """policies.normalizer maths, and its statistics summed across two gloo processes."""
 
 import os
-import socket
 
 import numpy as np
 import pytest
@@ -40,13 +39,7 @@ def test_state_dict_round_trip():
         Normalizer(4).load_state_dict(n.state_dict())
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _worker(rank: int, world: int, port: int, out_dir: str) -> None:
+def _worker(rank: int, world: int, out_dir: str) -> None:
     import torch.distributed as dist
 
     from policies import distributed as D
@@ -54,7 +47,7 @@ def _worker(rank: int, world: int, port: int, out_dir: str) -> None:
     from policies.networks import parse_action_layout
 
     torch.set_num_threads(1)
-    dist.init_process_group("gloo", init_method=f"tcp://127.0.0.1:{port}", rank=rank, world_size=world)
+    dist.init_process_group("gloo", init_method=f"file://{out_dir}/store", rank=rank, world_size=world)
     try:
         # normaliser: each worker sees different data, stats must equal those of all data
         data = np.random.default_rng(rank).normal(rank * 3.0, 1.0 + rank, size=(100 + 50 * rank, 3))
@@ -78,7 +71,7 @@ def _worker(rank: int, world: int, port: int, out_dir: str) -> None:
 
 def test_sync_across_two_gloo_processes(tmp_path):
     mp = pytest.importorskip("torch.multiprocessing")
-    mp.spawn(_worker, args=(2, _free_port(), str(tmp_path)), nprocs=2, join=True)
+    mp.spawn(_worker, args=(2, str(tmp_path)), nprocs=2, join=True)
     r0, r1 = np.load(tmp_path / "r0.npz"), np.load(tmp_path / "r1.npz")
     all_data = np.concatenate([np.random.default_rng(r).normal(r * 3.0, 1.0 + r, size=(100 + 50 * r, 3))
                                for r in range(2)])

@@ -11,20 +11,20 @@ HANDS="parallel_jaw barrett shadow"
 sections=${*:-"physics ik env update allreduce scripted retarget scaling"}
 
 scaling() {  # env steps per second of the same training epochs on 1 and on 2 workers
-  local threads=$1
+  local threads=$1 reduce=${2:-collective}
   for w in 1 2; do
     rm -rf "/tmp/dextgen_scale_$w"
-    $B train --workers $w --threads "$threads" --env DextGen/ParallelJawReach-v0 --config configs/reach_small.yaml \
-      --epochs 2 --cycles 10 --test-episodes 20 --seed 0 --out "/tmp/dextgen_scale_$w" --no-progress \
-      --no-tensorboard --json 2>/dev/null | tail -n 1 > "/tmp/dextgen_scale_$w.json"
+    $B train --workers $w --threads "$threads" --grad-reduce "$reduce" --env DextGen/ParallelJawReach-v0 \
+      --config configs/reach_small.yaml --epochs 3 --cycles 10 --test-episodes 20 --seed 0 \
+      --out "/tmp/dextgen_scale_$w" --no-progress --no-tensorboard --json 2>/dev/null | tail -n 1 > "/tmp/dextgen_scale_$w.json"
   done
-  .venv/bin/python - "$threads" <<'PY'
+  .venv/bin/python - "$threads" "$reduce" <<'PY'
 import json, sys
 r = [json.load(open(f"/tmp/dextgen_scale_{w}.json")) for w in (1, 2)]
 rate = [x["env_steps"] / x["wall_s"] for x in r]
 print(json.dumps({"bench": "scaling", "env": r[0]["env_id"], "threads_per_worker": int(sys.argv[1]),
-                  "steps_per_s_1_worker": round(rate[0], 1), "steps_per_s_2_workers": round(rate[1], 1),
-                  "speedup": round(rate[1] / rate[0], 3)}))
+                  "grad_reduce": sys.argv[2], "steps_per_s_1_worker": round(rate[0], 1),
+                  "steps_per_s_2_workers": round(rate[1], 1), "speedup": round(rate[1] / rate[0], 3)}))
 PY
 }
 
@@ -47,7 +47,7 @@ for s in $sections; do
                 $B scripted --hand $1 --object $2 --episodes 100 --seed 0 --json >> "$out"
               done ;;
     retarget) .venv/bin/dextgen-retarget bench --json >> "$out" ;;
-    scaling) scaling 1 >> "$out"; scaling 0 >> "$out" ;;
+    scaling) for reduce in collective shm; do scaling 1 $reduce >> "$out"; scaling 0 $reduce >> "$out"; done ;;
     *) echo "unknown section $s" >&2; exit 2 ;;
   esac
   echo "wrote $out"
