@@ -67,12 +67,14 @@ def main() -> None:
               f"{r['keypoint_err_mm_median']:.2f} mm (p95 {r['keypoint_err_mm_p95']:.1f}); fingertip error median "
               f"{r['fingertip_err_mm_median']:.2f} mm (goal ≤ 10 mm).")
 
-    print("\n### Scaling (`bash docs/results/run_benchmarks.sh scaling`: 2 training epochs of "
+    print("\n### Scaling (`bash docs/results/run_benchmarks.sh scaling`: 3 training epochs of 10 cycles of "
           "`DextGen/ParallelJawReach-v0` on 1 and on 2 workers)\n")
+    print("| gradient averaging | threads per worker | 1 worker (env steps/s) | 2 workers (env steps/s) | speedup |\n"
+          "| --- | --- | --- | --- | --- |")
     for r in rows("scaling"):
-        threads = "torch's default threads" if r["threads_per_worker"] == 0 else f"{r['threads_per_worker']} thread per worker"
-        print(f"- {threads}: 1 worker {r['steps_per_s_1_worker']} env steps/s, 2 workers "
-              f"{r['steps_per_s_2_workers']}/s, speedup {r['speedup']}")
+        threads = "torch's default" if r["threads_per_worker"] == 0 else str(r["threads_per_worker"])
+        reduce = {"collective": "gloo all_reduce (default)", "shm": "`--grad-reduce shm`"}[r.get("grad_reduce", "collective")]
+        print(f"| {reduce} | {threads} | {r['steps_per_s_1_worker']} | {r['steps_per_s_2_workers']} | {r['speedup']} |")
 
 
 if __name__ == "__main__":
