@@ -338,6 +338,7 @@ class PalmPoseController:
         self._H, self._c = np.zeros((7, 7)), V[_k.V_C]
         self._ub, self._lb, self._x = V[_k.V_UB], V[_k.V_LB], V[_k.V_X]
         self._no_dq = np.zeros(0)
+        self._ws, self._iws = np.zeros(_k.WS_SIZE), np.zeros(14, dtype=np.int64)  # kernel scratch
         self._no_geoms = np.zeros(0, dtype=np.int64)
         self._step_dt, self._step_vlim, self._step_max = None, None, V[_k.V_STEP_MAX]
         self._packed: tuple = ()  # what _pack() last copied (identity of mink's arrays, scalars)
@@ -486,7 +487,7 @@ class PalmPoseController:
         return _k.control_period(self._V, self._P, self._S, self._site_xpos, self._site_xmat, self._xanchor,
                                  self._xaxis, d.geom_xpos, self._no_geoms if tl is None else tl._hand,
                                  self._no_dq if tl is None else tl._lowest, self._H, ctrl,
-                                 self.frame_task.transform_target_to_world.wxyz_xyz)
+                                 self.frame_task.transform_target_to_world.wxyz_xyz, self._ws, self._iws)
 
     def _pack(self) -> None:
         """Copy the tasks' and limits' parameters into the packed state when any changed (mink
@@ -560,7 +561,7 @@ class PalmPoseController:
                                      ft.transform_target_to_world.wxyz_xyz, ft.cost, float(ft.gain),
                                      float(ft.lm_damping), pt.cost, float(pt.gain), float(pt.lm_damping),
                                      pt.target_q, p.damping, cl.lower, cl.upper, float(cl.gain), self._step_max,
-                                     H, c, ub, lb, self._x)
+                                     H, c, ub, lb, self._x, self._ws)
         if not table:
             rows = None
         else:

@@ -34,7 +34,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["PERIOD_BOX", "PERIOD_DONE", "PERIOD_TABLE", "PERIOD_TABLE_INTERIOR", "advance_target", "box_qp", "control_period", "integrate", "lowest", "mat2quat", "normal_row", "pose_hinge_bodies", "prepare_q",
+__all__ = ["WS_SIZE", "PERIOD_BOX", "PERIOD_DONE", "PERIOD_TABLE", "PERIOD_TABLE_INTERIOR", "advance_target", "box_qp", "control_period", "integrate", "lowest", "mat2quat", "normal_row", "pose_hinge_bodies", "prepare_q",
            "qp_problem", "relative_poses", "servo_command"]
 
 _EPS = 1e-10  #: mink's epsilon for float64 (``mink.lie.utils.get_epsilon``)
@@ -187,46 +187,36 @@ def _so3_ljacinv(w: np.ndarray, out: np.ndarray) -> None:
     out[2, 1] -= 0.5 * w[0]
 
 
+#: Size of the float64 scratch array of :func:`qp_problem` and :func:`box_qp` (no allocation
+#: in the compiled period: a heap allocation costs ~40 ns, and more between physics steps).
+WS_SIZE = 512
+_WS_QP, _WS_LOG, _WS_BOX = 0, 224, 368  # offsets of the functions' scratch
+
+
 @njit(cache=True)
-def _mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a @ b`` for small matrices, as plain loops (numba's ``@`` calls BLAS: ~0.3 µs each)."""
+def _mm_to(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """``out = a @ b`` for small matrices, as loops (numba's ``@`` calls BLAS: ~0.3 µs each)."""
     n, k = a.shape
     m = b.shape[1]
-    out = np.zeros((n, m))
     for i in range(n):
-        for t in range(k):
-            v = a[i, t]
-            if v != 0.0:
-                for j in range(m):
-                    out[i, j] += v * b[t, j]
-    return out
+        for j in range(m):
+            v = 0.0
+            for t in range(k):
+                v += a[i, t] * b[t, j]
+            out[i, j] = v
 
 
 @njit(cache=True)
-def _mv(a: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """``a @ x`` (matrix times vector) as loops."""
-    n, k = a.shape
-    out = np.zeros(n)
-    for i in range(n):
-        v = 0.0
-        for t in range(k):
-            v += a[i, t] * x[t]
-        out[i] = v
-    return out
+def _skew_to(x: float, y: float, z: float, s: np.ndarray) -> None:
+    s[0, 0], s[0, 1], s[0, 2] = 0.0, -z, y
+    s[1, 0], s[1, 1], s[1, 2] = z, 0.0, -x
+    s[2, 0], s[2, 1], s[2, 2] = -y, x, 0.0
 
 
 @njit(cache=True)
-def _skew(v: np.ndarray) -> np.ndarray:
-    s = np.zeros((3, 3))
-    s[0, 1], s[0, 2] = -v[2], v[1]
-    s[1, 0], s[1, 2] = v[2], -v[0]
-    s[2, 0], s[2, 1] = -v[1], v[0]
-    return s
-
-
-@njit(cache=True)
-def _se3_q(xi: np.ndarray) -> np.ndarray:
-    """mink's ``_getQ(xi)`` (xi = [translation, rotation] tangent)."""
+def _se3_q(xi: np.ndarray, ws: np.ndarray, out: np.ndarray) -> None:
+    """mink's ``_getQ(xi)`` (xi = [translation, rotation] tangent) into ``out`` (3, 3); ``ws``:
+    63 values of scratch."""
     t2 = xi[3] * xi[3] + xi[4] * xi[4] + xi[5] * xi[5]
     theta = math.sqrt(t2)
     if t2 < _EPS:
@@ -239,55 +229,72 @@ def _se3_q(xi: np.ndarray) -> np.ndarray:
         b = (theta - st) / (t2 * theta)
         c = (1.0 - 0.5 * t2 - ct) / t4
         d = (2.0 * theta - 3.0 * st + theta * ct) / (2.0 * t4 * theta)
-    V = _skew(xi[:3])
-    W = _skew(xi[3:])
-    VW = _mm(V, W)
+    V, W, VW = ws[0:9].reshape((3, 3)), ws[9:18].reshape((3, 3)), ws[18:27].reshape((3, 3))
+    WVW, VWW = ws[27:36].reshape((3, 3)), ws[36:45].reshape((3, 3))
+    A, B = ws[45:54].reshape((3, 3)), ws[54:63].reshape((3, 3))
+    _skew_to(xi[0], xi[1], xi[2], V)
+    _skew_to(xi[3], xi[4], xi[5], W)
+    _mm_to(V, W, VW)
     WV = VW.T
-    WVW = _mm(WV, W)
-    VWW = _mm(VW, W)
-    return 0.5 * V + b * (WV + VW + WVW) - c * (VWW - VWW.T - 3.0 * WVW) + d * (_mm(WVW, W) + _mm(W, WVW))
+    _mm_to(WV, W, WVW)
+    _mm_to(VW, W, VWW)
+    _mm_to(WVW, W, A)
+    _mm_to(W, WVW, B)
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = (0.5 * V[i, j] + b * (WV[i, j] + VW[i, j] + WVW[i, j])
+                         - c * (VWW[i, j] - VWW[j, i] - 3.0 * WVW[i, j]) + d * (A[i, j] + B[i, j]))
 
 
 @njit(cache=True)
-def _se3_log_jlog(qtb: np.ndarray, ptb: np.ndarray, xi: np.ndarray, jlog: np.ndarray) -> None:
+def _se3_log_jlog(qtb: np.ndarray, ptb: np.ndarray, xi: np.ndarray, jlog: np.ndarray, ws: np.ndarray) -> None:
     """``xi = log(T)`` ([translation, rotation]) and ``jlog = T.jlog()`` (mink's conventions:
-    ``jlog = ljacinv(-log T)``) of the SE(3) element ``T = (qtb, ptb)``."""
+    ``jlog = ljacinv(-log T)``) of the SE(3) element ``T = (qtb, ptb)``; ``ws``: 144 values of
+    scratch."""
     w, x, y, z = qtb[0], qtb[1], qtb[2], qtb[3]
     if w < 0.0:
         w, x, y, z = -w, -x, -y, -z
     norm = math.sqrt(x * x + y * y + z * z)
-    om = np.zeros(3)
+    o0 = o1 = o2 = 0.0
     if norm >= _EPS:
         k = 2.0 * math.atan2(norm, w) / norm
-        om[0], om[1], om[2] = k * x, k * y, k * z
-    t2 = om[0] * om[0] + om[1] * om[1] + om[2] * om[2]
-    S = _skew(om)
-    S2 = _mm(S, S)
+        o0, o1, o2 = k * x, k * y, k * z
+    t2 = o0 * o0 + o1 * o1 + o2 * o2
+    S, S2, vinv = ws[0:9].reshape((3, 3)), ws[9:18].reshape((3, 3)), ws[18:27].reshape((3, 3))
+    _skew_to(o0, o1, o2, S)
+    _mm_to(S, S, S2)
     if t2 < _EPS:
-        vinv = np.eye(3) - 0.5 * S + S2 / 12.0
+        k2 = 1.0 / 12.0
     else:
         theta = math.sqrt(t2)
         half = 0.5 * theta
-        vinv = np.eye(3) - 0.5 * S + (1.0 - 0.5 * theta * math.cos(half) / math.sin(half)) / t2 * S2
-    rho = _mv(vinv, ptb)
-    xi[:3] = rho
-    xi[3:] = om
+        k2 = (1.0 - 0.5 * theta * math.cos(half) / math.sin(half)) / t2
+    for i in range(3):
+        for j in range(3):
+            vinv[i, j] = (1.0 if i == j else 0.0) - 0.5 * S[i, j] + k2 * S2[i, j]
+    for i in range(3):
+        xi[i] = vinv[i, 0] * ptb[0] + vinv[i, 1] * ptb[1] + vinv[i, 2] * ptb[2]
+    xi[3], xi[4], xi[5] = o0, o1, o2
     # jlog = SE3.ljacinv(-xi)
     for i in range(6):
         for j in range(6):
             jlog[i, j] = 1.0 if i == j else 0.0
     if t2 < _EPS:
         return
-    neg = -xi
-    jinv = np.empty((3, 3))
+    neg = ws[27:33]
+    for i in range(6):
+        neg[i] = -xi[i]
+    jinv, Q = ws[33:42].reshape((3, 3)), ws[42:51].reshape((3, 3))
+    T1, top = ws[51:60].reshape((3, 3)), ws[60:69].reshape((3, 3))
     _so3_ljacinv(neg[3:], jinv)
-    Q = _se3_q(neg)
-    top = -_mm(_mm(jinv, Q), jinv)
+    _se3_q(neg, ws[69:132], Q)
+    _mm_to(jinv, Q, T1)
+    _mm_to(T1, jinv, top)
     for i in range(3):
         for j in range(3):
             jlog[i, j] = jinv[i, j]
             jlog[3 + i, 3 + j] = jinv[i, j]
-            jlog[i, 3 + j] = top[i, j]
+            jlog[i, 3 + j] = -top[i, j]
 
 
 @njit(cache=True)
@@ -296,7 +303,7 @@ def qp_problem(q: np.ndarray, site_xpos: np.ndarray, site_xmat: np.ndarray, xanc
                frame_lm: float, posture_cost: np.ndarray, posture_gain: float, posture_lm: float,
                posture_target: np.ndarray, damping: float, lower: np.ndarray, upper: np.ndarray,
                limit_gain: float, step_max: np.ndarray, H: np.ndarray, c: np.ndarray,
-               ub: np.ndarray, lb: np.ndarray, x: np.ndarray) -> bool:
+               ub: np.ndarray, lb: np.ndarray, x: np.ndarray, ws: np.ndarray) -> bool:
     """The differential-IK QP ``min 1/2 dq^T H dq + c^T dq, lb <= dq <= ub`` at ``q``.
 
     ``site_xpos`` (3,), ``site_xmat`` (9,): the palm site of the IK model at ``q``; ``xanchor``,
@@ -306,33 +313,37 @@ def qp_problem(q: np.ndarray, site_xpos: np.ndarray, site_xmat: np.ndarray, xanc
     ``W_p = diag(cost_p)``, ``e_p = cost_p gain_p (q - q*)``; ``H = W^T W + (damping + mu) I``,
     ``c = W^T e``, ``mu`` the tasks' Levenberg-Marquardt terms ``lm |e|^2``. Box:
     ``ub = min(step_max, gain (upper - q))``, ``lb = min(max(-step_max, gain (lower - q)), ub)``.
+    ``ws``: scratch, :data:`WS_SIZE` values (7 joints).
 
     Returns whether the unconstrained minimiser ``x = -H^-1 c`` (written to ``x``, by Cholesky)
     lies strictly inside the box: then it is the QP's solution (``H`` is positive definite, the
     minimiser unique), as long as no other constraint applies.
     """
     n = q.shape[0]
-    qf = np.empty(4)
+    o = _WS_QP
+    qf, qtc, qtb = ws[o:o + 4], ws[o + 4:o + 8], ws[o + 8:o + 12]
+    Rt = ws[o + 12:o + 21].reshape((3, 3))
+    ptb, xi = ws[o + 21:o + 24], ws[o + 24:o + 30]
+    jlog = ws[o + 30:o + 66].reshape((6, 6))
+    J = ws[o + 66:o + 66 + 6 * n].reshape((6, n))
+    o2 = o + 66 + 6 * n
+    Wf = ws[o2:o2 + 6 * n].reshape((6, n))
+    o3 = o2 + 6 * n
+    ef, ep = ws[o3:o3 + 6], ws[o3 + 6:o3 + 6 + n]
+    L = ws[o3 + 6 + n:o3 + 6 + n + n * n].reshape((n, n))
     mat2quat(site_xmat, qf)
     qt = target[:4]
     # T_tb = T_t^-1 T_f: rotation conj(qt) qf, translation R_t^T (p_f - p_t)
-    qtc = np.empty(4)
     qtc[0], qtc[1], qtc[2], qtc[3] = qt[0], -qt[1], -qt[2], -qt[3]
-    qtb = np.empty(4)
     _quat_mul(qtc, qf, qtb)
-    Rt = np.empty((3, 3))
     _quat2mat(qt, Rt)
-    dp = np.empty(3)
+    d0, d1, d2 = site_xpos[0] - target[4], site_xpos[1] - target[5], site_xpos[2] - target[6]
     for i in range(3):
-        dp[i] = site_xpos[i] - target[4 + i]
-    ptb = _mv(Rt.T, dp)
-    xi = np.empty(6)
-    jlog = np.empty((6, 6))
-    _se3_log_jlog(qtb, ptb, xi, jlog)
+        ptb[i] = Rt[0, i] * d0 + Rt[1, i] * d1 + Rt[2, i] * d2
+    _se3_log_jlog(qtb, ptb, xi, jlog, ws[_WS_LOG:_WS_BOX])
 
     # site Jacobian (world-aligned), then in the site frame: [R^T Jp; R^T Jr]
-    R = site_xmat.reshape(3, 3)
-    J = np.empty((6, n))
+    R = site_xmat.reshape((3, 3))
     for k in range(n):
         ax, ay, az = xaxis[k, 0], xaxis[k, 1], xaxis[k, 2]
         rx = site_xpos[0] - xanchor[k, 0]
@@ -342,8 +353,7 @@ def qp_problem(q: np.ndarray, site_xpos: np.ndarray, site_xmat: np.ndarray, xanc
         for i in range(3):
             J[i, k] = R[0, i] * jp0 + R[1, i] * jp1 + R[2, i] * jp2
             J[3 + i, k] = R[0, i] * ax + R[1, i] * ay + R[2, i] * az
-    Wf = _mm(jlog, J)
-    ef = np.empty(6)
+    _mm_to(jlog, J, Wf)
     mu = 0.0
     for i in range(6):
         for k in range(n):
@@ -351,7 +361,6 @@ def qp_problem(q: np.ndarray, site_xpos: np.ndarray, site_xmat: np.ndarray, xanc
         ef[i] = frame_cost[i] * frame_gain * xi[i]
         mu += ef[i] * ef[i]
     mu *= frame_lm
-    ep = np.empty(n)
     mup = 0.0
     for k in range(n):
         ep[k] = posture_cost[k] * posture_gain * (q[k] - posture_target[k])
@@ -372,7 +381,7 @@ def qp_problem(q: np.ndarray, site_xpos: np.ndarray, site_xmat: np.ndarray, xanc
         u = min(step_max[a], limit_gain * (upper[a] - q[a]))
         ub[a] = u
         lb[a] = min(max(-step_max[a], limit_gain * (lower[a] - q[a])), u)
-    return _solve_spd(H, c, x, np.empty((n, n))) and _inside(x, lb, ub)
+    return _solve_spd(H, c, x, L) and _inside(x, lb, ub)
 
 
 @njit(cache=True)
@@ -438,23 +447,22 @@ def _solve_free(H: np.ndarray, c: np.ndarray, x: np.ndarray, free: np.ndarray, o
 
 @njit(cache=True)
 def box_qp(H: np.ndarray, c: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.ndarray,
-           max_iter: int = 100) -> bool:
+           ws: np.ndarray, iws: np.ndarray, max_iter: int = 100) -> bool:
     """``x = argmin 1/2 x^T H x + c^T x`` s.t. ``lb <= x <= ub`` (``H`` positive definite), by
     the primal active-set method (Nocedal & Wright, Numerical Optimization, 16.3): from a
     feasible point, minimise over the free variables, step to the first bound hit and fix it,
     or, at a minimiser of the free variables, release the fixed variable whose multiplier has
     the wrong sign; optimal when none has. Exact (up to rounding) at termination. Returns False
-    if it did not terminate within ``max_iter`` iterations or ``H`` is not positive definite."""
+    if it did not terminate within ``max_iter`` iterations or ``H`` is not positive definite.
+    ``ws`` (float64, >= 3 n + 2 n^2 values) and ``iws`` (int64, >= 2 n) are scratch."""
     n = c.shape[0]
-    free = np.ones(n, np.bool_)
+    free, idx = iws[:n], iws[n:2 * n]
     for i in range(n):
         x[i] = min(max(0.0, lb[i]), ub[i])
-        if lb[i] == ub[i]:
-            free[i] = False
-    p = np.empty(n)
-    idx = np.empty(n, np.int64)
-    Hf, L = np.empty((n, n)), np.empty((n, n))
-    rhs, y = np.empty(n), np.empty(n)
+        free[i] = 0 if lb[i] == ub[i] else 1
+    p, rhs, y = ws[:n], ws[n:2 * n], ws[2 * n:3 * n]
+    Hf = ws[3 * n:3 * n + n * n].reshape((n, n))
+    L = ws[3 * n + n * n:3 * n + 2 * n * n].reshape((n, n))
     for _ in range(max_iter):
         if not _solve_free(H, c, x, free, p, idx, Hf, rhs, y, L):
             return False
@@ -478,7 +486,7 @@ def box_qp(H: np.ndarray, c: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.n
         if block >= 0:
             d = p[block] - x[block]
             x[block] = ub[block] if p[block] > ub[block] else lb[block]
-            free[block] = False
+            free[block] = 0
             continue
         # minimiser on the free set: check the multipliers of the fixed variables
         worst, release = 0.0, -1
@@ -493,7 +501,7 @@ def box_qp(H: np.ndarray, c: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.n
                 worst, release = viol, i
         if release < 0:
             return True
-        free[release] = True
+        free[release] = 1
     return False
 
 
@@ -551,7 +559,7 @@ S_SIZE = 12
 def control_period(V: np.ndarray, P: np.ndarray, S: np.ndarray, site_xpos: np.ndarray,
                    site_xmat: np.ndarray, xanchor: np.ndarray, xaxis: np.ndarray, geom_xpos: np.ndarray,
                    hand_geoms: np.ndarray, geom_lowest: np.ndarray, H: np.ndarray, ctrl: np.ndarray,
-                   task_target: np.ndarray) -> int:
+                   task_target: np.ndarray, ws: np.ndarray, iws: np.ndarray) -> int:
     """One control period after the forward kinematics of ``q`` (the IK data: ``site_xpos``,
     ``site_xmat`` of the palm, ``xanchor``, ``xaxis`` of the arm hinges, ``geom_xpos``).
 
@@ -565,7 +573,8 @@ def control_period(V: np.ndarray, P: np.ndarray, S: np.ndarray, site_xpos: np.nd
     command into ``ctrl`` (:func:`servo_command`). Returns ``PERIOD_DONE``, or what the caller
     still has to do: ``PERIOD_BOX`` (box_qp did not terminate), ``PERIOD_TABLE`` or
     ``PERIOD_TABLE_INTERIOR`` (``H``, ``V[V_C]``, ``V[V_UB]``, ``V[V_LB]`` hold the QP,
-    ``V[V_X]`` the unconstrained minimiser)."""
+    ``V[V_X]`` the unconstrained minimiser). ``ws`` (:data:`WS_SIZE` float64) and ``iws``
+    (14 int64) are scratch."""
     tracked = P[P_TRACKED]
     advance_target(tracked, P[P_TARGET_POS], P[P_TARGET_QUAT], site_xpos, site_xmat, S[S_MAX_TRANSLATION],
                    S[S_MAX_ROTATION], S[S_LEASH_POS], S[S_LEASH_ROT])
@@ -575,10 +584,10 @@ def control_period(V: np.ndarray, P: np.ndarray, S: np.ndarray, site_xpos: np.nd
     interior = qp_problem(q, site_xpos, site_xmat, xanchor, xaxis, task_target, P[P_FRAME_COST], S[S_FRAME_GAIN],
                           S[S_FRAME_LM], V[V_POSTURE_COST], S[S_POSTURE_GAIN], S[S_POSTURE_LM],
                           V[V_POSTURE_TARGET], S[S_DAMPING], V[V_LOWER], V[V_UPPER], S[S_LIMIT_GAIN],
-                          V[V_STEP_MAX], H, c, ub, lb, x)
+                          V[V_STEP_MAX], H, c, ub, lb, x, ws)
     if hand_geoms.shape[0] and lowest(geom_xpos, hand_geoms, geom_lowest) < S[S_TABLE_TOP]:
         return PERIOD_TABLE_INTERIOR if interior else PERIOD_TABLE
-    if not interior and not box_qp(H, c, lb, ub, x):
+    if not interior and not box_qp(H, c, lb, ub, x, ws[_WS_BOX:], iws):
         return PERIOD_BOX
     integrate(q, x, V[V_LO], V[V_HI])
     servo_command(q, V[V_Q0], V[V_FF], S[S_FEEDFORWARD] != 0.0, V[V_CTRL_LO], V[V_CTRL_HI], ctrl)
@@ -691,7 +700,7 @@ def warm_up() -> None:
     advance_target(target.copy(), z3, quat, z3, z9, 0.05, 0.3, 0.1, 0.6)
     qp_problem(z7, z3, z9, np.zeros((7, 3)), np.ones((7, 3)), target, np.ones(6), 1.0, 0.0, z7 + 1,
                1.0, 0.0, z7, 1e-6, z7 - 1, z7 + 1, 0.95, z7 + 0.1, np.zeros((7, 7)), np.zeros(7),
-               np.zeros(7), np.zeros(7), np.zeros(7))
+               np.zeros(7), np.zeros(7), np.zeros(7), np.zeros(WS_SIZE))
     integrate(np.zeros(7), z7, z7 - 1, z7 + 1)
     integrate(np.zeros(7), np.zeros(0), z7 - 1, z7 + 1)
     servo_command(z7, z7, z7, True, z7 - 1, z7 + 1, np.zeros(7))
@@ -704,8 +713,9 @@ def warm_up() -> None:
     P[P_TRACKED] = target
     P[P_TARGET_QUAT] = quat
     control_period(V, P, np.ones(S_SIZE), z3, z9, np.zeros((7, 3)), np.ones((7, 3)), np.zeros((2, 3)),
-                   np.zeros(1, np.int64), np.zeros(1), np.zeros((7, 7)), np.zeros(7), target.copy())
-    box_qp(np.eye(7), z7 + 1, z7 - 0.5, z7 + 0.5, np.zeros(7))
+                   np.zeros(1, np.int64), np.zeros(1), np.zeros((7, 7)), np.zeros(7), target.copy(),
+                   np.zeros(WS_SIZE), np.zeros(14, np.int64))
+    box_qp(np.eye(7), z7 + 1, z7 - 0.5, z7 + 0.5, np.zeros(7), np.zeros(WS_SIZE), np.zeros(14, np.int64))
     ids = np.zeros(1, np.int64)
     pose_hinge_bodies(np.ones((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)), np.ones((1, 4)), np.zeros(1), ids,
                       np.zeros((2, 3)), np.zeros((2, 4)))

@@ -373,7 +373,7 @@ def test_box_qp_equals_daqp_and_satisfies_kkt() -> None:
         ub = rng.uniform(0, 0.1, 7)
         lb = -rng.uniform(0, 0.1, 7) if t % 3 else np.minimum(rng.uniform(-0.05, 0.05, 7), ub)
         x = np.zeros(7)
-        assert ik_kernel.box_qp(H, c, lb, ub, x)
+        assert ik_kernel.box_qp(H, c, lb, ub, x, np.zeros(ik_kernel.WS_SIZE), np.zeros(14, np.int64))
         ref, _, flag, _ = daqp.solve(H, c, np.zeros((0, 7)), ub, lb, np.zeros(7, dtype=ctypes.c_int))
         assert flag > 0
         np.testing.assert_allclose(x, ref, atol=1e-6)
