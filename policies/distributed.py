@@ -10,8 +10,11 @@ The trainer uses: :func:`broadcast_module` (rank 0's initial weights to every wo
 :func:`all_reduce_sum` (normaliser sums, success counts, statistics).
 
 :func:`set_grad_reduce` picks how :func:`all_reduce_grads` averages: ``"collective"``
-(default: ``dist.all_reduce`` of the process group, gloo or nccl) or ``"shm"`` (workers on one
-machine, CPU: :class:`~policies.shm_reduce.SharedMemoryAllReduce`, ~10x cheaper than gloo here).
+(``dist.all_reduce`` of the process group, gloo or nccl), ``"shm"`` (workers on one machine,
+CPU: :class:`~policies.shm_reduce.SharedMemoryAllReduce`, ~10x cheaper than gloo here) or
+``"auto"`` (the trainer's default): ``"shm"`` when every worker runs on this machine (torchrun's
+``LOCAL_WORLD_SIZE == WORLD_SIZE``) on an x86-64 CPU, else ``"collective"``. Gradients on a
+GPU always use the collective (nccl).
 """
 
 from __future__ import annotations
@@ -118,23 +121,27 @@ def broadcast_object(obj, src: int = 0):
     return box[0]
 
 
-GRAD_REDUCE_MODES = ("collective", "shm")
+GRAD_REDUCE_MODES = ("auto", "collective", "shm")
 _grad_reduce = "collective"
 _shm_reducer = None
 
 
-def set_grad_reduce(mode: str) -> None:
-    """How :func:`all_reduce_grads` averages: ``"collective"`` or ``"shm"`` (see the module doc).
-    Every worker must choose the same."""
+def set_grad_reduce(mode: str) -> str:
+    """How :func:`all_reduce_grads` averages: ``"auto"``, ``"collective"`` or ``"shm"`` (see the
+    module doc). Every worker must choose the same. Returns the mode in use (``auto`` resolved)."""
     global _grad_reduce
     if mode not in GRAD_REDUCE_MODES:
         raise ValueError(f"grad_reduce must be one of {GRAD_REDUCE_MODES}, got {mode!r}")
-    if mode == "shm":
-        from .shm_reduce import supported
+    from .shm_reduce import supported
 
-        if not supported():
-            raise ValueError("grad_reduce 'shm' needs an x86-64 machine; use 'collective'")
+    if mode == "auto":
+        world = os.environ.get("WORLD_SIZE", "1")
+        one_machine = os.environ.get("LOCAL_WORLD_SIZE", world) == world
+        mode = "shm" if supported() and one_machine else "collective"
+    elif mode == "shm" and not supported():
+        raise ValueError("grad_reduce 'shm' needs an x86-64 machine; use 'collective'")
     _grad_reduce = mode
+    return mode
 
 
 @torch.no_grad()

@@ -1,4 +1,4 @@
-"""Gradient all-reduce through shared memory, for workers on one machine (opt-in).
+"""Gradient all-reduce through shared memory, for workers on one machine.
 
 The trainer averages the gradients of every backward pass over its workers. With gloo (the
 default on CPU) one all_reduce of the ~1.7 MB of DDPG gradients costs 2.7 ms on this 2-core
@@ -13,8 +13,9 @@ add their gradients in a shared file mapping (``/dev/shm``):
 The barriers are flags in shared memory (each worker writes its own generation number and
 waits until every other worker's reaches it), so one all-reduce costs two memory copies of the
 gradients and no system call. Stores become visible in program order only on x86-64 (total
-store order); elsewhere use the default collective. ``dextgen train --grad-reduce shm``
-selects it (``torchrun`` workers on one machine, CPU); the file is created by rank 0 in
+store order); elsewhere the trainer uses the collective. ``dextgen train --grad-reduce shm``
+selects it, and the default ``auto`` does when every worker is on this machine (CPU); the
+file is created by rank 0 in
 ``/dev/shm`` and unlinked as soon as every worker has mapped it, so nothing is left behind,
 even after a kill.
 """

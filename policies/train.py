@@ -106,7 +106,7 @@ class TrainConfig:
     seed: int = 0
     device: str = "cpu"  # "cpu", "cuda", "cuda:N" or "auto"
     threads: int = 0  # torch threads per worker; 0 = torch's default
-    grad_reduce: str = "collective"  # gradient averaging: "collective" (gloo / nccl all_reduce) or "shm"
+    grad_reduce: str = "auto"  # gradient averaging: "auto" (shm on one machine), "collective" (gloo / nccl), "shm"
     # loop
     epochs: int = 50
     cycles: int = 50
@@ -702,8 +702,9 @@ def build_parser(prog: str = "python -m policies.train") -> argparse.ArgumentPar
     p.add_argument("--device", help="cpu (default), cuda, cuda:N or auto")
     p.add_argument("--threads", type=int, help="torch threads per worker (0 = default)")
     p.add_argument("--grad-reduce", choices=D.GRAD_REDUCE_MODES,
-                   help="how workers average gradients: collective (default: the process group's all_reduce, "
-                        "gloo on CPU) or shm (workers on one machine, CPU: through shared memory, faster)")
+                   help="how workers average gradients: auto (default: shm when all workers are on this machine, "
+                        "else collective), collective (the process group's all_reduce: gloo on CPU, nccl on CUDA) "
+                        "or shm (workers on one machine, CPU: through shared memory, ~10x cheaper than gloo)")
     p.add_argument("--out", help="run directory (default runs/<name>-<env>-s<seed>)")
     p.add_argument("--resume", metavar="RUN", help="continue the run in RUN (its config; flags override)")
     p.add_argument("--init-from", metavar="RUN", help="initialise networks and normalisers from RUN")

@@ -60,3 +60,17 @@ def test_grad_reduce_mode_is_checked():
 
     with pytest.raises(ValueError, match="grad_reduce"):
         D.set_grad_reduce("mpi")
+
+
+def test_auto_picks_shm_only_when_every_worker_is_on_this_machine(monkeypatch):
+    from policies import distributed as D
+
+    try:
+        monkeypatch.setenv("WORLD_SIZE", "2")
+        monkeypatch.setenv("LOCAL_WORLD_SIZE", "2")
+        assert D.set_grad_reduce("auto") == "shm"
+        monkeypatch.setenv("LOCAL_WORLD_SIZE", "1")  # two machines, one worker each
+        assert D.set_grad_reduce("auto") == "collective"
+        assert D.set_grad_reduce("shm") == "shm"
+    finally:
+        D.set_grad_reduce("collective")

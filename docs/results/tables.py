@@ -73,7 +73,8 @@ def main() -> None:
           "| --- | --- | --- | --- | --- |")
     for r in rows("scaling"):
         threads = "torch's default" if r["threads_per_worker"] == 0 else str(r["threads_per_worker"])
-        reduce = {"collective": "gloo all_reduce (default)", "shm": "`--grad-reduce shm`"}[r.get("grad_reduce", "collective")]
+        reduce = {"collective": "gloo all_reduce (`--grad-reduce collective`)",
+                  "shm": "shared memory (`--grad-reduce shm`; the default `auto` on one machine)"}[r.get("grad_reduce", "collective")]
         print(f"| {reduce} | {threads} | {r['steps_per_s_1_worker']} | {r['steps_per_s_2_workers']} | {r['speedup']} |")
 
 
