@@ -30,7 +30,10 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
     ``steps_per_s`` (steps per second of env time: step and reset calls), ``env_step_us`` (mean
     ``step`` call), ``reset_us``, ``physics_us`` (20 ``mj_step`` on the same states),
     ``controller_us`` (the palm-pose controller's share of a step), ``other_us`` (the rest:
-    action, observation, reward, wrappers) and ``overhead_ratio``."""
+    action, observation, reward, wrappers, and the physics running slower inside the env step
+    than in the replay), ``overhead_ratio``; ``env_physics_us`` (the env's own 20 ``mj_step``,
+    timed in place) and ``overhead_ratio_in_env_physics`` = ``env_step_us / env_physics_us``
+    (the share of IK, observation and Python alone, without that cache effect)."""
     import dextgen_ctrl  # noqa: F401  (registers the ids)
 
     if steps < 1:
@@ -55,6 +58,24 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
         return out
 
     controller.step = timed_step
+    # The env's own 20 mj_step, timed in place (the env module's mujoco, proxied): the same
+    # physics as the replay, but run where the env runs it, after the controller and Python.
+    from . import grasp_env
+
+    env_phys_time = [0.0]
+    real_mujoco = grasp_env.mujoco
+
+    class _TimedMujoco:
+        def __getattr__(self, name):
+            return getattr(real_mujoco, name)
+
+        @staticmethod
+        def mj_step(model, data, nstep=1):
+            t0 = time.perf_counter()
+            real_mujoco.mj_step(model, data, nstep=nstep)
+            env_phys_time[0] += time.perf_counter() - t0
+
+    grasp_env.mujoco = _TimedMujoco()
     rng = np.random.default_rng(seed)
     lo, hi = env.action_space.low.astype(np.float64), env.action_space.high.astype(np.float64)
     actions = rng.uniform(lo, hi, size=(steps, lo.shape[0])).astype(np.float32)
@@ -87,6 +108,7 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
                 n_resets += 1
     finally:
         controller.step = inner
+        grasp_env.mujoco = real_mujoco
         gc.unfreeze()
     env.close()
     wall = float(np.sum(step_t)) + reset_t
@@ -94,6 +116,7 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
     env_step_us = float(np.mean(step_t) * 1e6)
     physics_us = float(np.mean(phys_t) * 1e6)
     controller_us = ctrl_time[0] / steps * 1e6
+    env_physics_us = env_phys_time[0] / steps * 1e6
     return {
         "env_id": env_id,
         "steps": steps,
@@ -106,7 +129,9 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
         "physics_median_us": float(np.median(phys_t) * 1e6),
         "controller_us": controller_us,
         "other_us": env_step_us - physics_us - controller_us,
+        "env_physics_us": env_physics_us,
         "overhead_ratio": env_step_us / physics_us,
+        "overhead_ratio_in_env_physics": env_step_us / env_physics_us,
         "overhead_ratio_median": float(np.median(step_t) / np.median(phys_t)),
         "physics_errors": errors,
         "mujoco": mujoco.__version__,

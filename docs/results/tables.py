@@ -35,11 +35,14 @@ def main() -> None:
               f"| {r['converged_fraction'] * 100:.0f} % |")
 
     print("\n### Environments (`dextgen bench env --env ID --steps 5000 --json`)\n")
-    print("| id | steps/s | env step µs (median) | physics µs (median) | overhead ratio (mean / median) |\n"
-          "| --- | --- | --- | --- | --- |")
+    print("| id | steps/s | env step µs (mean / median) | physics µs (mean / median) | controller µs (mean) "
+          "| overhead ratio (mean / median) | ratio to the env's own physics |\n"
+          "| --- | --- | --- | --- | --- | --- | --- |")
     for r in rows("env"):
-        print(f"| {r['env_id']} | {r['steps_per_s']:.0f} | {r['env_step_median_us']:.0f} "
-              f"| {r['physics_median_us']:.0f} | {r['overhead_ratio']:.2f} / {r['overhead_ratio_median']:.2f} |")
+        own = r.get("overhead_ratio_in_env_physics")
+        print(f"| {r['env_id']} | {r['steps_per_s']:.0f} | {r['env_step_us']:.0f} / {r['env_step_median_us']:.0f} "
+              f"| {r['physics_us']:.0f} / {r['physics_median_us']:.0f} | {r['controller_us']:.0f} "
+              f"| {r['overhead_ratio']:.2f} / {r['overhead_ratio_median']:.2f} | {'' if own is None else f'{own:.2f}'} |")
 
     for r in rows("update"):
         print("\n### DDPG update (`dextgen bench update --json`, 1 thread, batch 256, 4×256 nets)\n")
