@@ -51,7 +51,6 @@ import daqp
 import mink
 import mujoco
 import numpy as np
-from mink.limits.collision_avoidance_limit import compute_contact_normal_jacobian
 
 from . import ik_kernel as _k
 from .rotations import gram_schmidt
@@ -448,7 +447,6 @@ class PalmPoseController:
         mujoco.mj_kinematics(self.ik_model, ikd)  # (mj_comPos: only for the mink path)
         ctrl = self._ctrl_view
         fast = p.qp != "mink"
-        ft = self.frame_task
         if fast and p.iterations == 1:
             # one compiled call does the period unless a constraint is active (then: daqp)
             status = self._control_period(ctrl)
@@ -461,7 +459,7 @@ class PalmPoseController:
         else:
             _k.advance_target(self._tracked7, self._target_pos, self._target_quat, self._site_xpos,
                               self._site_xmat, p.max_translation, p.max_rotation, *p.target_leash)
-            ft.transform_target_to_world.wxyz_xyz[:] = self._tracked7
+            self.frame_task.transform_target_to_world.wxyz_xyz[:] = self._tracked7
             dt = CONTROL_PERIOD / p.iterations
             if not fast:
                 mujoco.mj_comPos(self.ik_model, ikd)  # (mink's Jacobians need it)

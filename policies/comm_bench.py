@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import socket
 import sys
 import tempfile
 import time
@@ -26,27 +25,20 @@ import torch
 import torch.distributed as dist
 import torch.multiprocessing as mp
 
+from .bench import _layers
+
 __all__ = ["bench_allreduce", "gradient_numel", "main"]
 
 
 def gradient_numel(obs: int = 40, goal: int = 3, act: int = 10, hidden: Sequence[int] = (256,) * 4) -> int:
     """Number of trainable parameters of the actor and the critic (weights and biases)."""
-    def mlp(i: int, o: int) -> int:
-        dims = [i, *hidden, o]
-        return sum(a * b + b for a, b in zip(dims[:-1], dims[1:]))
-    return mlp(obs + goal, act) + mlp(obs + goal + act, 1)
+    layers = _layers(obs + goal, hidden, act) + _layers(obs + goal + act, hidden, 1)
+    return sum(a * b + b for a, b in layers)
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def _worker(rank: int, world: int, port: int, numel: int, iters: int, out: str) -> None:
+def _worker(rank: int, world: int, tmp: str, numel: int, iters: int, out: str) -> None:
     torch.set_num_threads(1)
-    os.environ.update(MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port))
-    dist.init_process_group("gloo", rank=rank, world_size=world)
+    dist.init_process_group("gloo", init_method=f"file://{tmp}/store", rank=rank, world_size=world)
     grads, tiny = torch.randn(numel), torch.randn(16)
     net = torch.nn.Sequential(torch.nn.Linear(53, 256), torch.nn.ReLU(), torch.nn.Linear(256, 256), torch.nn.ReLU(),
                               torch.nn.Linear(256, 256), torch.nn.ReLU(), torch.nn.Linear(256, 256), torch.nn.ReLU(),
@@ -89,7 +81,7 @@ def bench_allreduce(numel: int | None = None, workers: int = 2, iters: int = 200
         raise ValueError(f"workers must be >= 2, got {workers}")
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "res.json")
-        mp.spawn(_worker, args=(workers, _free_port(), numel, iters, out), nprocs=workers, join=True)
+        mp.spawn(_worker, args=(workers, tmp, numel, iters, out), nprocs=workers, join=True)
         with open(out) as f:
             res = json.load(f)
     mb = numel * 4 / 1e6

@@ -149,13 +149,7 @@ class Actor(nn.Module):
 
     def forward_with_preact(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
         pre = mlp_forward(self.net, x)
-        out = torch.tanh(pre)
-        if self._has_rot6d:
-            parts = []
-            for h in self.heads:
-                p = out[..., h.start : h.stop]
-                parts.append(gram_schmidt_6d(p) if h.kind == "rot6d" else p)
-            out = torch.cat(parts, dim=-1)
+        out = self._orthonormalise(torch.tanh(pre))
         o = self._orient
         return out, (pre[..., o.start : o.stop] if o is not None else None)
 
@@ -164,14 +158,15 @@ class Actor(nn.Module):
 
     def project(self, a: torch.Tensor) -> torch.Tensor:
         """Clip to ``[-1, 1]`` and re-orthonormalise any 6D part (used after exploration noise)."""
-        a = a.clamp(-1.0, 1.0)
-        if self._has_rot6d:
-            parts = []
-            for h in self.heads:
-                p = a[..., h.start : h.stop]
-                parts.append(gram_schmidt_6d(p) if h.kind == "rot6d" else p)
-            a = torch.cat(parts, dim=-1)
-        return a
+        return self._orthonormalise(a.clamp(-1.0, 1.0))
+
+    def _orthonormalise(self, a: torch.Tensor) -> torch.Tensor:
+        """``a`` with every 6D head replaced by its Gram–Schmidt frame (other heads unchanged)."""
+        if not self._has_rot6d:
+            return a
+        parts = [gram_schmidt_6d(a[..., h.start : h.stop]) if h.kind == "rot6d" else a[..., h.start : h.stop]
+                 for h in self.heads]
+        return torch.cat(parts, dim=-1)
 
 
 class Critic(nn.Module):

@@ -28,7 +28,6 @@ import tempfile
 import time
 import uuid
 
-import numpy as np
 import torch
 import torch.distributed as dist
 

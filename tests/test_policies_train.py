@@ -45,7 +45,7 @@ def test_learns_point_reaching(tmp_path):
 
 def test_outputs_and_same_seed_same_result(tmp_path):
     s1 = train(_tiny(seed=3), tmp_path / "a")
-    s2 = train(_tiny(seed=3), tmp_path / "b")
+    train(_tiny(seed=3), tmp_path / "b")
     r1, r2 = _rows(tmp_path / "a"), _rows(tmp_path / "b")
     assert list(r1[0]) == ["epoch", "env_steps", "wall_s", "success_rate", "threshold", "critic_loss",
                            "actor_loss", "mean_q", "regulariser"]

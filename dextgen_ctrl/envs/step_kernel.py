@@ -166,8 +166,15 @@ def observe(site_xpos: np.ndarray, site_xmat: np.ndarray, xpos: np.ndarray, xmat
     return 0.0 if ok else -1.0
 
 
+_warm = False
+
+
 def warm_up() -> None:
-    """Compile (or load from the cache) both functions now, not in the first step."""
+    """Compile (or load from the cache) both functions now, not in the first step (once per
+    process; every :class:`~.grasp_env.GraspEnv` calls it)."""
+    global _warm
+    if _warm:
+        return
     z3 = np.zeros(3)
     apply_action(np.zeros(13, np.float32), 0.05, z3.copy(), z3 - 1, z3 + 1, 3, 6, np.eye(3), np.zeros(4), 9,
                  np.zeros(1), np.zeros((1, 1)), np.zeros(1), np.ones(1), np.zeros(1), np.zeros(1, np.int64))
@@ -177,3 +184,4 @@ def warm_up() -> None:
     observe(np.zeros((2, 3)), mats, np.zeros((2, 3)), mats, np.zeros(3), np.zeros((2, 6)), np.zeros((2, 3)),
             np.zeros(2, np.int32), 0, 0, np.zeros(1, np.int64), 1, True, np.zeros(9), np.eye(3), 0.05, 3.2,
             np.zeros(40), np.zeros(9))
+    _warm = True
