@@ -113,8 +113,16 @@ class TableCollisionLimit(mink.CollisionAvoidanceLimit):
       top + ``collision_detection_distance`` (one compiled pass over the geom heights,
       :func:`.ik_kernel.lowest`; mink's sphere test never culls anything against the large
       table box); when none does, the limit is inactive;
-    * the rows (mink's contact normal Jacobian) are computed from the hinges' anchors and axes
-      (:func:`.ik_kernel.normal_row`): the model must have hinge joints only (the IK model);
+    * the distance of a hand geom to the table is the height of its lowest point over the
+      table top, and its row mink's contact normal Jacobian at that point, in closed form
+      (:func:`.ik_kernel.table_rows`: one compiled call for all geoms); only where that does
+      not hold (a lowest point not over the top face) ``mj_geomDistance`` measures, as mink
+      does, and the row comes from the hinges' anchors and axes (:func:`.ik_kernel.normal_row`).
+      The model must have hinge joints only (the IK model). Two departures from mink, both
+      where its rows are ambiguous or wrong: where a whole face or edge of a geom is level, the
+      witness point may be another point of it than ``mj_geomDistance``'s (the distance is the
+      same); a geom inside the table is always sent up through the top face (mink's shortest
+      way out can be down through the bottom face: see :func:`.ik_kernel.table_rows`);
     * the bound is on the displacement (the QP variable of :func:`mink.solve_ik` is
       ``dq = v dt``): ``-n^T J dq <= gain (d - d_min)``, so a geom never approaches the table
       by more than ``gain`` times its free distance per solve (mink divides by ``dt``).
@@ -143,6 +151,30 @@ class TableCollisionLimit(mink.CollisionAvoidanceLimit):
             while b > 0:
                 self._ancestor[i, model.jnt_bodyid == b] = True
                 b = int(model.body_parentid[b])
+        # closed-form rows (ik_kernel.table_rows): geom shapes, mesh vertices, the table's top face
+        self._gtype = model.geom_type[self._hand].astype(np.int64)
+        self._gsize = model.geom_size[self._hand].copy()
+        mesh = np.where(self._gtype == int(mujoco.mjtGeom.mjGEOM_MESH), model.geom_dataid[self._hand], -1)
+        verts = [model.mesh_vert[model.mesh_vertadr[i]:model.mesh_vertadr[i] + model.mesh_vertnum[i]]
+                 for i in mesh if i >= 0]
+        self._mesh_vert = np.concatenate(verts).astype(np.float64) if verts else np.zeros((0, 3))
+        nums = np.array([model.mesh_vertnum[i] if i >= 0 else 0 for i in mesh], dtype=np.int64)
+        self._vert_num = nums
+        self._vert_adr = np.concatenate([[0], np.cumsum(nums)[:-1]]).astype(np.int64)
+        self._table = t = np.zeros(_k.T_SIZE)
+        pos, size = model.geom_pos[table_id], model.geom_size[table_id]
+        t[_k.T_TOP] = self._table_top
+        t[_k.T_XMIN], t[_k.T_XMAX] = pos[0] - size[0], pos[0] + size[0]
+        t[_k.T_YMIN], t[_k.T_YMAX] = pos[1] - size[1], pos[1] + size[1]
+        t[_k.T_THICKNESS] = 2.0 * size[2]
+        t[_k.T_DETECT], t[_k.T_MIN_DIST], t[_k.T_GAIN] = (collision_detection_distance,
+                                                           minimum_distance_from_collisions, gain)
+        # closed form only for a box table in the world body, axis-aligned
+        self._closed_form = (int(model.geom_type[table_id]) == int(mujoco.mjtGeom.mjGEOM_BOX)
+                             and int(model.geom_bodyid[table_id]) == 0
+                             and np.allclose(model.geom_quat[table_id], [1.0, 0.0, 0.0, 0.0]))
+        self._G = np.zeros((len(self._hand), model.nv))
+        self._h = np.zeros(len(self._hand))
 
     def near(self, data: mujoco.MjData, height: float) -> bool:
         """Whether a hand geom's bounding sphere is less than ``height`` above the table."""
@@ -151,9 +183,25 @@ class TableCollisionLimit(mink.CollisionAvoidanceLimit):
     def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> mink.Constraint:
         del dt  # the bound is on the displacement
         data = configuration.data
-        top = self._table_top
-        if _k.lowest(data.geom_xpos, self._hand, self._lowest) >= top:
+        if _k.lowest(data.geom_xpos, self._hand, self._lowest) >= self._table_top:
             return mink.Constraint()
+        n = self.closed_form_rows(data)
+        if n >= 0:
+            return mink.Constraint(G=self._G[:n].copy(), h=self._h[:n].copy()) if n else mink.Constraint()
+        return self.measured_rows(data)
+
+    def closed_form_rows(self, data: mujoco.MjData) -> int:
+        """:func:`.ik_kernel.table_rows` into ``self._G``, ``self._h``: the number of rows, or
+        -1 where the closed form does not hold (then use :meth:`measured_rows`)."""
+        if not self._closed_form:
+            return -1
+        return _k.table_rows(data.geom_xpos, data.geom_xmat, self._hand, self._gtype, self._gsize, self._vert_adr,
+                             self._vert_num, self._mesh_vert, self._table, data.xanchor, data.xaxis,
+                             self._ancestor, self._G, self._h)
+
+    def measured_rows(self, data: mujoco.MjData) -> mink.Constraint:
+        """The rows from ``mj_geomDistance`` (mink's way), for every geom the broadphase keeps."""
+        top = self._table_top
         z = data.geom_xpos[self._hand, 2] - self._lowest
         rows, bounds = [], []
         for idx in np.flatnonzero(z < top):
@@ -249,6 +297,9 @@ class PalmPoseController:
         if p.qp not in ("bounds", "mink"):
             raise ValueError(f"ControllerParams.qp must be 'bounds' or 'mink', got {p.qp!r}")
         self._sense_box = np.zeros(7, dtype=ctypes.c_int)
+        n_rows = 0 if self._table_limit is None else len(self._table_limit._hand)  # at most one per geom
+        self._bupper, self._blower = np.zeros(7 + n_rows), np.full(7 + n_rows, -1e30)
+        self._sense_rows = np.zeros(7 + n_rows, dtype=ctypes.c_int)
         # Servo velocity feed-forward: a position servo (kp, kv) lags a ramp by kv/kp * velocity.
         kp = model.actuator_gainprm[self._act, 0]
         kv = -model.actuator_biasprm[self._act, 2]
@@ -560,20 +611,26 @@ class PalmPoseController:
                                      float(ft.lm_damping), pt.cost, float(pt.gain), float(pt.lm_damping),
                                      pt.target_q, p.damping, cl.lower, cl.upper, float(cl.gain), self._step_max,
                                      H, c, ub, lb, self._x, self._ws)
-        if not table:
-            rows = None
-        else:
-            rows = self.limits[2].compute_qp_inequalities(self.configuration, dt) if len(self.limits) > 2 else None
-        if rows is None or rows.inactive:
+        G = h = None
+        tl = self._table_limit
+        if table and tl is not None:
+            n = tl.closed_form_rows(self._ikd) if tl.near(self._ikd, tl.collision_detection_distance) else 0
+            if n > 0:
+                G, h = tl._G[:n], tl._h[:n]
+            elif n < 0:
+                rows = tl.measured_rows(self._ikd)
+                if not rows.inactive:
+                    G, h = rows.G, rows.h
+        if G is None:
             if interior:  # no constraint active: the unconstrained minimiser is the solution
                 return self._x.copy()
             x, _, flag, _ = daqp.solve(H, c, _NO_ROWS, ub, lb, self._sense_box)
         else:
-            n = rows.G.shape[0]
-            bupper = np.concatenate([ub, rows.h])
-            blower = np.concatenate([lb, np.full(n, -1e30)])
-            sense = np.zeros(7 + n, dtype=ctypes.c_int)
-            x, _, flag, _ = daqp.solve(H, c, rows.G, bupper, blower, sense)
+            n = G.shape[0]
+            bupper, blower = self._bupper[:7 + n], self._blower[:7 + n]
+            bupper[:7], bupper[7:] = ub, h
+            blower[:7] = lb
+            x, _, flag, _ = daqp.solve(H, c, G, bupper, blower, self._sense_rows[:7 + n])
         if flag <= 0 or not math.isfinite(mujoco.mju_dot(x, x)):  # (|x| <= vmax dt when solved)
             return None
         return x

@@ -683,6 +683,106 @@ def normal_row(fromto: np.ndarray, moving_first: bool, xanchor: np.ndarray, xaxi
         row[k] = sign * (nx * (ay * rz - az * ry) + ny * (az * rx - ax * rz) + nz * (ax * ry - ay * rx))
 
 
+#: MuJoCo geom types (``mjtGeom``) :func:`table_rows` knows the lowest point of.
+_SPHERE, _CAPSULE, _CYLINDER, _BOX, _MESH = 2, 3, 5, 6, 7
+#: Entries of the ``table`` parameters of :func:`table_rows`.
+T_TOP, T_XMIN, T_XMAX, T_YMIN, T_YMAX, T_THICKNESS, T_DETECT, T_MIN_DIST, T_GAIN = range(9)
+T_SIZE = 9
+
+
+@njit(cache=True)
+def lowest_point(gtype: int, size: np.ndarray, pos: np.ndarray, mat: np.ndarray, verts: np.ndarray,
+                 out: np.ndarray) -> bool:
+    """The lowest point (world z) of a convex geom: type ``gtype`` (sphere, capsule, cylinder,
+    box, mesh), ``size`` (MuJoCo's ``geom_size``), world pose ``pos``, ``mat`` (row-major 9,
+    ``geom_xmat``), ``verts`` (a mesh's vertices in the geom frame). Where a whole edge or face
+    is lowest (exactly level), one definite point of it: the vertex or the end on the ``+``
+    side. False for other geom types."""
+    if gtype == _SPHERE:
+        out[0], out[1], out[2] = pos[0], pos[1], pos[2] - size[0]
+        return True
+    if gtype == _CAPSULE or gtype == _CYLINDER:
+        ax, ay, az = mat[2], mat[5], mat[8]  # the geom's z axis in the world
+        s = -size[1] if az > 0.0 else size[1]  # the lower end of the axis
+        ex, ey, ez = pos[0] + s * ax, pos[1] + s * ay, pos[2] + s * az
+        if gtype == _CAPSULE:
+            out[0], out[1], out[2] = ex, ey, ez - size[0]
+            return True
+        # cylinder: from the lower end's centre, radius along the steepest descent in its disc
+        ux, uy, uz = -az * ax, -az * ay, -az * az + 1.0  # (e_z - a_z a): z projected on the disc
+        nu = math.sqrt(ux * ux + uy * uy + uz * uz)
+        if nu > 1e-12:
+            r = size[0] / nu
+            ex, ey, ez = ex - r * ux, ey - r * uy, ez - r * uz
+        out[0], out[1], out[2] = ex, ey, ez
+        return True
+    if gtype == _BOX:
+        out[0], out[1], out[2] = pos[0], pos[1], pos[2]
+        for k in range(3):  # column k of mat = the box's axis k in the world
+            s = -size[k] if mat[6 + k] > 0.0 else size[k]
+            out[0] += s * mat[k]
+            out[1] += s * mat[3 + k]
+            out[2] += s * mat[6 + k]
+        return True
+    if gtype == _MESH:
+        best, arg = math.inf, 0
+        for v in range(verts.shape[0]):
+            z = mat[6] * verts[v, 0] + mat[7] * verts[v, 1] + mat[8] * verts[v, 2]
+            if z < best:
+                best, arg = z, v
+        for i in range(3):
+            out[i] = pos[i] + mat[3 * i] * verts[arg, 0] + mat[3 * i + 1] * verts[arg, 1] + mat[3 * i + 2] * verts[arg, 2]
+        return True
+    return False
+
+
+@njit(cache=True)
+def table_rows(geom_xpos: np.ndarray, geom_xmat: np.ndarray, geoms: np.ndarray, gtype: np.ndarray,
+               gsize: np.ndarray, vert_adr: np.ndarray, vert_num: np.ndarray, mesh_vert: np.ndarray,
+               table: np.ndarray, xanchor: np.ndarray, xaxis: np.ndarray, ancestor: np.ndarray,
+               G: np.ndarray, h: np.ndarray) -> int:
+    """The table-clearance rows ``G dq <= h`` of :class:`~dextgen_ctrl.controller.TableCollisionLimit`
+    in closed form, for the hand geoms ``geoms`` against an axis-aligned table box (``table``:
+    ``T_*`` entries: top height, the top face's x and y extent, thickness, detection
+    distance, minimum distance, gain).
+
+    A geom's distance to the table is the height of its lowest point (:func:`lowest_point`)
+    above the top, which holds while that point lies over the top face (and not below the
+    table's bottom face). A geom in the table
+    (negative distance) is always sent up, out through the top: the IK model's fingers can sink
+    centimetres into the table (they are posed from the simulation, the arm at ``q_des``, which
+    leads the measured arm), and ``mj_geomDistance``'s shortest way out (mink's normal) is then
+    down through the bottom face (the table is 5 cm thick), a row that would hold the hand in. Each geom closer than the detection distance gives the row
+    ``-dz/dq`` of that point (the hinges ``xanchor``, ``xaxis`` that are its ancestors) and the
+    bound ``gain max(d - d_min, 0)``: mink's contact-normal row (normal: the table's up axis).
+    Returns the number of rows, or -1 when a geom is not of a known type or its lowest point is
+    not over the top face (the caller then measures with ``mj_geomDistance``)."""
+    p = np.empty(3)
+    n = 0
+    top = table[T_TOP]
+    for k in range(geoms.shape[0]):
+        g = geoms[k]
+        a, nv = vert_adr[k], vert_num[k]
+        if not lowest_point(gtype[k], gsize[k], geom_xpos[g], geom_xmat[g], mesh_vert[a:a + nv], p):
+            return -1
+        d = p[2] - top
+        if d >= table[T_DETECT]:
+            continue
+        if not (table[T_XMIN] < p[0] < table[T_XMAX] and table[T_YMIN] < p[1] < table[T_YMAX]):
+            return -1  # not over the top face
+        if d < -table[T_THICKNESS]:
+            return -1  # below the table's bottom face
+        for j in range(xaxis.shape[0]):
+            if not ancestor[k, j]:
+                G[n, j] = 0.0
+                continue
+            # z velocity of p per unit rate of hinge j: (axis x (p - anchor))_z
+            G[n, j] = -(xaxis[j, 0] * (p[1] - xanchor[j, 1]) - xaxis[j, 1] * (p[0] - xanchor[j, 0]))
+        h[n] = table[T_GAIN] * max(d - table[T_MIN_DIST], 0.0)
+        n += 1
+    return n
+
+
 _warm = False
 
 
@@ -722,4 +822,9 @@ def warm_up() -> None:
     relative_poses(np.zeros((2, 3)), np.ones((2, 4)), ids, ids, ids, np.zeros((2, 3)), np.zeros((2, 4)))
     lowest(np.zeros((2, 3)), ids, np.zeros(1))
     normal_row(np.arange(6.0), True, np.zeros((7, 3)), np.ones((7, 3)), np.ones(7, np.bool_), np.zeros(7))
+    table = np.zeros(T_SIZE)
+    table[T_XMIN], table[T_XMAX], table[T_YMIN], table[T_YMAX], table[T_DETECT] = -1.0, 1.0, -1.0, 1.0, 1.0
+    table_rows(np.zeros((2, 3)), np.eye(3).reshape(1, 9).repeat(2, 0), ids, np.full(1, _BOX, np.int64),
+               np.ones((1, 3)), ids, ids, np.ones((1, 3)), table, np.zeros((7, 3)), np.ones((7, 3)),
+               np.ones((1, 7), np.bool_), np.zeros((1, 7)), np.zeros(1))
     _warm = True

@@ -283,11 +283,36 @@ def test_step_speed() -> None:
     assert np.median(ts) < 1e-3
 
 
+def _states_near_table(ctrl: PalmPoseController, rng: np.random.Generator, n: int, clear: bool):
+    """Random arm states of the IK model with a hand geom near the table (within the detection
+    distance); ``clear``: none penetrating it (every hand geom at least 1 mm above) and the rows
+    in closed form; otherwise any state the closed form covers (penetrating ones included)."""
+    lim = ctrl._table_limit
+    lo, hi = ctrl.ik_model.jnt_range.T
+    ft = np.zeros(6)
+    found = 0
+    for i in range(200_000):
+        q = rng.uniform(lo, hi) if i % 2 else rng.uniform(lo, hi) * 0.5
+        ctrl.configuration.update(q)
+        d = ctrl.configuration.data
+        if not lim.near(d, 0.0) or lim.closed_form_rows(d) <= 0:
+            continue
+        if clear and min(mujoco.mj_geomDistance(ctrl.ik_model, d, int(a), int(b), 1.0, ft)
+                         for a, b in zip(lim._g1, lim._g2)) < 1e-3:
+            continue
+        found += 1
+        yield q
+        if found == n:
+            return
+    raise AssertionError(f"only {found} of {n} states found")
+
+
 @pytest.mark.parametrize("hand", HANDS)
 def test_table_limit_rows_equal_mink_collision_avoidance(hand: str) -> None:
     """TableCollisionLimit's rows are mink.CollisionAvoidanceLimit's (same pairs, same normal
-    Jacobians) with the bound on the displacement (mink's bound times dt), on random arm
-    states near the table."""
+    Jacobians) with the bound on the displacement (mink's bound times dt): in closed form
+    (lowest points) on random arm states with the hand near the table but clear of it, and
+    from mj_geomDistance (the fallback) on random states near the table."""
     import mink
 
     _, _, ctrl = make(hand)
@@ -296,28 +321,91 @@ def test_table_limit_rows_equal_mink_collision_avoidance(hand: str) -> None:
                                        minimum_distance_from_collisions=lim.minimum_distance_from_collisions,
                                        collision_detection_distance=lim.collision_detection_distance)
     rng = np.random.default_rng(2)
-    lo, hi = ctrl.ik_model.jnt_range.T
-    n_states = n_rows = 0
     dt = 0.04
-    while n_states < 15:
-        q = rng.uniform(lo, hi)
-        ctrl.configuration.update(q)
-        if not lim.near(ctrl.configuration.data, 0.0):
-            continue
-        n_states += 1
-        ours = lim.compute_qp_inequalities(ctrl.configuration, dt)
+
+    def compare(ours: mink.Constraint) -> int:
         theirs = ref.compute_qp_inequalities(ctrl.configuration, dt)
         active = np.isfinite(theirs.h)
         G_ref, h_ref = theirs.G[active], theirs.h[active] * dt
         if ours.inactive:
             assert not active.any()
-            continue
-        n_rows += len(ours.h)
+            return 0
         assert ours.G.shape == G_ref.shape
-        order, order_ref = np.lexsort(ours.G.T), np.lexsort(G_ref.T)
-        np.testing.assert_allclose(ours.G[order], G_ref[order_ref], atol=1e-9)
+        order, order_ref = np.lexsort(np.round(ours.G.T, 5)), np.lexsort(np.round(G_ref.T, 5))
+        np.testing.assert_allclose(ours.G[order], G_ref[order_ref], atol=1e-6)
         np.testing.assert_allclose(ours.h[order], np.maximum(h_ref[order_ref], 0.0), atol=1e-9)
-    assert n_rows >= 5
+        return len(ours.h)
+
+    n_rows = sum(compare(lim.compute_qp_inequalities(ctrl.configuration, dt))
+                 for _ in _states_near_table(ctrl, rng, 12, clear=True))
+    assert n_rows >= 12
+    lo, hi = ctrl.ik_model.jnt_range.T
+    n_measured = 0
+    while n_measured < 10:
+        ctrl.configuration.update(rng.uniform(lo, hi))
+        if lim.near(ctrl.configuration.data, 0.0):
+            n_measured += 1
+            compare(lim.measured_rows(ctrl.configuration.data))
+
+
+@pytest.mark.parametrize("hand", HANDS)
+def test_table_rows_are_lowest_point_jacobians(hand: str) -> None:
+    """Every closed-form row (penetrating states too, deeper than half the table's thickness
+    among them: they are sent up) is minus the derivative of the height of a hand geom's
+    lowest point (central finite differences of the IK model's kinematics, the
+    lowest point found by brute force over dense surface samples), and its bound is
+    ``gain max(height - clearance, 0)``."""
+    _, _, ctrl = make(hand)
+    lim, ik = ctrl._table_limit, ctrl.ik_model
+    d = ctrl.configuration.data
+    g = np.linspace(-1.0, 1.0, 41)
+    u = np.stack(np.meshgrid(g, g, g), -1).reshape(-1, 3)
+    u = u[np.abs(u).max(1) > 0.999]  # the cube's surface
+    ang = np.linspace(0.0, 2 * np.pi, 1441)
+
+    def heights(q: np.ndarray) -> np.ndarray:
+        ctrl.configuration.update(q)
+        out = np.empty(len(lim._hand))
+        for k, geom in enumerate(lim._hand):
+            R, c = d.geom_xmat[geom].reshape(3, 3), d.geom_xpos[geom]
+            size, kind = ik.geom_size[geom], int(ik.geom_type[geom])
+            if kind == mujoco.mjtGeom.mjGEOM_BOX:
+                local = u * size
+            elif kind == mujoco.mjtGeom.mjGEOM_MESH:
+                a = lim._vert_adr[k]
+                local = lim._mesh_vert[a:a + lim._vert_num[k]]
+            else:  # capsule: end spheres; cylinder: rim circles
+                z = np.array([-size[1], size[1]])
+                ring = np.stack([np.cos(ang), np.sin(ang)], -1) * size[0]
+                local = np.concatenate([np.c_[ring, np.full(len(ang), zz)] for zz in z])
+                if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:  # lowest of the two end spheres
+                    ends = c[2] + R[2, 2] * z
+                    out[k] = ends.min() - size[0]
+                    continue
+            out[k] = (c[2] + local @ R[2]).min()
+        return out
+
+    rng = np.random.default_rng(4)
+    n_rows = deep = 0
+    eps = 1e-6
+    for q in _states_near_table(ctrl, rng, 12, clear=False):
+        n = lim.closed_form_rows(d)
+        G, h = lim._G[:n].copy(), lim._h[:n].copy()
+        z = heights(q) - lim._table_top
+        rows = np.flatnonzero(z < lim.collision_detection_distance - 1e-7)
+        assert len(rows) == n
+        jac = np.empty((len(lim._hand), 7))
+        for j in range(7):
+            dq = np.zeros(7)
+            dq[j] = eps
+            jac[:, j] = (heights(q + dq) - heights(q - dq)) / (2 * eps)
+        ctrl.configuration.update(q)
+        np.testing.assert_allclose(G, -jac[rows], atol=2e-4)
+        np.testing.assert_allclose(h, lim.gain * np.maximum(z[rows] - lim.minimum_distance_from_collisions, 0.0),
+                                   atol=2e-4 * lim.gain)
+        n_rows += n
+        deep += int(np.sum(z[rows] < -0.025))  # closer to the bottom face: mink would push it down
+    assert n_rows >= 12 and deep >= 1, (n_rows, deep)
 
 
 def test_shadow_fingers_posed_from_simulation_near_table() -> None:
