@@ -352,7 +352,11 @@ class PalmPoseController:
         self._chain_bpos = model.body_pos[sim_ids].reshape(-1, 3).copy()
         self._chain_bquat = model.body_quat[sim_ids].reshape(-1, 4).copy()
         self._chain_ik = np.array([c[2] for c in self._chain], dtype=np.int64)
-        self._chain_act = np.array(chain_act, dtype=int)
+        self._chain_act = np.array(chain_act, dtype=np.int64)
+        # the same, packed for ik_kernel.sync_prepare
+        self._chain_f = np.hstack([self._chain_axis, self._chain_anchor, self._chain_bpos, self._chain_bquat])
+        self._chain_i = np.stack([self._chain_act, self._chain_ik], axis=1).reshape(-1, 2)
+        self._fing_i = np.stack([self._fing_sim, self._fing_parent, self._fing_ik], axis=1).reshape(-1, 3)
 
         # Packed state of the compiled period (ik_kernel.control_period); the attributes below
         # are views into it.
@@ -373,7 +377,8 @@ class PalmPoseController:
         self._ff_per_period = self._ff / CONTROL_PERIOD
         self._qsl = _as_slice(self._qadr)  # arm qpos / ctrl as views when contiguous (they are)
         self._asl = _as_slice(self._act)
-        self._rlo, self._rhi = self.ik_model.jnt_range[:, 0].copy(), self.ik_model.jnt_range[:, 1].copy()
+        V[_k.V_RANGE_LO], V[_k.V_RANGE_HI] = self.ik_model.jnt_range[:, 0], self.ik_model.jnt_range[:, 1]
+        self._rlo, self._rhi = V[_k.V_RANGE_LO], V[_k.V_RANGE_HI]
         V[_k.V_LO], V[_k.V_HI] = self._lo, self._hi
         V[_k.V_FF] = self._ff_per_period
         V[_k.V_CTRL_LO], V[_k.V_CTRL_HI] = self._ctrl_lo, self._ctrl_hi
@@ -388,8 +393,13 @@ class PalmPoseController:
         self._H, self._c = np.zeros((7, 7)), V[_k.V_C]
         self._ub, self._lb, self._x = V[_k.V_UB], V[_k.V_LB], V[_k.V_X]
         self._no_dq = np.zeros(0)
-        self._ws, self._iws = np.zeros(_k.WS_SIZE), np.zeros(14, dtype=np.int64)  # kernel scratch
+        self._ws, self._iws = np.zeros(_k.WS_SIZE), np.zeros(21, dtype=np.int64)  # kernel scratch
         self._no_geoms = np.zeros(0, dtype=np.int64)
+        tl = self._table_limit
+        self._hand_geoms = self._no_geoms if tl is None else tl._hand
+        self._hand_lowest = self._no_dq if tl is None else tl._lowest
+        self._hand_rbound = self._no_dq if tl is None else tl._rbound
+        self._q_meas = self.data.qpos[self._qsl]  # a view when the arm joints are contiguous (they are)
         self._step_dt, self._step_vlim, self._step_max = None, None, V[_k.V_STEP_MAX]
         self._packed: tuple = ()  # what _pack() last copied (identity of mink's arrays, scalars)
         if self.posture_task._v_ids is not None:  # pragma: no cover - the IK model has hinges only
@@ -441,6 +451,7 @@ class PalmPoseController:
             mujoco.mj_kinematics(self.model, self.data)
         q = np.clip(self.data.qpos[self._qadr], self.ik_model.jnt_range[:, 0], self.ik_model.jnt_range[:, 1])
         self._sync_hand(force=True)
+        self._iws[:] = 0  # forget the box QP's last active set: a reset state gives the same periods
         self.configuration.update(q)
         pos, quat = self._achieved()
         self._tracked_pos[:], self._tracked_quat[:] = pos, quat
@@ -482,6 +493,13 @@ class PalmPoseController:
             tp[2] = self.min_palm_height
         self._target_quat[:] = quat
 
+    def command_buffers(self) -> tuple[np.ndarray, np.ndarray]:
+        """The arrays ``(position (3,), quaternion wxyz (4,))`` each period reads the commanded
+        pose from. Writing into them is :meth:`set_target_quat` without the call (the envs' step
+        does so); the caller keeps the position finite and at least ``min_palm_height`` high,
+        and the quaternion of unit length."""
+        return self._target_pos, self._target_quat
+
     def step(self) -> np.ndarray:
         """One control period: advance the tracked target, solve the IK, write the arm ctrl.
 
@@ -490,6 +508,8 @@ class PalmPoseController:
         position servo behind a ramp), clipped to the ctrl range.
         """
         p = self.params
+        if p.qp != "mink" and p.iterations == 1:
+            return self._fast_step()
         self._sync_hand()
         ikd, ik_qpos, q, q_start = self._ikd, self._ik_qpos, self._q, self._q0
         # q = q_start = q_des = clip(q_des, q_meas -+ max_lead), then clip to the joint range
@@ -498,55 +518,67 @@ class PalmPoseController:
         mujoco.mj_kinematics(self.ik_model, ikd)  # (mj_comPos: only for the mink path)
         ctrl = self._ctrl_view
         fast = p.qp != "mink"
-        if fast and p.iterations == 1:
-            # one compiled call does the period unless a constraint is active (then: daqp)
-            status = self._control_period(ctrl)
-            if status != _k.PERIOD_DONE:
-                dq = self._solve_dq(CONTROL_PERIOD, skip_problem=True, table=status >= _k.PERIOD_TABLE,
-                                    interior=status == _k.PERIOD_TABLE_INTERIOR)
-                _k.integrate(q, self._no_dq if dq is None else dq, self._lo, self._hi)
-                _k.servo_command(q, q_start, self._ff_per_period, p.velocity_feedforward, self._ctrl_lo,
-                                 self._ctrl_hi, ctrl)
-        else:
-            _k.advance_target(self._tracked7, self._target_pos, self._target_quat, self._site_xpos,
-                              self._site_xmat, p.max_translation, p.max_rotation, *p.target_leash)
-            self.frame_task.transform_target_to_world.wxyz_xyz[:] = self._tracked7
-            dt = CONTROL_PERIOD / p.iterations
-            if not fast:
-                mujoco.mj_comPos(self.ik_model, ikd)  # (mink's Jacobians need it)
-            for it in range(p.iterations):
-                if it:
-                    self.configuration.update(q)
-                dq = self._solve_dq(dt) if fast else self.solve(dt)
-                if dq is not None and not fast:
-                    dq *= dt
-                _k.integrate(q, self._no_dq if dq is None else dq, self._lo, self._hi)
-            _k.servo_command(q, q_start, self._ff_per_period, p.velocity_feedforward, self._ctrl_lo,
-                             self._ctrl_hi, ctrl)
+        _k.advance_target(self._tracked7, self._target_pos, self._target_quat, self._site_xpos,
+                          self._site_xmat, p.max_translation, p.max_rotation, *p.target_leash)
+        self.frame_task.transform_target_to_world.wxyz_xyz[:] = self._tracked7
+        dt = CONTROL_PERIOD / p.iterations
+        if not fast:
+            mujoco.mj_comPos(self.ik_model, ikd)  # (mink's Jacobians need it)
+        for it in range(p.iterations):
+            if it:
+                self.configuration.update(q)
+            dq = self._solve_dq(dt) if fast else self.solve(dt)
+            if dq is not None and not fast:
+                dq *= dt
+            _k.integrate(q, self._no_dq if dq is None else dq, self._lo, self._hi)
+        _k.servo_command(q, q_start, self._ff_per_period, p.velocity_feedforward, self._ctrl_lo,
+                         self._ctrl_hi, ctrl)
         ik_qpos[:] = q  # FK of the new q runs at the next step
         if ctrl is self._ctrl:  # (actuators not contiguous: no view)
             self.data.ctrl[self._act] = ctrl
         return ctrl.copy()
 
-    def _control_period(self, ctrl: np.ndarray) -> int:
-        """:func:`.ik_kernel.control_period` on this controller's (packed) state."""
-        self._check_step_max(CONTROL_PERIOD)
+    def _fast_step(self) -> np.ndarray:
+        """:meth:`step` with ``qp="bounds"`` and one iteration: two compiled calls around the IK
+        model's kinematics (:func:`.ik_kernel.sync_prepare`, :func:`.ik_kernel.control_period`),
+        and daqp only when a constraint is active."""
         self._pack()
-        tl, d = self._table_limit, self._ikd
-        return _k.control_period(self._V, self._P, self._S, self._site_xpos, self._site_xmat, self._xanchor,
-                                 self._xaxis, d.geom_xpos, self._no_geoms if tl is None else tl._hand,
-                                 self._no_dq if tl is None else tl._lowest, self._H, ctrl,
-                                 self.frame_task.transform_target_to_world.wxyz_xyz, self._ws, self._iws)
+        if self._step_dt != CONTROL_PERIOD:  # (solve() with another dt changed it)
+            self._check_step_max(CONTROL_PERIOD)
+        d, ik, ikd = self.data, self.ik_model, self._ikd
+        V, S, ctrl = self._V, self._S, self._ctrl_view
+        _k.sync_prepare(V, S, self._q_meas, d.ctrl, d.xpos, d.xquat, self._chain_f, self._chain_i, self._fing_i,
+                        ik.body_pos, ik.body_quat, self._ik_qpos, ikd.geom_xpos, self._hand_geoms,
+                        self._hand_rbound, False)
+        mujoco.mj_kinematics(ik, ikd)
+        status = _k.control_period(V, self._P, S, self._site_xpos, self._site_xmat, self._xanchor, self._xaxis,
+                                   ikd.geom_xpos, self._hand_geoms, self._hand_lowest, self._H, ctrl,
+                                   self.frame_task.transform_target_to_world.wxyz_xyz, self._ws, self._iws,
+                                   self._ik_qpos)
+        if status != _k.PERIOD_DONE:
+            q = self._q
+            dq = self._solve_dq(CONTROL_PERIOD, skip_problem=True, table=status >= _k.PERIOD_TABLE,
+                                interior=status == _k.PERIOD_TABLE_INTERIOR)
+            _k.integrate(q, self._no_dq if dq is None else dq, self._lo, self._hi)
+            _k.servo_command(q, self._q0, self._ff_per_period, self.params.velocity_feedforward, self._ctrl_lo,
+                             self._ctrl_hi, ctrl)
+            self._ik_qpos[:] = q
+        if ctrl is self._ctrl:  # (actuators not contiguous: no view)
+            d.ctrl[self._act] = ctrl
+        return ctrl.copy()
 
     def _pack(self) -> None:
         """Copy the tasks' and limits' parameters into the packed state when any changed (mink
-        replaces its arrays when a target or cost is set)."""
-        p, ft, pt, cl = self.params, self.frame_task, self.posture_task, self.limits[0]
-        key = (ft.cost, pt.cost, pt.target_q, cl.lower, cl.upper, ft.gain, ft.lm_damping, pt.gain,
-               pt.lm_damping, cl.gain, p)
-        old = self._packed
-        if old and all(a is b for a, b in zip(key, old)):
+        replaces its arrays when a target or cost is set; a limit's arrays are set when it is
+        made): checked by identity, every period."""
+        ft, pt, lims, k = self.frame_task, self.posture_task, self.limits, self._packed
+        if (k and ft.cost is k[0] and pt.cost is k[1] and pt.target_q is k[2] and self.params is k[3]
+                and lims[0] is k[4] and lims[1] is k[5] and lims[1].limit is k[6] and ft.gain == k[7]
+                and ft.lm_damping == k[8] and pt.gain == k[9] and pt.lm_damping == k[10]):
             return
+        p, cl, vl = self.params, lims[0], lims[1]
+        key = (ft.cost, pt.cost, pt.target_q, p, cl, vl, vl.limit, ft.gain, ft.lm_damping, pt.gain, pt.lm_damping)
+        self._check_step_max(CONTROL_PERIOD)
         V, P, S = self._V, self._P, self._S
         P[_k.P_FRAME_COST] = ft.cost
         V[_k.V_POSTURE_COST], V[_k.V_POSTURE_TARGET] = pt.cost, pt.target_q
@@ -554,7 +586,7 @@ class PalmPoseController:
         tl = self._table_limit
         S[:] = (p.max_translation, p.max_rotation, p.target_leash[0], p.target_leash[1], ft.gain, ft.lm_damping,
                 pt.gain, pt.lm_damping, p.damping, cl.gain, -math.inf if tl is None else tl._table_top,
-                float(p.velocity_feedforward))
+                float(p.velocity_feedforward), p.max_lead, FINGER_SYNC_HEIGHT)
         self._packed = key
 
     def _check_step_max(self, dt: float) -> None:
@@ -652,7 +684,7 @@ class PalmPoseController:
         d, ik = self.data, self.ik_model
         if len(self._chain_ik):
             _k.pose_hinge_bodies(self._chain_axis, self._chain_anchor, self._chain_bpos, self._chain_bquat,
-                                 d.ctrl[self._chain_act], self._chain_ik, ik.body_pos, ik.body_quat)
+                                 d.ctrl, self._chain_act, self._chain_ik, ik.body_pos, ik.body_quat)
         if len(self._fing_sim) and (force or self._table_limit is not None
                                     and self._table_limit.near(self._ikd, FINGER_SYNC_HEIGHT)):
             _k.relative_poses(d.xpos, d.xquat, self._fing_sim, self._fing_parent, self._fing_ik,

@@ -19,9 +19,12 @@ arithmetic as the Python path, tested equal to it and to :func:`mink.solve_ik`:
   ``site_xmat``, and the hinge anchors and axes of the 7 arm joints);
 * :func:`integrate` and :func:`servo_command` — ``q += dq`` within the joint range; the arm
   ctrl with the servo velocity feed-forward, within the ctrl range;
-* :func:`pose_hinge_bodies`, :func:`relative_poses` — the hand's moving bodies posed in the IK
-  model (the ShadowHand's wrist at its commanded angles, the fingers as measured);
-* :func:`lowest`, :func:`normal_row` — the table limit's broadphase and its constraint rows.
+* :func:`sync_prepare` — what a period does before the IK model's kinematics, in one call:
+  :func:`pose_hinge_bodies`, :func:`relative_poses` — the hand's moving bodies posed in the IK
+  model (the ShadowHand's wrist at its commanded angles, the fingers as measured) — and
+  :func:`prepare_q`;
+* :func:`lowest`, :func:`table_rows`, :func:`normal_row` — the table limit's broadphase and its
+  constraint rows (closed form; the row of a point ``mj_geomDistance`` found).
 
 Quaternions are ``wxyz`` like MuJoCo's and mink's. The first call compiles the functions
 (a few seconds); the machine code is cached under ``__pycache__`` (numba ``cache=True``).
@@ -35,7 +38,7 @@ import numpy as np
 from numba import njit
 
 __all__ = ["WS_SIZE", "PERIOD_BOX", "PERIOD_DONE", "PERIOD_TABLE", "PERIOD_TABLE_INTERIOR", "advance_target", "box_qp", "control_period", "integrate", "lowest", "mat2quat", "normal_row", "pose_hinge_bodies", "prepare_q",
-           "qp_problem", "relative_poses", "servo_command"]
+           "qp_problem", "relative_poses", "servo_command", "sync_prepare", "table_rows"]
 
 _EPS = 1e-10  #: mink's epsilon for float64 (``mink.lie.utils.get_epsilon``)
 
@@ -452,14 +455,28 @@ def box_qp(H: np.ndarray, c: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.n
     the primal active-set method (Nocedal & Wright, Numerical Optimization, 16.3): from a
     feasible point, minimise over the free variables, step to the first bound hit and fix it,
     or, at a minimiser of the free variables, release the fixed variable whose multiplier has
-    the wrong sign; optimal when none has. Exact (up to rounding) at termination. Returns False
-    if it did not terminate within ``max_iter`` iterations or ``H`` is not positive definite.
-    ``ws`` (float64, >= 3 n + 2 n^2 values) and ``iws`` (int64, >= 2 n) are scratch."""
+    the wrong sign; optimal when none has. Exact (up to rounding) at termination.
+
+    Warm start: ``iws[2n:3n]`` keeps the active set the last call ended with (1 free, 2 at the
+    lower, 3 at the upper bound; 0 unknown: the caller zeroes it). The method starts from that
+    active set (a bound variable at its bound, a free one at its guess ``x`` clipped to the
+    box); where it is unknown, from the projection of ``x`` (the controller passes the
+    unconstrained minimiser), with the variables the projection moved fixed at their bounds.
+    Consecutive control periods have nearly the same QP, so the last active set is usually the
+    final one: one or two iterations instead of one per change of the active set. Returns
+    False if it did not terminate within ``max_iter`` iterations or ``H`` is not positive
+    definite. ``ws`` (float64, >= 3 n + 2 n^2 values) and ``iws`` (int64, >= 3 n) are scratch
+    (``iws[2n:3n]``: the active set, kept between calls)."""
     n = c.shape[0]
-    free, idx = iws[:n], iws[n:2 * n]
+    free, idx, last = iws[:n], iws[n:2 * n], iws[2 * n:3 * n]
     for i in range(n):
-        x[i] = min(max(0.0, lb[i]), ub[i])
-        free[i] = 0 if lb[i] == ub[i] else 1
+        v, s = x[i], last[i]
+        if lb[i] == ub[i] or s == 2 or (s != 1 and s != 3 and not v > lb[i]):  # (a NaN guess: the lower bound)
+            x[i], free[i] = lb[i], 0
+        elif s == 3 or (s != 1 and not v < ub[i]):
+            x[i], free[i] = ub[i], 0
+        else:
+            x[i], free[i] = min(max(v, lb[i]), ub[i]), 1
     p, rhs, y = ws[:n], ws[n:2 * n], ws[2 * n:3 * n]
     Hf = ws[3 * n:3 * n + n * n].reshape((n, n))
     L = ws[3 * n + n * n:3 * n + 2 * n * n].reshape((n, n))
@@ -500,8 +517,12 @@ def box_qp(H: np.ndarray, c: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.n
             if viol > worst:
                 worst, release = viol, i
         if release < 0:
+            for i in range(n):
+                last[i] = 1 if free[i] else (2 if x[i] <= lb[i] else 3)
             return True
         free[release] = 1
+    for i in range(n):
+        last[i] = 0
     return False
 
 
@@ -541,25 +562,26 @@ PERIOD_TABLE_INTERIOR = 3  #: as PERIOD_TABLE, and ``x`` (the unconstrained mini
 
 #: Rows of the packed (V_ROWS, 7) array of :func:`control_period` (joint-space vectors).
 V_Q, V_Q0, V_LO, V_HI, V_FF, V_CTRL_LO, V_CTRL_HI, V_LOWER, V_UPPER, V_STEP_MAX = range(10)
-V_POSTURE_COST, V_POSTURE_TARGET, V_X, V_UB, V_LB, V_C = range(10, 16)
-V_ROWS = 16
+V_POSTURE_COST, V_POSTURE_TARGET, V_X, V_UB, V_LB, V_C, V_RANGE_LO, V_RANGE_HI = range(10, 18)
+V_ROWS = 18
 #: Slices of the packed pose vector P: commanded position, commanded quaternion, tracked target
 #: (wxyz_xyz), frame-task cost (position, orientation).
 P_TARGET_POS, P_TARGET_QUAT, P_TRACKED, P_FRAME_COST = slice(0, 3), slice(3, 7), slice(7, 14), slice(14, 20)
 P_SIZE = 20
 #: Entries of the packed scalars S: rate limits (max translation, max rotation, leash position,
 #: leash rotation), frame-task gain and LM damping, posture gain and LM damping, QP damping,
-#: configuration-limit gain, table top height, velocity feed-forward (0 / 1).
+#: configuration-limit gain, table top height, velocity feed-forward (0 / 1), max lead of
+#: ``q_des`` over the measured joints, finger-sync height above the table.
 (S_MAX_TRANSLATION, S_MAX_ROTATION, S_LEASH_POS, S_LEASH_ROT, S_FRAME_GAIN, S_FRAME_LM, S_POSTURE_GAIN,
- S_POSTURE_LM, S_DAMPING, S_LIMIT_GAIN, S_TABLE_TOP, S_FEEDFORWARD) = range(12)
-S_SIZE = 12
+ S_POSTURE_LM, S_DAMPING, S_LIMIT_GAIN, S_TABLE_TOP, S_FEEDFORWARD, S_MAX_LEAD, S_FINGER_SYNC) = range(14)
+S_SIZE = 14
 
 
 @njit(cache=True)
 def control_period(V: np.ndarray, P: np.ndarray, S: np.ndarray, site_xpos: np.ndarray,
                    site_xmat: np.ndarray, xanchor: np.ndarray, xaxis: np.ndarray, geom_xpos: np.ndarray,
                    hand_geoms: np.ndarray, geom_lowest: np.ndarray, H: np.ndarray, ctrl: np.ndarray,
-                   task_target: np.ndarray, ws: np.ndarray, iws: np.ndarray) -> int:
+                   task_target: np.ndarray, ws: np.ndarray, iws: np.ndarray, ik_qpos: np.ndarray) -> int:
     """One control period after the forward kinematics of ``q`` (the IK data: ``site_xpos``,
     ``site_xmat`` of the palm, ``xanchor``, ``xaxis`` of the arm hinges, ``geom_xpos``).
 
@@ -570,11 +592,12 @@ def control_period(V: np.ndarray, P: np.ndarray, S: np.ndarray, site_xpos: np.nd
     (no hand geom ``hand_geoms`` within ``geom_lowest`` of the table top; none given: no table
     limit), solves it (the unconstrained minimiser when it is strictly inside the box, else
     :func:`box_qp`) and finishes the period: ``q += x`` (:func:`integrate`) and the servo
-    command into ``ctrl`` (:func:`servo_command`). Returns ``PERIOD_DONE``, or what the caller
+    command into ``ctrl`` (:func:`servo_command`), and the new ``q`` into ``ik_qpos`` (the IK
+    model's, for the next period's kinematics). Returns ``PERIOD_DONE``, or what the caller
     still has to do: ``PERIOD_BOX`` (box_qp did not terminate), ``PERIOD_TABLE`` or
     ``PERIOD_TABLE_INTERIOR`` (``H``, ``V[V_C]``, ``V[V_UB]``, ``V[V_LB]`` hold the QP,
     ``V[V_X]`` the unconstrained minimiser). ``ws`` (:data:`WS_SIZE` float64) and ``iws``
-    (14 int64) are scratch."""
+    (21 int64; its last 7 keep the box QP's active set between periods) are scratch."""
     tracked = P[P_TRACKED]
     advance_target(tracked, P[P_TARGET_POS], P[P_TARGET_QUAT], site_xpos, site_xmat, S[S_MAX_TRANSLATION],
                    S[S_MAX_ROTATION], S[S_LEASH_POS], S[S_LEASH_ROT])
@@ -591,6 +614,8 @@ def control_period(V: np.ndarray, P: np.ndarray, S: np.ndarray, site_xpos: np.nd
         return PERIOD_BOX
     integrate(q, x, V[V_LO], V[V_HI])
     servo_command(q, V[V_Q0], V[V_FF], S[S_FEEDFORWARD] != 0.0, V[V_CTRL_LO], V[V_CTRL_HI], ctrl)
+    for i in range(q.shape[0]):
+        ik_qpos[i] = q[i]
     return PERIOD_DONE
 
 
@@ -609,15 +634,17 @@ def _rotate(q: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
 
 @njit(cache=True)
 def pose_hinge_bodies(axis: np.ndarray, anchor: np.ndarray, bpos: np.ndarray, bquat: np.ndarray,
-                      angles: np.ndarray, ids: np.ndarray, body_pos: np.ndarray, body_quat: np.ndarray) -> None:
-    """Pose bodies ``ids`` of a kinematic model as if each turned by ``angles[k]`` about its own
-    hinge (``axis``, ``anchor`` in the body frame; ``bpos``, ``bquat``: the body's pose in its
-    parent at angle 0): ``quat = bquat * rot(axis, angle)``, ``pos = bpos + bquat (anchor - rot anchor)``."""
+                      ctrl: np.ndarray, act: np.ndarray, ids: np.ndarray, body_pos: np.ndarray,
+                      body_quat: np.ndarray) -> None:
+    """Pose bodies ``ids`` of a kinematic model as if each turned by its actuator's target
+    ``ctrl[act[k]]`` about its own hinge (``axis``, ``anchor`` in the body frame; ``bpos``,
+    ``bquat``: the body's pose in its parent at angle 0): ``quat = bquat * rot(axis, angle)``,
+    ``pos = bpos + bquat (anchor - rot anchor)``."""
     qr = np.empty(4)
     tmp = np.empty(3)
     out = np.empty(3)
     for k in range(ids.shape[0]):
-        h = 0.5 * angles[k]
+        h = 0.5 * ctrl[act[k]]
         sh = math.sin(h)
         qr[0], qr[1], qr[2], qr[3] = math.cos(h), sh * axis[k, 0], sh * axis[k, 1], sh * axis[k, 2]
         b = ids[k]
@@ -644,6 +671,30 @@ def relative_poses(xpos: np.ndarray, xquat: np.ndarray, child: np.ndarray, paren
             dp[i] = xpos[c, i] - xpos[p, i]
         _rotate(qc, dp, body_pos[b])
         _quat_mul(qc, xquat[c], body_quat[b])
+
+
+@njit(cache=True)
+def sync_prepare(V: np.ndarray, S: np.ndarray, q_meas: np.ndarray, sim_ctrl: np.ndarray, sim_xpos: np.ndarray,
+                 sim_xquat: np.ndarray, chain: np.ndarray, chain_ids: np.ndarray, fingers: np.ndarray,
+                 ik_body_pos: np.ndarray, ik_body_quat: np.ndarray, ik_qpos: np.ndarray,
+                 ik_geom_xpos: np.ndarray, hand_geoms: np.ndarray, rbound: np.ndarray, force: bool) -> None:
+    """What a control period does before the IK model's forward kinematics, in one call.
+
+    The hand's moving bodies are posed in the IK model (``ik_body_pos``, ``ik_body_quat``): the
+    palm chain (``chain`` (n, 13): hinge axis, anchor, body position and quaternion at angle 0;
+    ``chain_ids`` (n, 2): actuator, IK body) at its actuators' targets ``sim_ctrl``
+    (:func:`pose_hinge_bodies`); the fingers (``fingers`` (m, 3): simulation body, its parent,
+    IK body) as measured (``sim_xpos``, ``sim_xquat``; :func:`relative_poses`) while a hand geom
+    ``hand_geoms`` (bounding radii ``rbound``) is within ``S[S_FINGER_SYNC]`` of the table top in
+    the last kinematics ``ik_geom_xpos``, or when ``force``. Then :func:`prepare_q` from the
+    measured arm joints ``q_meas`` into ``V[V_Q]``, ``V[V_Q0]`` and ``ik_qpos``."""
+    if chain.shape[0]:
+        pose_hinge_bodies(chain[:, 0:3], chain[:, 3:6], chain[:, 6:9], chain[:, 9:13], sim_ctrl, chain_ids[:, 0],
+                          chain_ids[:, 1], ik_body_pos, ik_body_quat)
+    if fingers.shape[0] and (force or (hand_geoms.shape[0] > 0 and lowest(ik_geom_xpos, hand_geoms, rbound)
+                                       < S[S_TABLE_TOP] + S[S_FINGER_SYNC])):
+        relative_poses(sim_xpos, sim_xquat, fingers[:, 0], fingers[:, 1], fingers[:, 2], ik_body_pos, ik_body_quat)
+    prepare_q(ik_qpos, q_meas, S[S_MAX_LEAD], V[V_RANGE_LO], V[V_RANGE_HI], V[V_Q], V[V_Q0])
 
 
 @njit(cache=True)
@@ -814,12 +865,17 @@ def warm_up() -> None:
     P[P_TARGET_QUAT] = quat
     control_period(V, P, np.ones(S_SIZE), z3, z9, np.zeros((7, 3)), np.ones((7, 3)), np.zeros((2, 3)),
                    np.zeros(1, np.int64), np.zeros(1), np.zeros((7, 7)), np.zeros(7), target.copy(),
-                   np.zeros(WS_SIZE), np.zeros(14, np.int64))
-    box_qp(np.eye(7), z7 + 1, z7 - 0.5, z7 + 0.5, np.zeros(7), np.zeros(WS_SIZE), np.zeros(14, np.int64))
+                   np.zeros(WS_SIZE), np.zeros(21, np.int64), np.zeros(7))
+    box_qp(np.eye(7), z7 + 1, z7 - 0.5, z7 + 0.5, np.zeros(7), np.zeros(WS_SIZE), np.zeros(21, np.int64))
     ids = np.zeros(1, np.int64)
-    pose_hinge_bodies(np.ones((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)), np.ones((1, 4)), np.zeros(1), ids,
+    pose_hinge_bodies(np.ones((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)), np.ones((1, 4)), np.zeros(1), ids, ids,
                       np.zeros((2, 3)), np.zeros((2, 4)))
     relative_poses(np.zeros((2, 3)), np.ones((2, 4)), ids, ids, ids, np.zeros((2, 3)), np.zeros((2, 4)))
+    V[V_RANGE_LO], V[V_RANGE_HI] = -1.0, 1.0
+    for n_chain in (0, 1):  # (the arguments' types are the same for every hand)
+        sync_prepare(V, np.ones(S_SIZE), z7, np.zeros(2), np.zeros((2, 3)), np.ones((2, 4)),
+                     np.zeros((n_chain, 13)), np.zeros((n_chain, 2), np.int64), np.zeros((1, 3), np.int64),
+                     np.zeros((2, 3)), np.ones((2, 4)), np.zeros(7), np.zeros((2, 3)), ids, np.zeros(1), True)
     lowest(np.zeros((2, 3)), ids, np.zeros(1))
     normal_row(np.arange(6.0), True, np.zeros((7, 3)), np.ones((7, 3)), np.ones(7, np.bool_), np.zeros(7))
     table = np.zeros(T_SIZE)

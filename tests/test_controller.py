@@ -444,8 +444,8 @@ def test_shadow_fingers_posed_from_simulation_near_table() -> None:
 
 def test_box_qp_equals_daqp_and_satisfies_kkt() -> None:
     """The compiled box-QP solver (used when only the joint and velocity limits apply) gives
-    daqp's solution and satisfies the KKT conditions: within the box, zero gradient on the free
-    variables, multipliers of the right sign on the bounds."""
+    daqp's solution and satisfies the KKT conditions, from any starting guess: within the box,
+    zero gradient on the free variables, multipliers of the right sign on the bounds."""
     import ctypes
 
     import daqp
@@ -460,8 +460,16 @@ def test_box_qp_equals_daqp_and_satisfies_kkt() -> None:
         c = rng.normal(size=7) * 10 ** rng.uniform(-3, 1)
         ub = rng.uniform(0, 0.1, 7)
         lb = -rng.uniform(0, 0.1, 7) if t % 3 else np.minimum(rng.uniform(-0.05, 0.05, 7), ub)
-        x = np.zeros(7)
-        assert ik_kernel.box_qp(H, c, lb, ub, x, np.zeros(ik_kernel.WS_SIZE), np.zeros(14, np.int64))
+        # warm start: from zero, from the unconstrained minimiser (as the controller), from noise
+        # and from a remembered active set (right, wrong or none)
+        x = (np.zeros(7), -np.linalg.solve(H, c), rng.normal(size=7))[t % 3]
+        iws = np.zeros(21, np.int64)
+        if t % 4:
+            iws[14:] = rng.integers(0, 4, 7)
+        assert ik_kernel.box_qp(H, c, lb, ub, x, np.zeros(ik_kernel.WS_SIZE), iws)
+        x2 = x + rng.normal(size=7) * 0.01  # again, from the active set just found: the same answer
+        assert ik_kernel.box_qp(H, c, lb, ub, x2, np.zeros(ik_kernel.WS_SIZE), iws)
+        np.testing.assert_allclose(x2, x, atol=1e-12)
         ref, _, flag, _ = daqp.solve(H, c, np.zeros((0, 7)), ub, lb, np.zeros(7, dtype=ctypes.c_int))
         assert flag > 0
         np.testing.assert_allclose(x, ref, atol=1e-6)

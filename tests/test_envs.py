@@ -65,6 +65,8 @@ def test_check_env(env_id: str) -> None:
     env = _make(env_id)
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=".*infinity.*")  # unbounded observation boxes
+        # its determinism check (reset with a seed, step, twice) must hold exactly
+        warnings.filterwarnings("error", message=".*not equal.*")
         check_env(env.unwrapped, skip_render_check=True)
 
 
@@ -316,10 +318,13 @@ def test_bad_eigengrasp_arguments(tmp_path) -> None:
 # ----------------------------------------------------------------------------- seeding
 
 
-@pytest.mark.parametrize("env_id", ["DextGen/ParallelJawCubeOrient-v0", "DextGen/ShadowReach-v0"])
+@pytest.mark.parametrize("env_id", ["DextGen/ParallelJawCubeOrient-v0", "DextGen/ShadowReach-v0",
+                                    "DextGen/ShadowCubeOrient-v0"])
 def test_seeding_same_actions_same_observations(env_id: str) -> None:
+    """The same seed and actions give bit-identical observations, whatever ran before in the
+    same env (no state of an earlier episode, e.g. the controller's QP warm start, leaks in)."""
     env = _make(env_id)
-    actions = np.random.default_rng(5).uniform(-1, 1, (8,) + env.action_space.shape).astype(np.float32)
+    actions = np.random.default_rng(5).uniform(-1, 1, (25,) + env.action_space.shape).astype(np.float32)
 
     def rollout(seed: int) -> np.ndarray:
         obs, _ = env.reset(seed=seed)
@@ -329,9 +334,10 @@ def test_seeding_same_actions_same_observations(env_id: str) -> None:
             out.append(np.concatenate([obs["observation"], obs["desired_goal"]]))
         return np.array(out)
 
-    a, b = rollout(7), rollout(7)
-    np.testing.assert_array_equal(a, b)
-    assert not np.array_equal(rollout(8)[0], a[0])
+    a = rollout(7)
+    other = rollout(8)
+    np.testing.assert_array_equal(rollout(7), a)
+    assert not np.array_equal(other[0], a[0])
 
 
 # ----------------------------------------------------------------------------- faults
@@ -382,8 +388,8 @@ def test_step_kernel_action_matches_reference() -> None:
             a = a.astype(dtype)
             x = np.clip(a.astype(np.float64), -1, 1)
             pos, rot, quat, ctrl = np.array([0.5, 0.0, 0.3]), np.eye(3), np.zeros(4), np.zeros(7)
-            status = K.apply_action(a, 0.05, pos, ws_lo, ws_hi, 3, 6, rot, quat, 9, mean, basis, low, half,
-                                    ctrl, act)
+            status = K.apply_action(a, *K.action_params(0.05, ws_lo, ws_hi, 3, 6, 9, mean, basis, low, half, act),
+                                    pos, rot, quat, ctrl)
             np.testing.assert_allclose(pos, np.clip([0.5, 0.0, 0.3] + 0.05 * x[:3], ws_lo, ws_hi), atol=1e-15)
             ref = rotations.matrix_from_rot6d(x[3:9])
             if status == K.ACTION_OK:
@@ -398,13 +404,13 @@ def test_step_kernel_action_matches_reference() -> None:
     for e in rng.uniform(-1, 1, size=(50, 3)):
         rot, quat = np.eye(3), np.zeros(4)
         a = np.r_[0, 0, 0, e]
-        assert K.apply_action(a, 0.05, np.zeros(3), ws_lo - 1, ws_hi, 3, 3, rot, quat, -1, mean, basis,
-                              low, half, np.zeros(7), act) == K.ACTION_OK
+        params = K.action_params(0.05, ws_lo - 1, ws_hi, 3, 3, -1, mean, basis, low, half, act)
+        assert K.apply_action(a, *params, np.zeros(3), rot, quat, np.zeros(7)) == K.ACTION_OK
         np.testing.assert_allclose(rot, rotations.euler_to_matrix(np.pi * e), atol=1e-12)
     pos, ctrl = np.array([0.5, 0.0, 0.3]), np.zeros(7)
     bad = np.r_[0.1, 0, 0, 1, 0, 0, 0, 1, 0, np.nan, 0, 0]
-    assert K.apply_action(bad, 0.05, pos, ws_lo, ws_hi, 3, 6, np.eye(3), np.zeros(4), 9, mean, basis, low,
-                          half, ctrl, act) == K.ACTION_NOT_FINITE
+    params = K.action_params(0.05, ws_lo, ws_hi, 3, 6, 9, mean, basis, low, half, act)
+    assert K.apply_action(bad, *params, pos, np.eye(3), np.zeros(4), ctrl) == K.ACTION_NOT_FINITE
     np.testing.assert_array_equal(pos, [0.5, 0.0, 0.3])
     assert not ctrl.any()
 

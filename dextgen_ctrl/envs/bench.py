@@ -1,16 +1,17 @@
 """How fast an env steps, and how much of that is the physics.
 
 ``bench_env(env_id)`` runs ``steps`` env steps with uniformly random actions (resetting at the
-end of each episode), timing every ``step`` call, and replays each step's 20 ``mj_step`` calls
-on a second ``MjData`` from the same state and the same held ``ctrl`` (the pure physics cost of
-the same motion). ``overhead_ratio = env_step_us / physics_us``: what the IK, the observation
-and Python add on top of the physics (target <= 1.25).
+end of each episode), timing every ``step`` call; after each one it replays exactly that step's
+20 ``mj_step`` calls, timed, on the env's own ``MjData`` from the state before the step and with
+the ``ctrl`` the step held (the pure physics cost of the same motion, under the same machine
+load). MuJoCo is deterministic, so the replay ends in the very state the env step left (checked:
+``replay_mismatches`` counts the steps where it did not), and the env goes on from there.
+``overhead_ratio = env_step_us / physics_us``: what the IK, the observation and Python add on top
+of the physics (target <= 1.25).
 
-The env and the replay alternate in blocks of ``block`` steps (an env block, then the replay
-of that block): both see the same machine load over the run, and neither runs between two
-steps of the other. (Replaying after every single env step, as this benchmark did first, put a
-second simulation's data through the caches between any two env steps, a situation no user
-has: it made each env step ~40 us slower than the same env stepping alone.)
+Replaying on the env's own data matters: a replay on a second ``MjData`` (as this benchmark did
+first) puts that data through the caches between any two env steps, which no user's loop does,
+and made each env step ~40 us slower (measured on the parallel jaw, ~20 % of its physics).
 The objects made during set-up are moved out of the garbage collector's reach
 (:func:`gc.freeze`, as the trainer does), so that a collector pause, which scales with the
 whole process's heap rather than with the env, does not land inside a timed step.
@@ -31,8 +32,7 @@ import numpy as np
 __all__ = ["bench_env"]
 
 
-def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | None = None,
-              block: int = 100) -> dict[str, Any]:
+def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | None = None) -> dict[str, Any]:
     """Benchmark ``env_id`` (see the module doc). Returns a JSON-serialisable dict with
     ``steps_per_s`` (steps per second of env time: step and reset calls), ``env_step_us`` (mean
     ``step`` call), ``reset_us``, ``physics_us`` (20 ``mj_step`` on the same states),
@@ -45,8 +45,6 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
 
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
-    if block < 1:
-        raise ValueError(f"block must be >= 1, got {block}")
     env = gym.make(env_id, disable_env_checker=True, **(env_kwargs or {}))
     u = env.unwrapped
     m, d = u.model, u.data
@@ -87,11 +85,10 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
     rng = np.random.default_rng(seed)
     lo, hi = env.action_space.low.astype(np.float64), env.action_space.high.astype(np.float64)
     actions = rng.uniform(lo, hi, size=(steps, lo.shape[0])).astype(np.float32)
-    phys = mujoco.MjData(m)  # the physics replay
-    states = np.empty((block, size))
-    ctrls = np.empty((block, m.nu))
+    state = np.empty(size)
+    after = np.empty(m.nq + m.nv)  # qpos, qvel the env step left
     phys_t = np.empty(steps)
-    reset_t, n_resets, errors, wall = 0.0, 0, 0, 0.0
+    reset_t, n_resets, errors, mismatches, wall = 0.0, 0, 0, 0, 0.0
     gc.collect()
     gc.freeze()
     try:
@@ -99,27 +96,27 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
         env.reset(seed=seed)
         reset_t += time.perf_counter() - t0
         n_resets += 1
-        for start in range(0, steps, block):
-            stop = min(start + block, steps)
-            for i in range(start, stop):  # env block
-                mujoco.mj_getState(m, d, states[i - start], spec)
+        for i in range(steps):
+            mujoco.mj_getState(m, d, state, spec)
+            t0 = time.perf_counter()
+            _, _, terminated, truncated, info = env.step(actions[i])
+            step_t[i] = time.perf_counter() - t0
+            after[:m.nq], after[m.nq:] = d.qpos, d.qvel
+            ctrl = d.ctrl.copy()  # the command held during that step
+            mujoco.mj_setState(m, d, state, spec)
+            d.ctrl[:] = ctrl
+            t1 = time.perf_counter()
+            mujoco.mj_step(m, d, nstep=n_sub)
+            phys_t[i] = time.perf_counter() - t1
+            if not (np.array_equal(after[:m.nq], d.qpos) and np.array_equal(after[m.nq:], d.qvel)):
+                mismatches += 1
+            if "physics_error" in info:
+                errors += 1
+            if terminated or truncated:
                 t0 = time.perf_counter()
-                _, _, terminated, truncated, info = env.step(actions[i])
-                step_t[i] = time.perf_counter() - t0
-                ctrls[i - start] = d.ctrl  # the command held during that step
-                if "physics_error" in info:
-                    errors += 1
-                if terminated or truncated:
-                    t0 = time.perf_counter()
-                    env.reset()
-                    reset_t += time.perf_counter() - t0
-                    n_resets += 1
-            for i in range(start, stop):  # its physics replay
-                mujoco.mj_setState(m, phys, states[i - start], spec)
-                phys.ctrl[:] = ctrls[i - start]
-                t1 = time.perf_counter()
-                mujoco.mj_step(m, phys, nstep=n_sub)
-                phys_t[i] = time.perf_counter() - t1
+                env.reset()
+                reset_t += time.perf_counter() - t0
+                n_resets += 1
     finally:
         controller.step = inner
         grasp_env.mujoco = real_mujoco
@@ -147,7 +144,7 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
         "overhead_ratio": env_step_us / physics_us,
         "overhead_ratio_in_env_physics": env_step_us / env_physics_us,
         "overhead_ratio_median": float(np.median(step_t) / np.median(phys_t)),
-        "block": block,
+        "replay_mismatches": mismatches,
         "physics_errors": errors,
         "mujoco": mujoco.__version__,
         "machine": platform.machine(),

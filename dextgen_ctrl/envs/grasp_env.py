@@ -162,8 +162,9 @@ class GraspEnv(gym.Env):
         self.orientation_obs_indices = L.slices_to_indices(
             self.observation_layout, ("palm_rot6d", "object_rot6d", "object_rel_rot6d"))
         self.goal_orientation_indices = L.slices_to_indices(self.goal_layout, ("rot6d",))
-        self.angle_threshold = float(np.pi)
-        self.distance_threshold = L.DISTANCE_THRESHOLD
+        # goal and thresholds, packed for the compiled observation (step_kernel.GP_*)
+        self._gp = np.zeros(K.GP_SIZE)
+        self._gp[K.GP_DISTANCE], self._gp[K.GP_ANGLE] = L.DISTANCE_THRESHOLD, np.pi
 
         self.action_space = spaces.Box(-1.0, 1.0, (n_act,), np.float32)
         box = lambda n: spaces.Box(-np.inf, np.inf, (n,), np.float64)  # noqa: E731
@@ -188,11 +189,10 @@ class GraspEnv(gym.Env):
         self._obs, self._obs_new = np.zeros(n_obs), np.zeros(n_obs)
         self._ag, self._ag_new = np.zeros(n_goal), np.zeros(n_goal)
         self._last_reward = -1.0
-        self._goal = np.zeros(n_goal)
-        self._goal_mat = np.eye(3)
-        self._target_pos = np.zeros(3)
+        self._goal = self._gp[:n_goal]  # views into the packed goal
+        self._goal_mat = self._gp[K.GP_GOAL_MAT].reshape(3, 3)
+        self._goal_mat[:] = np.eye(3)
         self._target_rot = np.eye(3)
-        self._target_quat = np.array([1.0, 0.0, 0.0, 0.0])
         self._act_shape = (n_act,)
         self._dead: str | None = None  # physics error message of this episode
         self._warn0 = 0
@@ -204,18 +204,25 @@ class GraspEnv(gym.Env):
         self.home_rotation = d.site_xmat[self._palm].reshape(3, 3).copy()
         self._target_rot[:] = self.home_rotation
         self.controller = PalmPoseController(m, d, hand)
+        # the commanded palm pose: the action writes straight into the controller's buffers
+        # (the workspace keeps the position above the controller's minimum palm height)
+        self._target_pos, self._target_quat = self.controller.command_buffers()
         self._jac = np.zeros((6, m.nv))
         # Constants of the compiled step (step_kernel).
         K.warm_up()
         self._rot_len = 0 if self._a_rot is None else self._a_rot[1] - self._a_rot[0]
         self._rot_start = 0 if self._a_rot is None else self._a_rot[0]
         hm = self._hand_map
-        self._k_hand = ((-1, np.zeros(0), np.zeros((0, 0)), np.zeros(0), np.zeros(0), np.zeros(0, np.int64))
-                        if hm is None else (self._a_hand.start, hm.mean, hm.basis, hm.low, hm.half,
-                                            np.asarray(self._hand_act, dtype=np.int64)))
-        self._k_hand_qadr = np.asarray(m.jnt_qposadr[hand_j], dtype=np.int64)
+        if hm is None:
+            hand = (-1, np.zeros(0), np.zeros((0, 0)), np.zeros(0), np.zeros(0), np.zeros(0, np.int64))
+        else:
+            hand = (self._a_hand.start, hm.mean, hm.basis, hm.low, hm.half, np.asarray(self._hand_act, np.int64))
+        hs, mean, basis, low, half, act = hand
+        self._ai, self._af, self._hm = K.action_params(L.ACTION_SCALE, self._ws_lo, self._ws_hi, self._rot_start,
+                                                       self._rot_len, hs, mean, basis, low, half, act)
         self._palm_body = int(m.site_bodyid[self._palm])
-        self._k_obj = -1 if self.reach else self._obj_body
+        self._oi = K.observe_params(m.body_rootid, self._palm, self._palm_body, -1 if self.reach else self._obj_body,
+                                    self.orient, m.jnt_qposadr[hand_j])
         self._warn_stats = tuple(d.warning[i] for i in _WATCHED_WARNINGS)  # live views
 
     # ------------------------------------------------------------------ Gymnasium API
@@ -264,10 +271,8 @@ class GraspEnv(gym.Env):
                 raise ValueError(self._bad_action_message(a))
             return self._error_return(self._dead)
         m, d = self.model, self.data
-        hs, mean, basis, low, half, act = self._k_hand
-        status = K.apply_action(a, L.ACTION_SCALE, self._target_pos, self._ws_lo, self._ws_hi,
-                                self._rot_start, self._rot_len, self._target_rot, self._target_quat,
-                                hs, mean, basis, low, half, d.ctrl, act)
+        status = K.apply_action(a, self._ai, self._af, self._hm, self._target_pos, self._target_rot,
+                                self._target_quat, d.ctrl)  # (the target: the controller's buffers)
         if status:
             if status == K.ACTION_NOT_FINITE:
                 raise ValueError(self._bad_action_message(a))
@@ -277,7 +282,6 @@ class GraspEnv(gym.Env):
             mujoco.mju_mat2Quat(self._target_quat, self._target_rot.reshape(9))
 
         try:
-            self.controller.set_target_quat(self._target_pos, self._target_quat)
             self.controller.step()
             mujoco.mj_step(m, d, nstep=N_SUBSTEPS)
         except Exception as e:  # noqa: BLE001 - a controller or physics failure ends the episode
@@ -357,6 +361,32 @@ class GraspEnv(gym.Env):
     # ------------------------------------------------------------------ helpers
 
     @property
+    def angle_threshold(self) -> float:
+        """Orient tasks: the largest geodesic angle (rad) between the achieved and the desired
+        orientation that counts as reached (default ``pi``: any); settable (the curriculum)."""
+        return float(self._gp[K.GP_ANGLE])
+
+    @angle_threshold.setter
+    def angle_threshold(self, value: float) -> None:
+        value = float(value)
+        if not value > 0.0:
+            raise ValueError(f"angle_threshold must be a positive angle (rad), got {value}")
+        self._gp[K.GP_ANGLE] = value
+
+    @property
+    def distance_threshold(self) -> float:
+        """The largest distance (m) between the achieved and the desired position that counts as
+        reached (default ``layout.DISTANCE_THRESHOLD``); settable."""
+        return float(self._gp[K.GP_DISTANCE])
+
+    @distance_threshold.setter
+    def distance_threshold(self, value: float) -> None:
+        value = float(value)
+        if not value > 0.0:
+            raise ValueError(f"distance_threshold must be a positive distance (m), got {value}")
+        self._gp[K.GP_DISTANCE] = value
+
+    @property
     def palm_target(self) -> np.ndarray:
         """The commanded palm position the translation action is relative to (a copy)."""
         return self._target_pos.copy()
@@ -374,10 +404,8 @@ class GraspEnv(gym.Env):
         pass) into spare buffers; when finite they become the observation and achieved goal
         and the step reward is returned, else the last finite ones stay and NaN is returned."""
         d = self.data
-        r = K.observe(d.site_xpos, d.site_xmat, d.xpos, d.xmat, d.qpos, d.cvel, d.subtree_com,
-                      self.model.body_rootid, self._palm, self._palm_body, self._k_hand_qadr,
-                      self._k_obj, self.orient, self._goal, self._goal_mat, self.distance_threshold,
-                      self.angle_threshold, self._obs_new, self._ag_new)
+        r = K.observe(d.site_xpos, d.site_xmat, d.xpos, d.xmat, d.qpos, d.cvel, d.subtree_com, self._oi, self._gp,
+                      self._obs_new, self._ag_new)
         if r == r:
             self._obs, self._obs_new = self._obs_new, self._obs
             self._ag, self._ag_new = self._ag_new, self._ag

@@ -22,7 +22,8 @@ from numba import njit
 from .. import rotations
 from ..ik_kernel import mat2quat
 
-__all__ = ["ACTION_OK", "ACTION_DEGENERATE_6D", "ACTION_NOT_FINITE", "apply_action", "observe", "warm_up"]
+__all__ = ["ACTION_OK", "ACTION_DEGENERATE_6D", "ACTION_NOT_FINITE", "action_params", "apply_action", "observe",
+           "observe_params", "warm_up"]
 
 ACTION_OK = 0
 ACTION_NOT_FINITE = 1  #: an entry is NaN or inf: nothing was written
@@ -30,17 +31,38 @@ ACTION_DEGENERATE_6D = 2  #: the 6D vectors are zero or parallel: the caller app
 _EPS = rotations.EPS
 
 
-@njit(cache=True)
-def apply_action(a: np.ndarray, scale: float, target_pos: np.ndarray, ws_lo: np.ndarray,
-                 ws_hi: np.ndarray, rot_start: int, rot_len: int, target_rot: np.ndarray,
-                 target_quat: np.ndarray, hand_start: int, mean: np.ndarray, basis: np.ndarray,
-                 low: np.ndarray, half: np.ndarray, ctrl: np.ndarray, hand_act: np.ndarray) -> int:
-    """Apply the action ``a`` (float32 or float64): returns one of ``ACTION_*``.
+#: Entries of the integer parameters of :func:`apply_action` (then the actuator indices).
+AI_ROT_START, AI_ROT_LEN, AI_HAND_START = range(3)
+AI_SIZE = 3
+#: Entries of the float parameters of :func:`apply_action`: translation scale, workspace box.
+AF_SCALE, AF_LO, AF_HI = 0, slice(1, 4), slice(4, 7)
+AF_SIZE = 7
 
-    ``rot_len`` 0 (no orientation part: ``target_rot``/``target_quat`` are left), 6 (6D) or 3
-    (Euler); ``hand_start`` < 0: no hand part; else ``basis`` (k, n) maps the k hand entries to
-    the n actuators ``hand_act`` (indices into ``ctrl``).
-    """
+
+def action_params(scale: float, ws_lo: np.ndarray, ws_hi: np.ndarray, rot_start: int, rot_len: int,
+                  hand_start: int, mean: np.ndarray, basis: np.ndarray, low: np.ndarray, half: np.ndarray,
+                  hand_act: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The packed parameters ``(ai, af, hm)`` of :func:`apply_action` (one numba argument costs
+    ~0.1 µs to pass): ``rot_len`` 0 (no orientation part), 6 (6D) or 3 (Euler); ``hand_start``
+    < 0: no hand part; else ``basis`` (k, n) maps the k hand entries to the n actuators
+    ``hand_act`` (indices into ``ctrl``): ``ctrl = low + (clip(mean + w basis, -1, 1) + 1) half``."""
+    basis = np.asarray(basis, dtype=np.float64)
+    ai = np.concatenate([[rot_start, rot_len, hand_start], np.asarray(hand_act)]).astype(np.int64)
+    af = np.zeros(AF_SIZE)
+    af[AF_SCALE], af[AF_LO], af[AF_HI] = scale, ws_lo, ws_hi
+    hm = np.vstack([basis, np.asarray(mean, float)[None], np.asarray(low, float)[None],
+                    np.asarray(half, float)[None]])
+    return ai, af, np.ascontiguousarray(hm)
+
+
+@njit(cache=True)
+def apply_action(a: np.ndarray, ai: np.ndarray, af: np.ndarray, hm: np.ndarray, target_pos: np.ndarray,
+                 target_rot: np.ndarray, target_quat: np.ndarray, ctrl: np.ndarray) -> int:
+    """Apply the action ``a`` (float32 or float64) with the parameters of
+    :func:`action_params`: the palm target ``target_pos`` (moved), ``target_rot`` and
+    ``target_quat`` (set), the hand actuators' ``ctrl``. Returns one of ``ACTION_*``."""
+    rot_start, rot_len, hand_start = ai[AI_ROT_START], ai[AI_ROT_LEN], ai[AI_HAND_START]
+    scale = af[AF_SCALE]
     n = a.shape[0]
     for i in range(n):
         if not math.isfinite(a[i]):
@@ -49,7 +71,7 @@ def apply_action(a: np.ndarray, scale: float, target_pos: np.ndarray, ws_lo: np.
     for i in range(n):
         x[i] = min(max(float(a[i]), -1.0), 1.0)
     for i in range(3):
-        target_pos[i] = min(max(target_pos[i] + scale * x[i], ws_lo[i]), ws_hi[i])
+        target_pos[i] = min(max(target_pos[i] + scale * x[i], af[1 + i]), af[4 + i])
     status = ACTION_OK
     r = target_rot
     if rot_len == 6:
@@ -82,13 +104,13 @@ def apply_action(a: np.ndarray, scale: float, target_pos: np.ndarray, ws_lo: np.
     if rot_len and status == ACTION_OK:
         mat2quat(r.reshape(9), target_quat)
     if hand_start >= 0:
-        k, m = basis.shape
+        k, m = hm.shape[0] - 3, hm.shape[1]
         for j in range(m):
-            c = mean[j]
+            c = hm[k, j]
             for i in range(k):
-                c += x[hand_start + i] * basis[i, j]
+                c += x[hand_start + i] * hm[i, j]
             c = min(max(c, -1.0), 1.0)
-            ctrl[hand_act[j]] = low[j] + (c + 1.0) * half[j]
+            ctrl[ai[AI_SIZE + j]] = hm[k + 1, j] + (c + 1.0) * hm[k + 2, j]
     return status
 
 
@@ -114,23 +136,40 @@ def _velocity(cvel: np.ndarray, subtree_com: np.ndarray, root: int, body: int, p
     out[ang_at], out[ang_at + 1], out[ang_at + 2] = wx, wy, wz
 
 
+#: Entries of the integer parameters of :func:`observe` (then the hand joints' qpos addresses).
+OI_PALM, OI_PALM_BODY, OI_PALM_ROOT, OI_OBJ, OI_OBJ_ROOT, OI_ORIENT = range(6)
+OI_SIZE = 6
+#: Slices / entries of the goal parameters of :func:`observe`: the desired goal (3 or 9 values,
+#: padded to 9), its orientation as a row-major matrix, the distance and angle thresholds.
+GP_GOAL, GP_GOAL_MAT, GP_DISTANCE, GP_ANGLE = slice(0, 9), slice(9, 18), 18, 19
+GP_SIZE = 20
+
+
+def observe_params(body_rootid: np.ndarray, palm: int, palm_body: int, obj: int, orient: bool,
+                   hand_qadr: np.ndarray) -> np.ndarray:
+    """The packed integer parameters ``oi`` of :func:`observe` (``obj`` < 0: Reach)."""
+    head = [palm, palm_body, int(body_rootid[palm_body]), obj, int(body_rootid[obj]) if obj >= 0 else -1,
+            int(orient)]
+    return np.concatenate([head, np.asarray(hand_qadr)]).astype(np.int64)
+
+
 @njit(cache=True)
 def observe(site_xpos: np.ndarray, site_xmat: np.ndarray, xpos: np.ndarray, xmat: np.ndarray,
-            qpos: np.ndarray, cvel: np.ndarray, subtree_com: np.ndarray, body_rootid: np.ndarray,
-            palm: int, palm_body: int, hand_qadr: np.ndarray, obj: int, orient: bool,
-            goal: np.ndarray, goal_mat: np.ndarray, distance_threshold: float,
-            angle_threshold: float, obs: np.ndarray, ag: np.ndarray) -> float:
-    """Fill ``obs`` and ``ag`` (layout of :func:`.layout.observation_layout`; ``obj`` < 0: Reach)
-    and return the reward (0 or -1); NaN when the observation is not finite."""
+            qpos: np.ndarray, cvel: np.ndarray, subtree_com: np.ndarray, oi: np.ndarray, gp: np.ndarray,
+            obs: np.ndarray, ag: np.ndarray) -> float:
+    """Fill ``obs`` and ``ag`` (layout of :func:`.layout.observation_layout`) from the data
+    arrays, with the parameters ``oi`` (:func:`observe_params`) and ``gp`` (``GP_*``: the goal
+    and the thresholds), and return the reward (0 or -1); NaN when the observation is not finite."""
+    palm, palm_body, obj, orient = oi[OI_PALM], oi[OI_PALM_BODY], oi[OI_OBJ], oi[OI_ORIENT] != 0
     pp = site_xpos[palm]
     pm = site_xmat[palm]
     obs[0], obs[1], obs[2] = pp[0], pp[1], pp[2]
     _rot6d(pm, obs, 3)
-    nh = hand_qadr.shape[0]
+    nh = oi.shape[0] - OI_SIZE
     for i in range(nh):
-        obs[9 + i] = qpos[hand_qadr[i]]
+        obs[9 + i] = qpos[oi[OI_SIZE + i]]
     at = 9 + nh
-    _velocity(cvel, subtree_com, body_rootid[palm_body], palm_body, pp, obs, at, at + 3)
+    _velocity(cvel, subtree_com, oi[OI_PALM_ROOT], palm_body, pp, obs, at, at + 3)
     at += 6
     if obj < 0:
         ag[0], ag[1], ag[2] = pp[0], pp[1], pp[2]
@@ -147,7 +186,7 @@ def observe(site_xpos: np.ndarray, site_xmat: np.ndarray, xpos: np.ndarray, xmat
         for col in range(2):
             for i in range(3):
                 obs[at + 12 + 3 * col + i] = pm[i] * om[col] + pm[3 + i] * om[3 + col] + pm[6 + i] * om[6 + col]
-        _velocity(cvel, subtree_com, body_rootid[obj], obj, op, obs, at + 18, at + 21)
+        _velocity(cvel, subtree_com, oi[OI_OBJ_ROOT], obj, op, obs, at + 18, at + 21)
         ag[0], ag[1], ag[2] = op[0], op[1], op[2]
         rot = om
     if orient:
@@ -155,14 +194,13 @@ def observe(site_xpos: np.ndarray, site_xmat: np.ndarray, xpos: np.ndarray, xmat
     for i in range(obs.shape[0]):
         if not math.isfinite(obs[i]):
             return math.nan
-    dx, dy, dz = ag[0] - goal[0], ag[1] - goal[1], ag[2] - goal[2]
-    ok = math.sqrt(dx * dx + dy * dy + dz * dz) < distance_threshold
+    dx, dy, dz = ag[0] - gp[0], ag[1] - gp[1], ag[2] - gp[2]
+    ok = math.sqrt(dx * dx + dy * dy + dz * dz) < gp[GP_DISTANCE]
     if ok and orient:
         tr = 0.0
-        g = goal_mat.reshape(9)
         for i in range(9):
-            tr += rot[i] * g[i]
-        ok = math.acos(min(1.0, max(-1.0, (tr - 1.0) / 2.0))) < angle_threshold
+            tr += rot[i] * gp[9 + i]
+        ok = math.acos(min(1.0, max(-1.0, (tr - 1.0) / 2.0))) < gp[GP_ANGLE]
     return 0.0 if ok else -1.0
 
 
@@ -175,13 +213,14 @@ def warm_up() -> None:
     global _warm
     if _warm:
         return
-    z3 = np.zeros(3)
-    apply_action(np.zeros(13, np.float32), 0.05, z3.copy(), z3 - 1, z3 + 1, 3, 6, np.eye(3), np.zeros(4), 9,
-                 np.zeros(1), np.zeros((1, 1)), np.zeros(1), np.ones(1), np.zeros(1), np.zeros(1, np.int64))
-    apply_action(np.zeros(13), 0.05, z3.copy(), z3 - 1, z3 + 1, 3, 6, np.eye(3), np.zeros(4), 9,
-                 np.zeros(1), np.zeros((1, 1)), np.zeros(1), np.ones(1), np.zeros(1), np.zeros(1, np.int64))
+    for n_hand in (0, 1):  # (Reach: no hand part)
+        ai, af, hm = action_params(0.05, -np.ones(3), np.ones(3), 3, 6, 9 if n_hand else -1, np.zeros(n_hand),
+                                   np.zeros((n_hand, n_hand)), np.zeros(n_hand), np.ones(n_hand),
+                                   np.zeros(n_hand, np.int64))
+        for dtype in (np.float32, np.float64):
+            apply_action(np.zeros(13, dtype), ai, af, hm, np.zeros(3), np.eye(3), np.zeros(4), np.zeros(1))
     mats = np.tile(np.eye(3).reshape(1, 9), (2, 1))
+    oi = observe_params(np.zeros(2, np.int32), 0, 0, 1, True, np.zeros(1, np.int64))
     observe(np.zeros((2, 3)), mats, np.zeros((2, 3)), mats, np.zeros(3), np.zeros((2, 6)), np.zeros((2, 3)),
-            np.zeros(2, np.int32), 0, 0, np.zeros(1, np.int64), 1, True, np.zeros(9), np.eye(3), 0.05, 3.2,
-            np.zeros(40), np.zeros(9))
+            oi, np.zeros(GP_SIZE), np.zeros(40), np.zeros(9))
     _warm = True
