@@ -169,31 +169,10 @@ def advance_target(tracked: np.ndarray, target_pos: np.ndarray, target_quat: np.
             tracked[i] = new[i]
 
 
-@njit(cache=True)
-def _so3_ljacinv(w: np.ndarray, out: np.ndarray) -> None:
-    """mink's ``SO3.ljacinv(w)`` into ``out`` (3, 3)."""
-    t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
-    theta = math.sqrt(t2)
-    if theta < _EPS:
-        beta = (1.0 / 12.0) * (1.0 + t2 / 60.0 * (1.0 + t2 / 42.0 * (1.0 + t2 / 40.0)))
-    else:
-        beta = (1.0 / t2) * (1.0 - (theta * math.sin(theta) / (2.0 * (1.0 - math.cos(theta)))))
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = beta * (w[i] * w[j] - (t2 if i == j else 0.0))
-        out[i, i] += 1.0
-    out[0, 1] += 0.5 * w[2]
-    out[0, 2] -= 0.5 * w[1]
-    out[1, 0] -= 0.5 * w[2]
-    out[1, 2] += 0.5 * w[0]
-    out[2, 0] += 0.5 * w[1]
-    out[2, 1] -= 0.5 * w[0]
-
-
 #: Size of the float64 scratch array of :func:`qp_problem` and :func:`box_qp` (no allocation
 #: in the compiled period: a heap allocation costs ~40 ns, and more between physics steps).
 WS_SIZE = 512
-_WS_QP, _WS_LOG, _WS_BOX = 0, 224, 368  # offsets of the functions' scratch
+_WS_QP, _WS_BOX = 0, 224  # offsets of the functions' scratch
 
 
 @njit(cache=True)
@@ -209,18 +188,41 @@ def _mm_to(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
             out[i, j] = v
 
 
-@njit(cache=True)
-def _skew_to(x: float, y: float, z: float, s: np.ndarray) -> None:
-    s[0, 0], s[0, 1], s[0, 2] = 0.0, -z, y
-    s[1, 0], s[1, 1], s[1, 2] = z, 0.0, -x
-    s[2, 0], s[2, 1], s[2, 2] = -y, x, 0.0
+# 3x3 matrices as row-major 9-tuples (numba keeps them in registers: no array views, no loops)
+@njit(cache=True, inline="always")
+def _mul3(a, b):
+    return (a[0] * b[0] + a[1] * b[3] + a[2] * b[6], a[0] * b[1] + a[1] * b[4] + a[2] * b[7],
+            a[0] * b[2] + a[1] * b[5] + a[2] * b[8],
+            a[3] * b[0] + a[4] * b[3] + a[5] * b[6], a[3] * b[1] + a[4] * b[4] + a[5] * b[7],
+            a[3] * b[2] + a[4] * b[5] + a[5] * b[8],
+            a[6] * b[0] + a[7] * b[3] + a[8] * b[6], a[6] * b[1] + a[7] * b[4] + a[8] * b[7],
+            a[6] * b[2] + a[7] * b[5] + a[8] * b[8])
 
 
-@njit(cache=True)
-def _se3_q(xi: np.ndarray, ws: np.ndarray, out: np.ndarray) -> None:
-    """mink's ``_getQ(xi)`` (xi = [translation, rotation] tangent) into ``out`` (3, 3); ``ws``:
-    63 values of scratch."""
-    t2 = xi[3] * xi[3] + xi[4] * xi[4] + xi[5] * xi[5]
+@njit(cache=True, inline="always")
+def _skew(x, y, z):
+    return (0.0, -z, y, z, 0.0, -x, -y, x, 0.0)
+
+
+@njit(cache=True, inline="always")
+def _so3_ljacinv(x, y, z):
+    """mink's ``SO3.ljacinv(w)`` (a 9-tuple)."""
+    t2 = x * x + y * y + z * z
+    theta = math.sqrt(t2)
+    if theta < _EPS:
+        beta = (1.0 / 12.0) * (1.0 + t2 / 60.0 * (1.0 + t2 / 42.0 * (1.0 + t2 / 40.0)))
+    else:
+        beta = (1.0 / t2) * (1.0 - (theta * math.sin(theta) / (2.0 * (1.0 - math.cos(theta)))))
+    # I + beta (w w^T - |w|^2 I) - skew(w) / 2
+    return (1.0 + beta * (x * x - t2), beta * x * y + 0.5 * z, beta * x * z - 0.5 * y,
+            beta * y * x - 0.5 * z, 1.0 + beta * (y * y - t2), beta * y * z + 0.5 * x,
+            beta * z * x + 0.5 * y, beta * z * y - 0.5 * x, 1.0 + beta * (z * z - t2))
+
+
+@njit(cache=True, inline="always")
+def _se3_q(vx, vy, vz, wx, wy, wz):
+    """mink's ``_getQ(xi)`` for the tangent ``xi = [v, w]`` (a 9-tuple)."""
+    t2 = wx * wx + wy * wy + wz * wz
     theta = math.sqrt(t2)
     if t2 < _EPS:
         b = (1.0 / 6.0) + (1.0 / 120.0) * t2
@@ -232,28 +234,29 @@ def _se3_q(xi: np.ndarray, ws: np.ndarray, out: np.ndarray) -> None:
         b = (theta - st) / (t2 * theta)
         c = (1.0 - 0.5 * t2 - ct) / t4
         d = (2.0 * theta - 3.0 * st + theta * ct) / (2.0 * t4 * theta)
-    V, W, VW = ws[0:9].reshape((3, 3)), ws[9:18].reshape((3, 3)), ws[18:27].reshape((3, 3))
-    WVW, VWW = ws[27:36].reshape((3, 3)), ws[36:45].reshape((3, 3))
-    A, B = ws[45:54].reshape((3, 3)), ws[54:63].reshape((3, 3))
-    _skew_to(xi[0], xi[1], xi[2], V)
-    _skew_to(xi[3], xi[4], xi[5], W)
-    _mm_to(V, W, VW)
-    WV = VW.T
-    _mm_to(WV, W, WVW)
-    _mm_to(VW, W, VWW)
-    _mm_to(WVW, W, A)
-    _mm_to(W, WVW, B)
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = (0.5 * V[i, j] + b * (WV[i, j] + VW[i, j] + WVW[i, j])
-                         - c * (VWW[i, j] - VWW[j, i] - 3.0 * WVW[i, j]) + d * (A[i, j] + B[i, j]))
+    V, W = _skew(vx, vy, vz), _skew(wx, wy, wz)
+    VW = _mul3(V, W)
+    WV = (VW[0], VW[3], VW[6], VW[1], VW[4], VW[7], VW[2], VW[5], VW[8])  # (VW)^T = W V
+    WVW = _mul3(WV, W)
+    VWW = _mul3(VW, W)
+    A = _mul3(WVW, W)
+    B = _mul3(W, WVW)
+    # 0.5 V + b (WV + VW + WVW) - c (VWW - VWW^T - 3 WVW) + d (WVWW + WWVW)
+    return (0.5 * V[0] + b * (WV[0] + VW[0] + WVW[0]) - c * (VWW[0] - VWW[0] - 3.0 * WVW[0]) + d * (A[0] + B[0]),
+            0.5 * V[1] + b * (WV[1] + VW[1] + WVW[1]) - c * (VWW[1] - VWW[3] - 3.0 * WVW[1]) + d * (A[1] + B[1]),
+            0.5 * V[2] + b * (WV[2] + VW[2] + WVW[2]) - c * (VWW[2] - VWW[6] - 3.0 * WVW[2]) + d * (A[2] + B[2]),
+            0.5 * V[3] + b * (WV[3] + VW[3] + WVW[3]) - c * (VWW[3] - VWW[1] - 3.0 * WVW[3]) + d * (A[3] + B[3]),
+            0.5 * V[4] + b * (WV[4] + VW[4] + WVW[4]) - c * (VWW[4] - VWW[4] - 3.0 * WVW[4]) + d * (A[4] + B[4]),
+            0.5 * V[5] + b * (WV[5] + VW[5] + WVW[5]) - c * (VWW[5] - VWW[7] - 3.0 * WVW[5]) + d * (A[5] + B[5]),
+            0.5 * V[6] + b * (WV[6] + VW[6] + WVW[6]) - c * (VWW[6] - VWW[2] - 3.0 * WVW[6]) + d * (A[6] + B[6]),
+            0.5 * V[7] + b * (WV[7] + VW[7] + WVW[7]) - c * (VWW[7] - VWW[5] - 3.0 * WVW[7]) + d * (A[7] + B[7]),
+            0.5 * V[8] + b * (WV[8] + VW[8] + WVW[8]) - c * (VWW[8] - VWW[8] - 3.0 * WVW[8]) + d * (A[8] + B[8]))
 
 
 @njit(cache=True)
-def _se3_log_jlog(qtb: np.ndarray, ptb: np.ndarray, xi: np.ndarray, jlog: np.ndarray, ws: np.ndarray) -> None:
+def se3_log_jlog(qtb: np.ndarray, ptb: np.ndarray, xi: np.ndarray, jlog: np.ndarray) -> None:
     """``xi = log(T)`` ([translation, rotation]) and ``jlog = T.jlog()`` (mink's conventions:
-    ``jlog = ljacinv(-log T)``) of the SE(3) element ``T = (qtb, ptb)``; ``ws``: 144 values of
-    scratch."""
+    ``jlog = ljacinv(-log T)``) of the SE(3) element ``T = (qtb, ptb)`` (``qtb`` wxyz)."""
     w, x, y, z = qtb[0], qtb[1], qtb[2], qtb[3]
     if w < 0.0:
         w, x, y, z = -w, -x, -y, -z
@@ -263,41 +266,34 @@ def _se3_log_jlog(qtb: np.ndarray, ptb: np.ndarray, xi: np.ndarray, jlog: np.nda
         k = 2.0 * math.atan2(norm, w) / norm
         o0, o1, o2 = k * x, k * y, k * z
     t2 = o0 * o0 + o1 * o1 + o2 * o2
-    S, S2, vinv = ws[0:9].reshape((3, 3)), ws[9:18].reshape((3, 3)), ws[18:27].reshape((3, 3))
-    _skew_to(o0, o1, o2, S)
-    _mm_to(S, S, S2)
     if t2 < _EPS:
         k2 = 1.0 / 12.0
     else:
         theta = math.sqrt(t2)
         half = 0.5 * theta
         k2 = (1.0 - 0.5 * theta * math.cos(half) / math.sin(half)) / t2
-    for i in range(3):
-        for j in range(3):
-            vinv[i, j] = (1.0 if i == j else 0.0) - 0.5 * S[i, j] + k2 * S2[i, j]
-    for i in range(3):
-        xi[i] = vinv[i, 0] * ptb[0] + vinv[i, 1] * ptb[1] + vinv[i, 2] * ptb[2]
+    S = _skew(o0, o1, o2)
+    S2 = _mul3(S, S)
+    p0, p1, p2 = ptb[0], ptb[1], ptb[2]
+    # V^-1 = I - S / 2 + k2 S^2
+    xi[0] = p0 + (-0.5 * S[0] + k2 * S2[0]) * p0 + (-0.5 * S[1] + k2 * S2[1]) * p1 + (-0.5 * S[2] + k2 * S2[2]) * p2
+    xi[1] = (-0.5 * S[3] + k2 * S2[3]) * p0 + p1 + (-0.5 * S[4] + k2 * S2[4]) * p1 + (-0.5 * S[5] + k2 * S2[5]) * p2
+    xi[2] = (-0.5 * S[6] + k2 * S2[6]) * p0 + (-0.5 * S[7] + k2 * S2[7]) * p1 + p2 + (-0.5 * S[8] + k2 * S2[8]) * p2
     xi[3], xi[4], xi[5] = o0, o1, o2
-    # jlog = SE3.ljacinv(-xi)
     for i in range(6):
         for j in range(6):
             jlog[i, j] = 1.0 if i == j else 0.0
     if t2 < _EPS:
         return
-    neg = ws[27:33]
-    for i in range(6):
-        neg[i] = -xi[i]
-    jinv, Q = ws[33:42].reshape((3, 3)), ws[42:51].reshape((3, 3))
-    T1, top = ws[51:60].reshape((3, 3)), ws[60:69].reshape((3, 3))
-    _so3_ljacinv(neg[3:], jinv)
-    _se3_q(neg, ws[69:132], Q)
-    _mm_to(jinv, Q, T1)
-    _mm_to(T1, jinv, top)
+    # jlog = SE3.ljacinv(-xi) = [[J, -J Q J], [0, J]], J = SO3.ljacinv(-w), Q = _getQ(-xi)
+    J = _so3_ljacinv(-o0, -o1, -o2)
+    Q = _se3_q(-xi[0], -xi[1], -xi[2], -o0, -o1, -o2)
+    top = _mul3(_mul3(J, Q), J)
     for i in range(3):
         for j in range(3):
-            jlog[i, j] = jinv[i, j]
-            jlog[3 + i, 3 + j] = jinv[i, j]
-            jlog[i, 3 + j] = -top[i, j]
+            jlog[i, j] = J[3 * i + j]
+            jlog[3 + i, 3 + j] = J[3 * i + j]
+            jlog[i, 3 + j] = -top[3 * i + j]
 
 
 @njit(cache=True)
@@ -343,7 +339,7 @@ def qp_problem(q: np.ndarray, site_xpos: np.ndarray, site_xmat: np.ndarray, xanc
     d0, d1, d2 = site_xpos[0] - target[4], site_xpos[1] - target[5], site_xpos[2] - target[6]
     for i in range(3):
         ptb[i] = Rt[0, i] * d0 + Rt[1, i] * d1 + Rt[2, i] * d2
-    _se3_log_jlog(qtb, ptb, xi, jlog, ws[_WS_LOG:_WS_BOX])
+    se3_log_jlog(qtb, ptb, xi, jlog)
 
     # site Jacobian (world-aligned), then in the site frame: [R^T Jp; R^T Jr]
     R = site_xmat.reshape((3, 3))
@@ -389,8 +385,8 @@ def qp_problem(q: np.ndarray, site_xpos: np.ndarray, site_xmat: np.ndarray, xanc
 
 @njit(cache=True)
 def _solve_spd(H: np.ndarray, c: np.ndarray, x: np.ndarray, L: np.ndarray) -> bool:
-    """``x = -H^-1 c`` by Cholesky (``L``: (>= n, >= n) scratch); False when ``H`` is not
-    (numerically) positive definite."""
+    """``x = -H^-1 c`` by Cholesky (``L``: (>= n, >= n) scratch; its diagonal holds the
+    reciprocals); False when ``H`` is not (numerically) positive definite."""
     n = c.shape[0]
     for j in range(n):
         d = H[j, j]
@@ -398,53 +394,23 @@ def _solve_spd(H: np.ndarray, c: np.ndarray, x: np.ndarray, L: np.ndarray) -> bo
             d -= L[j, k] * L[j, k]
         if not d > 1e-300:
             return False
-        L[j, j] = math.sqrt(d)
+        r = 1.0 / math.sqrt(d)
+        L[j, j] = r
         for i in range(j + 1, n):
             v = H[i, j]
             for k in range(j):
                 v -= L[i, k] * L[j, k]
-            L[i, j] = v / L[j, j]
+            L[i, j] = v * r
     for i in range(n):  # L y = -c
         v = -c[i]
         for k in range(i):
             v -= L[i, k] * x[k]
-        x[i] = v / L[i, i]
+        x[i] = v * L[i, i]
     for i in range(n - 1, -1, -1):  # L^T x = y
         v = x[i]
         for k in range(i + 1, n):
             v -= L[k, i] * x[k]
-        x[i] = v / L[i, i]
-    return True
-
-
-@njit(cache=True)
-def _solve_free(H: np.ndarray, c: np.ndarray, x: np.ndarray, free: np.ndarray, out: np.ndarray,
-                idx: np.ndarray, Hf: np.ndarray, rhs: np.ndarray, y: np.ndarray, L: np.ndarray) -> bool:
-    """Minimise over the free variables with the others fixed at ``x``: ``out`` = ``x`` with
-    ``H_FF out_F = -(c_F + H_FA x_A)`` (Cholesky; the rest of the arguments are scratch).
-    False if ``H_FF`` is not positive definite."""
-    n = c.shape[0]
-    m = 0
-    for i in range(n):
-        out[i] = x[i]
-        if free[i]:
-            idx[m] = i
-            m += 1
-    if m == 0:
-        return True
-    for a in range(m):
-        i = idx[a]
-        v = c[i]
-        for j in range(n):
-            if not free[j]:
-                v += H[i, j] * x[j]
-        rhs[a] = v
-        for b in range(m):
-            Hf[a, b] = H[i, idx[b]]
-    if not _solve_spd(Hf[:m, :m], rhs[:m], y[:m], L):
-        return False
-    for a in range(m):
-        out[idx[a]] = y[a]
+        x[i] = v * L[i, i]
     return True
 
 
@@ -465,7 +431,7 @@ def box_qp(H: np.ndarray, c: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.n
     Consecutive control periods have nearly the same QP, so the last active set is usually the
     final one: one or two iterations instead of one per change of the active set. Returns
     False if it did not terminate within ``max_iter`` iterations or ``H`` is not positive
-    definite. ``ws`` (float64, >= 3 n + 2 n^2 values) and ``iws`` (int64, >= 3 n) are scratch
+    definite. ``ws`` (float64, >= 2 n^2 + 4 n values) and ``iws`` (int64, >= 3 n) are scratch
     (``iws[2n:3n]``: the active set, kept between calls)."""
     n = c.shape[0]
     free, idx, last = iws[:n], iws[n:2 * n], iws[2 * n:3 * n]
@@ -477,12 +443,56 @@ def box_qp(H: np.ndarray, c: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.n
             x[i], free[i] = ub[i], 0
         else:
             x[i], free[i] = min(max(v, lb[i]), ub[i]), 1
-    p, rhs, y = ws[:n], ws[n:2 * n], ws[2 * n:3 * n]
-    Hf = ws[3 * n:3 * n + n * n].reshape((n, n))
-    L = ws[3 * n + n * n:3 * n + 2 * n * n].reshape((n, n))
+    # range-space form: with M = H^-1 and u = -M c (the unconstrained minimiser), the minimiser
+    # with the variables A fixed at x_A is p = u - M[:, A] lam, M[A, A] lam = u_A - x_A, and
+    # lam = -(H p + c)_A are the bounds' multipliers: one small solve per iteration
+    M = ws[:n * n].reshape((n, n))
+    L = ws[n * n:2 * n * n].reshape((n, n))
+    u, lam, p, rhs = ws[2 * n * n:2 * n * n + n], ws[2 * n * n + n:2 * n * n + 2 * n], \
+        ws[2 * n * n + 2 * n:2 * n * n + 3 * n], ws[2 * n * n + 3 * n:2 * n * n + 4 * n]
+    if not _inverse_spd(H, M, L):
+        return False
+    for i in range(n):
+        v = 0.0
+        for j in range(n):
+            v -= M[i, j] * c[j]
+        u[i] = v
     for _ in range(max_iter):
-        if not _solve_free(H, c, x, free, p, idx, Hf, rhs, y, L):
-            return False
+        m = 0
+        for i in range(n):
+            if not free[i]:
+                idx[m] = i
+                m += 1
+        # lam: M[A, A] lam = u_A - x_A (Cholesky of the principal submatrix, in L; reciprocal
+        # diagonal)
+        for a in range(m):
+            for b in range(a + 1):
+                v = M[idx[a], idx[b]]
+                for k in range(b):
+                    v -= L[a, k] * L[b, k]
+                if a == b:
+                    if not v > 1e-300:
+                        return False
+                    L[a, a] = 1.0 / math.sqrt(v)
+                else:
+                    L[a, b] = v * L[b, b]
+            v = u[idx[a]] - x[idx[a]]
+            for k in range(a):
+                v -= L[a, k] * rhs[k]
+            rhs[a] = v * L[a, a]
+        for a in range(m - 1, -1, -1):
+            v = rhs[a]
+            for k in range(a + 1, m):
+                v -= L[k, a] * lam[k]
+            lam[a] = v * L[a, a]
+        for i in range(n):
+            if free[i]:
+                v = u[i]
+                for a in range(m):
+                    v -= M[i, idx[a]] * lam[a]
+                p[i] = v
+            else:
+                p[i] = x[i]
         # step from x toward p, blocked by the first bound
         alpha, block = 1.0, -1
         for i in range(n):
@@ -501,19 +511,17 @@ def box_qp(H: np.ndarray, c: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.n
             if free[i]:
                 x[i] += alpha * (p[i] - x[i])
         if block >= 0:
-            d = p[block] - x[block]
             x[block] = ub[block] if p[block] > ub[block] else lb[block]
             free[block] = 0
             continue
-        # minimiser on the free set: check the multipliers of the fixed variables
+        # minimiser with A fixed: a bound whose multiplier has the wrong sign is released
+        # (at the lower bound the gradient -lam must be >= 0, at the upper <= 0)
         worst, release = 0.0, -1
-        for i in range(n):
-            if free[i] or lb[i] == ub[i]:
+        for a in range(m):
+            i = idx[a]
+            if lb[i] == ub[i]:
                 continue
-            g = c[i]
-            for j in range(n):
-                g += H[i, j] * x[j]
-            viol = -g if x[i] <= lb[i] else g  # at the lower bound g >= 0 is optimal, at the upper g <= 0
+            viol = lam[a] if x[i] <= lb[i] else -lam[a]
             if viol > worst:
                 worst, release = viol, i
         if release < 0:
@@ -524,6 +532,38 @@ def box_qp(H: np.ndarray, c: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.n
     for i in range(n):
         last[i] = 0
     return False
+
+
+@njit(cache=True)
+def _inverse_spd(H: np.ndarray, M: np.ndarray, L: np.ndarray) -> bool:
+    """``M = H^-1`` by Cholesky (``L``: scratch; its diagonal holds the reciprocals, a division
+    costs as much as a dozen multiplications); False when ``H`` is not positive definite."""
+    n = H.shape[0]
+    for j in range(n):
+        d = H[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if not d > 1e-300:
+            return False
+        r = 1.0 / math.sqrt(d)
+        L[j, j] = r
+        for i in range(j + 1, n):
+            v = H[i, j]
+            for k in range(j):
+                v -= L[i, k] * L[j, k]
+            L[i, j] = v * r
+    for col in range(n):  # solve L L^T m = e_col, column by column
+        for i in range(n):
+            v = 1.0 if i == col else 0.0
+            for k in range(i):
+                v -= L[i, k] * M[k, col]
+            M[i, col] = v * L[i, i]
+        for i in range(n - 1, -1, -1):
+            v = M[i, col]
+            for k in range(i + 1, n):
+                v -= L[k, i] * M[k, col]
+            M[i, col] = v * L[i, i]
+    return True
 
 
 @njit(cache=True)

@@ -482,3 +482,24 @@ def test_box_qp_equals_daqp_and_satisfies_kkt() -> None:
         assert np.all(g[at_lo & ~at_hi] >= -1e-9 * scale) and np.all(g[at_hi & ~at_lo] <= 1e-9 * scale)
         n_active += int((~free).sum())
     assert n_active > 3000  # the bounds were active in many problems
+
+
+def test_se3_log_jlog_equals_mink() -> None:
+    """The compiled SE(3) log and its Jacobian (the frame task's error and rows) are mink's, for
+    random transforms, tiny rotations and rotations near pi."""
+    import mink
+
+    from dextgen_ctrl import ik_kernel
+
+    rng = np.random.default_rng(1)
+    xi, jlog = np.zeros(6), np.zeros((6, 6))
+    for i in range(300):
+        rot = random_rotation(rng)
+        if i % 3 == 1:  # tiny
+            rot = rotation_about(rng.normal(size=3), 10 ** rng.uniform(-9, -3))
+        elif i % 3 == 2:  # near pi
+            rot = rotation_about(rng.normal(size=3), np.pi - 10 ** rng.uniform(-6, -1))
+        T = mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rot), rng.normal(size=3) * 0.3)
+        ik_kernel.se3_log_jlog(T.wxyz_xyz[:4].copy(), T.wxyz_xyz[4:].copy(), xi, jlog)
+        np.testing.assert_allclose(xi, T.log(), atol=1e-9, err_msg=str(i))
+        np.testing.assert_allclose(jlog, T.jlog(), atol=1e-7, err_msg=str(i))
