@@ -384,10 +384,10 @@ def qp_problem(q: np.ndarray, site_xpos: np.ndarray, site_xmat: np.ndarray, xanc
 
 
 @njit(cache=True)
-def _solve_spd(H: np.ndarray, c: np.ndarray, x: np.ndarray, L: np.ndarray) -> bool:
-    """``x = -H^-1 c`` by Cholesky (``L``: (>= n, >= n) scratch; its diagonal holds the
-    reciprocals); False when ``H`` is not (numerically) positive definite."""
-    n = c.shape[0]
+def _cholesky(H: np.ndarray, L: np.ndarray, n: int) -> bool:
+    """``H[:n, :n] = L L^T`` (lower triangle of ``L``), with the reciprocals of the diagonal
+    stored on ``L``'s diagonal (the solves multiply: a division costs a dozen multiplications);
+    False when ``H`` is not (numerically) positive definite."""
     for j in range(n):
         d = H[j, j]
         for k in range(j):
@@ -401,6 +401,16 @@ def _solve_spd(H: np.ndarray, c: np.ndarray, x: np.ndarray, L: np.ndarray) -> bo
             for k in range(j):
                 v -= L[i, k] * L[j, k]
             L[i, j] = v * r
+    return True
+
+
+@njit(cache=True)
+def _solve_spd(H: np.ndarray, c: np.ndarray, x: np.ndarray, L: np.ndarray) -> bool:
+    """``x = -H^-1 c`` by Cholesky (``L``: (>= n, >= n) scratch, :func:`_cholesky`); False when
+    ``H`` is not (numerically) positive definite."""
+    n = c.shape[0]
+    if not _cholesky(H, L, n):
+        return False
     for i in range(n):  # L y = -c
         v = -c[i]
         for k in range(i):
@@ -536,22 +546,11 @@ def box_qp(H: np.ndarray, c: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.n
 
 @njit(cache=True)
 def _inverse_spd(H: np.ndarray, M: np.ndarray, L: np.ndarray) -> bool:
-    """``M = H^-1`` by Cholesky (``L``: scratch; its diagonal holds the reciprocals, a division
-    costs as much as a dozen multiplications); False when ``H`` is not positive definite."""
+    """``M = H^-1`` by Cholesky (``L``: scratch, :func:`_cholesky`); False when ``H`` is not
+    positive definite."""
     n = H.shape[0]
-    for j in range(n):
-        d = H[j, j]
-        for k in range(j):
-            d -= L[j, k] * L[j, k]
-        if not d > 1e-300:
-            return False
-        r = 1.0 / math.sqrt(d)
-        L[j, j] = r
-        for i in range(j + 1, n):
-            v = H[i, j]
-            for k in range(j):
-                v -= L[i, k] * L[j, k]
-            L[i, j] = v * r
+    if not _cholesky(H, L, n):
+        return False
     for col in range(n):  # solve L L^T m = e_col, column by column
         for i in range(n):
             v = 1.0 if i == col else 0.0

@@ -226,6 +226,12 @@ def test_angle_threshold_orient() -> None:
     u.angle_threshold = 0.6
     assert u.compute_reward(obs["achieved_goal"], obs["desired_goal"], None) == 0.0
     u.angle_threshold = math.pi
+    for bad in (0.0, -1.0, float("nan")):  # a clear error, the threshold kept
+        with pytest.raises(ValueError, match="angle_threshold must be a positive angle"):
+            u.angle_threshold = bad
+        with pytest.raises(ValueError, match="distance_threshold must be a positive distance"):
+            u.distance_threshold = bad
+    assert u.angle_threshold == math.pi and u.distance_threshold == 0.05
 
 
 @pytest.mark.parametrize("env_id", ["DextGen/ParallelJawReachOrient-v0", "DextGen/ShadowCubeOrient-v0"])

@@ -368,10 +368,7 @@ class GraspEnv(gym.Env):
 
     @angle_threshold.setter
     def angle_threshold(self, value: float) -> None:
-        value = float(value)
-        if not value > 0.0:
-            raise ValueError(f"angle_threshold must be a positive angle (rad), got {value}")
-        self._gp[K.GP_ANGLE] = value
+        self._gp[K.GP_ANGLE] = _positive("angle_threshold", value, "angle (rad)")
 
     @property
     def distance_threshold(self) -> float:
@@ -381,10 +378,7 @@ class GraspEnv(gym.Env):
 
     @distance_threshold.setter
     def distance_threshold(self, value: float) -> None:
-        value = float(value)
-        if not value > 0.0:
-            raise ValueError(f"distance_threshold must be a positive distance (m), got {value}")
-        self._gp[K.GP_DISTANCE] = value
+        self._gp[K.GP_DISTANCE] = _positive("distance_threshold", value, "distance (m)")
 
     @property
     def palm_target(self) -> np.ndarray:
@@ -484,6 +478,13 @@ class GraspEnv(gym.Env):
         i = int(np.flatnonzero(~np.isfinite(a))[0])
         part = next(f"{k}[{i - s.start}]" for k, s in self.action_layout.items() if s.start <= i < s.stop)
         return f"action[{i}] ({part}) is {a[i]}: actions must be finite numbers in [-1, 1]"
+
+
+def _positive(name: str, value: float, what: str) -> float:
+    value = float(value)
+    if not value > 0.0:
+        raise ValueError(f"{name} must be a positive {what}, got {value}")
+    return value
 
 
 def _as_index(idx: np.ndarray):

@@ -3,6 +3,7 @@
 # docs/results/bench_<section>.jsonl. Run on an otherwise idle machine (about 15 minutes on 2 cores):
 #   bash docs/results/run_benchmarks.sh                 # all sections
 #   bash docs/results/run_benchmarks.sh env scaling     # some of them
+# (env_repeat: the env section once more, into its own file, to show the run-to-run spread)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 B=.venv/bin/dextgen
@@ -37,7 +38,7 @@ for s in $sections; do
                for o in cube sphere cylinder mesh; do $B bench physics --hand $h --object $o --steps 30000 --json >> "$out"; done
              done ;;
     ik) for h in $HANDS; do $B bench ik --hand $h --json >> "$out"; done ;;
-    env) for h in ParallelJaw Barrett Shadow; do for o in Reach Cube Sphere Cylinder Mesh; do for v in "" Orient; do
+    env|env_repeat) for h in ParallelJaw Barrett Shadow; do for o in Reach Cube Sphere Cylinder Mesh; do for v in "" Orient; do
            $B bench env --env DextGen/$h$o$v-v0 --steps 5000 --json >> "$out"
          done; done; done ;;
     update) $B bench update --json >> "$out" ;;
