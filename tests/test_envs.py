@@ -475,9 +475,15 @@ def test_bench_env_fields() -> None:
     from dextgen_ctrl.envs.bench import bench_env
 
     out = bench_env("DextGen/ParallelJawReach-v0", steps=60, seed=0)
-    for k in ("steps_per_s", "env_step_us", "physics_us", "overhead_ratio", "controller_us", "reset_us"):
+    for k in ("steps_per_s", "env_step_us", "physics_us", "overhead_ratio", "controller_us", "reset_us",
+              "env_physics_us", "overhead_ratio_raw"):
         assert np.isfinite(out[k]) and out[k] > 0, k
     assert out["overhead_ratio"] == pytest.approx(out["env_step_us"] / out["physics_us"])
+    assert out["overhead_ratio_raw"] == pytest.approx(out["env_step_us_raw"] / out["physics_us_raw"])
+    assert out["replay_mismatches"] == 0  # the replay ends where the env step did
+    assert 0 <= out["stalled_steps"] <= 3
+    # the env step contains the controller and its own physics
+    assert out["env_step_us"] > out["controller_us"] + 0.9 * out["env_physics_us"]
     assert out["physics_errors"] == 0
 
 

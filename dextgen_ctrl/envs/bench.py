@@ -11,7 +11,12 @@ of the physics (target <= 1.25).
 
 Replaying on the env's own data matters: a replay on a second ``MjData`` (as this benchmark did
 first) puts that data through the caches between any two env steps, which no user's loop does,
-and made each env step ~40 us slower (measured on the parallel jaw, ~20 % of its physics).
+and made each env step ~30 us slower (ParallelJawReachOrient: 249 against 218 us, means).
+
+The means leave out the steps this VM stalled in (``stalled_steps``: an env step or its replay
+slower than :data:`STALL_FACTOR` times its median; both are dropped): single pauses of 10-80 ms
+land in a few of 5000 steps of 200-1000 us and move a mean by tens of us, so the ratio of raw
+means (``overhead_ratio_raw``, also reported) swings by +-0.1 between runs of the same code.
 The objects made during set-up are moved out of the garbage collector's reach
 (:func:`gc.freeze`, as the trainer does), so that a collector pause, which scales with the
 whole process's heap rather than with the env, does not land inside a timed step.
@@ -29,13 +34,17 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-__all__ = ["bench_env"]
+__all__ = ["STALL_FACTOR", "bench_env"]
+
+STALL_FACTOR = 10.0  #: a step or replay this many times its median is a VM stall (left out of the means)
 
 
 def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | None = None) -> dict[str, Any]:
     """Benchmark ``env_id`` (see the module doc). Returns a JSON-serialisable dict with
-    ``steps_per_s`` (steps per second of env time: step and reset calls), ``env_step_us`` (mean
-    ``step`` call), ``reset_us``, ``physics_us`` (20 ``mj_step`` on the same states),
+    ``steps_per_s`` (steps per second of env time: step and reset calls, stalls included),
+    ``env_step_us`` (mean ``step`` call; the means leave out the ``stalled_steps``, see
+    :data:`STALL_FACTOR`; ``*_raw``: over all steps), ``reset_us``, ``physics_us`` (20
+    ``mj_step`` on the same states),
     ``controller_us`` (the palm-pose controller's share of a step), ``other_us`` (the rest:
     action, observation, reward, wrappers, and the physics running slower inside the env step
     than in the replay), ``overhead_ratio``; ``env_physics_us`` (the env's own 20 ``mj_step``,
@@ -53,14 +62,14 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
     size = mujoco.mj_stateSize(m, spec)
     step_t = np.empty(steps)
 
-    ctrl_time = [0.0]
+    ctrl_t, env_phys_t, cur = np.zeros(steps), np.zeros(steps), [0]  # per step; cur: its index
     controller = u.controller
     inner = controller.step
 
     def timed_step():  # the controller's share, measured in place
         t0 = time.perf_counter()
         out = inner()
-        ctrl_time[0] += time.perf_counter() - t0
+        ctrl_t[cur[0]] += time.perf_counter() - t0
         return out
 
     controller.step = timed_step
@@ -68,7 +77,6 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
     # physics as the replay, but run where the env runs it, after the controller and Python.
     from . import grasp_env
 
-    env_phys_time = [0.0]
     real_mujoco = grasp_env.mujoco
 
     class _TimedMujoco:
@@ -79,7 +87,7 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
         def mj_step(model, data, nstep=1):
             t0 = time.perf_counter()
             real_mujoco.mj_step(model, data, nstep=nstep)
-            env_phys_time[0] += time.perf_counter() - t0
+            env_phys_t[cur[0]] += time.perf_counter() - t0
 
     grasp_env.mujoco = _TimedMujoco()
     rng = np.random.default_rng(seed)
@@ -97,6 +105,7 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
         reset_t += time.perf_counter() - t0
         n_resets += 1
         for i in range(steps):
+            cur[0] = i
             mujoco.mj_getState(m, d, state, spec)
             t0 = time.perf_counter()
             _, _, terminated, truncated, info = env.step(actions[i])
@@ -124,10 +133,15 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
     env.close()
     wall = float(np.sum(step_t)) + reset_t
 
-    env_step_us = float(np.mean(step_t) * 1e6)
-    physics_us = float(np.mean(phys_t) * 1e6)
-    controller_us = ctrl_time[0] / steps * 1e6
-    env_physics_us = env_phys_time[0] / steps * 1e6
+    # VM stalls: steps during which the process did not run (single pauses of 10-80 ms were
+    # measured inside 200-1000 us steps) are left out of the means, pairwise (env step and
+    # replay of the same state): a step or replay slower than STALL_FACTOR times its median.
+    # No env code path comes near that (the slowest, a table-limited period, adds ~0.3x).
+    kept = (step_t <= STALL_FACTOR * np.median(step_t)) & (phys_t <= STALL_FACTOR * np.median(phys_t))
+    env_step_us = float(np.mean(step_t[kept]) * 1e6)
+    physics_us = float(np.mean(phys_t[kept]) * 1e6)
+    controller_us = float(np.mean(ctrl_t[kept]) * 1e6)
+    env_physics_us = float(np.mean(env_phys_t[kept]) * 1e6)
     return {
         "env_id": env_id,
         "steps": steps,
@@ -144,6 +158,10 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
         "overhead_ratio": env_step_us / physics_us,
         "overhead_ratio_in_env_physics": env_step_us / env_physics_us,
         "overhead_ratio_median": float(np.median(step_t) / np.median(phys_t)),
+        "stalled_steps": int(steps - np.count_nonzero(kept)),
+        "env_step_us_raw": float(np.mean(step_t) * 1e6),
+        "physics_us_raw": float(np.mean(phys_t) * 1e6),
+        "overhead_ratio_raw": float(np.mean(step_t) / np.mean(phys_t)),
         "replay_mismatches": mismatches,
         "physics_errors": errors,
         "mujoco": mujoco.__version__,

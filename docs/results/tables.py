@@ -36,13 +36,17 @@ def main() -> None:
 
     print("\n### Environments (`dextgen bench env --env ID --steps 5000 --json`)\n")
     print("| id | steps/s | env step µs (mean / median) | physics µs (mean / median) | controller µs (mean) "
-          "| overhead ratio (mean / median) | ratio to the env's own physics |\n"
-          "| --- | --- | --- | --- | --- | --- | --- |")
+          "| overhead ratio (mean / median) | ratio to the env's own physics | repeat run: ratio (mean / median) |\n"
+          "| --- | --- | --- | --- | --- | --- | --- | --- |")
+    repeat = {r["env_id"]: r for r in rows("env_repeat")}
     for r in rows("env"):
         own = r.get("overhead_ratio_in_env_physics")
+        rep = repeat.get(r["env_id"])
+        rep_cell = "" if rep is None else f"{rep['overhead_ratio']:.2f} / {rep['overhead_ratio_median']:.2f}"
         print(f"| {r['env_id']} | {r['steps_per_s']:.0f} | {r['env_step_us']:.0f} / {r['env_step_median_us']:.0f} "
               f"| {r['physics_us']:.0f} / {r['physics_median_us']:.0f} | {r['controller_us']:.0f} "
-              f"| {r['overhead_ratio']:.2f} / {r['overhead_ratio_median']:.2f} | {'' if own is None else f'{own:.2f}'} |")
+              f"| {r['overhead_ratio']:.2f} / {r['overhead_ratio_median']:.2f} | {'' if own is None else f'{own:.2f}'} "
+              f"| {rep_cell} |")
 
     for r in rows("update"):
         print("\n### DDPG update (`dextgen bench update --json`, 1 thread, batch 256, 4×256 nets)\n")
