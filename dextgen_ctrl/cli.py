@@ -171,7 +171,7 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--targets", type=int, default=200)
     b.add_argument("--seed", type=int, default=0)
     b.add_argument("--json", action="store_true")
-    b = bsub.add_parser("env", help="environment step rate and overhead over the physics")
+    b = bsub.add_parser("env", help="environment step rate and overhead over the physics (means without the steps the VM stalled in)")
     b.add_argument("--env", required=True)
     b.add_argument("--steps", type=int, default=5000)
     b.add_argument("--seed", type=int, default=0)

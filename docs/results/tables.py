@@ -35,18 +35,34 @@ def main() -> None:
               f"| {r['converged_fraction'] * 100:.0f} % |")
 
     print("\n### Environments (`dextgen bench env --env ID --steps 5000 --json`)\n")
+    print("Means leave out the steps the VM stalled in (`stalled_steps`); raw: the means over all steps.\n")
     print("| id | steps/s | env step µs (mean / median) | physics µs (mean / median) | controller µs (mean) "
-          "| overhead ratio (mean / median) | ratio to the env's own physics | repeat run: ratio (mean / median) |\n"
+          "| overhead ratio (mean / median / raw) | ratio to the env's own physics | repeat run: ratio (mean / median / raw) |\n"
           "| --- | --- | --- | --- | --- | --- | --- | --- |")
     repeat = {r["env_id"]: r for r in rows("env_repeat")}
+
+    def ratios(r: dict) -> str:
+        raw = r.get("overhead_ratio_raw")
+        return (f"{r['overhead_ratio']:.2f} / {r['overhead_ratio_median']:.2f}"
+                + ("" if raw is None else f" / {raw:.2f}"))
+
     for r in rows("env"):
         own = r.get("overhead_ratio_in_env_physics")
         rep = repeat.get(r["env_id"])
-        rep_cell = "" if rep is None else f"{rep['overhead_ratio']:.2f} / {rep['overhead_ratio_median']:.2f}"
         print(f"| {r['env_id']} | {r['steps_per_s']:.0f} | {r['env_step_us']:.0f} / {r['env_step_median_us']:.0f} "
               f"| {r['physics_us']:.0f} / {r['physics_median_us']:.0f} | {r['controller_us']:.0f} "
-              f"| {r['overhead_ratio']:.2f} / {r['overhead_ratio_median']:.2f} | {'' if own is None else f'{own:.2f}'} "
-              f"| {rep_cell} |")
+              f"| {ratios(r)} | {'' if own is None else f'{own:.2f}'} | {'' if rep is None else ratios(rep)} |")
+    for name in ("env", "env_repeat"):
+        rs = rows(name)
+        if rs:
+            def span(k: str) -> str:
+                v = [r[k] for r in rs if k in r]
+                return f"{min(v):.2f}–{max(v):.2f}" if v else "–"
+            print(f"\n`bench_{name}.jsonl`: ratio {span('overhead_ratio')} "
+                  f"({sum(r['overhead_ratio'] > 1.25 for r in rs)} of {len(rs)} over 1.25), "
+                  f"median {span('overhead_ratio_median')}, raw {span('overhead_ratio_raw')}, "
+                  f"to the env's own physics {span('overhead_ratio_in_env_physics')}, "
+                  f"stalled steps {span('stalled_steps').replace('.00', '')}.")
 
     for r in rows("update"):
         print("\n### DDPG update (`dextgen bench update --json`, 1 thread, batch 256, 4×256 nets)\n")
