@@ -65,6 +65,7 @@ def _worker(rank: int, world: int, out_dir: str) -> None:
         total = D.all_reduce_sum(np.array([rank + 1.0]))
         np.savez(os.path.join(out_dir, f"r{rank}.npz"), mean=n.mean, std=n.std, count=n.total_count,
                  w0=w0.numpy(), grad=p.grad.numpy(), total=total)
+        dist.barrier()  # both done before either tears gloo down (a teardown race aborted a worker)
     finally:
         dist.destroy_process_group()
 

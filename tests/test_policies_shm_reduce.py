@@ -38,6 +38,7 @@ def _worker(rank: int, world: int, out_dir: str) -> None:
         with pytest.raises(ValueError, match="float32"):
             D._shm_reducer.average_([torch.zeros(3)])
         np.savez(os.path.join(out_dir, f"r{rank}.npz"), got=np.array(got), ref=np.array(ref))
+        dist.barrier()  # both done before either tears gloo down
     finally:
         D.set_grad_reduce("collective")
         dist.destroy_process_group()
