@@ -471,9 +471,21 @@ def test_render_rgb_array() -> None:
     assert _make("DextGen/ParallelJawReach-v0").unwrapped.render() is None
 
 
-def test_bench_env_fields() -> None:
+def test_bench_env_fields(monkeypatch) -> None:
+    import time
+
     from dextgen_ctrl.envs.bench import bench_env
 
+    calls = [0]
+    real_step = ge.GraspEnv.step
+
+    def step_with_a_stall(self, action):  # the 10th step: a 50 ms pause (as the VM's)
+        calls[0] += 1
+        if calls[0] == 10:
+            time.sleep(0.05)
+        return real_step(self, action)
+
+    monkeypatch.setattr(ge.GraspEnv, "step", step_with_a_stall)
     out = bench_env("DextGen/ParallelJawReach-v0", steps=60, seed=0)
     for k in ("steps_per_s", "env_step_us", "physics_us", "overhead_ratio", "controller_us", "reset_us",
               "env_physics_us", "overhead_ratio_raw"):
@@ -481,7 +493,8 @@ def test_bench_env_fields() -> None:
     assert out["overhead_ratio"] == pytest.approx(out["env_step_us"] / out["physics_us"])
     assert out["overhead_ratio_raw"] == pytest.approx(out["env_step_us_raw"] / out["physics_us_raw"])
     assert out["replay_mismatches"] == 0  # the replay ends where the env step did
-    assert 0 <= out["stalled_steps"] <= 3
+    assert 1 <= out["stalled_steps"] < 60  # the pause is left out of the means, kept in the raw ones
+    assert out["env_step_us_raw"] - out["env_step_us"] > 0.5 * 50_000 / 60
     # the env step contains the controller and its own physics
     assert out["env_step_us"] > out["controller_us"] + 0.9 * out["env_physics_us"]
     assert out["physics_errors"] == 0
