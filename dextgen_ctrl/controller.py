@@ -329,9 +329,10 @@ class PalmPoseController:
                 self._chain.append((sid, int(model.body_parentid[sid]), self.ik_model.body(n).id))
             else:
                 fingers.append((sid, self.ik_model.body(n).id))
-        self._fing_sim = np.array([f[0] for f in fingers], dtype=np.int64)
-        self._fing_parent = model.body_parentid[self._fing_sim].astype(np.int64)
-        self._fing_ik = np.array([f[1] for f in fingers], dtype=np.int64)
+        fing_sim = np.array([f[0] for f in fingers], dtype=np.int64)
+        # (simulation body, its parent, IK body) per finger body, for ik_kernel.sync_hand
+        self._fing_i = np.stack([fing_sim, model.body_parentid[fing_sim], [f[1] for f in fingers]],
+                                axis=1).astype(np.int64).reshape(-1, 3)
         # Palm-chain bodies: one hinge each, driven by a position actuator; posed at the
         # actuator's target (ctrl), not at the measured angle: following a weak wrist servo's
         # measured angle closes a loop (arm moves -> wrist swings -> IK chases it) that oscillates.
@@ -347,16 +348,11 @@ class PalmPoseController:
             anchors.append(model.jnt_pos[j])
             chain_act.append(act_of_joint[j])
         sim_ids = [c[0] for c in self._chain]
-        self._chain_axis = np.array(axes, dtype=float).reshape(-1, 3)
-        self._chain_anchor = np.array(anchors, dtype=float).reshape(-1, 3)
-        self._chain_bpos = model.body_pos[sim_ids].reshape(-1, 3).copy()
-        self._chain_bquat = model.body_quat[sim_ids].reshape(-1, 4).copy()
-        self._chain_ik = np.array([c[2] for c in self._chain], dtype=np.int64)
-        self._chain_act = np.array(chain_act, dtype=np.int64)
-        # the same, packed for ik_kernel.sync_prepare
-        self._chain_f = np.hstack([self._chain_axis, self._chain_anchor, self._chain_bpos, self._chain_bquat])
-        self._chain_i = np.stack([self._chain_act, self._chain_ik], axis=1).reshape(-1, 2)
-        self._fing_i = np.stack([self._fing_sim, self._fing_parent, self._fing_ik], axis=1).reshape(-1, 3)
+        # packed for ik_kernel.sync_hand: hinge axis, anchor, body pose at angle 0; actuator, IK body
+        self._chain_f = np.hstack([np.array(axes, dtype=float).reshape(-1, 3),
+                                   np.array(anchors, dtype=float).reshape(-1, 3),
+                                   model.body_pos[sim_ids].reshape(-1, 3), model.body_quat[sim_ids].reshape(-1, 4)])
+        self._chain_i = np.array([(a, c[2]) for a, c in zip(chain_act, self._chain)], dtype=np.int64).reshape(-1, 2)
 
         # Packed state of the compiled period (ik_kernel.control_period); the attributes below
         # are views into it.
@@ -483,21 +479,11 @@ class PalmPoseController:
         tp[0], tp[1], tp[2] = x, y, max(z, self.min_palm_height)
         mujoco.mju_mat2Quat(self._target_quat, rotation.reshape(-1))
 
-    def set_target_quat(self, position: np.ndarray, quat: np.ndarray) -> None:
-        """:meth:`set_target` without the checks, for callers that guarantee a finite
-        ``position`` (3,) and a unit quaternion ``quat`` (wxyz, (4,)); the height is clamped to
-        ``min_palm_height``. The envs' step path uses it."""
-        tp = self._target_pos
-        tp[:] = position
-        if tp[2] < self.min_palm_height:
-            tp[2] = self.min_palm_height
-        self._target_quat[:] = quat
-
     def command_buffers(self) -> tuple[np.ndarray, np.ndarray]:
         """The arrays ``(position (3,), quaternion wxyz (4,))`` each period reads the commanded
-        pose from. Writing into them is :meth:`set_target_quat` without the call (the envs' step
-        does so); the caller keeps the position finite and at least ``min_palm_height`` high,
-        and the quaternion of unit length."""
+        pose from. Writing into them is :meth:`set_target` without its checks and height clamp
+        (the envs' step does so): the caller keeps the position finite and at least
+        ``min_palm_height`` high, and the quaternion of unit length."""
         return self._target_pos, self._target_quat
 
     def step(self) -> np.ndarray:
@@ -510,11 +496,8 @@ class PalmPoseController:
         p = self.params
         if p.qp != "mink" and p.iterations == 1:
             return self._fast_step()
-        self._sync_hand()
+        self._prepare()
         ikd, ik_qpos, q, q_start = self._ikd, self._ik_qpos, self._q, self._q0
-        # q = q_start = q_des = clip(q_des, q_meas -+ max_lead), then clip to the joint range
-        # (= configuration.update(q): the IK model has no equality constraints)
-        _k.prepare_q(ik_qpos, self.data.qpos[self._qsl], p.max_lead, self._rlo, self._rhi, q, q_start)
         mujoco.mj_kinematics(self.ik_model, ikd)  # (mj_comPos: only for the mink path)
         ctrl = self._ctrl_view
         fast = p.qp != "mink"
@@ -542,15 +525,12 @@ class PalmPoseController:
         """:meth:`step` with ``qp="bounds"`` and one iteration: two compiled calls around the IK
         model's kinematics (:func:`.ik_kernel.sync_prepare`, :func:`.ik_kernel.control_period`),
         and daqp only when a constraint is active."""
-        self._pack()
+        self._prepare()
         if self._step_dt != CONTROL_PERIOD:  # (solve() with another dt changed it)
             self._check_step_max(CONTROL_PERIOD)
-        d, ik, ikd = self.data, self.ik_model, self._ikd
+        d, ikd = self.data, self._ikd
         V, S, ctrl = self._V, self._S, self._ctrl_view
-        _k.sync_prepare(V, S, self._q_meas, d.ctrl, d.xpos, d.xquat, self._chain_f, self._chain_i, self._fing_i,
-                        ik.body_pos, ik.body_quat, self._ik_qpos, ikd.geom_xpos, self._hand_geoms,
-                        self._hand_rbound, False)
-        mujoco.mj_kinematics(ik, ikd)
+        mujoco.mj_kinematics(self.ik_model, ikd)
         status = _k.control_period(V, self._P, S, self._site_xpos, self._site_xmat, self._xanchor, self._xaxis,
                                    ikd.geom_xpos, self._hand_geoms, self._hand_lowest, self._H, ctrl,
                                    self.frame_task.transform_target_to_world.wxyz_xyz, self._ws, self._iws,
@@ -566,6 +546,17 @@ class PalmPoseController:
         if ctrl is self._ctrl:  # (actuators not contiguous: no view)
             d.ctrl[self._act] = ctrl
         return ctrl.copy()
+
+    def _prepare(self) -> None:
+        """The start of a period (:func:`.ik_kernel.sync_prepare`): the parameters packed, the
+        hand's moving bodies posed in the IK model, ``q = q_start = q_des`` clipped to
+        ``max_lead`` of the measured joints and to the joint range (= ``configuration.update``:
+        the IK model has no equality constraints)."""
+        self._pack()
+        d, ik = self.data, self.ik_model
+        _k.sync_prepare(self._V, self._S, self._q_meas, d.ctrl, d.xpos, d.xquat, self._chain_f, self._chain_i,
+                        self._fing_i, ik.body_pos, ik.body_quat, self._ik_qpos, self._ikd.geom_xpos, self._hand_geoms,
+                        self._hand_rbound)
 
     def _pack(self) -> None:
         """Copy the tasks' and limits' parameters into the packed state when any changed (mink
@@ -646,7 +637,7 @@ class PalmPoseController:
         G = h = None
         tl = self._table_limit
         if table and tl is not None:
-            n = tl.closed_form_rows(self._ikd) if tl.near(self._ikd, tl.collision_detection_distance) else 0
+            n = tl.closed_form_rows(self._ikd)  # (0 rows when no geom is within the detection distance)
             if n > 0:
                 G, h = tl._G[:n], tl._h[:n]
             elif n < 0:
@@ -678,17 +669,12 @@ class PalmPoseController:
 
     def _sync_hand(self, force: bool = False) -> None:
         """Copy the poses of the moving hand bodies relative to their parents from the
-        simulation into the IK model (see ``__init__``): the palm chain at its commanded
-        angles, every period; the fingers as measured, while the hand is near the table
-        (``force``: always)."""
+        simulation into the IK model (:func:`.ik_kernel.sync_hand`): the palm chain at its
+        commanded angles; the fingers as measured, while the hand is near the table (``force``:
+        always)."""
         d, ik = self.data, self.ik_model
-        if len(self._chain_ik):
-            _k.pose_hinge_bodies(self._chain_axis, self._chain_anchor, self._chain_bpos, self._chain_bquat,
-                                 d.ctrl, self._chain_act, self._chain_ik, ik.body_pos, ik.body_quat)
-        if len(self._fing_sim) and (force or self._table_limit is not None
-                                    and self._table_limit.near(self._ikd, FINGER_SYNC_HEIGHT)):
-            _k.relative_poses(d.xpos, d.xquat, self._fing_sim, self._fing_parent, self._fing_ik,
-                              ik.body_pos, ik.body_quat)
+        _k.sync_hand(self._S, d.ctrl, d.xpos, d.xquat, self._chain_f, self._chain_i, self._fing_i, ik.body_pos,
+                     ik.body_quat, self._ikd.geom_xpos, self._hand_geoms, self._hand_rbound, force)
 
 
 def _as_slice(idx: np.ndarray) -> slice | np.ndarray:

@@ -20,9 +20,9 @@ arithmetic as the Python path, tested equal to it and to :func:`mink.solve_ik`:
 * :func:`integrate` and :func:`servo_command` — ``q += dq`` within the joint range; the arm
   ctrl with the servo velocity feed-forward, within the ctrl range;
 * :func:`sync_prepare` — what a period does before the IK model's kinematics, in one call:
-  :func:`pose_hinge_bodies`, :func:`relative_poses` — the hand's moving bodies posed in the IK
-  model (the ShadowHand's wrist at its commanded angles, the fingers as measured) — and
-  :func:`prepare_q`;
+  :func:`sync_hand` (:func:`pose_hinge_bodies`, :func:`relative_poses`: the hand's moving
+  bodies posed in the IK model, the ShadowHand's wrist at its commanded angles, the fingers as
+  measured) and :func:`prepare_q`;
 * :func:`lowest`, :func:`table_rows`, :func:`normal_row` — the table limit's broadphase and its
   constraint rows (closed form; the row of a point ``mj_geomDistance`` found).
 
@@ -38,7 +38,7 @@ import numpy as np
 from numba import njit
 
 __all__ = ["WS_SIZE", "PERIOD_BOX", "PERIOD_DONE", "PERIOD_TABLE", "PERIOD_TABLE_INTERIOR", "advance_target", "box_qp", "control_period", "integrate", "lowest", "mat2quat", "normal_row", "pose_hinge_bodies", "prepare_q",
-           "qp_problem", "relative_poses", "servo_command", "sync_prepare", "table_rows"]
+           "qp_problem", "relative_poses", "servo_command", "sync_hand", "sync_prepare", "table_rows"]
 
 _EPS = 1e-10  #: mink's epsilon for float64 (``mink.lie.utils.get_epsilon``)
 
@@ -713,26 +713,34 @@ def relative_poses(xpos: np.ndarray, xquat: np.ndarray, child: np.ndarray, paren
 
 
 @njit(cache=True)
-def sync_prepare(V: np.ndarray, S: np.ndarray, q_meas: np.ndarray, sim_ctrl: np.ndarray, sim_xpos: np.ndarray,
-                 sim_xquat: np.ndarray, chain: np.ndarray, chain_ids: np.ndarray, fingers: np.ndarray,
-                 ik_body_pos: np.ndarray, ik_body_quat: np.ndarray, ik_qpos: np.ndarray,
-                 ik_geom_xpos: np.ndarray, hand_geoms: np.ndarray, rbound: np.ndarray, force: bool) -> None:
-    """What a control period does before the IK model's forward kinematics, in one call.
-
-    The hand's moving bodies are posed in the IK model (``ik_body_pos``, ``ik_body_quat``): the
+def sync_hand(S: np.ndarray, sim_ctrl: np.ndarray, sim_xpos: np.ndarray, sim_xquat: np.ndarray, chain: np.ndarray,
+              chain_ids: np.ndarray, fingers: np.ndarray, ik_body_pos: np.ndarray, ik_body_quat: np.ndarray,
+              ik_geom_xpos: np.ndarray, hand_geoms: np.ndarray, rbound: np.ndarray, force: bool) -> None:
+    """Pose the hand's moving bodies in the IK model (``ik_body_pos``, ``ik_body_quat``): the
     palm chain (``chain`` (n, 13): hinge axis, anchor, body position and quaternion at angle 0;
     ``chain_ids`` (n, 2): actuator, IK body) at its actuators' targets ``sim_ctrl``
     (:func:`pose_hinge_bodies`); the fingers (``fingers`` (m, 3): simulation body, its parent,
     IK body) as measured (``sim_xpos``, ``sim_xquat``; :func:`relative_poses`) while a hand geom
     ``hand_geoms`` (bounding radii ``rbound``) is within ``S[S_FINGER_SYNC]`` of the table top in
-    the last kinematics ``ik_geom_xpos``, or when ``force``. Then :func:`prepare_q` from the
-    measured arm joints ``q_meas`` into ``V[V_Q]``, ``V[V_Q0]`` and ``ik_qpos``."""
+    the last kinematics ``ik_geom_xpos``, or when ``force``."""
     if chain.shape[0]:
         pose_hinge_bodies(chain[:, 0:3], chain[:, 3:6], chain[:, 6:9], chain[:, 9:13], sim_ctrl, chain_ids[:, 0],
                           chain_ids[:, 1], ik_body_pos, ik_body_quat)
     if fingers.shape[0] and (force or (hand_geoms.shape[0] > 0 and lowest(ik_geom_xpos, hand_geoms, rbound)
                                        < S[S_TABLE_TOP] + S[S_FINGER_SYNC])):
         relative_poses(sim_xpos, sim_xquat, fingers[:, 0], fingers[:, 1], fingers[:, 2], ik_body_pos, ik_body_quat)
+
+
+@njit(cache=True)
+def sync_prepare(V: np.ndarray, S: np.ndarray, q_meas: np.ndarray, sim_ctrl: np.ndarray, sim_xpos: np.ndarray,
+                 sim_xquat: np.ndarray, chain: np.ndarray, chain_ids: np.ndarray, fingers: np.ndarray,
+                 ik_body_pos: np.ndarray, ik_body_quat: np.ndarray, ik_qpos: np.ndarray,
+                 ik_geom_xpos: np.ndarray, hand_geoms: np.ndarray, rbound: np.ndarray) -> None:
+    """What a control period does before the IK model's forward kinematics, in one call:
+    :func:`sync_hand` (not forced), then :func:`prepare_q` from the measured arm joints
+    ``q_meas`` into ``V[V_Q]``, ``V[V_Q0]`` and ``ik_qpos``."""
+    sync_hand(S, sim_ctrl, sim_xpos, sim_xquat, chain, chain_ids, fingers, ik_body_pos, ik_body_quat,
+              ik_geom_xpos, hand_geoms, rbound, False)
     prepare_q(ik_qpos, q_meas, S[S_MAX_LEAD], V[V_RANGE_LO], V[V_RANGE_HI], V[V_Q], V[V_Q0])
 
 
@@ -911,10 +919,11 @@ def warm_up() -> None:
                       np.zeros((2, 3)), np.zeros((2, 4)))
     relative_poses(np.zeros((2, 3)), np.ones((2, 4)), ids, ids, ids, np.zeros((2, 3)), np.zeros((2, 4)))
     V[V_RANGE_LO], V[V_RANGE_HI] = -1.0, 1.0
-    for n_chain in (0, 1):  # (the arguments' types are the same for every hand)
-        sync_prepare(V, np.ones(S_SIZE), z7, np.zeros(2), np.zeros((2, 3)), np.ones((2, 4)),
-                     np.zeros((n_chain, 13)), np.zeros((n_chain, 2), np.int64), np.zeros((1, 3), np.int64),
-                     np.zeros((2, 3)), np.ones((2, 4)), np.zeros(7), np.zeros((2, 3)), ids, np.zeros(1), True)
+    chain, chain_ids, fingers = np.zeros((0, 13)), np.zeros((0, 2), np.int64), np.zeros((1, 3), np.int64)
+    sync_hand(np.ones(S_SIZE), np.zeros(2), np.zeros((2, 3)), np.ones((2, 4)), chain, chain_ids, fingers,
+              np.zeros((2, 3)), np.ones((2, 4)), np.zeros((2, 3)), ids, np.zeros(1), True)
+    sync_prepare(V, np.ones(S_SIZE), z7, np.zeros(2), np.zeros((2, 3)), np.ones((2, 4)), chain, chain_ids, fingers,
+                 np.zeros((2, 3)), np.ones((2, 4)), np.zeros(7), np.zeros((2, 3)), ids, np.zeros(1))
     lowest(np.zeros((2, 3)), ids, np.zeros(1))
     normal_row(np.arange(6.0), True, np.zeros((7, 3)), np.ones((7, 3)), np.ones(7, np.bool_), np.zeros(7))
     table = np.zeros(T_SIZE)
