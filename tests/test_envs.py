@@ -288,7 +288,11 @@ def test_eigengrasp_action_size_and_map(env_id: str, kwargs: dict, n_hand: int) 
     eg = load_eigengrasps(path, u.hand, u.hand_actuators, n_hand)
     cmd = HandCommandMap(u.model)
     w = np.random.default_rng(0).uniform(-1, 1, n_hand)
-    np.testing.assert_allclose(u._hand_map(w), cmd.to_ctrl(eg.command(w)), atol=1e-12)
+    env.reset(seed=0)
+    a64 = np.zeros(env.action_space.shape)
+    a64[hs] = w
+    env.step(a64)  # (a float64 action: the hand command is written before the physics and held)
+    np.testing.assert_allclose(u.data.ctrl[cmd.actuator_ids], cmd.to_ctrl(eg.command(w)), atol=1e-12)
     env.reset(seed=0)
     a = np.zeros(env.action_space.shape, np.float32)
     a[hs] = w
@@ -305,7 +309,11 @@ def test_per_actuator_hand_map() -> None:
         cmd = HandCommandMap(u.model)
         assert u.n_eigengrasps is None and u.action_layout["hand"].stop - u.action_layout["hand"].start == cmd.n
         w = np.random.default_rng(1).uniform(-1, 1, cmd.n)
-        np.testing.assert_allclose(u._hand_map(w), cmd.to_ctrl(w), atol=1e-15)
+        u.reset(seed=0)
+        a = np.zeros(u.action_space.shape)
+        a[u.action_layout["hand"]] = w
+        u.step(a)  # the command the step wrote (held through the physics)
+        np.testing.assert_allclose(u.data.ctrl[cmd.actuator_ids], cmd.to_ctrl(w), atol=1e-15)
 
 
 def test_bad_eigengrasp_arguments(tmp_path) -> None:

@@ -134,10 +134,8 @@ class GraspEnv(gym.Env):
         self._arm_lo, self._arm_hi = m.jnt_range[arm_j, 0].copy(), m.jnt_range[arm_j, 1].copy()
         hand_j = [j for j in range(m.njnt) if m.joint(j).name.startswith(HAND_PREFIX)
                   and int(m.jnt_type[j]) in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))]
-        self._hand_qadr = _as_index(m.jnt_qposadr[hand_j])
         self._hand_act = [a for a in range(m.nu) if m.actuator(a).name.startswith(HAND_PREFIX)]
         self.hand_actuators = tuple(m.actuator(a).name[len(HAND_PREFIX):] for a in self._hand_act)
-        self._hand_act_idx = _as_index(np.array(self._hand_act, dtype=int))
         if not self.reach:
             self._obj_body = m.body("object").id
             jid = m.joint("object_joint").id
@@ -176,14 +174,10 @@ class GraspEnv(gym.Env):
         self.workspace[2, 0] = max(self.workspace[2, 0], MIN_PALM_HEIGHT[hand])
         self._ws_lo, self._ws_hi = self.workspace[:, 0].copy(), self.workspace[:, 1].copy()
 
-        # Cached slices for the step path.
-        al = self.action_layout
-        self._a_rot = (al["orientation"].start, al["orientation"].stop) if "orientation" in al else None
-        self._a_hand = al.get("hand")
-        ol = self.observation_layout
-        names = ("palm_pos", "palm_rot6d", "hand_qpos", "palm_linvel", "palm_angvel", "object_pos", "object_rot6d",
-                 "object_rel_pos", "object_rel_rot6d", "object_linvel", "object_angvel")
-        self._sl = tuple(ol.get(k, slice(0, 0)) for k in names)
+        # Where the orientation and hand parts of the action start (step path).
+        rot = self.action_layout.get("orientation")
+        self._rot_start = 0 if rot is None else rot.start
+        self._a_hand = self.action_layout.get("hand")
 
         # Preallocated buffers.
         self._obs, self._obs_new = np.zeros(n_obs), np.zeros(n_obs)
@@ -210,19 +204,19 @@ class GraspEnv(gym.Env):
         self._jac = np.zeros((6, m.nv))
         # Constants of the compiled step (step_kernel).
         K.warm_up()
-        self._rot_len = 0 if self._a_rot is None else self._a_rot[1] - self._a_rot[0]
-        self._rot_start = 0 if self._a_rot is None else self._a_rot[0]
+        rot_len = 0 if rot is None else rot.stop - rot.start
         hm = self._hand_map
         if hm is None:
-            hand = (-1, np.zeros(0), np.zeros((0, 0)), np.zeros(0), np.zeros(0), np.zeros(0, np.int64))
+            hs, mean, basis, low, half = -1, np.zeros(0), np.zeros((0, 0)), np.zeros(0), np.zeros(0)
         else:
-            hand = (self._a_hand.start, hm.mean, hm.basis, hm.low, hm.half, np.asarray(self._hand_act, np.int64))
-        hs, mean, basis, low, half, act = hand
+            hs, mean, basis, low, half = self._a_hand.start, hm.mean, hm.basis, hm.low, hm.half
         self._ai, self._af, self._hm = K.action_params(L.ACTION_SCALE, self._ws_lo, self._ws_hi, self._rot_start,
-                                                       self._rot_len, hs, mean, basis, low, half, act)
-        self._palm_body = int(m.site_bodyid[self._palm])
-        self._oi = K.observe_params(m.body_rootid, self._palm, self._palm_body, -1 if self.reach else self._obj_body,
-                                    self.orient, m.jnt_qposadr[hand_j])
+                                                       rot_len, hs, mean, basis, low, half,
+                                                       self._hand_act if hm is not None else [])
+        self._oi = K.observe_params(m.body_rootid, self._palm, int(m.site_bodyid[self._palm]),
+                                    -1 if self.reach else self._obj_body, self.orient, m.jnt_qposadr[hand_j])
+        # the data arrays the observation reads (MjData's arrays are views that stay valid)
+        self._obs_src = (d.site_xpos, d.site_xmat, d.xpos, d.xmat, d.qpos, d.cvel, d.subtree_com)
         self._warn_stats = tuple(d.warning[i] for i in _WATCHED_WARNINGS)  # live views
 
     # ------------------------------------------------------------------ Gymnasium API
@@ -248,10 +242,8 @@ class GraspEnv(gym.Env):
             self._set_goal(np.asarray(options["goal"], dtype=np.float64))
 
         self.controller.reset(q_arm)  # arm qpos, zero arm qvel, mj_forward, arm ctrl
-        self._target_pos[:] = d.site_xpos[self._palm]
         self._target_rot[:] = self.home_rotation
-        self.controller.set_target(self._target_pos, self._target_rot)
-        mujoco.mju_mat2Quat(self._target_quat, self._target_rot.reshape(9))
+        self.controller.set_target(d.site_xpos[self._palm], self._target_rot)  # (into the command buffers)
         self._warn0 = self._warnings()
         self._t_next = d.time
         r = self._observe()
@@ -298,8 +290,7 @@ class GraspEnv(gym.Env):
         info = {"is_success": float(r == 0.0)}
         if self.orient:
             info["angle_threshold"] = self.angle_threshold
-        return {"observation": self._obs.copy(), "achieved_goal": self._ag.copy(),
-                "desired_goal": self._goal.copy()}, r, False, False, info
+        return self._obs_dict(), r, False, False, info
 
     def compute_reward(self, achieved_goal, desired_goal, info) -> np.ndarray:
         """Sparse reward, vectorised over any leading batch shape: ``0.0`` where the goal is
@@ -337,11 +328,10 @@ class GraspEnv(gym.Env):
     def _draw_goal(self, scene: mujoco.MjvScene) -> None:
         """The goal as a translucent green sphere of the success radius (drawn, not simulated);
         on Orient tasks with a short bar along the goal orientation's x axis."""
-        markers = [(mujoco.mjtGeom.mjGEOM_SPHERE, np.array([L.DISTANCE_THRESHOLD, 0, 0]), self._goal[:3], np.eye(3))]
+        markers = [(mujoco.mjtGeom.mjGEOM_SPHERE, np.array([self.distance_threshold, 0, 0]), self._goal[:3],
+                    np.eye(3))]
         if self.orient:
-            from ..rotations import matrix_from_rot6d
-
-            rot = matrix_from_rot6d(self._goal[3:9])
+            rot = self._goal_mat  # (the desired orientation, kept with the goal)
             # A capsule's axis is its local z: turn z onto the goal frame's x axis.
             bar = rot @ np.array([[0.0, 0, 1], [0, 1, 0], [-1, 0, 0]])
             markers.append((mujoco.mjtGeom.mjGEOM_CAPSULE, np.array([0.006, 0.05, 0]),
@@ -397,9 +387,7 @@ class GraspEnv(gym.Env):
         """Observe (see :func:`.step_kernel.observe`: all quantities from the same kinematics
         pass) into spare buffers; when finite they become the observation and achieved goal
         and the step reward is returned, else the last finite ones stay and NaN is returned."""
-        d = self.data
-        r = K.observe(d.site_xpos, d.site_xmat, d.xpos, d.xmat, d.qpos, d.cvel, d.subtree_com, self._oi, self._gp,
-                      self._obs_new, self._ag_new)
+        r = K.observe(*self._obs_src, self._oi, self._gp, self._obs_new, self._ag_new)
         if r == r:
             self._obs, self._obs_new = self._obs_new, self._obs
             self._ag, self._ag_new = self._ag_new, self._ag
@@ -487,14 +475,6 @@ def _positive(name: str, value: float, what: str) -> float:
     return value
 
 
-def _as_index(idx: np.ndarray):
-    """A slice when ``idx`` is a contiguous ascending range (cheaper), else the int array."""
-    idx = np.asarray(idx, dtype=int)
-    if len(idx) and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
-        return slice(int(idx[0]), int(idx[0]) + len(idx))
-    return idx
-
-
 class _HandMap:
     """Normalised hand action (per-actuator commands or eigengrasp weights) -> hand ctrl:
     ``ctrl = low + (clip(mean + w @ basis, -1, 1) + 1) half``.
@@ -503,18 +483,13 @@ class _HandMap:
     :func:`~dextgen_ctrl.hand_maps.load_eigengrasps` (validation, the eigengrasp projection
     ``clip(mean + sum_i w_i scale_i component_i, -1, 1)``; per-actuator commands: ``mean = 0``,
     ``basis = I``, exact); the step evaluates it in :func:`.step_kernel.apply_action`
-    (``tests/test_envs.py`` checks both against hand_maps).
+    (``tests/test_envs.py`` checks what a step writes against hand_maps).
     """
 
     def __init__(self, mean: np.ndarray, basis: np.ndarray, low: np.ndarray, half: np.ndarray,
                  eigengrasps: bool) -> None:
         self.mean, self.basis, self.low, self.half = mean, basis, low, half
         self.n_inputs, self.eigengrasps = basis.shape[0], eigengrasps
-
-    def __call__(self, a: np.ndarray) -> np.ndarray:
-        c = self.mean + np.asarray(a, dtype=np.float64) @ self.basis
-        np.clip(c, -1.0, 1.0, out=c)
-        return self.low + (c + 1.0) * self.half
 
 
 def default_eigengrasp_file(hand: str) -> Path:

@@ -34,8 +34,9 @@ _EPS = rotations.EPS
 #: Entries of the integer parameters of :func:`apply_action` (then the actuator indices).
 AI_ROT_START, AI_ROT_LEN, AI_HAND_START = range(3)
 AI_SIZE = 3
-#: Entries of the float parameters of :func:`apply_action`: translation scale, workspace box.
-AF_SCALE, AF_LO, AF_HI = 0, slice(1, 4), slice(4, 7)
+#: Entries of the float parameters of :func:`apply_action`: translation scale, workspace box
+#: (lower corner from ``AF_LO_AT``, upper from ``AF_HI_AT``).
+AF_SCALE, AF_LO_AT, AF_HI_AT = 0, 1, 4
 AF_SIZE = 7
 
 
@@ -49,7 +50,7 @@ def action_params(scale: float, ws_lo: np.ndarray, ws_hi: np.ndarray, rot_start:
     basis = np.asarray(basis, dtype=np.float64)
     ai = np.concatenate([[rot_start, rot_len, hand_start], np.asarray(hand_act)]).astype(np.int64)
     af = np.zeros(AF_SIZE)
-    af[AF_SCALE], af[AF_LO], af[AF_HI] = scale, ws_lo, ws_hi
+    af[AF_SCALE], af[AF_LO_AT:AF_LO_AT + 3], af[AF_HI_AT:AF_HI_AT + 3] = scale, ws_lo, ws_hi
     hm = np.vstack([basis, np.asarray(mean, float)[None], np.asarray(low, float)[None],
                     np.asarray(half, float)[None]])
     return ai, af, np.ascontiguousarray(hm)
@@ -71,7 +72,7 @@ def apply_action(a: np.ndarray, ai: np.ndarray, af: np.ndarray, hm: np.ndarray, 
     for i in range(n):
         x[i] = min(max(float(a[i]), -1.0), 1.0)
     for i in range(3):
-        target_pos[i] = min(max(target_pos[i] + scale * x[i], af[1 + i]), af[4 + i])
+        target_pos[i] = min(max(target_pos[i] + scale * x[i], af[AF_LO_AT + i]), af[AF_HI_AT + i])
     status = ACTION_OK
     r = target_rot
     if rot_len == 6:
@@ -139,9 +140,11 @@ def _velocity(cvel: np.ndarray, subtree_com: np.ndarray, root: int, body: int, p
 #: Entries of the integer parameters of :func:`observe` (then the hand joints' qpos addresses).
 OI_PALM, OI_PALM_BODY, OI_PALM_ROOT, OI_OBJ, OI_OBJ_ROOT, OI_ORIENT = range(6)
 OI_SIZE = 6
-#: Slices / entries of the goal parameters of :func:`observe`: the desired goal (3 or 9 values,
-#: padded to 9), its orientation as a row-major matrix, the distance and angle thresholds.
-GP_GOAL, GP_GOAL_MAT, GP_DISTANCE, GP_ANGLE = slice(0, 9), slice(9, 18), 18, 19
+#: Layout of the goal parameters of :func:`observe`: the desired goal first (3 or 9 values,
+#: padded to 9), its orientation as a row-major matrix from ``GP_MAT_AT`` (``GP_GOAL_MAT``), the
+#: distance and angle thresholds.
+GP_MAT_AT, GP_DISTANCE, GP_ANGLE = 9, 18, 19
+GP_GOAL_MAT = slice(GP_MAT_AT, GP_MAT_AT + 9)
 GP_SIZE = 20
 
 
@@ -199,7 +202,7 @@ def observe(site_xpos: np.ndarray, site_xmat: np.ndarray, xpos: np.ndarray, xmat
     if ok and orient:
         tr = 0.0
         for i in range(9):
-            tr += rot[i] * gp[9 + i]
+            tr += rot[i] * gp[GP_MAT_AT + i]
         ok = math.acos(min(1.0, max(-1.0, (tr - 1.0) / 2.0))) < gp[GP_ANGLE]
     return 0.0 if ok else -1.0
 
