@@ -18,6 +18,7 @@ from typing import Any, Sequence
 __all__ = ["main", "scene_summary", "bench_physics"]
 
 _FORWARDED = {"train": "train_main", "eval": "eval_main", "plot": "plot_main"}
+_FORWARDED_BENCH = {"update": "bench_update_main", "allreduce": "bench_allreduce_main"}  # dextgen bench <name>
 
 
 def _print(result: dict[str, Any], as_json: bool) -> None:
@@ -185,15 +186,13 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] in _FORWARDED:
+    forwarded = (_FORWARDED.get(argv[0]), argv[1:]) if argv else (None, argv)
+    if len(argv) >= 2 and argv[0] == "bench" and argv[1] in _FORWARDED_BENCH:
+        forwarded = (_FORWARDED_BENCH[argv[1]], argv[2:])
+    if forwarded[0] is not None:
         from policies import cli as pcli
 
-        return int(getattr(pcli, _FORWARDED[argv[0]])(argv[1:]) or 0)
-    if len(argv) >= 2 and argv[0] == "bench" and argv[1] in ("update", "allreduce"):
-        from policies import cli as pcli
-
-        fn = pcli.bench_update_main if argv[1] == "update" else pcli.bench_allreduce_main
-        return int(fn(argv[2:]) or 0)
+        return int(getattr(pcli, forwarded[0])(forwarded[1]) or 0)
     args = _parser().parse_args(argv)
     try:
         return _dispatch(args)

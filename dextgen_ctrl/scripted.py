@@ -132,7 +132,7 @@ _SHADOW_PINCH = GraspSpec(
     palm_rotation=tuple(tuple(float(v) for v in row) for row in _SHADOW_ROT),
     yaw_symmetry=0.0, yaw_offset=-math.pi / 2, palm_offset=(-0.083, 0.039), palm_normal_offset=-0.053,
     grasp_height=-0.012, approach=(0.0, 0.0, -0.08), close_steps=6,
-    speeds={"pregrasp": 0.05, "descend": 0.02, "close": 0.0, "lift": 0.002, "carry": 0.011, "hold": 0.011})
+    speeds={**_SLOW, "lift": 0.002, "carry": 0.011, "hold": 0.011})
 
 #: Grasp of each (hand, object); objects not listed for a hand use the hand's ``default``.
 GRASPS: dict[str, dict[str, GraspSpec]] = {

@@ -17,15 +17,14 @@ import json
 import os
 import sys
 import tempfile
-import time
 from typing import Sequence
 
-import numpy as np
 import torch
 import torch.distributed as dist
 import torch.multiprocessing as mp
 
-from .bench import _layers
+from .bench import _layers, _median_ms
+from .networks import mlp
 
 __all__ = ["bench_allreduce", "gradient_numel", "main"]
 
@@ -40,21 +39,14 @@ def _worker(rank: int, world: int, tmp: str, numel: int, iters: int, out: str) -
     torch.set_num_threads(1)
     dist.init_process_group("gloo", init_method=f"file://{tmp}/store", rank=rank, world_size=world)
     grads, tiny = torch.randn(numel), torch.randn(16)
-    net = torch.nn.Sequential(torch.nn.Linear(53, 256), torch.nn.ReLU(), torch.nn.Linear(256, 256), torch.nn.ReLU(),
-                              torch.nn.Linear(256, 256), torch.nn.ReLU(), torch.nn.Linear(256, 256), torch.nn.ReLU(),
-                              torch.nn.Linear(256, 1))
-    x = torch.randn(256, 53)
+    net = mlp(40 + 3 + 10, (256,) * 4, 1)  # the critic at gradient_numel's default sizes
+    x = torch.randn(256, 40 + 3 + 10)
 
     def timed(fn) -> float:
-        for _ in range(10):
+        for _ in range(10):  # warm-up, then both workers start timing together
             fn()
         dist.barrier()
-        ts = []
-        for _ in range(iters):
-            t = time.perf_counter()
-            fn()
-            ts.append(time.perf_counter() - t)
-        return float(np.median(ts) * 1e3)
+        return _median_ms(fn, iters, warmup=0)
 
     def backward() -> None:
         net(x).square().mean().backward()

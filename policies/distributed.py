@@ -91,11 +91,15 @@ def _flat(tensors: list[torch.Tensor]) -> torch.Tensor:
     return torch.cat([t.reshape(-1) for t in tensors])
 
 
-def _unflat_into(flat: torch.Tensor, tensors: list[torch.Tensor]) -> None:
+def _unflat_into(flat: torch.Tensor, tensors: list[torch.Tensor], scale: float | None = None) -> None:
+    """Copy consecutive pieces of ``flat`` into ``tensors`` (times ``scale`` when given)."""
     off = 0
     for t in tensors:
         n = t.numel()
-        t.copy_(flat[off : off + n].view_as(t))
+        if scale is None:
+            t.copy_(flat[off : off + n].view_as(t))
+        else:
+            torch.mul(flat[off : off + n].view_as(t), scale, out=t)
         off += n
 
 
@@ -159,7 +163,7 @@ def all_reduce_grads(params: Iterable[torch.Tensor]) -> None:
             from .shm_reduce import SharedMemoryAllReduce
 
             _shm_reducer = SharedMemoryAllReduce(n)  # collective: the same call on every worker
-        _shm_reducer.average_(grads)
+        _shm_reducer.average_unchecked_(grads)  # (checked just above)
         return
     flat = _flat(grads)
     dist.all_reduce(flat, op=dist.ReduceOp.SUM)

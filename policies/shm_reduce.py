@@ -31,6 +31,8 @@ import uuid
 import torch
 import torch.distributed as dist
 
+from .distributed import _unflat_into
+
 __all__ = ["SharedMemoryAllReduce", "supported"]
 
 
@@ -103,14 +105,16 @@ class SharedMemoryAllReduce:
         if n != self.numel or any(t.dtype != torch.float32 or t.device.type != "cpu" for t in tensors):
             raise ValueError(f"expected CPU float32 tensors of {self.numel} values in all, got {n} values "
                              f"({sorted({str(t.dtype) for t in tensors})}, {sorted({t.device.type for t in tensors})})")
+        self.average_unchecked_(tensors)
+
+    @torch.no_grad()
+    def average_unchecked_(self, tensors: list[torch.Tensor]) -> None:
+        """:meth:`average_` for a caller that has checked the tensors (the trainer's gradient
+        averaging, every update)."""
         self._gen = self._gen % 16_000_000 + 1
         torch.cat([t.reshape(-1) for t in tensors], out=self._rows[self.rank])
         self._barrier(0)
         b = self._block
         torch.sum(self._rows[:, b], dim=0, out=self._result[b])
         self._barrier(1)
-        off = 0
-        for t in tensors:
-            k = t.numel()
-            torch.mul(self._result[off:off + k].view_as(t), 1.0 / self.world, out=t)
-            off += k
+        _unflat_into(self._result, tensors, 1.0 / self.world)

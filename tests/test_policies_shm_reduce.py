@@ -24,7 +24,8 @@ def _worker(rank: int, world: int, out_dir: str) -> None:
         shapes = [(7, 5), (5,), (3, 7, 2), (1,)]
         rng = np.random.default_rng(rank)
         got, ref = [], []
-        for it in range(30):  # many calls: the barrier generations must stay in step
+        D.set_grad_reduce("shm")
+        for _ in range(30):  # many calls: the barrier generations must stay in step
             ts = [torch.as_tensor(rng.normal(size=s), dtype=torch.float32) for s in shapes]
             flat = torch.cat([t.reshape(-1) for t in ts])
             dist.all_reduce(flat)
@@ -32,7 +33,6 @@ def _worker(rank: int, world: int, out_dir: str) -> None:
             params = [torch.nn.Parameter(torch.zeros(s)) for s in shapes]
             for p, t in zip(params, ts):
                 p.grad = t.clone()
-            D.set_grad_reduce("shm")
             D.all_reduce_grads(params)
             got.append(torch.cat([p.grad.reshape(-1) for p in params]).numpy().copy())
         with pytest.raises(ValueError, match="float32"):

@@ -16,6 +16,12 @@ def rows(section: str) -> list[dict]:
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.exists() else []
 
 
+def span(rs: list[dict], key: str, digits: int = 2) -> str:
+    """``min–max`` of ``key`` over the rows that have it."""
+    v = [r[key] for r in rs if key in r]
+    return f"{min(v):.{digits}f}–{max(v):.{digits}f}" if v else "–"
+
+
 def main() -> None:
     print("### Physics (`dextgen bench physics --hand H [--object O] --json`, raw mj_step per second)\n")
     print("| hand | no object | cube | sphere | cylinder | mesh |\n| --- | --- | --- | --- | --- | --- |")
@@ -39,30 +45,27 @@ def main() -> None:
     print("| id | steps/s | env step µs (mean / median) | physics µs (mean / median) | controller µs (mean) "
           "| overhead ratio (mean / median / raw) | ratio to the env's own physics | repeat run: ratio (mean / median / raw) |\n"
           "| --- | --- | --- | --- | --- | --- | --- | --- |")
-    repeat = {r["env_id"]: r for r in rows("env_repeat")}
+    env, env_repeat = rows("env"), rows("env_repeat")
+    repeat = {r["env_id"]: r for r in env_repeat}
 
     def ratios(r: dict) -> str:
         raw = r.get("overhead_ratio_raw")
         return (f"{r['overhead_ratio']:.2f} / {r['overhead_ratio_median']:.2f}"
                 + ("" if raw is None else f" / {raw:.2f}"))
 
-    for r in rows("env"):
+    for r in env:
         own = r.get("overhead_ratio_in_env_physics")
         rep = repeat.get(r["env_id"])
         print(f"| {r['env_id']} | {r['steps_per_s']:.0f} | {r['env_step_us']:.0f} / {r['env_step_median_us']:.0f} "
               f"| {r['physics_us']:.0f} / {r['physics_median_us']:.0f} | {r['controller_us']:.0f} "
               f"| {ratios(r)} | {'' if own is None else f'{own:.2f}'} | {'' if rep is None else ratios(rep)} |")
-    for name in ("env", "env_repeat"):
-        rs = rows(name)
+    for name, rs in (("env", env), ("env_repeat", env_repeat)):
         if rs:
-            def span(k: str) -> str:
-                v = [r[k] for r in rs if k in r]
-                return f"{min(v):.2f}–{max(v):.2f}" if v else "–"
-            print(f"\n`bench_{name}.jsonl`: ratio {span('overhead_ratio')} "
+            print(f"\n`bench_{name}.jsonl`: ratio {span(rs, 'overhead_ratio')} "
                   f"({sum(r['overhead_ratio'] > 1.25 for r in rs)} of {len(rs)} over 1.25), "
-                  f"median {span('overhead_ratio_median')}, raw {span('overhead_ratio_raw')}, "
-                  f"to the env's own physics {span('overhead_ratio_in_env_physics')}, "
-                  f"stalled steps {span('stalled_steps').replace('.00', '')}.")
+                  f"median {span(rs, 'overhead_ratio_median')}, raw {span(rs, 'overhead_ratio_raw')}, "
+                  f"to the env's own physics {span(rs, 'overhead_ratio_in_env_physics')}, "
+                  f"stalled steps {span(rs, 'stalled_steps', 0)}.")
 
     for r in rows("update"):
         print("\n### DDPG update (`dextgen bench update --json`, 1 thread, batch 256, 4×256 nets)\n")
