@@ -29,8 +29,8 @@ lr_critic: 0.001
 gamma: 0.98
 polyak_tau: 0.05
 target_clip: auto           # [-1/(1-gamma), 0]; the paper's alternative: [-200, 200]
-action_l2: 1.0
-preact_reg: 0.01            # on the orientation head's pre-activations
+action_l2: 0.0              # none, as the authors' code (an L2 on every output pulls the gripper half-closed)
+preact_reg: 1.0             # on the orientation head's pre-activations (the authors' action_norm)
 noise_eps: 0.2
 random_eps: 0.3
 clip_obs: 5.0

@@ -52,8 +52,12 @@ class AgentConfig:
     gamma: float = 0.98
     polyak_tau: float = 0.05
     target_clip: Sequence[float] | str | None = "auto"  # "auto" = [-1/(1-gamma), 0]
-    action_l2: float = 1.0
-    preact_reg: float = 0.01
+    #: L2 on the actor's actions (normalised units). 0 as in the authors' code (dextgen): a
+    #: penalty on every output pulls an absolute gripper command toward half-closed.
+    action_l2: float = 0.0
+    #: L2 on the orientation head's pre-activations, the authors' ``action_norm`` (1.0): keeps
+    #: tanh out of saturation and the two 6D columns from turning parallel.
+    preact_reg: float = 1.0
     noise_eps: float = 0.2
     random_eps: float = 0.3
     clip_obs: float = 5.0
