@@ -134,13 +134,20 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--camera", default="front", help="camera name (front, side, close)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
 
-    s = sub.add_parser("scripted", help="run the scripted pick-and-place and report its success rate")
-    s.add_argument("--hand", required=True, choices=list(HANDS))
-    s.add_argument("--object", required=True, choices=list(OBJECTS))
+    s = sub.add_parser("scripted", help="run the scripted pick-and-place and report its success rate",
+                       description="Scripted pick-and-place. With --env: through the registered env's reset "
+                                   "and step only (50 steps, actions in [-1, 1], reading the observation), "
+                                   "as a policy would: proves the task is solvable within its episode. "
+                                   "With --hand/--object: on the controller directly (--max-steps periods).")
+    s.add_argument("--env", default=None, help="Gymnasium id, e.g. DextGen/ParallelJawCube-v1")
+    s.add_argument("--env-kwargs", default="{}", help="with --env: JSON dict for gymnasium.make")
+    s.add_argument("--hand", choices=list(HANDS), help="without --env: the hand")
+    s.add_argument("--object", choices=list(OBJECTS), help="without --env: the object")
     s.add_argument("--episodes", type=int, default=100)
     s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--max-steps", type=int, default=150, help="control steps per episode (0.04 s each)")
-    s.add_argument("--video", type=Path, default=None, help="record the episodes to this mp4")
+    s.add_argument("--max-steps", type=int, default=150, help="without --env: control steps per episode (0.04 s each)")
+    s.add_argument("--video", type=Path, default=None, help="without --env: record the episodes to this mp4 "
+                                                            "(with --env use `dextgen render --env ID --scripted`)")
     s.add_argument("--json", action="store_true")
 
     for name, help_ in (("train", "train DDPG+HER (see `dextgen train --help`)"),
@@ -149,7 +156,7 @@ def _parser() -> argparse.ArgumentParser:
         sub.add_parser(name, help=help_, add_help=False)
 
     s = sub.add_parser("render", help="record a video of an environment (scripted or a trained policy)")
-    s.add_argument("--env", default=None, help="Gymnasium id, e.g. DextGen/ParallelJawCube-v0 "
+    s.add_argument("--env", default=None, help="Gymnasium id, e.g. DextGen/ParallelJawCube-v1 "
                                                "(default: the checkpoint's env)")
     g = s.add_mutually_exclusive_group(required=True)
     g.add_argument("--scripted", action="store_true", help="drive the env with the scripted policy")
@@ -201,6 +208,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
 
 
+def _json_dict(text: str, flag: str) -> dict:
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{flag}: not valid JSON ({e})") from None
+    if not isinstance(value, dict):
+        raise ValueError(f"{flag}: expected a JSON object, got {text!r}")
+    return value
+
+
 def _dispatch(args: argparse.Namespace) -> int:
     if args.command == "scene":
         result = scene_summary(args.hand, args.object)
@@ -216,6 +233,17 @@ def _dispatch(args: argparse.Namespace) -> int:
             print(f"actuators ({len(result['actuators'])}): {' '.join(result['actuators'])}")
         return 0
     if args.command == "scripted":
+        if args.env is not None:
+            if args.hand or args.object or args.video:
+                raise ValueError("--env drives a registered env: leave out --hand, --object and --video")
+            from .scripted_env import evaluate_env_scripted
+
+            result = evaluate_env_scripted(args.env, args.episodes, args.seed, _json_dict(args.env_kwargs, "--env-kwargs"),
+                                           progress=not args.json)
+            _print(result, args.json)
+            return 0
+        if args.hand is None or args.object is None:
+            raise ValueError("give --env ID, or both --hand and --object")
         from .scripted import evaluate_scripted
 
         result = evaluate_scripted(args.hand, args.object, args.episodes, args.seed, video=args.video,

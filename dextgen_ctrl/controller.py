@@ -276,6 +276,7 @@ class PalmPoseController:
         self.ik_model = build_ik_model(hand)
         self.configuration = mink.Configuration(self.ik_model, np.asarray(p.neutral_posture, float))
         self._palm_ik = self.ik_model.site("palm").id
+        self._palm_sim = model.site("palm").id
         self.frame_task = mink.FrameTask("palm", "site", position_cost=p.position_cost,
                                          orientation_cost=p.orientation_cost, lm_damping=p.lm_damping)
         self.posture_task = mink.PostureTask(self.ik_model, cost=p.posture_cost)
@@ -478,6 +479,16 @@ class PalmPoseController:
         tp = self._target_pos
         tp[0], tp[1], tp[2] = x, y, max(z, self.min_palm_height)
         mujoco.mju_mat2Quat(self._target_quat, rotation.reshape(-1))
+
+    def anchor_to_palm(self) -> None:
+        """Restart the rate-limited tracked pose at the *measured* palm pose (``data`` as the
+        last physics step left it). The envs call it before each command, as the authors'
+        code re-anchors its mocap to the hand every step: the next period then starts from the
+        observed state instead of from a target that may have run ahead of the hand. The
+        joint targets ``q_des`` are kept (they hold the servo's load)."""
+        d = self.data
+        self._tracked_pos[:] = d.site_xpos[self._palm_sim]
+        mujoco.mju_mat2Quat(self._tracked_quat, d.site_xmat[self._palm_sim])
 
     def command_buffers(self) -> tuple[np.ndarray, np.ndarray]:
         """The arrays ``(position (3,), quaternion wxyz (4,))`` each period reads the commanded

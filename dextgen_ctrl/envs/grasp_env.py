@@ -6,15 +6,17 @@ observation with ``observation``, ``achieved_goal`` and ``desired_goal``, a spar
 It does not import ``gymnasium_robotics`` (slow to import); it subclasses :class:`gymnasium.Env`
 and has the same three ``compute_*`` methods.
 
-One step (0.04 s): the action moves the commanded palm pose (see :mod:`.layout` for the exact
-action and observation layouts and every sampling box), the
+One step (0.04 s): the action sets the commanded palm pose relative to the *measured* palm (see
+:mod:`.layout` for the exact action and observation layouts, why the command is re-anchored
+each step, and every sampling box), the
 :class:`~dextgen_ctrl.controller.PalmPoseController` turns it into arm joint targets by
 differential IK, the hand command goes to the hand actuators, and the physics runs 20 steps of
 0.002 s holding both. There is no mocap: the real arm moves the hand.
 
-Tasks (``DextGen/<Hand><Object>[Orient]-v0`` and ``DextGen/<Hand>Reach[Orient]-v0``):
+Tasks (``DextGen/<Hand><Object>[Orient]-v1`` and ``DextGen/<Hand>Reach[Orient]-v1``):
 
-* grasp: bring the object to the goal position (Orient: and orientation);
+* grasp: bring the object to the goal position (Orient: and orientation); the action commands
+  the palm orientation on every grasp task, as in the paper;
 * Reach: bring the palm to the goal position (Orient: and orientation); no object in the scene,
   no hand part in the action (the hand stays open).
 
@@ -24,9 +26,10 @@ settable attribute (default ``pi``, i.e. any orientation) for the paper's curric
 reported in ``info["angle_threshold"]`` on Orient tasks and used by :meth:`compute_reward`.
 
 Reset: the arm is placed (by a few damped least-squares IK iterations from the home posture,
-no physics) with the palm facing down at a random position of ``PALM_START``; the hand open;
-the object at rest on the table at a random position of ``OBJECT_AREA`` with a random yaw; the
-goal on the table (probability 0.5) or up to 0.3 m above it, over the same area. Orient goals:
+no physics) with the palm facing down; the hand open; the object at rest on the table with a
+random yaw; the goal on the table (probability 0.5) or up to 0.3 m above it. Where: the
+authors' regions and minimum distances (:mod:`.layout`; Reach: the ``PALM_START`` and
+``REACH_GOAL`` boxes). Orient goals:
 the object's rest orientation (Reach: the palm facing down) turned by a random yaw in
 ``+-pi/2`` and roll and pitch in ``+-pi/10`` (world axes). ``reset(options={"goal": g})``
 sets the desired goal explicitly (a (3,) or (9,) array like ``desired_goal``).
@@ -87,8 +90,9 @@ class GraspEnv(gym.Env):
         orient: the goal includes an orientation (the Orient tasks).
         orientation_repr: ``"6d"`` (default) or ``"euler"``: the orientation part of the action.
         orientation_control: whether the action commands the palm orientation. Default
-            (``None``): on Orient tasks only; otherwise the palm is held facing down (its home
-            orientation) and the action has no orientation part.
+            (``None``): on every grasp task and on Reach Orient tasks; ``False`` holds the
+            palm facing down (its home orientation) with no orientation part in the action
+            (the fixed-palm ablation).
         eigengrasps: path of an eigengrasp file (``policies/eigengrasps/<hand>.json`` format);
             with it the hand action is ``n_eigengrasps`` weights (``-1..1``, scaled by the
             file's ``scale``). ``None``: one entry per hand actuator (``-1`` = the lower,
@@ -118,7 +122,8 @@ class GraspEnv(gym.Env):
         self.hand, self.object_name, self.orient = hand, object, bool(orient)
         self.reach = object is None
         self.orientation_repr = orientation_repr
-        self.orientation_control = self.orient if orientation_control is None else bool(orientation_control)
+        default_rot = self.orient or not self.reach
+        self.orientation_control = default_rot if orientation_control is None else bool(orientation_control)
         self.render_mode = render_mode
         self._width, self._height, self._camera = int(width), int(height), camera
         self._renderer = None
@@ -228,16 +233,21 @@ class GraspEnv(gym.Env):
         mujoco.mj_resetDataKeyframe(m, d, self._key)
         self._dead = None
 
-        palm_pos = rng.uniform(L.PALM_START[:, 0], L.PALM_START[:, 1])
+        if self.reach:
+            palm_pos = rng.uniform(L.PALM_START[:, 0], L.PALM_START[:, 1])
+        else:
+            xy = L.TABLE_CENTER + rng.uniform(-L.PALM_START_RANGE, L.PALM_START_RANGE)
+            palm_pos = np.array([xy[0], xy[1], L.PALM_START_HEIGHT[self.hand]])
         q_arm = self._arm_ik(palm_pos, self.home_rotation)
         d.qpos[self._arm_qadr] = q_arm  # (the controller's reset places it again and forwards)
+        obj_xy = None
         if not self.reach:
-            xy = rng.uniform(L.OBJECT_AREA[:, 0], L.OBJECT_AREA[:, 1])
+            obj_xy = _sample_away(rng, L.OBJECT_RANGE, palm_pos[:2], L.MIN_OBJECT_PALM_DISTANCE)
             yaw = rng.uniform(-np.pi, np.pi)
             a = self._obj_qadr
-            d.qpos[a:a + 3] = (xy[0], xy[1], self._obj_rest_z)
+            d.qpos[a:a + 3] = (obj_xy[0], obj_xy[1], self._obj_rest_z)
             d.qpos[a + 3:a + 7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
-        self._sample_goal(rng)
+        self._sample_goal(rng, obj_xy)
         if options and options.get("goal") is not None:
             self._set_goal(np.asarray(options["goal"], dtype=np.float64))
 
@@ -263,6 +273,9 @@ class GraspEnv(gym.Env):
                 raise ValueError(self._bad_action_message(a))
             return self._error_return(self._dead)
         m, d = self.model, self.data
+        # Markov: the command starts from the measured palm (see layout), as the authors' mocap.
+        self._target_pos[:] = d.site_xpos[self._palm]
+        self.controller.anchor_to_palm()
         status = K.apply_action(a, self._ai, self._af, self._hm, self._target_pos, self._target_rot,
                                 self._target_quat, d.ctrl)  # (the target: the controller's buffers)
         if status:
@@ -372,7 +385,8 @@ class GraspEnv(gym.Env):
 
     @property
     def palm_target(self) -> np.ndarray:
-        """The commanded palm position the translation action is relative to (a copy)."""
+        """The commanded palm position of the last step: the measured palm then plus the
+        translation action (a copy)."""
         return self._target_pos.copy()
 
     @property
@@ -394,13 +408,13 @@ class GraspEnv(gym.Env):
             self._last_reward = r
         return r
 
-    def _sample_goal(self, rng: np.random.Generator) -> None:
+    def _sample_goal(self, rng: np.random.Generator, obj_xy: np.ndarray | None) -> None:
         g = self._goal
         if self.reach:
             g[:3] = rng.uniform(L.REACH_GOAL[:, 0], L.REACH_GOAL[:, 1])
             base = self.home_rotation
         else:
-            xy = rng.uniform(L.OBJECT_AREA[:, 0], L.OBJECT_AREA[:, 1])
+            xy = _sample_away(rng, L.GOAL_RANGE, obj_xy, L.MIN_GOAL_OBJECT_DISTANCE)
             z = self._obj_rest_z
             if rng.uniform() < L.GOAL_IN_AIR_PROB:
                 z += rng.uniform(0.0, L.GOAL_HEIGHT_MAX)
@@ -466,6 +480,16 @@ class GraspEnv(gym.Env):
         i = int(np.flatnonzero(~np.isfinite(a))[0])
         part = next(f"{k}[{i - s.start}]" for k, s in self.action_layout.items() if s.start <= i < s.stop)
         return f"action[{i}] ({part}) is {a[i]}: actions must be finite numbers in [-1, 1]"
+
+
+def _sample_away(rng: np.random.Generator, half_range: np.ndarray, away_from: np.ndarray,
+                 min_distance: float) -> np.ndarray:
+    """``TABLE_CENTER + U(+-half_range)`` (x, y), resampled until at least ``min_distance``
+    from ``away_from`` (the authors' rejection sampling; the regions make it end quickly)."""
+    while True:
+        xy = L.TABLE_CENTER + rng.uniform(-half_range, half_range)
+        if float(np.hypot(*(xy - away_from))) >= min_distance:
+            return xy
 
 
 def _positive(name: str, value: float, what: str) -> float:

@@ -6,15 +6,18 @@ docs and the tests read the same numbers the env uses.
 Action (``[-1, 1]^n``, values outside are clipped), in this order, each part present or not:
 
 =============== ======================================================================
-``translation`` 3 entries; the palm *target* moves by ``0.05 m * a`` (world frame) and is then
-                clipped to :data:`WORKSPACE` (``z`` floor per hand, see there).
+``translation`` 3 entries; the palm target is the *measured* palm position plus
+                ``0.05 m * a`` (world frame), clipped to :data:`WORKSPACE` (``z`` floor per hand,
+                see there). See *Markov* below.
 ``orientation`` the absolute palm orientation in the world frame: 6 entries (``"6d"``: the
                 first two columns of the rotation matrix, Gram–Schmidt; degenerate input —
                 zero or parallel columns — is mapped to a valid rotation as
                 :func:`dextgen_ctrl.rotations.gram_schmidt` documents) or 3 entries
                 (``"euler"``: roll, pitch, yaw = ``pi * a``, ``R = Rz Ry Rx``).
-                Present on Orient tasks (and wherever ``orientation_control=True``); otherwise
-                the palm is held at its home orientation (facing down).
+                Present on every grasp task and on Reach Orient tasks (``orientation_control``
+                overrides: ``False`` holds the palm at its home orientation, facing down, for
+                ablations). The controller turns the palm toward it by at most
+                ``ControllerParams.max_rotation`` a step, starting from the measured palm.
 ``hand``        one entry per hand actuator (normalised command, :mod:`dextgen_ctrl.hand_maps`)
                 or ``n_eigengrasps`` eigengrasp weights. Absent on Reach tasks (the hand stays
                 open): a Reach task is the fast learning check of the arm part alone.
@@ -38,6 +41,24 @@ Observation (world frame, SI units; rotations as 6D = first two columns of the m
 
 Goal: ``position`` (3) and, on Orient tasks, ``rot6d`` (6) — of the object, or of the palm on
 Reach tasks; ``achieved_goal`` is the same quantity measured now.
+
+Markov (``-v1``): every step starts the palm command from the *measured* palm pose — the
+translation target is the palm plus ``0.05 m * a`` and the controller's rate-limited tracked
+pose restarts at the palm — as the authors' code re-anchors its mocap to the hand each step.
+In ``-v0`` the action moved a commanded target that the observation did not hold: under
+random actions it drifted 1–10 cm from the palm, a hidden state. We chose re-anchoring over
+observing the target because it is what the reference learned with and it bounds every
+command to one step from the measured state (no wind-up against the table or the object).
+What stays unobserved is the servo's own lag (the arm joints' targets within
+``ControllerParams.max_lead`` of the measured joints), which the palm velocity reflects.
+
+Start and goal regions (``-v1``, the authors' ``FlatBase``, around :data:`TABLE_CENTER`):
+the palm starts facing down at ``TABLE_CENTER + U(+-PALM_START_RANGE)`` at the hand's
+:data:`PALM_START_HEIGHT`; the object at ``TABLE_CENTER + U(+-OBJECT_RANGE)``, at least
+:data:`MIN_OBJECT_PALM_DISTANCE` (xy) from the palm, random yaw; the goal at
+``TABLE_CENTER + U(+-GOAL_RANGE)``, at least :data:`MIN_GOAL_OBJECT_DISTANCE` (xy) from the
+object, on the table or (probability :data:`GOAL_IN_AIR_PROB`) up to :data:`GOAL_HEIGHT_MAX`
+above it. Reach tasks keep the wider :data:`PALM_START` and :data:`REACH_GOAL` boxes.
 """
 
 from __future__ import annotations
@@ -51,13 +72,21 @@ __all__ = [
     "DISTANCE_THRESHOLD",
     "GOAL_HEIGHT_MAX",
     "GOAL_IN_AIR_PROB",
+    "GOAL_RANGE",
     "HAND_NAMES",
+    "MIN_GOAL_OBJECT_DISTANCE",
+    "MIN_OBJECT_PALM_DISTANCE",
     "OBJECT_AREA",
     "OBJECT_NAMES",
+    "OBJECT_RANGE",
     "ORIENT_GOAL_ROLL_PITCH",
     "ORIENT_GOAL_YAW",
     "PALM_START",
+    "PALM_START_HEIGHT",
+    "PALM_START_RANGE",
     "REACH_GOAL",
+    "TABLE_CENTER",
+    "VERSION",
     "TaskSpec",
     "WORKSPACE",
     "action_layout",
@@ -77,10 +106,21 @@ DISTANCE_THRESHOLD = 0.05  #: success radius (m)
 #: hand to the controller's ``MIN_PALM_HEIGHT`` (parallel jaw 0.012 m: its palm site is between
 #: the finger pads; Barrett, Shadow 0.03 m: their palm site is on the palm surface).
 WORKSPACE = np.array([[0.25, 0.80], [-0.40, 0.40], [0.0, 0.55]])
-#: Palm start box at reset (facing down): rows x, y, z.
+VERSION = 1  #: the ``-vN`` of every registered id (1: Markov palm command, the authors' regions)
+#: Reach tasks: palm start box at reset (facing down): rows x, y, z.
 PALM_START = np.array([[0.35, 0.60], [-0.15, 0.15], [0.15, 0.35]])
-#: Object start area (x, y) on the table; the object rests on it with a random yaw.
-OBJECT_AREA = np.array([[0.40, 0.70], [-0.20, 0.20]])
+#: The centre of the task area on the table (x, y), the authors' table centre.
+TABLE_CENTER = np.array([0.55, 0.0])
+#: Grasp tasks: the palm starts at TABLE_CENTER + U(+-this) (x, y) ...
+PALM_START_RANGE = np.array([0.05, 0.10])
+#: ... at this palm-site height above the table per hand (the authors' gripper heights).
+PALM_START_HEIGHT = {"parallel_jaw": 0.15, "barrett": 0.35, "shadow": 0.30}
+OBJECT_RANGE = np.array([0.10, 0.15])  #: the object at TABLE_CENTER + U(+-this) (x, y), random yaw
+GOAL_RANGE = np.array([0.15, 0.15])  #: the goal at TABLE_CENTER + U(+-this) (x, y)
+MIN_OBJECT_PALM_DISTANCE = 0.10  #: object xy at least this far from the palm's start xy (m)
+MIN_GOAL_OBJECT_DISTANCE = 0.10  #: goal xy at least this far from the object's xy (m)
+#: The area every object start and goal lies in (x, y), for checks and plots.
+OBJECT_AREA = np.stack([TABLE_CENTER - GOAL_RANGE, TABLE_CENTER + GOAL_RANGE], axis=1)
 GOAL_IN_AIR_PROB = 0.5  #: else the goal lies on the table (object at its rest height)
 GOAL_HEIGHT_MAX = 0.30  #: an in-air goal is up to this high above the rest height (uniform)
 #: Reach goals for the palm: rows x, y, z (uniform).
@@ -103,10 +143,10 @@ class TaskSpec:
 
 
 def env_id(hand: str, obj: str | None, orient: bool) -> str:
-    """``DextGen/<Hand><Object|Reach>[Orient]-v0`` from scene names."""
+    """``DextGen/<Hand><Object|Reach>[Orient]-v<VERSION>`` from scene names."""
     h = {v: k for k, v in HAND_NAMES.items()}[hand]
     o = "Reach" if obj is None else {v: k for k, v in OBJECT_NAMES.items()}[obj]
-    return f"DextGen/{h}{o}{'Orient' if orient else ''}-v0"
+    return f"DextGen/{h}{o}{'Orient' if orient else ''}-v{VERSION}"
 
 
 def _tile(parts: list[tuple[str, int]]) -> dict[str, slice]:

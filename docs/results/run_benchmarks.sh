@@ -15,7 +15,7 @@ scaling() {  # env steps per second of the same training epochs on 1 and on 2 wo
   local threads=$1 reduce=${2:-collective}
   for w in 1 2; do
     rm -rf "/tmp/dextgen_scale_$w"
-    $B train --workers $w --threads "$threads" --grad-reduce "$reduce" --env DextGen/ParallelJawReach-v0 \
+    $B train --workers $w --threads "$threads" --grad-reduce "$reduce" --env DextGen/ParallelJawReach-v1 \
       --config configs/reach_small.yaml --epochs 3 --cycles 10 --test-episodes 20 --seed 0 \
       --out "/tmp/dextgen_scale_$w" --no-progress --no-tensorboard --json 2>/dev/null | tail -n 1 > "/tmp/dextgen_scale_$w.json"
   done
