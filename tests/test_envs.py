@@ -172,7 +172,7 @@ def test_compute_reward_batch_equals_step_rewards(env_id: str) -> None:
     obs, _ = env.reset(seed=1)
     rng = np.random.default_rng(0)
     for t in range(40):
-        a = greedy(obs) if (greedy is not None and t % 2) else rng.uniform(-1, 1, env.action_space.shape)
+        a = greedy(obs) if (greedy is not None and (t % 2 or t >= 16)) else rng.uniform(-1, 1, env.action_space.shape)
         obs, r, _, _, info = env.step(a.astype(np.float32))
         ags.append(obs["achieved_goal"])
         dgs.append(obs["desired_goal"])
@@ -189,7 +189,7 @@ def test_compute_reward_batch_equals_step_rewards(env_id: str) -> None:
     np.testing.assert_array_equal(rel.reshape(-1), u.compute_reward(ags, ags[::-1], {}))
     assert np.all(u.compute_reward(ags, ags, {}) == 0.0)
     if u.reach:
-        assert 0.0 in rs  # the greedy half reaches the goal
+        assert 0.0 in rs and -1.0 in rs  # the greedy steps reach the goal
 
 
 def test_success_labels_distance() -> None:
@@ -310,9 +310,22 @@ def test_command_is_anchored_to_the_measured_palm(env_id: str) -> None:
         step = 0.05 * a[tr].astype(np.float64)
         want = np.clip(palm + step, u.workspace[:, 0], u.workspace[:, 1])
         np.testing.assert_allclose(u.palm_target, want, atol=1e-12)
-        if t >= 30 and np.all(want == palm + step) and want[2] > 0.1:
-            new = obs["observation"][ol["palm_pos"]]
-            assert np.linalg.norm(new - want) < np.linalg.norm(palm - want)
+    # From rest, a step moves the palm toward its command (under random actions the arm's
+    # momentum may carry it past: that is physics, and the observed palm velocity tells it).
+    hold = np.zeros(env.action_space.shape, np.float32)
+    if "orientation" in u.action_layout:
+        hold[u.action_layout["orientation"]] = np.concatenate([u.home_rotation[:, 0], u.home_rotation[:, 1]])
+    for trial in range(8):
+        env.reset(seed=10 + trial)
+        for _ in range(8):
+            obs, *_ = env.step(hold)
+        palm = obs["observation"][ol["palm_pos"]].copy()
+        a = hold.copy()
+        a[tr] = rng.uniform(-1, 1, 3)
+        obs, *_ = env.step(a)
+        want = u.palm_target
+        new = obs["observation"][ol["palm_pos"]]
+        assert np.linalg.norm(new - want) < 0.85 * np.linalg.norm(palm - want)
 
 
 # ----------------------------------------------------------------------------- hand / eigengrasps

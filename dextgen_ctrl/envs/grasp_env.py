@@ -55,7 +55,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .. import rotations
-from ..controller import MIN_PALM_HEIGHT, PalmPoseController
+from ..controller import MIN_PALM_HEIGHT, ControllerParams, PalmPoseController
 from ..scene import ARM_JOINTS, HAND_PREFIX, hand_info, load_scene, object_info
 from . import layout as L
 from . import step_kernel as K
@@ -182,6 +182,7 @@ class GraspEnv(gym.Env):
         # Where the orientation and hand parts of the action start (step path).
         rot = self.action_layout.get("orientation")
         self._rot_start = 0 if rot is None else rot.start
+        self._has_rot = rot is not None
         self._a_hand = self.action_layout.get("hand")
 
         # Preallocated buffers.
@@ -202,7 +203,7 @@ class GraspEnv(gym.Env):
         mujoco.mj_forward(m, d)
         self.home_rotation = d.site_xmat[self._palm].reshape(3, 3).copy()
         self._target_rot[:] = self.home_rotation
-        self.controller = PalmPoseController(m, d, hand)
+        self.controller = PalmPoseController(m, d, hand, ControllerParams(posture_cost=L.POSTURE_COST))
         # the commanded palm pose: the action writes straight into the controller's buffers
         # (the workspace keeps the position above the controller's minimum palm height)
         self._target_pos, self._target_quat = self.controller.command_buffers()
@@ -285,6 +286,8 @@ class GraspEnv(gym.Env):
             v = np.clip(a[self._rot_start:self._rot_start + 6].astype(np.float64), -1.0, 1.0)
             self._target_rot[:] = rotations.gram_schmidt(v[:3], v[3:])
             mujoco.mju_mat2Quat(self._target_quat, self._target_rot.reshape(9))
+        if self._has_rot:  # the palm turns part of the way toward the action's orientation
+            K.blend_orientation(d.site_xmat[self._palm], self._target_quat, L.ORIENTATION_GAIN)
 
         try:
             self.controller.step()

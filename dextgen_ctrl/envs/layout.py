@@ -16,8 +16,11 @@ Action (``[-1, 1]^n``, values outside are clipped), in this order, each part pre
                 (``"euler"``: roll, pitch, yaw = ``pi * a``, ``R = Rz Ry Rx``).
                 Present on every grasp task and on Reach Orient tasks (``orientation_control``
                 overrides: ``False`` holds the palm at its home orientation, facing down, for
-                ablations). The controller turns the palm toward it by at most
-                ``ControllerParams.max_rotation`` a step, starting from the measured palm.
+                ablations). As the authors' mocap update, the commanded orientation is
+                ``normalize(q_palm + ORIENTATION_GAIN * q_a)`` (quaternions; ``q_palm`` the
+                measured palm, ``q_a`` the action's, the short way round): a step turns the
+                palm about 5 % of the way toward the action's orientation (at most ~0.1
+                rad), so a new or noisy orientation output moves the hand smoothly.
 ``hand``        one entry per hand actuator (normalised command, :mod:`dextgen_ctrl.hand_maps`)
                 or ``n_eigengrasps`` eigengrasp weights. Absent on Reach tasks (the hand stays
                 open): a Reach task is the fast learning check of the arm part alone.
@@ -74,6 +77,7 @@ __all__ = [
     "GOAL_IN_AIR_PROB",
     "GOAL_RANGE",
     "HAND_NAMES",
+    "ORIENTATION_GAIN",
     "MIN_GOAL_OBJECT_DISTANCE",
     "MIN_OBJECT_PALM_DISTANCE",
     "OBJECT_AREA",
@@ -84,6 +88,7 @@ __all__ = [
     "PALM_START",
     "PALM_START_HEIGHT",
     "PALM_START_RANGE",
+    "POSTURE_COST",
     "REACH_GOAL",
     "TABLE_CENTER",
     "VERSION",
@@ -101,6 +106,12 @@ HAND_NAMES = {"ParallelJaw": "parallel_jaw", "Barrett": "barrett", "Shadow": "sh
 OBJECT_NAMES = {"Cube": "cube", "Sphere": "sphere", "Cylinder": "cylinder", "Mesh": "mesh"}
 
 ACTION_SCALE = 0.05  #: metres of palm-target translation per unit of the translation action
+ORIENTATION_GAIN = 0.05  #: the authors' ``rot_ctrl *= 0.05``: weight of the action's quaternion
+#: The env controller's posture-task cost (``ControllerParams.posture_cost``). With the command
+#: re-anchored each step, whatever the posture task pulls the palm off its target in one period
+#: stays: at the default 1e-2 a zero action let the palm drift about 0.8 mm a step; at 1e-3
+#: 0.08 mm (the redundancy is still resolved toward the neutral posture).
+POSTURE_COST = 1e-3
 DISTANCE_THRESHOLD = 0.05  #: success radius (m)
 #: Box the palm target is clipped to (world frame, m): rows x, y, z. The z floor is raised per
 #: hand to the controller's ``MIN_PALM_HEIGHT`` (parallel jaw 0.012 m: its palm site is between

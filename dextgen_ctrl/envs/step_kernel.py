@@ -9,6 +9,8 @@ the reference implementations in ``tests/test_envs.py``):
 * :func:`apply_action` — translation (``x ACTION_SCALE``, relative to the current palm target,
   clipped to the workspace box), orientation (6D by Gram–Schmidt, or Euler ``x pi``) as a
   quaternion, hand command (``low + (clip(mean + w basis, -1, 1) + 1) half`` into ``ctrl``);
+* :func:`blend_orientation` — the commanded orientation a step: the measured palm turned a
+  fraction toward the action's orientation (the authors' mocap update);
 * :func:`observe` — the observation vector, the achieved goal and the sparse reward.
 """
 
@@ -22,7 +24,8 @@ from numba import njit
 from .. import rotations
 from ..ik_kernel import mat2quat
 
-__all__ = ["ACTION_OK", "ACTION_DEGENERATE_6D", "ACTION_NOT_FINITE", "action_params", "apply_action", "observe",
+__all__ = ["ACTION_OK", "ACTION_DEGENERATE_6D", "ACTION_NOT_FINITE", "action_params", "apply_action",
+           "blend_orientation", "observe",
            "observe_params", "warm_up"]
 
 ACTION_OK = 0
@@ -113,6 +116,25 @@ def apply_action(a: np.ndarray, ai: np.ndarray, af: np.ndarray, hm: np.ndarray, 
             c = min(max(c, -1.0), 1.0)
             ctrl[ai[AI_SIZE + j]] = hm[k + 1, j] + (c + 1.0) * hm[k + 2, j]
     return status
+
+
+@njit(cache=True)
+def blend_orientation(palm_xmat: np.ndarray, target_quat: np.ndarray, gain: float) -> None:
+    """The authors' orientation command: ``normalize(q_palm + gain * q_action)`` into
+    ``target_quat`` (which holds ``q_action``), ``q_palm`` the measured palm (row-major (9,)).
+    ``q_action`` takes the sign nearer ``q_palm`` (the short way round); the palm turns by
+    about ``gain / (1 + gain)`` of the remaining angle a step."""
+    qp = np.empty(4)
+    mat2quat(palm_xmat, qp)
+    dot = qp[0] * target_quat[0] + qp[1] * target_quat[1] + qp[2] * target_quat[2] + qp[3] * target_quat[3]
+    g = gain if dot >= 0.0 else -gain
+    n = 0.0
+    for i in range(4):
+        qp[i] += g * target_quat[i]
+        n += qp[i] * qp[i]
+    n = math.sqrt(n)
+    for i in range(4):
+        target_quat[i] = qp[i] / n
 
 
 @njit(cache=True)
@@ -222,6 +244,7 @@ def warm_up() -> None:
                                    np.zeros(n_hand, np.int64))
         for dtype in (np.float32, np.float64):
             apply_action(np.zeros(13, dtype), ai, af, hm, np.zeros(3), np.eye(3), np.zeros(4), np.zeros(1))
+    blend_orientation(np.eye(3).reshape(9), np.array([1.0, 0.0, 0.0, 0.0]), 0.05)
     mats = np.tile(np.eye(3).reshape(1, 9), (2, 1))
     oi = observe_params(np.zeros(2, np.int32), 0, 0, 1, True, np.zeros(1, np.int64))
     observe(np.zeros((2, 3)), mats, np.zeros((2, 3)), mats, np.zeros(3), np.zeros((2, 6)), np.zeros((2, 3)),
