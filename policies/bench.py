@@ -1,16 +1,22 @@
-"""Benchmark of one DDPG optimisation step against its matrix-multiply floor.
+"""Benchmark of one DDPG optimisation step: fp32, the fast path, and the matrix-multiply floor.
 
-``dextgen bench update --json`` prints ``update_ms`` (median wall time of one
+``dextgen bench update --json`` prints ``update_ms`` (median wall time of one fp32
 :meth:`policies.ddpg.DDPGAgent.update` at batch 256 with the 4×256 networks: target
 actor and critic forward, critic forward + backward + Adam, actor forward through the
-critic + backward + Adam), ``matmul_floor_ms`` (the same matrix products alone, one
-``torch.mm`` each, on preallocated tensors: forward, data-gradient and
-weight-gradient products exactly as autograd needs them) and ``ratio``. The two are
-timed interleaved (update, floor, update, ...) so that both see the same machine load
-and cache state; ``matmul_floor_hot_ms`` / ``ratio_hot`` time the floor back to back
-(hot caches, an optimistic floor). Default: one
-thread (``torch.set_num_threads(1)``), obs 40, goal 3, action 10
-(translation 3 + 6D orientation + hand 1).
+critic + backward + Adam), ``matmul_floor_ms`` (the fp32 update's matrix products alone,
+one ``torch.mm`` each, on preallocated tensors: forward, data-gradient and
+weight-gradient products exactly as autograd needs them) and ``ratio``;
+timed interleaved (update, floor, update, ...) so that both see the same machine load and
+cache state; ``matmul_floor_hot_ms`` / ``ratio_hot`` time the floor back to back (hot
+caches, an optimistic floor). ``fast_update_ms`` is the same update at ``--precision``
+(default ``auto``: the bf16 path where the CPU has bf16 products; ``fast_precision`` says
+what it resolved to), timed against ``fp32_update_ms`` in alternating blocks of 10
+consecutive updates, as the trainer runs them (so with warmer caches than ``update_ms``);
+``fast_vs_fp32`` is their ratio. ``adam_ms`` is ``torch.optim.Adam(fused=True).step()`` over both
+networks alone and ``adam_fast_ms`` the fast path's call of the same kernel
+(:class:`policies.fast_update.FusedAdamStep`). Default: one thread
+(``torch.set_num_threads(1)``), obs 40, goal 3, action 10 (translation 3 + 6D
+orientation + hand 1).
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ import numpy as np
 import torch
 
 from .ddpg import AgentConfig, DDPGAgent
+from .fast_update import PRECISIONS, FusedAdamStep
 from .networks import parse_action_layout
 
 __all__ = ["matmul_shapes", "bench_update", "main"]
@@ -63,22 +70,34 @@ def _median_ms(fn, iters: int, warmup: int) -> float:
     return 1000.0 * float(np.median(times))
 
 
-def bench_update(obs: int = 40, goal: int = 3, act_layout: dict | None = None, hidden: Sequence[int] = (256,) * 4,
-                 batch: int = 256, iters: int = 50, warmup: int = 10, threads: int | None = 1,
-                 device: str = "cpu", seed: int = 0) -> dict:
-    old_threads = None
-    if threads:
-        old_threads = torch.get_num_threads()
-        torch.set_num_threads(threads)
+_BLOCK = 10  # consecutive updates per block in the fp32 / fast comparison
+
+
+def _bench_agent(obs: int, goal: int, heads, act: int, hidden: Sequence[int], precision: str, device: str,
+                 seed: int) -> DDPGAgent:
     torch.manual_seed(seed)
-    layout = act_layout or {"translation": slice(0, 3), "orientation": slice(3, 9), "hand": slice(9, 10)}
-    act = max(s.stop for s in layout.values())
-    heads = parse_action_layout(layout, act, "6d")
-    agent = DDPGAgent(obs, goal, heads, -np.ones(act), np.ones(act), AgentConfig(hidden=list(hidden)), device=device)
+    agent = DDPGAgent(obs, goal, heads, -np.ones(act), np.ones(act),
+                      AgentConfig(hidden=list(hidden), precision=precision), device=device)
     rng = np.random.default_rng(seed)
     agent.o_norm.update(rng.standard_normal((1000, obs)))
     agent.g_norm.update(rng.standard_normal((1000, goal)))
     agent.sync_normalizers()
+    return agent
+
+
+def bench_update(obs: int = 40, goal: int = 3, act_layout: dict | None = None, hidden: Sequence[int] = (256,) * 4,
+                 batch: int = 256, iters: int = 50, warmup: int = 10, threads: int | None = 1,
+                 device: str = "cpu", seed: int = 0, precision: str = "auto") -> dict:
+    old_threads = None
+    if threads:
+        old_threads = torch.get_num_threads()
+        torch.set_num_threads(threads)
+    layout = act_layout or {"translation": slice(0, 3), "orientation": slice(3, 9), "hand": slice(9, 10)}
+    act = max(s.stop for s in layout.values())
+    heads = parse_action_layout(layout, act, "6d")
+    agent = _bench_agent(obs, goal, heads, act, hidden, "fp32", device, seed)
+    fast = _bench_agent(obs, goal, heads, act, hidden, precision, device, seed)
+    rng = np.random.default_rng(seed)
     a = rng.uniform(-1, 1, (batch, act)).astype(np.float32)
     a = agent.actor.project(torch.as_tensor(a)).numpy()
     batch_np = {
@@ -93,6 +112,10 @@ def bench_update(obs: int = 40, goal: int = 3, act_layout: dict | None = None, h
 
     def step():
         agent.update(tb)
+        sync()
+
+    def fast_step():
+        fast.update(tb)
         sync()
 
     shapes = matmul_shapes(obs, goal, act, hidden, batch)
@@ -117,15 +140,34 @@ def bench_update(obs: int = 40, goal: int = 3, act_layout: dict | None = None, h
         floor()
         t_fl.append(time.perf_counter() - t)
     update_ms, floor_ms = 1000.0 * float(np.median(t_up)), 1000.0 * float(np.median(t_fl))
+    # fp32 against fast: alternating blocks of consecutive updates, as the trainer runs them.
+    t_32, t_fast = [], []
+    for i in range(-1, -(-iters // _BLOCK)):
+        for fn, ts in ((step, t_32), (fast_step, t_fast)):
+            for _ in range(_BLOCK):
+                t = time.perf_counter()
+                fn()
+                if i >= 0:  # the first round warms up
+                    ts.append(time.perf_counter() - t)
+    fp32_ms, fast_ms = 1000.0 * float(np.median(t_32)), 1000.0 * float(np.median(t_fast))
     floor_hot_ms = _median_ms(floor, iters, warmup)  # back to back: caches hot, optimistic
+    adam_ms = _median_ms(lambda: (agent.opt.step(), sync()), iters, warmup)
+    fast_adam = FusedAdamStep(agent.opt)
+    adam_fast_ms = _median_ms(lambda: (fast_adam.step(), sync()), iters, warmup)
     if old_threads is not None:
         torch.set_num_threads(old_threads)
     return {
         "update_ms": round(update_ms, 3),
+        "fp32_update_ms": round(fp32_ms, 3),
+        "fast_update_ms": round(fast_ms, 3),
+        "fast_precision": fast.precision,
+        "fast_vs_fp32": round(fast_ms / fp32_ms, 3),
         "matmul_floor_ms": round(floor_ms, 3),
         "ratio": round(update_ms / floor_ms, 3),
         "matmul_floor_hot_ms": round(floor_hot_ms, 3),
         "ratio_hot": round(update_ms / floor_hot_ms, 3),
+        "adam_ms": round(adam_ms, 3),
+        "adam_fast_ms": round(adam_fast_ms, 3),
         "n_matmuls": len(shapes),
         "gflop_per_update": round(sum(2 * m * k * n for m, k, n in shapes) / 1e9, 4),
         "batch": batch,
@@ -141,7 +183,7 @@ def bench_update(obs: int = 40, goal: int = 3, act_layout: dict | None = None, h
 
 
 def build_parser(prog: str = "dextgen bench update") -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=prog, description="Time one DDPG update against its matmul floor.")
+    p = argparse.ArgumentParser(prog=prog, description="Time one DDPG update (fp32 and fast) against its matmul floor.")
     p.add_argument("--batch-size", type=int, default=256)
     p.add_argument("--hidden", type=int, nargs="+", default=[256] * 4)
     p.add_argument("--obs", type=int, default=40)
@@ -149,6 +191,7 @@ def build_parser(prog: str = "dextgen bench update") -> argparse.ArgumentParser:
     p.add_argument("--iters", type=int, default=100)
     p.add_argument("--threads", type=int, default=1, help="torch threads (0 = torch's default)")
     p.add_argument("--device", default="cpu")
+    p.add_argument("--precision", choices=PRECISIONS, default="auto", help="precision of the fast update")
     p.add_argument("--json", action="store_true")
     return p
 
@@ -156,11 +199,12 @@ def build_parser(prog: str = "dextgen bench update") -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     res = bench_update(args.obs, args.goal, None, args.hidden, args.batch_size, args.iters,
-                       threads=args.threads or None, device=args.device)
+                       threads=args.threads or None, device=args.device, precision=args.precision)
     if args.json:
         print(json.dumps(res))
     else:
-        print(f"update {res['update_ms']:.2f} ms, matmul floor {res['matmul_floor_ms']:.2f} ms, "
+        print(f"update {res['update_ms']:.2f} ms (fp32), {res['fast_update_ms']:.2f} ms ({res['fast_precision']}, "
+              f"x{res['fast_vs_fp32']:.2f}), matmul floor {res['matmul_floor_ms']:.2f} ms, "
               f"ratio {res['ratio']:.2f} ({res['threads']} thread(s))")
     return 0
 

@@ -14,6 +14,12 @@ One optimisation step (:meth:`DDPGAgent.update`), on a HER batch:
 4. One backward pass, gradients averaged over workers (one all_reduce), one Adam step
    (two parameter groups: ``lr_actor``, ``lr_critic``).
 
+``precision`` picks how the step is computed: ``"fp32"`` (autograd in fp32), ``"bf16"``
+(on a CPU: :mod:`policies.fast_update`, the same step hand-written with bf16 products and
+fp32 master weights and Adam; on CUDA: the fp32 step under bf16 autocast) or ``"auto"``
+(the default: bf16 where the device multiplies bf16 natively, see
+:func:`policies.fast_update.resolve_precision`).
+
 Target networks follow with a Polyak update ``theta' <- (1 - tau) theta' + tau theta``
 (:meth:`DDPGAgent.soft_update`, once per cycle).
 
@@ -36,6 +42,7 @@ import numpy as np
 import torch
 
 from . import distributed as D
+from .fast_update import BF16Update, resolve_precision
 from .networks import Actor, Critic, HeadSpec
 from .normalizer import Normalizer
 
@@ -62,6 +69,8 @@ class AgentConfig:
     random_eps: float = 0.3
     clip_obs: float = 5.0
     norm_eps: float = 0.01
+    #: ``"fp32"``, ``"bf16"`` or ``"auto"`` (bf16 where the device multiplies bf16 natively).
+    precision: str = "auto"
 
     def target_bounds(self) -> tuple[float, float]:
         tc = self.target_clip
@@ -73,6 +82,10 @@ class AgentConfig:
             return (-1.0 / (1.0 - self.gamma), 0.0)
         lo, hi = tc
         return (float(lo), float(hi))
+
+
+def _no_lap(name: str) -> None:
+    return None
 
 
 def _make_adam(groups: list[dict]) -> torch.optim.Optimizer:
@@ -122,6 +135,8 @@ class DDPGAgent:
         self.g_norm = Normalizer(goal_dim, self.cfg.norm_eps, self.cfg.clip_obs, goal_raw_indices, self.device)
         self._set_action_bounds(action_low, action_high)
         self._tlo, self._thi = self.cfg.target_bounds()
+        self.precision = resolve_precision(self.cfg.precision, self.device)
+        self._fast = BF16Update(self) if self.precision == "bf16" and self.device.type == "cpu" else None
 
     # -- actions ----------------------------------------------------------------------
     def _set_action_bounds(self, low: np.ndarray, high: np.ndarray) -> None:
@@ -176,30 +191,45 @@ class DDPGAgent:
         keys = ("obs", "obs_next", "g", "actions", "rewards")
         return {k: torch.as_tensor(batch[k], device=self.device) for k in keys}
 
-    def update(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+    def update(self, batch: dict[str, torch.Tensor], timer=None) -> torch.Tensor:
         """One critic step and one actor step. Returns a detached tensor
-        ``[critic_loss, actor_loss, mean_q, regulariser]`` (no host sync)."""
+        ``[critic_loss, actor_loss, mean_q, regulariser]`` (no host sync).
+
+        ``timer`` (a :class:`policies.timing.PhaseTimer`, optional) gets the step's phases:
+        ``update_forward``, ``update_backward``, ``grad_average``, ``optimizer``.
+        """
+        lap = _no_lap
+        if timer is not None:
+            timer.mark()
+            lap = timer.lap
+        if self._fast is not None:
+            return self._fast(batch, lap)
         cfg = self.cfg
-        g = self.g_norm.normalize_torch(batch["g"])
-        x = torch.cat((self.o_norm.normalize_torch(batch["obs"]), g), dim=-1)
-        x2 = torch.cat((self.o_norm.normalize_torch(batch["obs_next"]), g), dim=-1)
+        with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.precision == "bf16"):
+            g = self.g_norm.normalize_torch(batch["g"])
+            x = torch.cat((self.o_norm.normalize_torch(batch["obs"]), g), dim=-1)
+            x2 = torch.cat((self.o_norm.normalize_torch(batch["obs_next"]), g), dim=-1)
 
-        with torch.no_grad():
-            q2 = self.critic_target(x2, self.actor_target(x2))
-            y = (batch["rewards"] + cfg.gamma * q2).clamp_(self._tlo, self._thi)
+            with torch.no_grad():
+                q2 = self.critic_target(x2, self.actor_target(x2))
+                y = (batch["rewards"] + cfg.gamma * q2).clamp_(self._tlo, self._thi)
 
-        # Critic and actor losses on the same (pre-update) networks, as in HER baselines;
-        # the actor's path through the critic uses detached critic weights, so one
-        # backward pass gives each network exactly the gradient of its own loss.
-        q = self.critic(x, batch["actions"])
-        critic_loss = (q - y).square().mean()
-        actor_loss, reg = self.actor_loss(x)
+            # Critic and actor losses on the same (pre-update) networks, as in HER baselines;
+            # the actor's path through the critic uses detached critic weights, so one
+            # backward pass gives each network exactly the gradient of its own loss.
+            q = self.critic(x, batch["actions"])
+            critic_loss = (q - y).square().mean()
+            actor_loss, reg = self.actor_loss(x)
+        lap("update_forward")
         grads = torch.autograd.grad(critic_loss + actor_loss, self._params)
         for p, gr in zip(self._params, grads):
             p.grad = gr
+        lap("update_backward")
         D.all_reduce_grads(self._params)  # one collective for both networks
+        lap("grad_average")
         self.opt.step()
-        return torch.stack((critic_loss.detach(), actor_loss.detach(), q.detach().mean(), reg.detach()))
+        lap("optimizer")
+        return torch.stack((critic_loss.detach(), actor_loss.detach(), q.detach().mean(), reg.detach())).float()
 
     def actor_loss(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """``(loss, regulariser)`` for normalised inputs ``x``; the critic's weights are constants.
@@ -223,6 +253,8 @@ class DDPGAgent:
             tp = [p.data for p in tgt.parameters()]
             sp = [p.data for p in net.parameters()]
             torch._foreach_lerp_(tp, sp, tau)
+        if self._fast is not None:
+            self._fast.mark_targets_stale()
 
     def sync_normalizers(self) -> None:
         """Fold the local normaliser sums in, summed over workers."""
@@ -268,3 +300,5 @@ class DDPGAgent:
         self.g_norm.load_state_dict(sd["g_norm"])
         if not networks_only:
             self.opt.load_state_dict(sd["opt"])
+        if self._fast is not None:
+            self._fast.mark_targets_stale()

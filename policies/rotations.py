@@ -69,15 +69,20 @@ class _GramSchmidt6D(torch.autograd.Function):
     @staticmethod
     @torch.autograd.function.once_differentiable
     def backward(ctx, g: torch.Tensor):  # type: ignore[override]
-        x, b1, b2, n1, nu, ok1, oku = ctx.saved_tensors
-        a2 = x[..., 3:6]
-        gb1, gb2 = g[..., 0:3], g[..., 3:6]
-        g_u = (gb2 - b2 * (b2 * gb2).sum(-1, keepdim=True)) / nu * oku
-        d = (b1 * g_u).sum(-1, keepdim=True)
-        g_a2 = g_u - b1 * d
-        gb1 = gb1 - (b1 * a2).sum(-1, keepdim=True) * g_u - a2 * d
-        g_a1 = (gb1 - b1 * (b1 * gb1).sum(-1, keepdim=True)) / n1 * ok1
-        return torch.cat((g_a1, g_a2), dim=-1), None
+        return _gs_backward(g, *ctx.saved_tensors), None
+
+
+def _gs_backward(g, x, b1, b2, n1, nu, ok1, oku) -> torch.Tensor:
+    """Gradient with respect to ``x`` of Gram–Schmidt's output, given its gradient ``g``
+    and what :func:`_gs_forward` returned (see :class:`_GramSchmidt6D`)."""
+    a2 = x[..., 3:6]
+    gb1, gb2 = g[..., 0:3], g[..., 3:6]
+    g_u = (gb2 - b2 * (b2 * gb2).sum(-1, keepdim=True)) / nu * oku
+    d = (b1 * g_u).sum(-1, keepdim=True)
+    g_a2 = g_u - b1 * d
+    gb1 = gb1 - (b1 * a2).sum(-1, keepdim=True) * g_u - a2 * d
+    g_a1 = (gb1 - b1 * (b1 * gb1).sum(-1, keepdim=True)) / n1 * ok1
+    return torch.cat((g_a1, g_a2), dim=-1)
 
 
 def _gs_forward(x: torch.Tensor, eps: float):

@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import pytest
 import torch
 
 from policies import cli
@@ -13,7 +14,8 @@ from policies.networks import parse_action_layout
 
 def test_floor_has_the_updates_matrix_products():
     layout = {"translation": slice(0, 3), "orientation": slice(3, 9), "hand": slice(9, 10)}
-    agent = DDPGAgent(7, 3, parse_action_layout(layout, 10), -np.ones(10), np.ones(10), AgentConfig(hidden=[16, 16]))
+    agent = DDPGAgent(7, 3, parse_action_layout(layout, 10), -np.ones(10), np.ones(10),
+                      AgentConfig(hidden=[16, 16], precision="fp32"))  # the floor counts the fp32 update's products
     rng = np.random.default_rng(0)
     batch = agent.batch_to_torch({
         "obs": rng.normal(size=(8, 7)).astype(np.float32), "obs_next": rng.normal(size=(8, 7)).astype(np.float32),
@@ -32,6 +34,9 @@ def test_bench_update_json(capsys):
     assert cli.bench_update_main(["--hidden", "16", "--batch-size", "16", "--iters", "2", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["threads"] == 1 and out["update_ms"] > 0
+    assert out["fp32_update_ms"] > 0 and out["fast_update_ms"] > 0 and out["adam_ms"] > 0 and out["adam_fast_ms"] > 0
+    assert out["fast_precision"] in ("fp32", "bf16")
+    assert out["fast_vs_fp32"] == pytest.approx(out["fast_update_ms"] / out["fp32_update_ms"], rel=0.01)
 
 
 def test_allreduce_bench_counts_the_agents_gradients():

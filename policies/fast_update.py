@@ -1,0 +1,423 @@
+"""The DDPG update in bf16 without autograd, on the CPU: hand-written MLP passes, few kernels.
+
+It computes :meth:`policies.ddpg.DDPGAgent.update`'s step (the same target, losses, one
+gradient all-reduce over both networks, one Adam step on the fp32 weights), with the
+matrix products in bf16. At the trainer's sizes (batch 256, 4x256 networks, one thread)
+the update is a few dozen small products plus many tiny element-wise kernels; autocast
+speeds up the products but adds a cast per product and keeps every autograd kernel, so
+the step is written out by hand instead:
+
+* bf16 copies of the weights, refreshed from the fp32 master weights once per update (the
+  targets' copies after each Polyak update or load); fp32 Adam on the fp32 weights.
+* The critic evaluates ``Q(x, a)`` (critic loss) and ``Q(x, pi)`` (actor loss) as one batch
+  of ``2B`` rows: one product per layer forward and one per layer backward serve both
+  losses. Its weight gradients take the first ``B`` rows only, so the actor's path treats
+  the critic's weights as constants, as in the fp32 update.
+* Hidden layers run in bf16 (fp32 accumulation inside the products); each network's output
+  layer, the heads (tanh, Gram–Schmidt), the losses and their first gradients run in fp32
+  on the small ``(B, act_dim)`` / ``(B, 1)`` arrays, so ``Q`` and the TD error are not
+  rounded to bf16's 8 bits.
+* The target actor and the actor share one pass through the heads (``2B`` rows).
+* The Adam step calls the fused kernel that ``torch.optim.Adam(fused=True).step`` calls,
+  without the optimiser's per-step Python bookkeeping (:class:`FusedAdamStep`): the same
+  arithmetic on the same, ordinary Adam state, so checkpoints and resuming are unchanged.
+* Inputs, activations and gradients live in buffers allocated once per batch size; the
+  products write into them (``out=``). Every buffer is zero-filled and has a zero row (and,
+  for an odd width, a zero column) past its end: oneDNN's bf16 products may read one
+  element past an odd inner dimension (multiplied by zero padding), and that element must
+  not be an uninitialised NaN.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import TYPE_CHECKING, Callable
+
+import torch
+
+from . import distributed as D
+from .rotations import _EPS, _gs_backward, _gs_forward
+
+if TYPE_CHECKING:
+    from .ddpg import DDPGAgent
+
+__all__ = ["PRECISIONS", "cpu_has_fast_bf16", "resolve_precision", "FusedAdamStep", "BF16Update"]
+
+PRECISIONS = ("fp32", "bf16", "auto")
+_BF16 = torch.bfloat16
+_SLACK = 64  # zero elements after each flat bf16 buffer (see the module doc)
+
+
+def _zeros(rows: int, cols: int, dtype: torch.dtype, device: torch.device) -> torch.Tensor:
+    """A zero ``(rows, cols)`` view with a zero row and an even row stride behind it."""
+    return torch.zeros(rows + 1, cols + cols % 2, dtype=dtype, device=device)[:rows, :cols]
+
+
+@functools.lru_cache(maxsize=1)
+def cpu_has_fast_bf16() -> bool:
+    """Whether this CPU multiplies bf16 matrices natively (``amx_bf16`` or ``avx512_bf16``)."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("flags"):
+                    flags = set(line.split(":", 1)[1].split())
+                    return bool(flags & {"amx_bf16", "avx512_bf16"})
+    except OSError:
+        pass
+    return False
+
+
+def resolve_precision(precision: str, device: torch.device | str) -> str:
+    """``"fp32"`` or ``"bf16"`` for a configured ``precision`` on ``device``.
+
+    ``"auto"``: bf16 on a CPU with native bf16 products (:func:`cpu_has_fast_bf16`) and on a
+    CUDA device that supports bf16, fp32 otherwise.
+    """
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision: expected one of {', '.join(PRECISIONS)}, got {precision!r}")
+    dev = torch.device(device)
+    if precision != "auto":
+        if precision == "bf16" and dev.type not in ("cpu", "cuda"):
+            raise ValueError(f"precision 'bf16' runs on cpu or cuda, not {dev.type}")
+        return precision
+    if dev.type == "cuda":
+        return "bf16" if torch.cuda.is_bf16_supported() else "fp32"
+    return "bf16" if dev.type == "cpu" and cpu_has_fast_bf16() else "fp32"
+
+
+def _no_lap(name: str) -> None:
+    return None
+
+
+def _addmm_relu(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    return torch.relu_(torch.addmm(b, x, w.t()))
+
+
+def _mkldnn_linear_relu(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    return torch.ops.mkldnn._linear_pointwise(x, w, b, "relu", [], "")
+
+
+def _pick_linear_relu() -> Callable:
+    """oneDNN's linear with the bias and ReLU fused into the product where this build has
+    it (one kernel instead of three), else addmm + relu_."""
+    try:
+        x, w, b = torch.ones(4, 6, dtype=_BF16), torch.ones(2, 6, dtype=_BF16), -torch.ones(2, dtype=_BF16)
+        if torch.equal(_mkldnn_linear_relu(x, w, b), _addmm_relu(x, w, b)):
+            return _mkldnn_linear_relu
+    except (AttributeError, RuntimeError):
+        pass
+    return _addmm_relu
+
+
+_linear_relu = _pick_linear_relu()
+
+
+class FusedAdamStep:
+    """``opt.step()`` of a ``torch.optim.Adam(fused=True)`` as one kernel call per group.
+
+    After a regular step (the first one, and the first after ``opt.load_state_dict``) the
+    parameters' ``state["step"]`` counters become views of one tensor (one element each),
+    so one ``add_`` advances all of them; then each parameter group is one
+    ``torch._fused_adam_`` call with the group's hyper-parameters, the call ``Adam.step``
+    makes. The state stays an ordinary Adam state (a regular step or a saved and loaded
+    state_dict advances each counter once). Groups with options that path does not take
+    (amsgrad, maximize, capturable, differentiable, a tensor lr, not fused) always use
+    ``opt.step()``.
+    """
+
+    def __init__(self, opt: torch.optim.Optimizer):
+        self.opt = opt
+        self._steps: list[torch.Tensor] = []
+        self._flat: torch.Tensor | None = None
+        self._groups: list[tuple] = []
+
+    def _usable(self) -> bool:
+        if type(self.opt) is not torch.optim.Adam or getattr(self.opt, "grad_scale", None) is not None:
+            return False
+        for g in self.opt.param_groups:
+            if not g.get("fused") or g["amsgrad"] or g["maximize"] or g["capturable"] or g["differentiable"] \
+                    or g.get("decoupled_weight_decay") or isinstance(g["lr"], torch.Tensor):
+                return False
+        return True
+
+    def _prepare(self) -> None:
+        """Make the step counters views of one tensor (after a regular step)."""
+        self._flat, self._steps, self._groups = None, [], []
+        if not self._usable():
+            return
+        state = self.opt.state
+        params = [p for g in self.opt.param_groups for p in g["params"]]
+        if any(p not in state or p.grad is None for p in params):
+            return
+        old = [state[p]["step"] for p in params]
+        flat = torch.stack([s.detach().reshape(()).to(torch.float32) for s in old]).to(old[0].device)
+        self._steps = [flat[i] for i in range(len(params))]
+        for p, v in zip(params, self._steps):
+            state[p]["step"] = v
+        self._flat = flat
+        i = 0
+        for g in self.opt.param_groups:
+            ps = list(g["params"])
+            self._groups.append((g, ps, [state[p]["exp_avg"] for p in ps], [state[p]["exp_avg_sq"] for p in ps],
+                                 self._steps[i : i + len(ps)]))
+            i += len(ps)
+
+    def _ready(self) -> bool:
+        if self._flat is None or not self._usable():
+            return False
+        state = self.opt.state
+        for g, ps, m, v, steps in self._groups:
+            if len(g["params"]) != len(ps) or any(a is not b for a, b in zip(g["params"], ps)):
+                return False
+            for p, mi, si in zip(ps, m, steps):
+                st = state.get(p)
+                if st is None or st["step"] is not si or st["exp_avg"] is not mi:
+                    return False
+        return True
+
+    @torch.no_grad()
+    def step(self) -> None:
+        if not self._ready():
+            self.opt.step()
+            self._prepare()
+            return
+        self._flat.add_(1)
+        for g, ps, m, v, steps in self._groups:
+            beta1, beta2 = g["betas"]
+            torch._fused_adam_(ps, [p.grad for p in ps], m, v, [], steps, lr=g["lr"],
+                               beta1=beta1, beta2=beta2, weight_decay=g["weight_decay"], eps=g["eps"],
+                               amsgrad=False, maximize=False, grad_scale=None, found_inf=None)
+
+
+class _Net:
+    """One MLP's layers: fp32 master tensors, their bf16 copies (views of a flat buffer)
+    and fp32 / bf16 gradient views."""
+
+    def __init__(self, net: torch.nn.Sequential, w16: torch.Tensor, g32: torch.Tensor, g16: torch.Tensor, off: int):
+        self.lins = list(net[::2])
+        self.params = [t for lin in self.lins for t in (lin.weight, lin.bias)]
+        self.w16, self.g32, self.g16 = [], [], []
+        start = off
+        for p in self.params:
+            n = p.numel()
+            self.w16.append(w16[off : off + n].view_as(p))
+            self.g32.append(g32[off : off + n].view_as(p))
+            self.g16.append(g16[off : off + n].view_as(p))
+            off += n
+        self.end = off
+        # Hidden layers' gradients are computed in bf16 (g16), the output layer's in fp32.
+        self.bf16_grads = slice(start, off - self.params[-2].numel() - self.params[-1].numel())
+        self.widths = [lin.out_features for lin in self.lins[:-1]]
+
+    def refresh(self) -> None:
+        """Copy the fp32 weights into their bf16 views (one foreach kernel)."""
+        torch._foreach_copy_(self.w16, [p.detach() for p in self.params])
+
+
+class BF16Update:
+    """The bf16 update of one :class:`~policies.ddpg.DDPGAgent` (see the module doc).
+
+    :meth:`mark_targets_stale` must follow every change of the target networks' weights
+    (the agent calls it after its Polyak update and after loading).
+    """
+
+    def __init__(self, agent: "DDPGAgent"):
+        self.agent = agent
+        dev = agent.device
+        n = sum(p.numel() for p in agent._params)
+        self._w16 = torch.zeros(n + _SLACK, dtype=_BF16, device=dev)
+        self._g16 = torch.zeros(n + _SLACK, dtype=_BF16, device=dev)
+        self._g32 = torch.zeros(n, dtype=torch.float32, device=dev)
+        self.actor = _Net(agent.actor.net, self._w16, self._g32, self._g16, 0)
+        self.critic = _Net(agent.critic.net, self._w16, self._g32, self._g16, self.actor.end)
+        assert self.actor.params + self.critic.params == agent._params
+        self._t16 = torch.zeros(n + _SLACK, dtype=_BF16, device=dev)
+        self._actor_t = _Net(agent.actor_target.net, self._t16, self._g32, self._g16, 0)
+        self._critic_t = _Net(agent.critic_target.net, self._t16, self._g32, self._g16, self.actor.end)
+        self._targets_stale = True
+        self._norm_key: tuple | None = None
+        self._buf: dict[str, torch.Tensor] = {}
+        self._B = -1
+        self._orient = agent.actor._orient
+        self._rot6d = [slice(h.start, h.stop) for h in agent.heads if h.kind == "rot6d"]
+        self._adam = FusedAdamStep(agent.opt)
+
+    def mark_targets_stale(self) -> None:
+        self._targets_stale = True
+
+    # -- buffers ----------------------------------------------------------------------
+    def _buffers(self, B: int) -> dict[str, torch.Tensor]:
+        if B == self._B:
+            return self._buf
+        ag, dev = self.agent, self.agent.device
+        in_dim, act = ag.obs_dim + ag.goal_dim, ag.act_dim
+        e16 = functools.partial(_zeros, dtype=_BF16, device=dev)
+        e32 = functools.partial(_zeros, dtype=torch.float32, device=dev)
+        b = {
+            "xin": e32(2 * B, in_dim).view(2, B, in_dim),  # normalised [obs, g] and [obs_next, g]
+            "xc": e16(2 * B, in_dim + act),  # critic input: [x, a] rows, then [x, pi] rows
+            "xt": e16(B, in_dim + act),  # target critic input [x2, pi'(x2)]
+            "dq": e32(2 * B, 1),
+            "pre": e32(2 * B, act),  # pre-activations of the target actor (rows :B) and actor
+        }
+        for name, net, rows in (("a", self.actor, B), ("c", self.critic, 2 * B)):
+            for i, w in enumerate(net.widths):
+                b[f"{name}d{i}"] = e16(rows, w)  # gradients of the relu outputs
+            b[f"{name}top"] = e32(rows, net.widths[-1])  # last hidden layer in fp32
+        self._buf, self._B = b, B
+        return b
+
+    def _norm_stats(self) -> tuple[torch.Tensor, ...]:
+        """``(mean, std, lo, hi)`` over ``[obs, goal]``, rebuilt when a normaliser changes."""
+        ot, gt = self.agent.o_norm._t, self.agent.g_norm._t
+        if self._norm_key is None or self._norm_key[0] is not ot or self._norm_key[1] is not gt:
+            stats = tuple(torch.cat((ot[k], gt[k])) for k in ("mean", "std", "lo", "hi"))
+            self._norm_key = (ot, gt, stats)
+        return self._norm_key[2]
+
+    # -- passes -----------------------------------------------------------------------
+    @staticmethod
+    def _hidden_forward(w16: list[torch.Tensor], x: torch.Tensor, top: torch.Tensor) -> list[torch.Tensor]:
+        """The ReLU layers in bf16 on ``x``; returns their outputs (the last one also copied,
+        in fp32, into ``top``)."""
+        hs, h = [], x
+        for i in range(len(w16) // 2 - 1):
+            h = _linear_relu(h, w16[2 * i], w16[2 * i + 1])
+            hs.append(h)
+        top.copy_(h)
+        return hs
+
+    @staticmethod
+    def _hidden_backward(net: _Net, x: torch.Tensor, hs: list[torch.Tensor], top: torch.Tensor,
+                         d_top: torch.Tensor, b: dict, name: str, wrows: int) -> torch.Tensor:
+        """Back through the ReLU layers (outputs ``hs``; ``top`` the last in fp32) from
+        ``d_top``, the fp32 gradient of the last one (all rows). Weight gradients use the
+        first ``wrows`` rows; returns the gradient of the first layer's pre-activations
+        (all rows, bf16)."""
+        L = len(hs)
+        d = b[f"{name}d{L - 1}"]
+        torch.ops.aten.threshold_backward.grad_input(d_top, top, 0, grad_input=d_top)
+        d.copy_(d_top)
+        for i in range(L - 1, -1, -1):
+            inp = hs[i - 1] if i > 0 else x
+            torch.mm(d[:wrows].t(), inp[:wrows], out=net.g16[2 * i])
+            torch.sum(d[:wrows], 0, out=net.g16[2 * i + 1])
+            if i > 0:
+                prev = b[f"{name}d{i - 1}"]
+                torch.mm(d, net.w16[2 * i], out=prev)
+                torch.ops.aten.threshold_backward.grad_input(prev, hs[i - 1], 0, grad_input=prev)
+                d = prev
+        return d
+
+    def _heads(self, pre: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, list]:
+        """``(pi, tanh(pre), saved)``: the actor's heads in fp32 (Gram–Schmidt on 6D parts)."""
+        t = torch.tanh(pre)
+        if not self._rot6d:
+            return t, t, []
+        parts, saved, pos = [], [], 0
+        for sl in self._rot6d:
+            if sl.start > pos:
+                parts.append(t[:, pos : sl.start])
+            x = t[:, sl]
+            s = _gs_forward(x, _EPS)
+            saved.append((x,) + s)
+            parts += [s[0], s[1]]
+            pos = sl.stop
+        if pos < t.shape[1]:
+            parts.append(t[:, pos:])
+        return torch.cat(parts, dim=-1), t, saved
+
+    @torch.no_grad()
+    def __call__(self, batch: dict[str, torch.Tensor], lap: Callable[[str], None] = _no_lap) -> torch.Tensor:
+        ag, cfg = self.agent, self.agent.cfg
+        A, C = self.actor, self.critic
+        obs = batch["obs"]
+        B, in_dim, od = obs.shape[0], ag.obs_dim + ag.goal_dim, ag.obs_dim
+        b = self._buffers(B)
+        A.refresh()
+        C.refresh()
+        if self._targets_stale:
+            self._actor_t.refresh()
+            self._critic_t.refresh()
+            self._targets_stale = False
+
+        # inputs: normalised [obs, g] (rows 0) and [obs_next, g] (rows 1), as the fp32 update
+        mean, std, lo, hi = self._norm_stats()
+        xin = b["xin"]
+        xin[0, :, :od].copy_(obs)
+        xin[1, :, :od].copy_(batch["obs_next"])
+        xin[:, :, od:].copy_(batch["g"])
+        torch.clamp(xin.sub_(mean).div_(std), lo, hi, out=xin)
+
+        # target actor on x2 (rows :B of the heads) and actor on x (rows B:)
+        xt, xc, pre2 = b["xt"], b["xc"], b["pre"]
+        xt[:, :in_dim].copy_(xin[1])
+        xc.view(2, B, -1)[:, :, :in_dim].copy_(xin[0])
+        xc[:B, in_dim:].copy_(batch["actions"])
+        top_a = b["atop"]
+        self._hidden_forward(self._actor_t.w16, xt[:, :in_dim], top_a)
+        last = ag.actor_target.net[-1]
+        torch.addmm(last.bias, top_a, last.weight.t(), out=pre2[:B])
+        hs_a = self._hidden_forward(A.w16, xc[:B, :in_dim], top_a)
+        torch.addmm(A.params[-1], top_a, A.params[-2].t(), out=pre2[B:])
+        pi2, t, saved = self._heads(pre2)
+        pre, pi, t = pre2[B:], pi2[B:], t[B:]
+        saved = [tuple(x[B:] for x in s) for s in saved]
+        xt[:, in_dim:].copy_(pi2[:B])
+        xc[B:, in_dim:].copy_(pi)
+
+        # target y = r + gamma Q'(x2, pi'(x2)), clipped
+        top = b["ctop"][:B]
+        self._hidden_forward(self._critic_t.w16, xt, top)
+        last = ag.critic_target.net[-1]
+        q2 = torch.addmm(last.bias, top, last.weight.t()).squeeze_(-1)
+        y = (batch["rewards"] + cfg.gamma * q2).clamp_(ag._tlo, ag._thi)
+
+        # the critic on [x, a] (rows :B) and [x, pi] (rows B:) at once
+        top_c = b["ctop"]
+        hs_c = self._hidden_forward(C.w16, xc, top_c)
+        q = torch.addmm(C.params[-1], top_c, C.params[-2].t())
+        q_a, q_pi = q[:B, 0], q[B:, 0]
+        critic_loss = (q_a - y).square().mean()
+        reg = cfg.action_l2 * pi.square().mean()
+        o = self._orient
+        if o is not None and cfg.preact_reg:
+            reg = reg + cfg.preact_reg * pre[:, o.start : o.stop].square().mean()
+        actor_loss = -q_pi.mean() + reg
+        lap("update_forward")
+
+        # critic backward: d/dq of the critic loss (rows :B) and of -mean(q_pi) (rows B:)
+        dq = b["dq"]
+        torch.mul(q_a - y, 2.0 / B, out=dq[:B, 0])
+        dq[B:].fill_(-1.0 / B)
+        torch.mm(dq[:B].t(), top_c[:B], out=C.g32[-2])
+        torch.sum(dq[:B], 0, out=C.g32[-1])
+        d_top = torch.mm(dq, C.params[-2])
+        d_first = self._hidden_backward(C, xc, hs_c, top_c, d_top, b, "c", B)
+        d_pi = torch.mm(d_first[B:], C.w16[0][:, in_dim:]).float()
+
+        # actor backward: through the heads in fp32, then the trunk
+        if cfg.action_l2:
+            d_pi += (2.0 * cfg.action_l2 / pi.numel()) * pi
+        d_t = d_pi
+        if saved:
+            d_t = d_pi.clone()
+            for sl, s in zip(self._rot6d, saved):
+                d_t[:, sl] = _gs_backward(d_pi[:, sl], *s)
+        d_pre = d_t * (1.0 - t * t)
+        if o is not None and cfg.preact_reg:
+            d_pre[:, o.start : o.stop] += (2.0 * cfg.preact_reg / (B * (o.stop - o.start))) * pre[:, o.start : o.stop]
+        torch.mm(d_pre.t(), top_a, out=A.g32[-2])
+        torch.sum(d_pre, 0, out=A.g32[-1])
+        self._hidden_backward(A, xc[:B, :in_dim], hs_a, top_a, torch.mm(d_pre, A.params[-2]), b, "a", B)
+        for net in (A, C):
+            self._g32[net.bf16_grads].copy_(self._g16[net.bf16_grads])
+        for p, g in zip(ag._params, A.g32 + C.g32):
+            p.grad = g
+        lap("update_backward")
+
+        D.all_reduce_grads(ag._params)  # one collective for both networks
+        lap("grad_average")
+        self._adam.step()
+        lap("optimizer")
+        return torch.stack((critic_loss, actor_loss, q_a.mean(), reg))

@@ -1,0 +1,185 @@
+"""policies.fast_update: the bf16 update against fp32 autograd, the Adam call, precision choice."""
+
+import copy
+
+import numpy as np
+import pytest
+import torch
+
+from policies import distributed as D
+from policies.ddpg import AgentConfig, DDPGAgent
+from policies.fast_update import FusedAdamStep, cpu_has_fast_bf16, resolve_precision
+from policies.networks import parse_action_layout
+
+LAYOUTS = {
+    "6d": ({"translation": slice(0, 3), "orientation": slice(3, 9), "hand": slice(9, 10)}, 10, "6d"),
+    "euler": ({"translation": slice(0, 3), "orientation": slice(3, 6)}, 6, "euler"),
+    "plain": (None, 4, None),
+}
+
+
+def _agent(precision, layout="6d", obs=11, goal=3, hidden=(96, 96, 96), seed=0, **cfg):
+    lay, act, repr_ = LAYOUTS[layout]
+    torch.manual_seed(seed)
+    agent = DDPGAgent(obs, goal, parse_action_layout(lay, act, repr_), -np.ones(act), np.ones(act),
+                      AgentConfig(hidden=list(hidden), precision=precision, **cfg))
+    rng = np.random.default_rng(seed)
+    agent.o_norm.update(rng.standard_normal((500, obs)) * 2 + 1)
+    agent.g_norm.update(rng.standard_normal((500, goal)))
+    agent.sync_normalizers()
+    with torch.no_grad():  # targets that differ from the networks
+        for p in list(agent.actor_target.parameters()) + list(agent.critic_target.parameters()):
+            p.mul_(0.9)
+    if agent._fast is not None:
+        agent._fast.mark_targets_stale()
+    return agent
+
+
+def _batch(agent, B, seed=1):
+    rng = np.random.default_rng(seed)
+    a = agent.actor.project(torch.as_tensor(rng.uniform(-1, 1, (B, agent.act_dim)).astype(np.float32))).numpy()
+    return agent.batch_to_torch({
+        "obs": (rng.standard_normal((B, agent.obs_dim)) * 2 + 1).astype(np.float32),
+        "obs_next": (rng.standard_normal((B, agent.obs_dim)) * 2 + 1).astype(np.float32),
+        "g": rng.standard_normal((B, agent.goal_dim)).astype(np.float32),
+        "actions": a, "rewards": -(rng.random(B) < 0.6).astype(np.float32)})
+
+
+def _rel(a, b):
+    return float((a - b).norm() / b.norm().clamp_min(1e-12))
+
+
+def test_precision_choice():
+    assert resolve_precision("fp32", "cpu") == "fp32" and resolve_precision("bf16", "cpu") == "bf16"
+    assert resolve_precision("auto", "cpu") == ("bf16" if cpu_has_fast_bf16() else "fp32")
+    with pytest.raises(ValueError, match="precision"):
+        resolve_precision("fp16", "cpu")
+    assert _agent("fp32")._fast is None and _agent("bf16")._fast is not None
+    assert _agent("auto").precision == resolve_precision("auto", "cpu")
+
+
+@pytest.mark.parametrize("layout,action_l2,B", [("6d", 0.0, 128), ("6d", 0.5, 37), ("euler", 0.2, 64),
+                                                ("plain", 0.0, 50)])
+def test_bf16_gradients_match_fp32_autograd(layout, action_l2, B):
+    """One update's gradients (before averaging and Adam) and statistics, bf16 against fp32."""
+    ref, fast = _agent("fp32", layout, action_l2=action_l2), _agent("bf16", layout, action_l2=action_l2)
+    batch = _batch(ref, B)
+    s_ref, s_fast = ref.update(batch), fast.update(batch)
+    assert torch.isfinite(s_fast).all()
+    assert torch.allclose(s_fast, s_ref, rtol=3e-2, atol=3e-3), (s_fast, s_ref)
+    g_ref = [p.grad for p in ref._params]
+    g_fast = [p.grad for p in fast._params]
+    for i, (gf, gr) in enumerate(zip(g_fast, g_ref)):
+        assert gf.dtype == torch.float32 and gf.shape == gr.shape
+        assert _rel(gf, gr) < 0.15, (i, tuple(gr.shape), _rel(gf, gr))  # bf16: 8-bit mantissas
+    flat_f, flat_r = torch.cat([g.reshape(-1) for g in g_fast]), torch.cat([g.reshape(-1) for g in g_ref])
+    assert _rel(flat_f, flat_r) < 0.03
+    # as close as autograd under bf16 autocast gets (same products in bf16, casts per product)
+    auto = _agent("fp32", layout, action_l2=action_l2)
+    auto.precision = "bf16"  # the autograd update under autocast
+    auto.update(batch)
+    flat_a = torch.cat([p.grad.reshape(-1) for p in auto._params])
+    assert _rel(flat_f, flat_r) < 1.5 * _rel(flat_a, flat_r) + 1e-3
+
+
+def test_fp32_update_is_the_autograd_step():
+    """precision fp32 is the autograd update, bit for bit (written out here)."""
+    agent = _agent("fp32")
+    twin = copy.deepcopy(agent)
+    batch = _batch(agent, 64)
+    for _ in range(3):
+        stats = agent.update(batch)
+        t = twin
+        g = t.g_norm.normalize_torch(batch["g"])
+        x = torch.cat((t.o_norm.normalize_torch(batch["obs"]), g), dim=-1)
+        x2 = torch.cat((t.o_norm.normalize_torch(batch["obs_next"]), g), dim=-1)
+        with torch.no_grad():
+            y = (batch["rewards"] + t.cfg.gamma * t.critic_target(x2, t.actor_target(x2))).clamp_(t._tlo, t._thi)
+        q = t.critic(x, batch["actions"])
+        critic_loss = (q - y).square().mean()
+        actor_loss, reg = t.actor_loss(x)
+        for p, gr in zip(t._params, torch.autograd.grad(critic_loss + actor_loss, t._params)):
+            p.grad = gr
+        t.opt.step()
+        assert torch.equal(stats, torch.stack((critic_loss, actor_loss, q.mean(), reg)).detach())
+        for p, r in zip(agent._params, t._params):
+            assert torch.equal(p, r)
+
+
+def test_bf16_training_follows_fp32():
+    """A few hundred updates on a small fixed data set: the losses move as fp32's do."""
+    ref, fast = _agent("fp32", hidden=(64, 64)), _agent("bf16", hidden=(64, 64))
+    data = _batch(ref, 512, seed=5)
+    rng = np.random.default_rng(0)
+    hist = {"fp32": [], "bf16": []}
+    for step in range(300):
+        idx = torch.as_tensor(rng.integers(0, 512, 64))
+        batch = {k: v[idx] for k, v in data.items()}
+        for name, agent in (("fp32", ref), ("bf16", fast)):
+            hist[name].append(agent.update(batch).numpy())
+            if step % 10 == 9:
+                agent.soft_update()
+    h32, h16 = np.array(hist["fp32"]), np.array(hist["bf16"])
+    assert np.isfinite(h16).all()
+    for h in (h32, h16):  # the critic fits, and Q moves far from its start
+        assert h[-50:, 0].mean() < 0.5 * h[:10, 0].mean()
+        assert abs(h[-50:, 2].mean() - h[:10, 2].mean()) > 0.5
+    for col, tol in ((0, 0.05), (1, 0.05), (2, 0.05), (3, 0.25)):  # critic, actor loss, mean Q, regulariser
+        a, b = h32[-50:, col].mean(), h16[-50:, col].mean()
+        assert abs(a - b) <= tol * abs(a) + 1e-3, (col, a, b)
+        assert np.corrcoef(h32[:, col], h16[:, col])[0, 1] > (0.99 if col < 3 else 0.9), col
+
+
+def test_targets_follow_polyak_and_load():
+    """The bf16 copies of the targets are refreshed after soft_update and load_state_dict."""
+    agent, ref = _agent("bf16"), _agent("fp32")
+    batch = _batch(agent, 32)
+    agent.update(batch)
+    ref.load_state_dict(agent.state_dict())
+    for a in (agent, ref):
+        a.soft_update(tau=0.5)
+    s1, s2 = agent.update(batch), ref.update(batch)
+    assert torch.allclose(s1, s2, rtol=3e-2, atol=3e-3)
+    fresh = _agent("bf16", seed=7)
+    fresh.load_state_dict(ref.state_dict())
+    assert torch.allclose(fresh.update(batch), ref.update(batch), rtol=3e-2, atol=3e-3)
+
+
+def test_fused_adam_step_is_adams_step():
+    """FusedAdamStep gives Adam(fused=True).step()'s parameters bit for bit, across a state
+    reload, and leaves a state_dict that loads into a plain Adam."""
+    torch.manual_seed(0)
+    nets = [torch.nn.Linear(7, 5), torch.nn.Linear(5, 3)]
+    twins = copy.deepcopy(nets)
+
+    def adam(ns):
+        return torch.optim.Adam([{"params": list(ns[0].parameters()), "lr": 1e-2},
+                                 {"params": list(ns[1].parameters()), "lr": 3e-3}], fused=True)
+
+    o1, o2 = adam(nets), adam(twins)
+    fast = FusedAdamStep(o2)
+    for step in range(12):
+        for ns in (nets, twins):
+            for n in ns:
+                for p in n.parameters():
+                    p.grad = torch.sin(p.detach() * (step + 1))
+        o1.step()
+        (o2.step if step == 9 else fast.step)()  # a regular step in between still counts once
+        if step == 5:
+            o2.load_state_dict(copy.deepcopy(o2.state_dict()))  # e.g. a resumed run
+        for a, b in zip(nets, twins):
+            for p, q in zip(a.parameters(), b.parameters()):
+                assert torch.equal(p, q), step
+    o3 = adam(copy.deepcopy(twins))
+    o3.load_state_dict(o2.state_dict())
+    assert all(float(s["step"]) == 12 for s in o3.state.values())
+
+
+def test_bf16_update_with_two_workers_averages_once(monkeypatch):
+    """The bf16 update hands both networks' gradients to one all_reduce_grads call."""
+    calls = []
+    monkeypatch.setattr(D, "all_reduce_grads", lambda params: calls.append(list(params)))
+    agent = _agent("bf16")
+    agent.update(_batch(agent, 16))
+    assert len(calls) == 1 and calls[0] == agent._params
+    assert all(p.grad is not None and p.grad.dtype == torch.float32 for p in agent._params)
