@@ -1,4 +1,4 @@
-"""Entry points that the ``dextgen`` CLI forwards to (``dextgen train|eval|plot|bench update``).
+"""Entry points that the ``dextgen`` CLI forwards to (``dextgen train|eval|plot|bench update|bench train``).
 
 Each takes the remaining ``argv`` (a list of strings) and returns an exit status.
 ``train_main`` accepts ``--workers N``: with ``N > 1`` (and not already inside torchrun)
@@ -13,7 +13,8 @@ import subprocess
 import sys
 from typing import Sequence
 
-__all__ = ["train_main", "eval_main", "plot_main", "bench_update_main", "split_workers"]
+__all__ = ["train_main", "eval_main", "plot_main", "bench_update_main", "bench_allreduce_main", "bench_train_main",
+           "split_workers"]
 
 
 def split_workers(argv: Sequence[str]) -> tuple[int, list[str]]:
@@ -87,5 +88,12 @@ def bench_update_main(argv: Sequence[str]) -> int:
 def bench_allreduce_main(argv: Sequence[str]) -> int:
     """``dextgen bench allreduce [--json]``."""
     from .comm_bench import main
+
+    return main(list(argv))
+
+
+def bench_train_main(argv: Sequence[str]) -> int:
+    """``dextgen bench train --env ID [--workers N] [--seconds S] [--json]``."""
+    from .train_bench import main
 
     return main(list(argv))

@@ -2,7 +2,7 @@
 
 Usage::
 
-    python -m policies.train --env DextGen/ParallelJawReach-v0 --config configs/reach_small.yaml --out runs/reach
+    python -m policies.train --env DextGen/ParallelJawReach-v1 --config configs/reach_small.yaml --out runs/reach
     torchrun --nproc-per-node 2 -m policies.train --env ... --out runs/reach2   # 2 workers
     python -m policies.train --resume runs/reach                                  # continue a killed run
 
@@ -40,6 +40,15 @@ collected in lockstep batches of ``envs_per_worker`` env instances; normaliser s
 ``checkpoint.pt``, ``policy.pt``, ``metrics.csv`` and TensorBoard events (``tb/``);
 each worker writes ``worker_<rank>.pt`` (its replay buffer and RNG states) when
 ``checkpoint_replay`` is on, so that ``--resume`` continues exactly.
+
+Each row of ``metrics.csv`` (and TensorBoard's ``time/`` scalars) also has the seconds
+rank 0 spent in each phase of :data:`policies.timing.PHASES` since the previous row
+(``t_rollout``, ``t_her_sample``, ..., ``t_other``; they add up to the row's wall time).
+A row is complete before ``checkpoint.pt``, which holds it, is written: ``t_checkpoint``
+holds the epoch's ``worker_<rank>.pt`` and ``policy.pt`` and the previous epoch's
+``checkpoint.pt``, ``metrics.csv`` and TensorBoard writes. ``time_limit_s`` ends a run
+early (the cycle in which it passes finishes its epoch: tests, row, files), for
+benchmarks (``policies.train_bench``).
 """
 
 from __future__ import annotations
@@ -77,6 +86,7 @@ from .checkpoint import (
 from .ddpg import AgentConfig, DDPGAgent
 from .her import HERReplayBuffer, future_p_from_k
 from .networks import parse_action_layout
+from .timing import PHASES, PhaseTimer
 
 __all__ = ["TrainConfig", "load_config", "make_env", "EnvSpec", "inspect_env", "train", "main", "METRIC_FIELDS"]
 
@@ -90,6 +100,7 @@ METRIC_FIELDS = (
     "actor_loss",
     "mean_q",
     "regulariser",
+    *(f"t_{p}" for p in PHASES),
 )
 
 
@@ -101,7 +112,7 @@ class TrainConfig:
     """Every hyper-parameter of a run (paper defaults). YAML files and CLI flags override."""
 
     name: str = "ddpg_her"
-    env_id: str = "DextGen/ParallelJawReach-v0"
+    env_id: str = "DextGen/ParallelJawReach-v1"
     env_kwargs: dict = field(default_factory=dict)
     seed: int = 0
     device: str = "cpu"  # "cpu", "cuda", "cuda:N" or "auto"
@@ -117,6 +128,7 @@ class TrainConfig:
     test_episodes: int = 160  # in total, split over workers
     episode_length: int = 0  # 0 = env.spec.max_episode_steps
     early_stop_success: float | None = 0.95
+    time_limit_s: float = 0.0  # > 0: end after the epoch in which this many seconds of training pass
     # replay
     buffer_size: int = 1_000_000
     replay_k: float = 4.0
@@ -133,6 +145,7 @@ class TrainConfig:
     random_eps: float = AgentConfig.random_eps
     clip_obs: float = AgentConfig.clip_obs
     norm_eps: float = AgentConfig.norm_eps
+    precision: str = AgentConfig.precision  # "fp32", "bf16" or "auto" (bf16 where the device multiplies it natively)
     # orientation curriculum (only for envs with an ``angle_threshold`` attribute)
     curriculum_start: float = math.pi
     curriculum_factor: float = 1.25
@@ -564,46 +577,59 @@ def train(
     gc.collect()
     gc.freeze()
     t0 = time.perf_counter() - wall_offset
-    success_rate, stopped_early, epoch = float("nan"), False, start_epoch
+    timer = PhaseTimer(torch.cuda.synchronize if device.type == "cuda" else None)  # rank 0's is reported
+    phase_totals = dict.fromkeys(PHASES, 0.0)
+    env_steps_start = env_steps
+    success_rate, stopped_early, out_of_time, epoch = float("nan"), False, False, start_epoch
     epochs_this_process = 0
     for epoch in range(start_epoch, cfg.epochs):
         # ---- training: cycles of (rollouts, normaliser sync, optimisation, Polyak) ----
         stats = torch.zeros(4, device=device)
-        local_steps = 0
+        local_steps, n_upd = 0, 0
         for _cycle in range(cfg.cycles):
-            remaining = cfg.rollouts_per_worker
-            while remaining > 0:
-                k = min(n_envs, remaining)
-                ep = rollout(train_envs[:k], agent, T, explore=True, rng=explore_rng)
-                buffer.store_episodes(ep["obs"], ep["ag"], ep["g"], ep["actions"], ep["lengths"])
-                for i, L in enumerate(ep["lengths"]):
-                    agent.o_norm.update(ep["obs"][i, : L + 1])
-                    agent.g_norm.update(ep["g"][i, :L])
-                    agent.g_norm.update(ep["ag"][i, 1 : L + 1])  # relabelled goals are achieved goals
-                local_steps += int(ep["lengths"].sum())
-                remaining -= k
-            agent.sync_normalizers()
+            with timer("rollout"):
+                remaining = cfg.rollouts_per_worker
+                while remaining > 0:
+                    k = min(n_envs, remaining)
+                    ep = rollout(train_envs[:k], agent, T, explore=True, rng=explore_rng)
+                    buffer.store_episodes(ep["obs"], ep["ag"], ep["g"], ep["actions"], ep["lengths"])
+                    for i, L in enumerate(ep["lengths"]):
+                        agent.o_norm.update(ep["obs"][i, : L + 1])
+                        agent.g_norm.update(ep["g"][i, :L])
+                        agent.g_norm.update(ep["ag"][i, 1 : L + 1])  # relabelled goals are achieved goals
+                    local_steps += int(ep["lengths"].sum())
+                    remaining -= k
+            with timer("normalizer_sync"):
+                agent.sync_normalizers()
             for _ in range(cfg.n_batches):
-                batch = buffer.sample(cfg.batch_size, reward_fn)
-                stats += agent.update(agent.batch_to_torch(batch))
-            agent.soft_update()
+                with timer("her_sample"):
+                    batch = agent.batch_to_torch(buffer.sample(cfg.batch_size, reward_fn))
+                stats += agent.update(batch, timer)  # splits itself into the update's phases
+            n_upd += cfg.n_batches
+            with timer("target_update"):
+                agent.soft_update()
+            if cfg.time_limit_s > 0:  # the same decision on every worker
+                late = time.perf_counter() - t0 - wall_offset >= cfg.time_limit_s
+                if D.all_reduce_sum(float(late)) > 0:
+                    out_of_time = True
+                    break
 
         # ---- greedy test episodes, split over workers --------------------------------
-        succ_sum, done = 0.0, 0
-        while done < my_tests:
-            k = min(n_envs, my_tests - done)
-            ep = rollout(test_envs[:k], agent, T, explore=False, rng=None)
-            succ_sum += float(ep["success"].sum())
-            done += k
-        n_upd = max(1, cfg.cycles * cfg.n_batches)
-        red = D.all_reduce_sum(np.concatenate([[succ_sum, my_tests, local_steps], stats.cpu().numpy() / n_upd]))
+        with timer("test"):
+            succ_sum, done = 0.0, 0
+            while done < my_tests:
+                k = min(n_envs, my_tests - done)
+                ep = rollout(test_envs[:k], agent, T, explore=False, rng=None)
+                succ_sum += float(ep["success"].sum())
+                done += k
+            red = D.all_reduce_sum(np.concatenate([[succ_sum, my_tests, local_steps],
+                                                   stats.cpu().numpy() / max(1, n_upd)]))
         success_rate = float(red[0] / max(1.0, red[1]))
         env_steps += int(red[2])
         critic_loss, actor_loss, mean_q, reg = (red[3:] / world).tolist()
-        wall_s = time.perf_counter() - t0
 
         row = {
-            "epoch": epoch + 1, "env_steps": env_steps, "wall_s": round(wall_s, 3),
+            "epoch": epoch + 1, "env_steps": env_steps,
             "success_rate": success_rate, "threshold": "" if threshold is None else threshold,
             "critic_loss": critic_loss, "actor_loss": actor_loss, "mean_q": mean_q, "regulariser": reg,
         }
@@ -621,8 +647,8 @@ def train(
             stopped_early = True
 
         # ---- write (rank 0; each worker its own replay / RNG file) -------------------
-        if out_dir is not None:
-            if cfg.checkpoint_replay:
+        with timer("checkpoint"):
+            if out_dir is not None and cfg.checkpoint_replay:
                 atomic_torch_save(
                     {
                         "epoch": epoch + 1, "world_size": world, "rank": rank,
@@ -633,7 +659,18 @@ def train(
                     },
                     out_dir / f"worker_{rank}.pt", "worker",
                 )
-            if is_main:
+            if out_dir is not None and is_main:
+                atomic_torch_save(policy_payload(agent, spec, cfg, threshold, epoch + 1, success_rate),
+                                  out_dir / POLICY_NAME, "policy")
+        # The row ends here (its time split is complete); the files that hold it follow.
+        wall_s = time.perf_counter() - t0
+        split = timer.take()
+        for k, v in split.items():
+            phase_totals[k] += v
+        row["wall_s"] = round(wall_s, 3)
+        row.update({f"t_{k}": round(v, 4) for k, v in split.items()})
+        with timer("checkpoint"):
+            if out_dir is not None and is_main:
                 atomic_torch_save(
                     {
                         "agent": agent.state_dict(), "epoch": epoch + 1, "env_steps": env_steps, "wall_s": wall_s,
@@ -642,13 +679,12 @@ def train(
                     },
                     out_dir / CHECKPOINT_NAME, "checkpoint",
                 )
-                atomic_torch_save(policy_payload(agent, spec, cfg, threshold, epoch + 1, success_rate),
-                                  out_dir / POLICY_NAME, "policy")
                 _write_metrics(out_dir / "metrics.csv", rows)
                 if writer is not None:
                     for k in METRIC_FIELDS[2:]:
                         if row[k] != "":
-                            writer.add_scalar(f"train/{k}", float(row[k]), epoch + 1)
+                            tag = f"time/{k[2:]}" if k.startswith("t_") else f"train/{k}"
+                            writer.add_scalar(tag, float(row[k]), epoch + 1)
                     writer.add_scalar("train/success_vs_env_steps", success_rate, env_steps)
                     writer.flush()
         if bar is not None:
@@ -658,7 +694,7 @@ def train(
                 post["thr"] = f"{threshold:.3f}"
             bar.set_postfix(post)
         epochs_this_process += 1
-        if stopped_early:
+        if stopped_early or out_of_time:
             break
         if stop_after_epochs is not None and epochs_this_process >= stop_after_epochs:
             break
@@ -667,6 +703,9 @@ def train(
         bar.close()
     if writer is not None:
         writer.close()
+    for k, v in timer.take().items():  # what followed the last row (its files)
+        phase_totals[k] += v
+    loop_s = time.perf_counter() - t0 - wall_offset
     for e in train_envs + test_envs:
         e.close()
     D.barrier()
@@ -680,6 +719,11 @@ def train(
         "threshold": threshold,
         "stopped_early": stopped_early,
         "world_size": world,
+        "precision": agent.precision,
+        # this process's loop (not earlier segments of a resumed run); phases are this worker's
+        "loop_s": loop_s,
+        "loop_env_steps": env_steps - env_steps_start,
+        "phase_s": phase_totals,
     }
 
 

@@ -14,6 +14,7 @@ import torch
 from policies import cli
 from policies.checkpoint import FORMAT_VERSION, load_file
 from policies.evaluate import evaluate, load_policy
+from policies.timing import PHASES
 from policies.train import TrainConfig, load_config, train
 
 POINT = "policies.toy_env:PointGoal-v0"
@@ -26,6 +27,11 @@ def _tiny(**kw) -> TrainConfig:
                 tensorboard=False, threads=1, early_stop_success=None)
     base.update(kw)
     return TrainConfig(**base)
+
+
+def _untimed(row: dict) -> dict:
+    """A metrics row without its timings."""
+    return {k: v for k, v in row.items() if k != "wall_s" and not k.startswith("t_")}
 
 
 def _rows(run: Path) -> list[dict]:
@@ -47,10 +53,19 @@ def test_outputs_and_same_seed_same_result(tmp_path):
     s1 = train(_tiny(seed=3), tmp_path / "a")
     train(_tiny(seed=3), tmp_path / "b")
     r1, r2 = _rows(tmp_path / "a"), _rows(tmp_path / "b")
+    times = [f"t_{p}" for p in PHASES]
     assert list(r1[0]) == ["epoch", "env_steps", "wall_s", "success_rate", "threshold", "critic_loss",
-                           "actor_loss", "mean_q", "regulariser"]
+                           "actor_loss", "mean_q", "regulariser", *times]
     for a, b in zip(r1, r2):
-        assert {k: v for k, v in a.items() if k != "wall_s"} == {k: v for k, v in b.items() if k != "wall_s"}
+        assert _untimed(a) == _untimed(b)
+    prev = 0.0
+    for r in r1:  # the time split of a row covers its wall time since the previous row
+        split = [float(r[t]) for t in times]
+        assert min(split) >= 0 and float(r["t_update_forward"]) > 0 and float(r["t_rollout"]) > 0
+        assert sum(split) == pytest.approx(float(r["wall_s"]) - prev, abs=0.01)
+        prev = float(r["wall_s"])
+    assert set(s1["phase_s"]) == set(PHASES) and s1["loop_env_steps"] == s1["env_steps"]
+    assert sum(s1["phase_s"].values()) == pytest.approx(s1["loop_s"], rel=1e-3, abs=1e-3)
     assert s1["env_steps"] == 2 * 3 * 2 * 10
     ck = load_file(tmp_path / "a" / "checkpoint.pt", "checkpoint", weights_only=False)
     assert ck["format_version"] == FORMAT_VERSION and ck["epoch"] == 2
@@ -72,7 +87,8 @@ def test_resume_continues_exactly(tmp_path):
     ra, rb = _rows(full), _rows(part)
     assert len(rb) == 2
     for a, b in zip(ra, rb):
-        assert {k: v for k, v in a.items() if k != "wall_s"} == {k: v for k, v in b.items() if k != "wall_s"}
+        assert _untimed(a) == _untimed(b)
+    assert all(float(r["t_update_forward"]) > 0 for r in rb)  # the resumed run's rows keep their time split
     pa, pb = load_policy(full), load_policy(part)
     for x, y in zip(pa.actor.parameters(), pb.actor.parameters()):
         assert torch.equal(x, y)
