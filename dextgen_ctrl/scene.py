@@ -38,6 +38,7 @@ __all__ = [
     "ARM_HOME",
     "ARM_JOINTS",
     "ARM_ACTUATORS",
+    "ARM_TORQUE_LIMITED",
     "HANDS",
     "HAND_PREFIX",
     "OBJECTS",
@@ -66,8 +67,21 @@ ARM_HOME = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 #: N m s / rad, plus motor armature (kg m^2). Tuned so that a 0.1 rad target step settles to
 #: < 1 mrad within 0.2 s at any configuration (tests/test_scene.py), with gravity compensation.
 ARM_KP = np.array([12000.0, 12000.0, 10000.0, 10000.0, 5000.0, 5000.0, 5000.0])
-ARM_KV = np.array([500.0, 500.0, 400.0, 400.0, 120.0, 120.0, 120.0])
-ARM_ARMATURE = np.array([0.2, 0.2, 0.2, 0.2, 0.1, 0.1, 0.1])
+ARM_KV = np.array([500.0, 500.0, 400.0, 400.0, 150.0, 150.0, 150.0])
+ARM_ARMATURE = np.array([0.5, 0.5, 0.5, 0.5, 0.3, 0.3, 0.3])
+
+#: Contact time constant and damping ratio of the parallel-jaw finger pads (solref): two
+#: physics steps, the stiffest MuJoCo honours. The friction constraint's velocity correction
+#: scales with 1/timeconst; with MuJoCo's default 0.02 s (0.012 s averaged with the object's)
+#: the grasped cube crept 1-2 cm out of place during a lift (see robots/README.md).
+PAD_SOLREF = (0.004, 1.0)
+
+#: Hands whose scenes give the arm servos the Panda's joint torque limits (87 N m joints 1-4,
+#: 12 N m joints 5-7, the URDF's effort). The Franka Hand: with a rigid arm, every period's
+#: joint-target step kicked the palm at 150-280 m/s^2 and threw the 2 kg cube out of the grip.
+#: Not (yet) the Barrett and Shadow hands: their scripted grasps were tuned on the rigid arm and
+#: lean on it (the Barrett's closing fingers push on the table with more than joint 2's 87 N m).
+ARM_TORQUE_LIMITED = ("parallel_jaw",)
 
 # Collision bits: robot geoms have contype ROBOT and no affinity (no robot-robot contact);
 # the world (table, floor, object) has contype WORLD and affinity ROBOT|WORLD.
@@ -155,10 +169,12 @@ def _parallel_jaw_spec() -> mujoco.MjSpec:
         sgn = 1 if side == "left" else -1
         bodies[body].add_site(name=f"{side}_tip", pos=[0, sgn * 0.00758, 0.04525], size=[0.004, 0, 0],
                               group=4)
-        for g in bodies[body].geoms:  # rubber pads: condim 4 and high friction
+        for g in bodies[body].geoms:  # rubber pads: condim 4, high friction, stiff contact
             if g.type == mujoco.mjtGeom.mjGEOM_BOX:
                 g.friction = [1.5, 0.01, 0.0001]
                 g.condim = 4
+                g.solref = list(PAD_SOLREF)
+                g.priority = 1  # the pad's parameters, not a solmix average with the object's
     # Fingers coupled symmetrically: joint2 = joint1 (the URDF mimic).
     spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name="finger_coupling",
                       name1="panda_finger_joint2", name2="panda_finger_joint1",
@@ -349,7 +365,7 @@ def _look_at(pos: np.ndarray, target: np.ndarray) -> list[float]:
     return [*x, *y]
 
 
-def _arm(spec: mujoco.MjSpec) -> mujoco.MjsBody:
+def _arm(spec: mujoco.MjSpec, torque_limits: bool) -> mujoco.MjsBody:
     urdf = _panda_urdf()
     armature = {j: a for j, a in zip(ARM_JOINTS, ARM_ARMATURE)}
     bodies = add_link_tree(spec, spec.worldbody, urdf, "panda_link0", stop_links={"panda_hand"},
@@ -362,6 +378,16 @@ def _arm(spec: mujoco.MjSpec) -> mujoco.MjsBody:
         lo, hi = urdf.joints[j].lower, urdf.joints[j].upper
         act.ctrlrange = [lo, hi]
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        # The Panda's joint torque limits (the URDF's effort: 87 N m joints 1-4, 12 N m joints
+        # 5-7). Without them a period's joint-target step (the controller writes one target per
+        # 0.04 s) is answered by kp * step: hundreds of N m, a 15-30 g kick of the palm.
+        effort = urdf.joints[j].effort
+        if torque_limits and effort > 0:
+            act.forcerange = [-effort, effort]
+            act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            # A torque-limited servo cannot always stop the joint before its range ends: a stiff
+            # end stop (2 physics steps) instead of the default soft one (0.02 s; 9 mrad past).
+            spec.joint(j).solref_limit = [0.004, 1.0]
     return bodies["panda_link8"]
 
 
@@ -388,7 +414,7 @@ def build_scene_spec(hand: str, object: str | None = None) -> mujoco.MjSpec:  # 
     spec.compiler.degree = False
     spec.modelname = f"dextgen_{hand}" + (f"_{object}" if object else "")
     _world(spec)
-    flange = _arm(spec)
+    flange = _arm(spec, torque_limits=hand in ARM_TORQUE_LIMITED)
     hspec = hand_spec(hand)
     mount = flange.add_frame(pos=list(info.mount_pos), quat=list(info.mount_quat))
     mount.attach_body(hspec.body(info.root_body), HAND_PREFIX, "")
