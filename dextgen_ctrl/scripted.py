@@ -78,7 +78,10 @@ class GraspSpec:
         "pregrasp": 0.05, "descend": 0.02, "close": 0.0, "lift": 0.01, "carry": 0.02, "hold": 0.02})
 
 
-_PJ = GraspSpec(open={"finger_act": 0.04}, closed={"finger_act": 0.0}, grasp_height=0.0)
+#: Parallel jaw: lift, carry and hold at the env's full speed (0.05 m per period), which the grip
+#: holds since the scene's torque-limited arm and stiff pads (robots/README.md; tests/test_grip.py).
+_PJ = GraspSpec(open={"finger_act": 0.04}, closed={"finger_act": 0.0}, grasp_height=0.0,
+                speeds={"pregrasp": 0.05, "descend": 0.02, "close": 0.0, "lift": 0.05, "carry": 0.05, "hold": 0.05})
 #: slow lift and carry: a sphere held by three fingertips slips under larger accelerations
 _SLOW = {"pregrasp": 0.05, "descend": 0.02, "close": 0.0, "lift": 0.005, "carry": 0.01, "hold": 0.01}
 #: Barrett sphere: fingers spread narrowly (0.55 rad: f1 and f2 close enough together that the

@@ -124,3 +124,19 @@ def test_parallel_jaw_holds_cube_at_full_speed() -> None:
     3.4 mm; before the fix 0/100: the cube dropped or slid ~0.3 m out of the grip)."""
     rate, results = hold_rate("parallel_jaw", "cube", FULL_SPEED, tries=100, seed=0, tol=0.01)
     assert rate >= 0.95, _summary(results)
+
+
+def test_barrett_holds_sphere_at_its_scripted_speed() -> None:
+    """The BarrettHand's sphere grasp (0.5 kg; fingers holding position around it) holds at its
+    scripted lift speed, 0.005 m per period (measured: 20/20, moved at most 16.5 mm). Faster it
+    does not: at 0.01 m per period 13/20 stay in the hand, 2 within 2 cm; at 0.02, 0/20 (the
+    arm is not torque-limited in the Barrett scene: see robots/README.md)."""
+    rate, results = hold_rate("barrett", "sphere", 0.005, tries=20, seed=0, tol=0.02)
+    assert rate >= 0.9, _summary(results)
+
+
+def test_shadow_holds_sphere_pinch_at_0p02() -> None:
+    """The ShadowHand pinch (0.2 kg sphere) holds at 0.02 m per period (measured: 19/20, median
+    8 mm; 18/20 at 0.03, 12/20 at the env's 0.05)."""
+    rate, results = hold_rate("shadow", "sphere", 0.02, tries=20, seed=0, tol=0.02)
+    assert rate >= 0.8, _summary(results)
