@@ -7,6 +7,8 @@ Subcommands (each with ``--hand H --out DIR``; ``--json`` prints one summary obj
 * ``synthetic --n N --seed S``: grasps of the built-in synthetic human hand;
 * ``joints FILE.npz``: PCA only, of ``commands`` (N, nu) or ``joints`` (N, nq) in the file
   (e.g. a ``retargeted.npz`` written by this tool);
+* ``joints FOLDER --format sh_eigen``: PCA of the Dext-Gen authors' ShadowHand joint fits of
+  ContactPose (``sh_joints.json`` + ``joint_verification.json``; see ``retargeting/sh_eigen.py``);
 * ``designed``: the hand-designed eigengrasps of ``retargeting/postures.py`` (barrett, parallel_jaw);
 * ``bench``: IK speed and accuracy on synthetic grasps and on the robot's own keypoints.
 
@@ -57,8 +59,13 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--n", type=int, default=500)
     common(s), ik(s)
     s = sub.add_parser("joints", help="PCA of a joint / command dataset")
-    s.add_argument("file")
+    s.add_argument("file", help="an .npz file (--format npz) or an sh_eigen folder (--format sh_eigen)")
     common(s)
+    s.add_argument("--format", default="npz", choices=("npz", "sh_eigen"),
+                   help="npz: 'commands' or 'joints' arrays; sh_eigen: the authors' ShadowHand fits of ContactPose")
+    s.add_argument("--wrist", default="hold", choices=("hold", "data"),
+                   help="sh_eigen: hold the wrist at 0 rad (default: the fit leaves it unconstrained) or use its columns")
+    s.add_argument("--plot-eigengrasps", type=int, default=3, metavar="K", help="eigengrasps shown in eigengrasps.png")
     s.add_argument("--no-plots", action="store_true")
     s = sub.add_parser("designed", help="hand-designed eigengrasps from named postures")
     common(s)
@@ -75,16 +82,20 @@ def _options(args: argparse.Namespace):
     return IKOptions(free_wrist=args.free_wrist, n_starts=args.starts, seed=args.seed)
 
 
-def _write_outputs(args, e: Eigengrasps, commands: np.ndarray, robot) -> dict[str, Any]:
+def _write_outputs(args, e: Eigengrasps, commands: np.ndarray, robot,
+                   covariance: tuple[np.ndarray, list[str], str] | None = None) -> dict[str, Any]:
+    """Eigengrasp file and figures; ``covariance`` = (data, names, title) replaces the commands'."""
     path = os.path.join(args.out, "eigengrasps.json")
     e.save(path)
     info: dict[str, Any] = {"eigengrasps": path}
     if not getattr(args, "no_plots", False):
         from retargeting.plots import plot_covariance, plot_eigengrasps, plot_variance
 
-        plot_covariance(commands, e.actuators, os.path.join(args.out, "covariance.png"))
+        data, names, title = covariance or (commands, e.actuators, "covariance of actuator commands (diagonal zeroed)")
+        plot_covariance(data, names, os.path.join(args.out, "covariance.png"), title=title)
         plot_variance(e, os.path.join(args.out, "variance.png"))
-        info["eigengrasp_plot"] = plot_eigengrasps(e, robot, os.path.join(args.out, "eigengrasps.png"))
+        info["eigengrasp_plot"] = plot_eigengrasps(e, robot, os.path.join(args.out, "eigengrasps.png"),
+                                                   n=getattr(args, "plot_eigengrasps", 3))
     return info
 
 
@@ -140,9 +151,79 @@ def _retarget_and_fit(args, points: np.ndarray, skipped: Counter, source: dict[s
     return _summary(result, e, info)
 
 
+def _cmd_sh_eigen(args) -> dict[str, Any]:
+    """PCA of the sh_eigen ShadowHand fits of ContactPose (verified rows, mapped and clipped)."""
+    from retargeting.files import atomic_write
+    from retargeting.robot_hand import RobotHand
+    from retargeting.sh_eigen import SH_EIGEN_NAMES, WRIST_COLUMNS, ShadowColumnMap, read_sh_eigen
+
+    if args.hand != "shadow":
+        raise ValueError(f"--format sh_eigen holds ShadowHand joints; it cannot be used with --hand {args.hand}")
+    data = read_sh_eigen(args.file)
+    if len(data) < 2:
+        raise ValueError(f"{args.file}: only {len(data)} verified row(s); PCA needs at least 2")
+    robot = RobotHand.from_hand("shadow")
+    cmap = ShadowColumnMap(robot)
+    hold = {n: 0.0 for n in WRIST_COLUMNS} if args.wrist == "hold" else {}
+    mapped = cmap.map(data.angles, where=os.path.join(args.file, "sh_joints.json"), hold=hold)
+    wrist = ("held at 0 rad (our keyframe): the fit leaves wr2 at its random start and wr1 is redundant with its "
+             "global rotation" if hold else "from the data's wr2, wr1 columns")
+    source = {
+        "description": "ContactPose human grasps (Brahmbhatt et al., ECCV 2020), fitted to the ShadowHand by the "
+        "Dext-Gen authors (amacati/sh_eigen: saves/sh_joints.json, saves/joint_verification.json; MIT licence, "
+        "copyright 2022 Martin Schuck, see LICENSE-contactpose-sh_eigen); verified rows only, mapped onto our "
+        "ShadowHand's actuators by retargeting/sh_eigen.py",
+        "dataset": "ContactPose",
+        "fits": "amacati/sh_eigen (MIT)",
+        "inputs_sha256": sha256_of_files(data.files),
+        "n_input": data.n_input,
+        "kept": len(data),
+        "rejected": dict(data.rejected),
+        "clipped": mapped.clipped,
+        "wrist": wrist,
+        "mapping": cmap.table(),
+        "tool": "dextgen-retarget joints --format sh_eigen (retargeting/sh_eigen.py)",
+        "command": args.command_line,
+    }
+    e = fit_pca(mapped.commands, "shadow", robot.actuator_names, source=source)
+    os.makedirs(args.out, exist_ok=True)
+    q = np.array([robot.q_from_z(z) for z in mapped.z])
+
+    def write(f):
+        np.savez(f, joints=q, joint_names=np.array(robot.joint_names), commands=mapped.commands,
+                 actuator_names=np.array(robot.actuator_names), source_index=data.index,
+                 sh_angles=data.angles, sh_names=np.array(SH_EIGEN_NAMES), fit_cost=data.cost)
+
+    atomic_write(os.path.join(args.out, "retargeted.npz"), write)
+    labels = [f"{c.name} ({c.joint})" for c in cmap.columns]
+    Xz = mapped.z[:, [robot.z_names.index("robot0:" + c.joint) for c in cmap.columns]]
+    info = _write_outputs(args, e, mapped.commands, robot,
+                          covariance=(Xz, labels, "covariance of the joint data, rad² (diagonal zeroed)"))
+    e_rad = fit_pca(data.angles, "shadow", list(SH_EIGEN_NAMES))
+    return {
+        "hand": "shadow",
+        "n_input": data.n_input,
+        "kept": len(data),
+        "rejected": dict(data.rejected),
+        "clipped": mapped.clipped,
+        "clipped_max_rad": {k: round(v, 4) for k, v in mapped.clipped_max_rad.items()},
+        "wrist": args.wrist,
+        "residual_mm_median": None,
+        "residual_mm_p95": None,
+        "ms_per_grasp": None,
+        "variance_2": variance_explained(e, 2),
+        "variance_7": variance_explained(e, 7),
+        "variance_2_data_radians": variance_explained(e_rad, 2),
+        "variance_7_data_radians": variance_explained(e_rad, 7),
+        **info,
+    }
+
+
 def _cmd_joints(args) -> dict[str, Any]:
     from retargeting.robot_hand import RobotHand
 
+    if args.format == "sh_eigen":
+        return _cmd_sh_eigen(args)
     robot = RobotHand.from_hand(args.hand)
     if not os.path.isfile(args.file):
         raise FileNotFoundError(f"{args.file}: no such file")

@@ -27,8 +27,9 @@ def _save(fig: plt.Figure, path: str) -> None:
     plt.close(fig)
 
 
-def plot_covariance(commands: np.ndarray, names: list[str], path: str) -> None:
-    """Covariance of the normalised actuator commands with its diagonal set to zero."""
+def plot_covariance(commands: np.ndarray, names: list[str], path: str,
+                    title: str = "covariance of actuator commands (diagonal zeroed)") -> None:
+    """Covariance of the data (default: normalised actuator commands) with its diagonal set to zero."""
     C = np.cov(np.asarray(commands).T) if len(commands) > 1 else np.zeros((len(names), len(names)))
     C = np.atleast_2d(C).copy()
     np.fill_diagonal(C, 0.0)
@@ -38,7 +39,7 @@ def plot_covariance(commands: np.ndarray, names: list[str], path: str) -> None:
     labels = [_short(n) for n in names]
     ax.set_xticks(range(len(labels)), labels, rotation=90, fontsize=7)
     ax.set_yticks(range(len(labels)), labels, fontsize=7)
-    ax.set_title("covariance of actuator commands (diagonal zeroed)")
+    ax.set_title(title)
     fig.colorbar(im, ax=ax, shrink=0.8)
     _save(fig, path)
 
@@ -92,8 +93,9 @@ def _render(robot: RobotHand, qs: list[np.ndarray], size: int = 240) -> list[np.
         renderer.close()
 
 
-def plot_eigengrasps(e: Eigengrasps, robot: RobotHand, path: str, n: int = 3) -> str:
-    """Grid: row i = eigengrasp i at weights -1, 0, +1. Returns ``"rendered"`` or ``"sticks"``."""
+def plot_eigengrasps(e: Eigengrasps, robot: RobotHand, path: str, n: int = 3, size: int = 240) -> str:
+    """Grid: row i = eigengrasp i at weights -1, 0, +1 (images ``size`` pixels square).
+    Returns ``"rendered"`` or ``"sticks"``."""
     n = max(1, min(n, e.k))
     weights = (-1.0, 0.0, 1.0)
     qs = []
@@ -104,7 +106,7 @@ def plot_eigengrasps(e: Eigengrasps, robot: RobotHand, path: str, n: int = 3) ->
             qs.append(robot.q_from_commands(e.command(wv)))
     mode = "rendered"
     try:
-        images = _render(robot, qs)
+        images = _render(robot, qs, size)
     except Exception:  # no GL context: fall back to keypoint sticks
         mode, images = "sticks", None
     fig = plt.figure(figsize=(3 * len(weights), 3 * n))
@@ -129,6 +131,9 @@ def plot_eigengrasps(e: Eigengrasps, robot: RobotHand, path: str, n: int = 3) ->
                 ax.scatter(*pts.T, s=4)
                 ax.set_axis_off()
             ax.set_title(title, fontsize=9)
-    fig.suptitle(f"{e.hand}: mean +- scale * component" + ("" if mode == "rendered" else " (stick figure: rendering failed)"))
+    h = fig.get_figheight()
+    fig.subplots_adjust(top=1.0 - 0.75 / h, hspace=0.15, wspace=0.05)
+    fig.suptitle(f"{e.hand}: mean +- scale * component" + ("" if mode == "rendered" else " (stick figure: rendering failed)"),
+                 y=1.0 - 0.15 / h)
     _save(fig, path)
     return mode

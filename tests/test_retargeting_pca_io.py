@@ -73,8 +73,10 @@ def test_shipped_files_match_the_scene(hand):
     assert e.components.shape[1] == robot.nu
     np.testing.assert_allclose(np.linalg.norm(e.components, axis=1), 1.0, atol=1e-9)
     assert np.all(np.abs(e.mean) <= 1) and np.all(e.scale > 0)
-    if hand == "shadow":
-        assert "SYNTHETIC" in e.source["description"]
+    if hand == "shadow":  # the real one (ContactPose via sh_eigen); the synthetic one is kept beside it
+        assert e.source["dataset"] == "ContactPose" and e.n_samples == 1874
+        synth = Eigengrasps.load(os.path.join(ROOT, "policies", "eigengrasps", "shadow_synthetic.json"))
+        assert "SYNTHETIC" in synth.source["description"] and synth.actuators == robot.actuator_names
 
 
 def _contactpose_tree(root):
