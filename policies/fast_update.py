@@ -21,6 +21,11 @@ the step is written out by hand instead:
 * The Adam step calls the fused kernel that ``torch.optim.Adam(fused=True).step`` calls,
   without the optimiser's per-step Python bookkeeping (:class:`FusedAdamStep`): the same
   arithmetic on the same, ordinary Adam state, so checkpoints and resuming are unchanged.
+* Subnormal floats are flushed to zero during the update (``torch.set_flush_denormal``, this
+  thread, restored afterwards). In training, the Adam moments of parameters whose gradients
+  are zero (inactive ReLU units) decay through the subnormal range, and arithmetic on
+  subnormals is many times slower on x86; the values flushed are below 1.2e-38, far under
+  anything that moves a weight. (The fp32 update leaves them as they are: bit for bit.)
 * Inputs, activations and gradients live in buffers allocated once per batch size; the
   products write into them (``out=``). Every buffer is zero-filled and has a zero row (and,
   for an odd width, a zero column) past its end: oneDNN's bf16 products may read one
@@ -327,8 +332,16 @@ class BF16Update:
             parts.append(t[:, pos:])
         return torch.cat(parts, dim=-1), t, saved
 
-    @torch.no_grad()
     def __call__(self, batch: dict[str, torch.Tensor], lap: Callable[[str], None] = _no_lap) -> torch.Tensor:
+        flush = torch.set_flush_denormal(True)  # subnormals as zero in this thread, during the update only
+        try:
+            return self._update(batch, lap)
+        finally:
+            if flush:
+                torch.set_flush_denormal(False)
+
+    @torch.no_grad()
+    def _update(self, batch: dict[str, torch.Tensor], lap: Callable[[str], None]) -> torch.Tensor:
         ag, cfg = self.agent, self.agent.cfg
         A, C = self.actor, self.critic
         obs = batch["obs"]

@@ -7,10 +7,10 @@ part: :meth:`policies.ddpg.DDPGAgent.update` splits itself this way). A lap cost
 reads, so on a CPU every update is split.
 
 On CUDA a kernel's time shows up where the host next waits for it, so a split needs a
-synchronisation per lap; :meth:`PhaseTimer.update_timer` then splits only every
-``sample_every``-th update (with synchronisations) and times the others whole; their time
-is shared out over the update's phases in the proportions of the split ones when the
-seconds are read (:meth:`PhaseTimer.take`).
+synchronisation per lap: with ``sync`` given, only every ``sample_every``-th sequence of
+laps (update) is split, with synchronisations; the others are timed whole, without, and
+their time is shared out over the update's phases in the proportions of the split ones
+when the seconds are read (:meth:`PhaseTimer.take`).
 """
 
 from __future__ import annotations
@@ -48,9 +48,9 @@ class PhaseTimer:
     def __init__(self, sync: Callable[[], None] | None = None, sample_every: int = 16):
         self.sync = sync
         self.sample_every = max(1, int(sample_every)) if sync is not None else 1
-        self._n_updates = 0
-        self._start = time.perf_counter()
-        self._reset(self._start)
+        self._n_marks = 0
+        self._split = True
+        self._reset(time.perf_counter())
 
     def _reset(self, now: float) -> None:
         self.seconds = dict.fromkeys(PHASES, 0.0)
@@ -67,32 +67,24 @@ class PhaseTimer:
             self.seconds[phase] += time.perf_counter() - t
 
     def mark(self) -> None:
-        """Start a sequence of laps."""
-        if self.sync is not None:
+        """Start a sequence of laps (one update's :data:`UPDATE_PHASES`)."""
+        self._n_marks += 1
+        self._split = self._n_marks % self.sample_every == 0
+        if self._split and self.sync is not None:
             self.sync()
         self._t = time.perf_counter()
 
     def lap(self, phase: str) -> None:
-        """Charge the time since the last mark or lap to ``phase``."""
-        if self.sync is not None:
+        """Charge the time since the last mark or lap to ``phase`` (or, in an update that is
+        not split, to the updates timed whole)."""
+        if self._split and self.sync is not None:
             self.sync()
         t = time.perf_counter()
-        self.seconds[phase] += t - self._t
+        if self._split:
+            self.seconds[phase] += t - self._t
+        else:
+            self._whole_updates += t - self._t
         self._t = t
-
-    def update_timer(self) -> "PhaseTimer | None":
-        """The timer to hand to this update, or ``None`` when it is not split (then time it
-        whole with :meth:`whole_update`)."""
-        self._n_updates += 1
-        return self if self._n_updates % self.sample_every == 0 or self.sample_every == 1 else None
-
-    @contextmanager
-    def whole_update(self) -> Iterator[None]:
-        t = time.perf_counter()
-        try:
-            yield
-        finally:
-            self._whole_updates += time.perf_counter() - t
 
     def take(self) -> dict[str, float]:
         """Seconds per phase since the last take (``other`` = the rest of the wall time);

@@ -48,3 +48,28 @@ def test_allreduce_bench_counts_the_agents_gradients():
                           AgentConfig(hidden=hidden))
         n = sum(p.numel() for p in agent._params)
         assert gradient_numel(40, 3, 10, hidden) == n
+
+
+def test_bench_train_json(capsys):
+    """A very short real run at each precision: fields, shares adding up to 1, no NaN."""
+    from policies.timing import PHASES
+
+    argv = ["--env", "policies.toy_env:PointGoal-v0", "--config", "configs/toy_point.yaml", "--seconds", "1",
+            "--set", "threads=1", "--set", "test_episodes=4", "--set", "cycles=3", "--json"]
+    assert cli.bench_train_main(argv) == 0
+
+    def no_nan(name):
+        raise AssertionError(f"{name} in the JSON")
+
+    out = json.loads(capsys.readouterr().out, parse_constant=no_nan)
+    for run in (out, out["fp32"]):
+        assert run["env_steps_per_s"] > 0 and run["env_steps"] > 0 and run["loop_s"] > 0
+        assert set(run["shares"]) == set(PHASES) == set(run["phase_s"])
+        assert sum(run["shares"].values()) == pytest.approx(1.0, abs=0.005)
+        assert run["shares"]["update_forward"] > 0 and run["shares"]["rollout"] > 0 and run["shares"]["test"] > 0
+        assert sum(run["phase_s"].values()) == pytest.approx(run["loop_s"], rel=0.01)
+    assert out["fp32"]["precision"] == "fp32" and out["precision"] in ("fp32", "bf16")
+    assert out["speedup"] == pytest.approx(out["env_steps_per_s"] / out["fp32"]["env_steps_per_s"], rel=0.01)
+    assert cli.bench_train_main(argv[:-1] + ["--precision", "fp32", "--json"]) == 0
+    one = json.loads(capsys.readouterr().out)
+    assert one["precision"] == "fp32" and "fp32" not in one and "speedup" not in one

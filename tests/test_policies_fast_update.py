@@ -183,3 +183,41 @@ def test_bf16_update_with_two_workers_averages_once(monkeypatch):
     agent.update(_batch(agent, 16))
     assert len(calls) == 1 and calls[0] == agent._params
     assert all(p.grad is not None and p.grad.dtype == torch.float32 for p in agent._params)
+
+
+def test_subnormals_flushed_only_inside_the_update():
+    agent = _agent("bf16")
+    agent.update(_batch(agent, 16))
+    assert float(torch.tensor([1e-40]) * 1.0) > 0  # the caller's arithmetic keeps subnormals
+
+
+def test_phase_timer_splits_and_samples():
+    import time
+
+    from policies.timing import PHASES, UPDATE_PHASES, PhaseTimer
+
+    timer = PhaseTimer()
+    with timer("rollout"):
+        time.sleep(0.02)
+    for _ in range(3):
+        timer.mark()
+        for p in UPDATE_PHASES:
+            time.sleep(0.002)
+            timer.lap(p)
+    time.sleep(0.01)
+    sec = timer.take()
+    assert list(sec) == list(PHASES)
+    assert sec["rollout"] >= 0.02 and all(sec[p] >= 0.006 for p in UPDATE_PHASES) and sec["other"] >= 0.01
+    assert timer.take()["rollout"] == 0.0  # a take starts the next interval
+    syncs = []
+    timer = PhaseTimer(sync=lambda: syncs.append(1), sample_every=4)
+    timer.take()
+    for _ in range(8):  # 2 of 8 split (with syncs), 6 timed whole and shared out
+        timer.mark()
+        for p, dt in zip(UPDATE_PHASES, (0.003, 0.001, 0.0, 0.0)):
+            time.sleep(dt)
+            timer.lap(p)
+    sec = timer.take()
+    assert len(syncs) == 2 * (1 + len(UPDATE_PHASES))
+    upd = sum(sec[p] for p in UPDATE_PHASES)
+    assert upd >= 8 * 0.004 and sec["update_forward"] > 2 * sec["update_backward"]
