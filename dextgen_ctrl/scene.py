@@ -39,6 +39,7 @@ __all__ = [
     "ARM_JOINTS",
     "ARM_ACTUATORS",
     "ARM_TORQUE_LIMITED",
+    "ELLIPTIC_CONE",
     "HANDS",
     "HAND_PREFIX",
     "OBJECTS",
@@ -82,6 +83,12 @@ PAD_SOLREF = (0.004, 1.0)
 #: Not (yet) the Barrett and Shadow hands: their scripted grasps were tuned on the rigid arm and
 #: lean on it (the Barrett's closing fingers push on the table with more than joint 2's 87 N m).
 ARM_TORQUE_LIMITED = ("parallel_jaw",)
+#: Hands whose scenes use elliptic friction cones with ``impratio`` 10 (friction constraints ten
+#: times stiffer than the normal ones): the cube held in the parallel jaw creeps 0.3 mm per 2 s
+#: instead of 4 mm (pyramidal), at no measurable cost. Not the Barrett and Shadow hands: there the
+#: grasped sphere shifted more (Barrett) and the Shadow pinch held less at 0.03 m per period.
+ELLIPTIC_CONE = ("parallel_jaw",)
+IMPRATIO = 10.0
 
 # Collision bits: robot geoms have contype ROBOT and no affinity (no robot-robot contact);
 # the world (table, floor, object) has contype WORLD and affinity ROBOT|WORLD.
@@ -414,6 +421,9 @@ def build_scene_spec(hand: str, object: str | None = None) -> mujoco.MjSpec:  # 
     spec.compiler.degree = False
     spec.modelname = f"dextgen_{hand}" + (f"_{object}" if object else "")
     _world(spec)
+    if hand in ELLIPTIC_CONE:
+        spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+        spec.option.impratio = IMPRATIO
     flange = _arm(spec, torque_limits=hand in ARM_TORQUE_LIMITED)
     hspec = hand_spec(hand)
     mount = flange.add_frame(pos=list(info.mount_pos), quat=list(info.mount_quat))
