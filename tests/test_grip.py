@@ -121,7 +121,7 @@ def _summary(results: list[dict]) -> str:
 def test_parallel_jaw_holds_cube_at_full_speed() -> None:
     """The 2 kg cube: >= 95 of 100 tries held within 1 cm of the grasp offset, lifted 0.25 m at
     0.05 m per period and carried sideways at 0.05 m per period (measured: 100/100, moved at most
-    3.4 mm; before the fix 0/100: the cube dropped or slid ~0.3 m out of the grip)."""
+    2.4 mm; before the fix 0/100: the cube dropped or slid ~0.3 m out of the grip)."""
     rate, results = hold_rate("parallel_jaw", "cube", FULL_SPEED, tries=100, seed=0, tol=0.01)
     assert rate >= 0.95, _summary(results)
 
