@@ -12,11 +12,13 @@ Modules (one concept each):
 * :mod:`policies.normalizer` — running mean / std, orientation entries raw
 * :mod:`policies.her` — episode replay buffer, HER "future" relabelling
 * :mod:`policies.ddpg` — the agent: update step, targets, Polyak, exploration
+* :mod:`policies.fast_update` — the same update hand-written in bf16 (``precision``)
+* :mod:`policies.timing` — seconds per training phase (the metrics' ``t_*`` columns)
 * :mod:`policies.distributed` — torch.distributed helpers (no-ops in one process)
 * :mod:`policies.checkpoint` — atomic files with ``format_version``
 * :mod:`policies.train` — the training loop and ``python -m policies.train``
 * :mod:`policies.evaluate` — :func:`load_policy` and greedy evaluation
-* :mod:`policies.plot`, :mod:`policies.bench`, :mod:`policies.cli`
+* :mod:`policies.plot`, :mod:`policies.bench`, :mod:`policies.train_bench`, :mod:`policies.cli`
 * :mod:`policies.toy_env` — tiny goal envs (``policies.toy_env:PointGoal-v0``) for tests
 """
 

@@ -35,6 +35,7 @@ a 6D orientation part must have bounds ``[-1, 1]`` (it is a pair of unit vectors
 from __future__ import annotations
 
 import copy
+from contextlib import nullcontext
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -205,7 +206,8 @@ class DDPGAgent:
         if self._fast is not None:
             return self._fast(batch, lap)
         cfg = self.cfg
-        with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.precision == "bf16"):
+        mixed = torch.autocast(self.device.type, dtype=torch.bfloat16) if self.precision == "bf16" else nullcontext()
+        with mixed:  # bf16 autocast on CUDA (on a CPU the bf16 update is self._fast)
             g = self.g_norm.normalize_torch(batch["g"])
             x = torch.cat((self.o_norm.normalize_torch(batch["obs"]), g), dim=-1)
             x2 = torch.cat((self.o_norm.normalize_torch(batch["obs_next"]), g), dim=-1)

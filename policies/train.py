@@ -128,7 +128,7 @@ class TrainConfig:
     test_episodes: int = 160  # in total, split over workers
     episode_length: int = 0  # 0 = env.spec.max_episode_steps
     early_stop_success: float | None = 0.95
-    time_limit_s: float = 0.0  # > 0: end after the epoch in which this many seconds of training pass
+    time_limit_s: float = 0.0  # > 0: end after the epoch in which a worker passes this many seconds of training
     # replay
     buffer_size: int = 1_000_000
     replay_k: float = 4.0
