@@ -129,16 +129,39 @@ class EnvPickPolicy:
             hand, target = self._closed, goal + self._offset
         self._qh_last = qh.copy()
         self.t += 1
-        # the palm moves toward the phase's target at the phase's speed (m per step)
+        # the palm moves toward the phase's target at the phase's speed (m per step), braking
+        # near it: the arm's momentum carries the palm on after the command stops
         step = target - palm
         dist = float(np.linalg.norm(step))
-        v = s.speeds.get(self.phase, 0.05)
+        v = min(s.speeds.get(self.phase, 0.05), BRAKING * dist)
         a = np.zeros(self.n, dtype=np.float32)
         a[u.action_layout["translation"]] = step * (min(1.0, v / dist) if dist > 0 else 0.0) / 0.05
         if "orientation" in u.action_layout:
-            a[u.action_layout["orientation"]] = _orientation_action(u, self._rot)
+            palm_rot = matrix_from_rot6d(o[ol["palm_rot6d"]])
+            a[u.action_layout["orientation"]] = _orientation_action(u, _overdrive(palm_rot, self._rot))
         a[u.action_layout["hand"]] = hand
         return np.clip(a, -1.0, 1.0)
+
+
+#: The env turns the palm a few per cent of the way toward the commanded orientation a step
+#: (layout.ORIENTATION_GAIN); commanding ``OVERDRIVE`` times the remaining turn (at most
+#: ``MAX_COMMANDED_TURN`` rad) turns it about half the way, or ~0.1 rad, a step.
+OVERDRIVE = 10.0
+BRAKING = 0.5  #: commanded step at most this fraction of the remaining distance
+MAX_COMMANDED_TURN = 2.5
+
+
+def _overdrive(current: np.ndarray, desired: np.ndarray) -> np.ndarray:
+    """The orientation to command so that the palm at ``current`` turns toward ``desired``
+    quickly: the same axis, ``OVERDRIVE`` times the angle (capped)."""
+    from scipy.spatial.transform import Rotation
+
+    err = Rotation.from_matrix(desired @ current.T).as_rotvec()
+    ang = float(np.linalg.norm(err))
+    if ang < 1e-9:
+        return desired
+    cmd = err * min(OVERDRIVE, MAX_COMMANDED_TURN / ang)
+    return Rotation.from_rotvec(cmd).as_matrix() @ current
 
 
 def make_env_policy(env: gym.Env):
