@@ -18,7 +18,8 @@ from typing import Any, Sequence
 __all__ = ["main", "scene_summary", "bench_physics"]
 
 _FORWARDED = {"train": "train_main", "eval": "eval_main", "plot": "plot_main"}
-_FORWARDED_BENCH = {"update": "bench_update_main", "allreduce": "bench_allreduce_main"}  # dextgen bench <name>
+_FORWARDED_BENCH = {"update": "bench_update_main", "allreduce": "bench_allreduce_main",
+                    "train": "bench_train_main"}  # dextgen bench <name>
 
 
 def _print(result: dict[str, Any], as_json: bool) -> None:
@@ -167,7 +168,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--camera", default="front")
     s.add_argument("--env-kwargs", default="{}", help="JSON dict of keyword arguments for gymnasium.make")
 
-    s = sub.add_parser("bench", help="benchmarks: physics, ik, env, update, allreduce")
+    s = sub.add_parser("bench", help="benchmarks: physics, ik, env, update, allreduce, train")
     bsub = s.add_subparsers(dest="bench", required=True, metavar="WHAT")
     b = bsub.add_parser("physics", help="mj_step per second of a scene")
     b.add_argument("--hand", required=True, choices=list(HANDS))
@@ -188,6 +189,8 @@ def _parser() -> argparse.ArgumentParser:
                     add_help=False)
     bsub.add_parser("allreduce", help="the multi-worker gradient all_reduce (see `dextgen bench allreduce --help`)",
                     add_help=False)
+    bsub.add_parser("train", help="a timed real training run: env steps/s and where the time goes, fast path "
+                                  "and fp32 (see `dextgen bench train --help`)", add_help=False)
     return p
 
 
