@@ -86,24 +86,36 @@ def _gs_backward(g, x, b1, b2, n1, nu, ok1, oku) -> torch.Tensor:
 
 
 def _gs_forward(x: torch.Tensor, eps: float):
-    """Columns ``b1, b2`` plus the norms and regular-branch masks the backward needs."""
+    """Columns ``b1, b2`` plus the norms and regular-branch masks the backward needs.
+
+    On a CPU, when no row needs a fallback (checked once), the fallback columns are not
+    built: the same values with half the kernels.
+    """
     a1, a2 = x[..., 0:3], x[..., 3:6]
-    eye = torch.eye(3, dtype=x.dtype, device=x.device)
     n1 = torch.linalg.vector_norm(a1, dim=-1, keepdim=True)
     ok1 = n1 >= eps
-    b1 = torch.where(ok1, a1 / n1.clamp_min(eps), eye[0])
+    n1c = n1.clamp_min(eps)
+    regular = x.device.type == "cpu" and bool(ok1.all())
+    if regular:
+        b1 = a1 / n1c
+    else:
+        eye = torch.eye(3, dtype=x.dtype, device=x.device)
+        b1 = torch.where(ok1, a1 / n1c, eye[0])
     u = a2 - (b1 * a2).sum(-1, keepdim=True) * b1
     u = u - (b1 * u).sum(-1, keepdim=True) * b1  # second pass: orthogonal to rounding ("twice is enough")
     nu = torch.linalg.vector_norm(u, dim=-1, keepdim=True)
     # a2 (nearly) parallel to b1, up to rounding: use the basis axis least aligned with b1.
     tol = torch.linalg.vector_norm(a2, dim=-1, keepdim=True) * (64 * torch.finfo(x.dtype).eps)
     oku = nu >= tol.clamp_min(eps)
-    axis = eye[torch.argmin(b1.abs(), dim=-1)]
-    u_fb = axis - (b1 * axis).sum(-1, keepdim=True) * b1
-    u = torch.where(oku, u, u_fb)
-    nu = torch.where(oku, nu, torch.linalg.vector_norm(u_fb, dim=-1, keepdim=True))
-    b2 = u / nu.clamp_min(eps)
-    return b1, b2, n1.clamp_min(eps), nu.clamp_min(eps), ok1.to(x.dtype), oku.to(x.dtype)
+    if not (regular and bool(oku.all())):
+        eye = torch.eye(3, dtype=x.dtype, device=x.device)
+        axis = eye[torch.argmin(b1.abs(), dim=-1)]
+        u_fb = axis - (b1 * axis).sum(-1, keepdim=True) * b1
+        u = torch.where(oku, u, u_fb)
+        nu = torch.where(oku, nu, torch.linalg.vector_norm(u_fb, dim=-1, keepdim=True))
+    nuc = nu.clamp_min(eps)
+    b2 = u / nuc
+    return b1, b2, n1c, nuc, ok1.to(x.dtype), oku.to(x.dtype)
 
 
 def gram_schmidt_6d(x: torch.Tensor, eps: float = _EPS) -> torch.Tensor:
