@@ -73,6 +73,10 @@ class GraspSpec:
     close_steps: int = 8  #: periods spent closing at least (the command ramps over close_steps - 2)
     close_max_steps: int = 25  #: ... at most: the lift starts once the hand joints are still
     lift_height: float = 0.10  #: lift this much before carrying (m)
+    #: carry and hold: the object's centre stays at least this high above its rest height (m),
+    #: so that a goal on the table is approached from just above it (fingers that wrap under the
+    #: object would hit the table and be pushed open); 0: straight to the goal
+    carry_clearance: float = 0.0
     #: speed of the commanded palm position per phase, m per period (the object must not slip)
     speeds: dict[str, float] = field(default_factory=lambda: {
         "pregrasp": 0.05, "descend": 0.02, "close": 0.0, "lift": 0.01, "carry": 0.02, "hold": 0.02})
@@ -82,18 +86,34 @@ class GraspSpec:
 #: holds since the scene's torque-limited arm and stiff pads (robots/README.md; tests/test_grip.py).
 _PJ = GraspSpec(open={"finger_act": 0.04}, closed={"finger_act": 0.0}, grasp_height=0.0,
                 speeds={"pregrasp": 0.05, "descend": 0.02, "close": 0.0, "lift": 0.05, "carry": 0.05, "hold": 0.05})
-#: slow lift and carry: a sphere held by three fingertips slips under larger accelerations
+#: slow lift and carry (the ShadowHand pinch's base speeds)
 _SLOW = {"pregrasp": 0.05, "descend": 0.02, "close": 0.0, "lift": 0.005, "carry": 0.01, "hold": 0.01}
-#: Barrett sphere: fingers spread narrowly (0.55 rad: f1 and f2 close enough together that the
-#: sphere cannot squeeze out between them), open flat (prox 0: the fingertips clear the table on
-#: the descent), palm touching the sphere's top, the palm shifted 8 mm toward f1/f2 (the sphere
-#: sits a little toward f3, away from the f1-f2 gap), closing to prox 1.7 rather than 2.0: the
-#: fingers hold position (kp 200) around the sphere instead of pushing at the 5 N·m limit, which
-#: let the sphere creep sideways out of the grasp during the carry.
-_BARRETT_SPHERE = GraspSpec(open={"spread": 0.55, "f1_prox": 0.0, "f2_prox": 0.0, "f3_prox": 0.0},
-                            closed={"spread": 0.55, "f1_prox": 1.7, "f2_prox": 1.7, "f3_prox": 1.7},
-                            grasp_height=0.045, palm_offset=(0.0, -0.008), yaw_symmetry=0.0,
-                            speeds=_SLOW)
+#: BarrettHand sphere: a squeeze of the lower half of the sphere up against the palm's knuckles.
+#:
+#: Why not the old cage (palm 5 mm above the sphere, fingers flat, closed to prox 1.7, 0.005 m per
+#: period): closing from flat, each fingertip sweeps ~10 cm below the flex axis (deepest at prox
+#: ~1.05), more than the palm's height allowed, so the tips hit the table and stalled at prox
+#: 0.6-0.8 (the knuckle boxes, which stand 12 mm proud of the palm, also pressed the sphere into
+#: the table with ~150 N). The fingers only wrapped the sphere while the palm rose, which is why
+#: the lift had to creep at 0.005 m per period, and why 20+ periods went by in the close.
+#:
+#: Now: the fingers are pre-curled to prox 0.8 on the way down (tips ~9 cm out, ~10 cm below the
+#: flex axis), the palm stops 6.6 cm above the sphere centre, where the sweep clears the table,
+#: and the fingers are commanded past contact (prox 2.2): the torque-limited servos (5 N m) press
+#: the distal links on the lower hemisphere (~30 N at each tip), which lifts the sphere 1.5 cm up
+#: against the F1/F2 knuckles and squeezes it there (~80 N on the knuckle boxes). Spread 0.3 rad:
+#: F1 and F2 nearly opposite F3 (at 0 the sphere crept sideways out between F1 and F3 in ~25 %
+#: of the episodes; at 0.45 and more F3, closer to the palm centre, pushes the sphere out between
+#: F1 and F2); the palm 1.5 cm toward F3, so the three fingers reach the sphere together. The grasp
+#: holds the lift at 0.03 and the carry at the env's full 0.05 m per period. Goals on the table are
+#: approached 2.5 cm above it (carry_clearance): the tips under the sphere would hit the table and
+#: be pushed open. 100 % through the env over 100 episodes (seeds 0 and 100).
+_BARRETT_SPHERE = GraspSpec(open={"spread": 0.3, "f1_prox": 0.8, "f2_prox": 0.8, "f3_prox": 0.8},
+                            closed={"spread": 0.3, "f1_prox": 2.2, "f2_prox": 2.2, "f3_prox": 2.2},
+                            grasp_height=0.066, palm_offset=(0.0, 0.015), yaw_symmetry=0.0,
+                            close_steps=6, close_max_steps=10, carry_clearance=0.025,
+                            speeds={"pregrasp": 0.05, "descend": 0.03, "close": 0.0, "lift": 0.03,
+                                    "carry": 0.05, "hold": 0.05})
 _BARRETT_CYL = GraspSpec(open={"spread": 0.0, "f1_prox": 0.4, "f2_prox": 0.4, "f3_prox": 0.4},
                          closed={"spread": 0.0, "f1_prox": 2.0, "f2_prox": 2.0, "f3_prox": 2.0},
                          grasp_height=0.055, yaw_symmetry=0.0, close_max_steps=8)  # longer squeezing topples it
@@ -192,6 +212,7 @@ class PickAndPlace:
         self._t = 0  # periods in the current phase
         self._grip_offset: np.ndarray | None = None  # palm - object, world frame, after the lift
         self.max_object_height = float(self._obj.xpos[2])
+        self._rest_z = float(self._obj.xpos[2])  # the object's height at the start (at rest)
 
     def _posture(self, values: dict[str, float], base: np.ndarray) -> np.ndarray:
         ctrl = base.copy()
@@ -252,7 +273,9 @@ class PickAndPlace:
         else:  # carry, hold
             hand = self._closed
             assert self._grip_offset is not None
-            target = self.goal + self._grip_offset
+            goal = self.goal.copy()
+            goal[2] = max(goal[2], self._rest_z + s.carry_clearance)
+            target = goal + self._grip_offset
             if self.phase == "carry" and (np.linalg.norm(palm - target) < 0.01 or self._t >= 60):
                 self._next("hold")
         self._t += 1

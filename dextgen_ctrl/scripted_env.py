@@ -81,6 +81,7 @@ class EnvPickPolicy:
         self._grasp = None
         self._rot = self._down
         self._qh_last: np.ndarray | None = None
+        self._rest_z: float | None = None  # the object's height in the episode's first observation
 
     def _palm_rotation(self, obj_rot6d: np.ndarray) -> np.ndarray:
         s = self.spec
@@ -97,7 +98,9 @@ class EnvPickPolicy:
         o = np.asarray(obs["observation"], float)
         palm, obj = o[ol["palm_pos"]], o[ol["object_pos"]]
         qh = o[ol["hand_qpos"]]
-        goal = np.asarray(obs["desired_goal"], float)[:3]
+        goal = np.asarray(obs["desired_goal"], float)[:3].copy()
+        if self._rest_z is None:
+            self._rest_z = float(obj[2])
         hand = self._open
         if self.phase in ("pregrasp", "descend"):
             if "orientation" in u.action_layout:
@@ -126,6 +129,7 @@ class EnvPickPolicy:
             if np.linalg.norm(palm - target) < 0.01 or self.t >= 15:
                 self.phase, self.t, self._offset = "carry", 0, palm - obj
         else:
+            goal[2] = max(goal[2], self._rest_z + s.carry_clearance)
             hand, target = self._closed, goal + self._offset
         self._qh_last = qh.copy()
         self.t += 1
