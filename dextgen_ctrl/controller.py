@@ -77,6 +77,10 @@ _NO_ROWS = np.zeros((0, 7))
 #: The IK model's finger bodies are re-posed from the simulation while a hand geom's bounding
 #: sphere is less than this (m) above the table (they matter only for the table clearance).
 FINGER_SYNC_HEIGHT = 0.1
+#: The table limit keeps every collision geom of this body's subtree clear of the table (the
+#: arm links from the second, the mounts and the hand); links 0 and 1 turn about the vertical
+#: base axis: their height never changes.
+TABLE_CLEAR_FROM = "panda_link2"
 
 
 @dataclass(frozen=True)
@@ -94,6 +98,9 @@ class ControllerParams:
     iterations: int = 1  #: QP solves per period (each with dt = period / iterations)
     limit_margin: float = 0.01  #: rad kept free from each joint limit by the IK
     max_lead: float = 0.25  #: max |q_des - q_measured| (rad) per joint
+    #: Torque-limited arm servos: joint targets are pulled back so that each joint can stop this
+    #: far (rad) inside its range, given its measured velocity (:func:`.ik_kernel.brake`).
+    brake_margin: float = 0.008
     velocity_feedforward: bool = True  #: ctrl = q_des + kv/kp * (IK joint velocity): no servo lag
     collision_avoidance: bool = True  #: hand geoms vs the table (mink CollisionAvoidanceLimit)
     table_clearance: float = 0.003  #: minimum hand-table distance (m) the IK keeps
@@ -288,11 +295,17 @@ class PalmPoseController:
         ]
         self._table_limit: TableCollisionLimit | None = None
         if p.collision_avoidance:
-            hand_geoms = [g for g in range(self.ik_model.ngeom)
-                          if self.ik_model.geom_contype[g] != 0
-                          and self.ik_model.body(self.ik_model.geom_bodyid[g]).name.startswith(HAND_PREFIX)]
+            ik = self.ik_model
+            hand_geoms = [g for g in range(ik.ngeom) if ik.geom_contype[g] != 0
+                          and ik.body(ik.geom_bodyid[g]).name.startswith(HAND_PREFIX)]
+            # The arm links that can swing down to the table keep clear of it too: far or
+            # absurd targets fold the arm onto the table, and the contact (kN against the
+            # stiff servos) pushed a joint past its limit (tests/test_joint_limits.py).
+            moving = _subtree(ik, ik.body(TABLE_CLEAR_FROM).id)
+            arm_geoms = [g for g in range(ik.ngeom) if ik.geom_contype[g] != 0 and g not in hand_geoms
+                         and int(ik.geom_bodyid[g]) in moving]
             self._table_limit = TableCollisionLimit(
-                self.ik_model, hand_geoms, minimum_distance_from_collisions=p.table_clearance,
+                ik, hand_geoms + arm_geoms, minimum_distance_from_collisions=p.table_clearance,
                 collision_detection_distance=p.collision_detection_distance)
             self.limits.append(self._table_limit)
         if p.qp not in ("bounds", "mink"):
@@ -393,10 +406,32 @@ class PalmPoseController:
         self._ws, self._iws = np.zeros(_k.WS_SIZE), np.zeros(21, dtype=np.int64)  # kernel scratch
         self._no_geoms = np.zeros(0, dtype=np.int64)
         tl = self._table_limit
-        self._hand_geoms = self._no_geoms if tl is None else tl._hand
-        self._hand_lowest = self._no_dq if tl is None else tl._lowest
-        self._hand_rbound = self._no_dq if tl is None else tl._rbound
+        # the table limit's geoms (hand and arm links: its broadphase) and the hand's alone
+        # (the finger sync of ik_kernel.sync_hand)
+        self._table_geoms = self._no_geoms if tl is None else tl._hand
+        self._table_lowest = self._no_dq if tl is None else tl._lowest
+        is_hand = (np.zeros(0, dtype=bool) if tl is None else
+                   np.array([self.ik_model.body(self.ik_model.geom_bodyid[g]).name.startswith(HAND_PREFIX) for g in tl._hand], dtype=bool))
+        self._hand_geoms = self._no_geoms if tl is None else np.ascontiguousarray(tl._hand[is_hand])
+        self._hand_rbound = self._no_dq if tl is None else np.ascontiguousarray(tl._rbound[is_hand])
         self._q_meas = self.data.qpos[self._qsl]  # a view when the arm joints are contiguous (they are)
+        # Braking margins (ik_kernel.brake) for the torque-limited arm servos only.
+        dof = model.jnt_dofadr[self._jnt]
+        dsl = _as_slice(dof)
+        self._v_meas, self._a_meas = self.data.qvel[dsl], self.data.qacc[dsl]
+        self._frc_act, self._frc_con = self.data.qfrc_actuator[dsl], self.data.qfrc_constraint[dsl]
+        self._madr = (model.M_rowadr[dof] + model.M_rownnz[dof] - 1).astype(np.int64)  # diagonal of data.M (CSR)
+        limited = (model.actuator_forcelimited[self._act] == 1) | (
+            (model.actuator_forcelimited[self._act] == 2) & (model.actuator_forcerange[self._act, 1] > 0))
+        tau = np.where(limited, np.minimum(-model.actuator_forcerange[self._act, 0],
+                                           model.actuator_forcerange[self._act, 1]), np.inf)
+        self._brake_on = bool(np.any(np.isfinite(tau)))
+        B = self._B = np.zeros((7, _k.B_SIZE))
+        B[:, _k.B_KP], B[:, _k.B_KV], B[:, _k.B_TAU] = kp, kv, tau
+        B[:, _k.B_DT], B[:, _k.B_NSUB] = model.opt.timestep, round(CONTROL_PERIOD / model.opt.timestep)
+        rng = model.jnt_range[self._jnt]
+        B[:, _k.B_LO], B[:, _k.B_HI] = rng[:, 0] + p.brake_margin, rng[:, 1] - p.brake_margin
+        B[:, _k.B_MIN_INERTIA] = np.maximum(model.dof_armature[dof], 1e-3)
         self._step_dt, self._step_vlim, self._step_max = None, None, V[_k.V_STEP_MAX]
         self._packed: tuple = ()  # what _pack() last copied (identity of mink's arrays, scalars)
         if self.posture_task._v_ids is not None:  # pragma: no cover - the IK model has hinges only
@@ -528,6 +563,9 @@ class PalmPoseController:
         _k.servo_command(q, q_start, self._ff_per_period, p.velocity_feedforward, self._ctrl_lo,
                          self._ctrl_hi, ctrl)
         ik_qpos[:] = q  # FK of the new q runs at the next step
+        if self._brake_on:
+            _k.brake(ctrl, self._q_meas, self._v_meas, self.data.M, self._madr, self._a_meas, self._frc_act,
+                     self._frc_con, self._B)
         if ctrl is self._ctrl:  # (actuators not contiguous: no view)
             self.data.ctrl[self._act] = ctrl
         return ctrl.copy()
@@ -543,7 +581,7 @@ class PalmPoseController:
         V, S, ctrl = self._V, self._S, self._ctrl_view
         mujoco.mj_kinematics(self.ik_model, ikd)
         status = _k.control_period(V, self._P, S, self._site_xpos, self._site_xmat, self._xanchor, self._xaxis,
-                                   ikd.geom_xpos, self._hand_geoms, self._hand_lowest, self._H, ctrl,
+                                   ikd.geom_xpos, self._table_geoms, self._table_lowest, self._H, ctrl,
                                    self.frame_task.transform_target_to_world.wxyz_xyz, self._ws, self._iws,
                                    self._ik_qpos)
         if status != _k.PERIOD_DONE:
@@ -554,6 +592,9 @@ class PalmPoseController:
             _k.servo_command(q, self._q0, self._ff_per_period, self.params.velocity_feedforward, self._ctrl_lo,
                              self._ctrl_hi, ctrl)
             self._ik_qpos[:] = q
+        if self._brake_on:
+            _k.brake(ctrl, self._q_meas, self._v_meas, d.M, self._madr, self._a_meas, self._frc_act,
+                     self._frc_con, self._B)
         if ctrl is self._ctrl:  # (actuators not contiguous: no view)
             d.ctrl[self._act] = ctrl
         return ctrl.copy()
@@ -686,6 +727,15 @@ class PalmPoseController:
         d, ik = self.data, self.ik_model
         _k.sync_hand(self._S, d.ctrl, d.xpos, d.xquat, self._chain_f, self._chain_i, self._fing_i, ik.body_pos,
                      ik.body_quat, self._ikd.geom_xpos, self._hand_geoms, self._hand_rbound, force)
+
+
+def _subtree(model: mujoco.MjModel, root: int) -> set[int]:
+    """The ids of body ``root`` and of all its descendants."""
+    out = {root}
+    for b in range(root + 1, model.nbody):  # (MuJoCo numbers a parent before its children)
+        if int(model.body_parentid[b]) in out:
+            out.add(b)
+    return out
 
 
 def _as_slice(idx: np.ndarray) -> slice | np.ndarray:

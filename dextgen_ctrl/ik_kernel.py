@@ -19,6 +19,9 @@ arithmetic as the Python path, tested equal to it and to :func:`mink.solve_ik`:
   ``site_xmat``, and the hinge anchors and axes of the 7 arm joints);
 * :func:`integrate` and :func:`servo_command` — ``q += dq`` within the joint range; the arm
   ctrl with the servo velocity feed-forward, within the ctrl range;
+* :func:`brake` — braking margins of torque-limited servos: a joint target is pulled back
+  just enough that the joint, from its measured position and velocity, can still stop before
+  its limit (the servo simulated over the period, then braking at the torque limit);
 * :func:`sync_prepare` — what a period does before the IK model's kinematics, in one call:
   :func:`sync_hand` (:func:`pose_hinge_bodies`, :func:`relative_poses`: the hand's moving
   bodies posed in the IK model, the ShadowHand's wrist at its commanded angles, the fingers as
@@ -593,6 +596,103 @@ def servo_command(q: np.ndarray, q_start: np.ndarray, ff_per_period: np.ndarray,
         ctrl[i] = min(max(u, ctrl_lo[i]), ctrl_hi[i])
 
 
+#: Columns of the (7, B_SIZE) servo-model array of :func:`brake`: stiffness, damping, torque
+#: limit, physics time step, physics steps per period, lower and upper stop (rad), the least
+#: inertia to assume (the joint's armature, kg m^2).
+B_KP, B_KV, B_TAU, B_DT, B_NSUB, B_LO, B_HI, B_MIN_INERTIA = range(8)
+B_SIZE = 8
+#: :func:`brake`: the deceleration the torque limit gives is trusted to this fraction (the
+#: other joints' motion couples into a joint: its own inertia alone under-predicts the stop).
+BRAKE_SAFETY = 0.4
+
+
+@njit(cache=True)
+def _servo_reach(q: float, v: float, c: float, kp: float, kv: float, tau: float, dist: float, inv_m: float,
+                 dt: float, nsub: int, a_brake: float, up: bool) -> float:
+    """How far (up: the highest, else the lowest position) one joint gets under a torque-limited
+    position servo ``clip(kp (c - q) - kv v, +-tau)`` held at ``c`` for ``nsub`` physics steps
+    of ``dt`` (semi-implicit Euler, as MuJoCo's), with the other torques ``dist`` on it, then
+    braking at ``a_brake``."""
+    ext = q
+    for _ in range(nsub):
+        f = min(max(kp * (c - q) - kv * v, -tau), tau) + dist
+        v += f * inv_m * dt
+        q += v * dt
+        if (q > ext) if up else (q < ext):
+            ext = q
+    if up and v > 0.0:
+        ext = max(ext, q + v * v / (2.0 * a_brake))
+    elif not up and v < 0.0:
+        ext = min(ext, q - v * v / (2.0 * a_brake))
+    return ext
+
+
+@njit(cache=True)
+def brake(ctrl: np.ndarray, q_meas: np.ndarray, v_meas: np.ndarray, M: np.ndarray, madr: np.ndarray,
+          qacc: np.ndarray, frc_act: np.ndarray, frc_con: np.ndarray, B: np.ndarray) -> int:
+    """Braking margins of torque-limited position servos: each joint target ``ctrl[i]`` is
+    lowered (raised) just enough that the joint, from its measured position and velocity,
+    under its servo held at ``ctrl[i]`` for one period and full braking after it
+    (:func:`_servo_reach`: the deceleration ``BRAKE_SAFETY tau / M_ii``, ``M_ii`` the diagonal of
+    the joint-space inertia ``M`` (MuJoCo's ``data.M``) at ``madr[i]``, armature included), stays below its upper
+    (above its lower) stop ``B[i, B_HI]`` (``B[i, B_LO]``). A joint that can reach neither stop
+    within that horizon even at full torque is not touched (one test per joint), so targets
+    away from the limits are exactly the IK's. Joints with an infinite ``tau`` are skipped.
+
+    The other joints' motion couples into a joint (inertia, Coriolis): that torque is measured
+    at the last physics step, ``M_ii qacc_i - frc_act_i - frc_con_i`` (what accelerated the
+    joint besides its actuator and the constraints), clipped to ``tau``, and held over the
+    period where it pushes toward the stop.
+    Returns the number of targets changed."""
+    changed = 0
+    for i in range(ctrl.shape[0]):
+        kp, kv, tau, dt = B[i, B_KP], B[i, B_KV], B[i, B_TAU], B[i, B_DT]
+        if not (tau < math.inf):
+            continue
+        nsub = int(B[i, B_NSUB])
+        m = max(M[madr[i]], B[i, B_MIN_INERTIA])  # (M is zero before the first mj_forward)
+        inv_m = 1.0 / m
+        dist_all = m * qacc[i] - frc_act[i] - frc_con[i]
+        if not math.isfinite(dist_all):
+            dist_all = 0.0
+        q, v = q_meas[i], v_meas[i]
+        t = nsub * dt
+        for up in (True, False):
+            stop = B[i, B_HI] if up else B[i, B_LO]
+            dist = min(max(dist_all, 0.0), tau) if up else max(min(dist_all, 0.0), -tau)
+            a_full = (tau + abs(dist)) * inv_m
+            a_brake = BRAKE_SAFETY * tau * inv_m
+            # quick test: full torque toward the stop for the period, then braking
+            w = v + a_full * t if up else v - a_full * t
+            if up:
+                reach = q + max(v, 0.0) * t + 0.5 * a_full * t * t + max(w, 0.0) ** 2 / (2.0 * a_brake)
+                if reach <= stop:
+                    continue
+            else:
+                reach = q + min(v, 0.0) * t - 0.5 * a_full * t * t - min(w, 0.0) ** 2 / (2.0 * a_brake)
+                if reach >= stop:
+                    continue
+            c = ctrl[i]
+            e = _servo_reach(q, v, c, kp, kv, tau, dist, inv_m, dt, nsub, a_brake, up)
+            if (e <= stop) if up else (e >= stop):
+                continue
+            # bisection between the most braking target (a full-torque brake) and ctrl[i]
+            far = q - (tau + kv * abs(v)) / kp - 1.0 if up else q + (tau + kv * abs(v)) / kp + 1.0
+            good, bad = far, c
+            for _ in range(30):
+                mid = 0.5 * (good + bad)
+                e = _servo_reach(q, v, mid, kp, kv, tau, dist, inv_m, dt, nsub, a_brake, up)
+                if (e <= stop) if up else (e >= stop):
+                    good = mid
+                else:
+                    bad = mid
+                if abs(bad - good) < 1e-6:
+                    break
+            ctrl[i] = good
+            changed += 1
+    return changed
+
+
 PERIOD_DONE = 0  #: :func:`control_period`: solved, ``q`` and ``ctrl`` written
 PERIOD_BOX = 1  #: a joint or velocity limit is active: solve the QP (daqp), then finish
 PERIOD_TABLE = 2  #: the hand is near the table: add the table rows, solve, then finish
@@ -902,6 +1002,10 @@ def warm_up() -> None:
     integrate(np.zeros(7), z7, z7 - 1, z7 + 1)
     integrate(np.zeros(7), np.zeros(0), z7 - 1, z7 + 1)
     servo_command(z7, z7, z7, True, z7 - 1, z7 + 1, np.zeros(7))
+    Bw = np.zeros((7, B_SIZE))
+    Bw[:, B_KP], Bw[:, B_KV], Bw[:, B_TAU], Bw[:, B_DT], Bw[:, B_NSUB] = 100.0, 10.0, 1.0, 0.002, 20.0
+    Bw[:, B_LO], Bw[:, B_HI], Bw[:, B_MIN_INERTIA] = -0.01, 0.01, 0.1
+    brake(np.zeros(7), z7, z7 + 1.0, np.ones(7), np.arange(7), z7, z7, z7, Bw)
     V = np.zeros((V_ROWS, 7))
     V[V_HI] = 1.0
     V[V_CTRL_HI] = 1.0
