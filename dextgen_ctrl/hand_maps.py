@@ -19,6 +19,7 @@ the scene's ``hand/`` prefix, in env order); ``mean`` (n,); ``components`` (k, n
 from __future__ import annotations
 
 import json
+from functools import lru_cache
 import os
 from dataclasses import dataclass, field
 from typing import Any
@@ -32,6 +33,11 @@ __all__ = [
     "EIGENGRASP_FORMAT_VERSION",
     "Coupling",
     "EigengraspFileError",
+    "MAX_SCALE",
+    "ORTHONORMAL_TOL",
+    "check_eigengrasp_arrays",
+    "check_hand_actuators",
+    "hand_actuator_names",
     "Eigengrasps",
     "HandCommandMap",
     "eigengrasp_command",
@@ -227,6 +233,90 @@ def _array(d: dict, key: str, where: str, shape: tuple[int, ...] | None, what: s
     return a
 
 
+#: Tolerance of the orthonormality of the components (max |C C^T - I|).
+ORTHONORMAL_TOL = 1e-6
+#: Largest accepted ``scale`` (normalised command units per unit weight). A command lies in
+#: [-1, 1]^n: no unit direction spans more than the cube's diagonal, 2 sqrt(n) (8.9 for the
+#: ShadowHand's n = 20). A larger scale only drives the command into the clip at every weight
+#: (the policy's action would saturate the hand); PCA gives at most the largest projection of a
+#: grasp, within that bound. The shipped files have scales 0.06 to 2.8.
+MAX_SCALE = 10.0
+
+
+def check_eigengrasp_arrays(mean: np.ndarray, components: np.ndarray, scale: np.ndarray,
+                            where: str = "eigengrasps") -> None:
+    """Refuse eigengrasp arrays the hand cannot use, naming ``where`` and the field: NaN or
+    inf; more components than actuators; a zero, duplicated (parallel) or otherwise not
+    orthonormal set of components (:data:`ORTHONORMAL_TOL`); a scale <= 0 or above
+    :data:`MAX_SCALE`; a mean outside [-1, 1] (the normalised command range). Shapes:
+    ``mean`` (n,), ``components`` (k, n), ``scale`` (k,). Also used by
+    :mod:`retargeting.pca`'s reader and writer."""
+    mean, comps, scale = (np.asarray(a, dtype=float) for a in (mean, components, scale))
+    for key, a in (("mean", mean), ("components", comps), ("scale", scale)):
+        if not np.all(np.isfinite(a)):
+            raise EigengraspFileError(f"{where}: field {key!r} has non-finite values (NaN or inf)")
+    if comps.ndim != 2 or mean.shape != (comps.shape[1],) or scale.shape != (comps.shape[0],):
+        raise EigengraspFileError(f"{where}: fields 'mean' {mean.shape}, 'components' {comps.shape}, 'scale' "
+                                  f"{scale.shape} do not fit: expected (n,), (k, n), (k,)")
+    k, n = comps.shape
+    if k > n:
+        raise EigengraspFileError(f"{where}: field 'components' has k = {k} components for n = {n} actuators, "
+                                  f"expected k <= n")
+    norms = np.linalg.norm(comps, axis=1)
+    for i in np.flatnonzero(norms < 1e-9):
+        raise EigengraspFileError(f"{where}: field 'components': component {i} is zero, expected unit length")
+    unit = comps / norms[:, None]
+    cos = unit @ unit.T
+    for i in range(k):
+        for j in range(i + 1, k):
+            if abs(cos[i, j]) > 1.0 - 1e-6:
+                raise EigengraspFileError(f"{where}: field 'components': components {i} and {j} are duplicates "
+                                          f"(parallel), expected orthonormal rows")
+    err = np.abs(comps @ comps.T - np.eye(k))
+    if err.max() > ORTHONORMAL_TOL:
+        i, j = np.unravel_index(int(np.argmax(err)), err.shape)
+        what = f"|component {i}| = {norms[i]:.6g}" if i == j else f"components {i}, {j} have dot product {cos[i, j] * norms[i] * norms[j]:.3g}"
+        raise EigengraspFileError(f"{where}: field 'components' is not orthonormal ({what}; max |C C^T - I| = "
+                                  f"{err.max():.3g}, tolerance {ORTHONORMAL_TOL:g})")
+    for i in np.flatnonzero(scale <= 0):
+        raise EigengraspFileError(f"{where}: field 'scale': entry {i} is {scale[i]:g}, expected > 0")
+    for i in np.flatnonzero(scale > MAX_SCALE):
+        raise EigengraspFileError(f"{where}: field 'scale': entry {i} is {scale[i]:g}, expected <= {MAX_SCALE:g} "
+                                  f"(normalised command units; the command range is [-1, 1])")
+    for i in np.flatnonzero(np.abs(mean) > 1.0):
+        raise EigengraspFileError(f"{where}: field 'mean': entry {i} is {mean[i]:g}, expected within [-1, 1] "
+                                  f"(the normalised command range)")
+
+
+@lru_cache(maxsize=None)
+def hand_actuator_names(hand: str) -> tuple[str, ...]:
+    """The hand's actuator names (no ``hand/`` prefix), in the env's order (from its scene)."""
+    from .scene import load_scene
+
+    return HandCommandMap(load_scene(hand)).names
+
+
+def check_hand_actuators(hand: Any, names: Any, where: str = "eigengrasps") -> None:
+    """Refuse a ``hand`` that is none of ours, or ``names`` that are not its actuators in the
+    env's order (fields 'hand' and 'actuators' of ``where``)."""
+    from .scene import HANDS
+
+    if hand not in HANDS:
+        raise EigengraspFileError(f"{where}: field 'hand' is {hand!r}, expected one of {list(HANDS)}")
+    exp = list(hand_actuator_names(hand))
+    if list(names) != exp:
+        extra = [a for a in names if a not in exp]
+        lacking = [a for a in exp if a not in names]
+        msg = f"{where}: field 'actuators' does not match the {hand} hand's actuators"
+        if extra:
+            msg += f"; not in the hand: {extra}"
+        if lacking:
+            msg += f"; missing: {lacking}"
+        if not extra and not lacking:
+            msg += f"; same names in another order: got {list(names)}, expected {exp} (env order)"
+        raise EigengraspFileError(msg)
+
+
 def eigengrasps_from_dict(d: Any, where: str = "eigengrasps", hand: str | None = None,
                           actuators: tuple[str, ...] | list[str] | None = None,
                           n_eigengrasps: int | None = None) -> Eigengrasps:
@@ -273,6 +363,9 @@ def eigengrasps_from_dict(d: Any, where: str = "eigengrasps", hand: str | None =
     evr = _array(d, "explained_variance_ratio", where, (k,), f"one value per component (k = {k})")
     if "singular_values" in d:
         _array(d, "singular_values", where, (k,), f"one value per component (k = {k})")
+    check_eigengrasp_arrays(mean, comps, scale, where)
+    if actuators is None:  # the file's own hand and names must still be a hand of ours
+        check_hand_actuators(d["hand"], names, where)
     extra = {key: d[key] for key in d if key not in _REQUIRED}
     e = Eigengrasps(d["hand"], tuple(names), mean, comps, scale, evr, extra, where)
     if n_eigengrasps is not None:

@@ -199,7 +199,7 @@ def _cmd_sh_eigen(args) -> dict[str, Any]:
     Xz = mapped.z[:, [robot.z_names.index("robot0:" + c.joint) for c in cmap.columns]]
     info = _write_outputs(args, e, mapped.commands, robot,
                           covariance=(Xz, labels, "covariance of the joint data, rad² (diagonal zeroed)"))
-    e_rad = fit_pca(data.angles, "shadow", list(SH_EIGEN_NAMES))
+    e_rad = fit_pca(data.angles, "shadow", list(SH_EIGEN_NAMES), value_range=None)  # (radians: not a file)
     return {
         "hand": "shadow",
         "n_input": data.n_input,

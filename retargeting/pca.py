@@ -17,6 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from dextgen_ctrl.hand_maps import (EigengraspFileError, check_eigengrasp_arrays, check_hand_actuators,
+                                   eigengrasps_from_dict)
 from retargeting.files import write_json
 
 FORMAT_VERSION = 1
@@ -64,34 +66,26 @@ class Eigengrasps:
         }
 
     def save(self, path: str) -> None:
-        """Write the JSON file atomically."""
+        """Write the JSON file atomically, after the checks of the readers
+        (:func:`dextgen_ctrl.hand_maps.check_eigengrasp_arrays`, the hand and its actuators):
+        a file the env would refuse is never written."""
+        check_eigengrasp_arrays(self.mean, self.components, self.scale, path)
+        check_hand_actuators(self.hand, self.actuators, path)
         write_json(path, self.to_dict())
 
     @staticmethod
     def from_dict(d: dict[str, Any], where: str = "eigengrasps") -> Eigengrasps:
-        """Parse (and check the shapes of) a dict in the file format."""
-        need = ("format_version", "hand", "actuators", "mean", "components", "scale", "explained_variance_ratio")
-        for key in need:
-            if key not in d:
-                raise ValueError(f"{where}: missing field {key!r}")
-        if d["format_version"] != FORMAT_VERSION:
-            raise ValueError(f"{where}: field 'format_version' is {d['format_version']!r}, expected {FORMAT_VERSION}")
-        n = len(d["actuators"])
-        mean = np.asarray(d["mean"], dtype=float)
-        comps = np.asarray(d["components"], dtype=float)
-        if mean.shape != (n,):
-            raise ValueError(f"{where}: field 'mean' has shape {mean.shape}, expected ({n},)")
-        if comps.ndim != 2 or comps.shape[1] != n:
-            raise ValueError(f"{where}: field 'components' has shape {comps.shape}, expected (k, {n})")
-        k = comps.shape[0]
-        for key in ("scale", "explained_variance_ratio"):
-            if np.asarray(d[key]).shape != (k,):
-                raise ValueError(f"{where}: field {key!r} has shape {np.asarray(d[key]).shape}, expected ({k},)")
+        """Parse and validate a dict in the file format: the env's checks
+        (:func:`dextgen_ctrl.hand_maps.eigengrasps_from_dict`: fields, shapes, orthonormal
+        components, scales, mean, the hand and its actuator names); errors name ``where`` and the
+        field (:class:`~dextgen_ctrl.hand_maps.EigengraspFileError`, a ``ValueError``)."""
+        eigengrasps_from_dict(d, where)
+        k = len(d["components"])
         return Eigengrasps(
             hand=str(d["hand"]),
             actuators=list(d["actuators"]),
-            mean=mean,
-            components=comps,
+            mean=np.asarray(d["mean"], dtype=float),
+            components=np.asarray(d["components"], dtype=float),
             scale=np.asarray(d["scale"], dtype=float),
             explained_variance_ratio=np.asarray(d["explained_variance_ratio"], dtype=float),
             singular_values=np.asarray(d.get("singular_values", [0.0] * k), dtype=float),
@@ -106,7 +100,9 @@ class Eigengrasps:
             with open(path, encoding="utf-8") as f:
                 d = json.load(f)
         except json.JSONDecodeError as e:
-            raise ValueError(f"{path}: not valid JSON ({e})") from e
+            raise EigengraspFileError(f"{path}: not valid JSON ({e})") from e
+        except OSError as e:
+            raise EigengraspFileError(f"{path}: cannot read the eigengrasp file ({e.strerror or e})") from None
         return Eigengrasps.from_dict(d, where=path)
 
 
@@ -120,8 +116,13 @@ def fit_pca(
     actuators: list[str],
     k: int | None = None,
     source: dict[str, Any] | None = None,
+    value_range: tuple[float, float] | None = (-1.0, 1.0),
 ) -> Eigengrasps:
-    """PCA of ``X`` (N, n) in normalised actuator space (see module docstring)."""
+    """PCA of ``X`` (N, n) in normalised actuator space (see module docstring).
+
+    Refuses degenerate data (``ValueError``): NaN or inf, values outside ``value_range`` (the
+    normalised command range; ``None``: not checked, for a PCA in other units that is not
+    written as an eigengrasp file), a constant dataset, fewer distinct grasps than components."""
     X = np.asarray(X, dtype=float)
     if X.ndim != 2 or X.shape[1] != len(actuators):
         raise ValueError(f"joint data must have shape (N, {len(actuators)}), got {X.shape}")
@@ -129,12 +130,26 @@ def fit_pca(
         raise ValueError(f"PCA needs at least 2 samples, got {X.shape[0]}")
     if not np.all(np.isfinite(X)):
         raise ValueError("joint data contains NaN or inf")
+    if value_range is not None:
+        lo, hi = value_range
+        out = (X < lo - 1e-9) | (X > hi + 1e-9)
+        if np.any(out):
+            i, j = np.argwhere(out)[0]
+            raise ValueError(f"joint data: {int(out.sum())} values outside the normalised command range "
+                             f"[{lo:g}, {hi:g}] (first: grasp {i}, actuator {actuators[j]!r} = {X[i, j]:g})")
     mean = X.mean(axis=0)
     Xc = X - mean
     _, S, Vt = np.linalg.svd(Xc, full_matrices=False)
     total = float(np.sum(S**2))
-    evr = S**2 / total if total > 0 else np.zeros_like(S)
+    if total <= (1e-9 ** 2) * X.shape[0]:
+        raise ValueError(f"joint data: all {X.shape[0]} grasps are the same command (no variance): "
+                         f"no eigengrasps can be fitted")
+    evr = S**2 / total
     k = min(len(S), X.shape[1]) if k is None else min(k, len(S))
+    distinct = len(np.unique(np.round(X, 9), axis=0))
+    if distinct < k:
+        raise ValueError(f"joint data: {distinct} distinct grasps for k = {k} components: fitting k "
+                         f"eigengrasps needs at least k distinct grasps (pass a smaller k)")
     comps = Vt[:k].copy()
     for i in range(k):  # deterministic sign: largest entry positive
         if comps[i, np.argmax(np.abs(comps[i]))] < 0:

@@ -66,7 +66,7 @@ ACT = ["spread", "f1_prox", "f2_prox", "f3_prox"]
 
 def good() -> dict:
     return {"format_version": 1, "hand": "barrett", "actuators": list(ACT),
-            "mean": [0.1, -0.2, 0.0, 0.3], "components": [[0.5, 0.5, 0.5, 0.5], [1.0, 0.0, 0.0, 0.0]],
+            "mean": [0.1, -0.2, 0.0, 0.3], "components": [[0.5, 0.5, 0.5, 0.5], [0.5, -0.5, 0.5, -0.5]],
             "scale": [2.0, 0.5], "explained_variance_ratio": [0.8, 0.15], "singular_values": [3.0, 1.0],
             "n_samples": 10, "source": {"kind": "test"}, "created": "2026-01-01T00:00:00+00:00"}
 
@@ -130,6 +130,24 @@ def mutate(**changes) -> dict:
     (mutate(scale=["a", "b"]), {}, r"'scale' must be"),
     (mutate(format_version=2), {}, r"'format_version' is 2, expected 1"),
     (mutate(mean=None), {}, r"missing field\(s\) 'mean'"),
+    # degenerate eigengrasps (the hand would freeze or saturate)
+    (mutate(components=[[0.0, 0.0, 0.0, 0.0], [0.5, -0.5, 0.5, -0.5]]), {}, r"'components': component 0 is zero"),
+    (mutate(components=[[0.5, 0.5, 0.5, 0.5], [0.5, 0.5, 0.5, 0.5]]), {},
+     r"'components': components 0 and 1 are duplicates"),
+    (mutate(components=[[0.5, 0.5, 0.5, 0.5], [-0.5, -0.5, -0.5, -0.5]]), {}, r"duplicates"),
+    (mutate(components=[[0.5, 0.5, 0.5, 0.5], [1.0, 0.0, 0.0, 0.0]]), {}, r"'components' is not orthonormal"),
+    (mutate(components=[[0.5, 0.5, 0.5, 0.5 + 1e-5], [0.5, -0.5, 0.5, -0.5]]), {}, r"not orthonormal"),
+    (mutate(components=[[0.5] * 4, [0.5, -0.5, 0.5, -0.5], [0.5, 0.5, -0.5, -0.5], [0.5, -0.5, -0.5, 0.5],
+                        [1.0, 0, 0, 0]], scale=[1.0] * 5, explained_variance_ratio=[0.1] * 5, singular_values=None),
+     {}, r"k = 5 components for n = 4 actuators, expected k <= n"),
+    (mutate(scale=[0.0, 0.5]), {}, r"'scale': entry 0 is 0, expected > 0"),
+    (mutate(scale=[2.0, -0.5]), {}, r"'scale': entry 1 is -0.5, expected > 0"),
+    (mutate(scale=[20.0, 0.5]), {}, r"'scale': entry 0 is 20, expected <= 10"),
+    (mutate(mean=[0.1, -1.5, 0.0, 0.3]), {}, r"'mean': entry 1 is -1.5, expected within \[-1, 1\]"),
+    (mutate(scale=[float("nan"), 0.5]), {}, r"'scale' has non-finite"),
+    (mutate(hand="allegro"), {}, r"'hand' is 'allegro', expected one of"),
+    (mutate(hand="shadow"), {}, r"'actuators' does not match the shadow hand's actuators"),
+    (mutate(actuators=["spread", "f1_prox", "f2_prox", "thumb"]), {}, r"not in the hand: \['thumb'\]"),
     (good(), {"n_eigengrasps": 3}, r"n_eigengrasps = 3, expected an integer in \[1, 2\]"),
     (good(), {"n_eigengrasps": 0}, r"n_eigengrasps = 0"),
 ])
@@ -147,3 +165,25 @@ def test_not_json_and_missing_file(tmp_path: Path) -> None:
         load_eigengrasps(tmp_path / "absent.json")
     with pytest.raises(EigengraspFileError, match="expected a JSON object"):
         load_eigengrasps(write(tmp_path, "[1, 2]"))
+
+
+def test_shipped_eigengrasp_files_load() -> None:
+    files = sorted((Path(__file__).resolve().parents[1] / "policies" / "eigengrasps").glob("*.json"))
+    assert files
+    for f in files:
+        e = load_eigengrasps(f)
+        load_eigengrasps(f, hand=e.hand, actuators=HandCommandMap(model_of(e.hand)).names)
+
+
+def test_env_refuses_zero_components(tmp_path: Path) -> None:
+    """gym.make with an eigengrasp file of zero components: a clear error, not a frozen hand."""
+    import gymnasium as gym
+
+    import dextgen_ctrl.envs  # noqa: F401  (registers the ids)
+
+    d = good()
+    d["components"] = [[0.0] * 4, [0.0] * 4]
+    path = write(tmp_path, d)
+    with pytest.raises(EigengraspFileError, match=r"'components': component 0 is zero") as err:
+        gym.make("DextGen/BarrettSphere-v1", eigengrasps=str(path), n_eigengrasps=2)
+    assert str(path) in str(err.value)

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from retargeting.cli import main
+from dextgen_ctrl.hand_maps import EigengraspFileError, hand_actuator_names
 from retargeting.pca import FORMAT_VERSION, Eigengrasps, fit_pca
 from retargeting.readers import read_contactpose, read_keypoints
 from retargeting.human_hand import synthetic_grasps
@@ -20,7 +21,7 @@ KEYS = {"format_version", "hand", "actuators", "mean", "components", "scale", "e
 def test_pca_recovers_low_rank_data():
     rng = np.random.default_rng(0)
     basis = np.linalg.qr(rng.normal(size=(12, 3)))[0].T  # 3 orthonormal rows
-    weights = rng.normal(size=(500, 3)) * np.array([0.5, 0.2, 0.05])
+    weights = rng.normal(size=(500, 3)) * np.array([0.15, 0.06, 0.015])  # (within the command range)
     mean = rng.uniform(-0.3, 0.3, size=12)
     X = mean + weights @ basis
     e = fit_pca(X, "test", [f"a{i}" for i in range(12)])
@@ -40,7 +41,8 @@ def test_pca_recovers_low_rank_data():
 
 def test_file_round_trip_and_atomic(tmp_path):
     rng = np.random.default_rng(1)
-    e = fit_pca(rng.uniform(-1, 1, size=(40, 5)), "shadow", list("abcde"), k=3, source={"description": "x"})
+    e = fit_pca(rng.uniform(-1, 1, size=(40, 4)), "barrett", list(hand_actuator_names("barrett")), k=3,
+                source={"description": "x"})
     path = tmp_path / "e.json"
     e.save(str(path))
     d = json.loads(path.read_text())
@@ -57,12 +59,69 @@ def test_bad_files_are_refused(tmp_path):
     p.write_text("{not json")
     with pytest.raises(ValueError, match="not valid JSON"):
         Eigengrasps.load(str(p))
-    good = fit_pca(np.random.default_rng(2).normal(size=(10, 3)), "h", ["a", "b", "c"]).to_dict()
+    good = fit_pca(np.random.default_rng(2).uniform(-1, 1, size=(10, 3)), "h", ["a", "b", "c"]).to_dict()
     good["components"] = [[1.0, 0.0]]
     with pytest.raises(ValueError, match="'components'"):
         Eigengrasps.from_dict(good)
     with pytest.raises(ValueError, match="shape"):
         fit_pca(np.zeros((10, 2)), "h", ["a", "b", "c"])
+
+
+def _good_barrett() -> dict:
+    X = np.random.default_rng(3).uniform(-1, 1, size=(30, 4))
+    return fit_pca(X, "barrett", list(hand_actuator_names("barrett"))).to_dict()
+
+
+@pytest.mark.parametrize("change, pattern", [
+    ({"components": [[0.0] * 4] * 4}, r"'components': component 0 is zero"),
+    ({"components": [[0.5] * 4] * 4}, r"'components': components 0 and 1 are duplicates"),
+    ({"components": [[1.0, 0, 0, 0], [0.9, 0.1, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]]}, r"not orthonormal"),
+    ({"scale": [0.0, 1.0, 1.0, 1.0]}, r"'scale': entry 0 is 0, expected > 0"),
+    ({"scale": [11.0, 1.0, 1.0, 1.0]}, r"'scale': entry 0 is 11, expected <= 10"),
+    ({"mean": [0.0, 1.2, 0.0, 0.0]}, r"'mean': entry 1 is 1.2, expected within \[-1, 1\]"),
+    ({"mean": [0.0, float("nan"), 0.0, 0.0]}, r"'mean' has non-finite"),
+    ({"hand": "shadow"}, r"'actuators' does not match the shadow hand's actuators"),
+    ({"hand": "allegro"}, r"'hand' is 'allegro', expected one of"),
+    ({"actuators": ["spread", "f1_prox", "f2_prox", "thumb"]}, r"not in the hand: \['thumb'\]"),
+])
+def test_reader_refuses_degenerate_files(tmp_path, change, pattern):
+    d = _good_barrett()
+    Eigengrasps.from_dict(d)  # the unchanged file is fine
+    d.update(change)
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(d))
+    with pytest.raises(EigengraspFileError, match=pattern) as err:
+        Eigengrasps.load(str(path))
+    assert str(path) in str(err.value)
+
+
+def test_more_components_than_actuators_refused():
+    d = _good_barrett()
+    d["components"] = d["components"] + [[0.0, 0.0, 0.0, 1.0]]
+    d["scale"] = d["scale"] + [1.0]
+    d["explained_variance_ratio"] = d["explained_variance_ratio"] + [0.0]
+    d["singular_values"] = d["singular_values"] + [0.0]
+    with pytest.raises(EigengraspFileError, match=r"k = 5 components for n = 4 actuators"):
+        Eigengrasps.from_dict(d, "f.json")
+
+
+def test_fit_refuses_degenerate_data(tmp_path):
+    names = list(hand_actuator_names("barrett"))
+    with pytest.raises(ValueError, match="same command"):
+        fit_pca(np.full((20, 4), 0.3), "barrett", names)
+    rows = np.random.default_rng(0).uniform(-1, 1, size=(2, 4))
+    with pytest.raises(ValueError, match="2 distinct grasps for k = 3"):
+        fit_pca(np.repeat(rows, 10, axis=0), "barrett", names, k=3)
+    with pytest.raises(ValueError, match=r"outside the normalised command range \[-1, 1\].*'f1_prox' = 1.5"):
+        X = np.random.default_rng(1).uniform(-1, 1, size=(20, 4))
+        X[3, 1] = 1.5
+        fit_pca(X, "barrett", names)
+    # and the writer refuses what the readers would
+    e = fit_pca(np.random.default_rng(3).uniform(-1, 1, size=(20, 4)), "barrett", names)
+    e.scale[0] = 0.0
+    with pytest.raises(EigengraspFileError, match="'scale': entry 0 is 0"):
+        e.save(str(tmp_path / "e.json"))
+    assert not (tmp_path / "e.json").exists()
 
 
 @pytest.mark.parametrize("hand", ["shadow", "barrett", "parallel_jaw"])
