@@ -204,9 +204,12 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         return int(getattr(pcli, forwarded[0])(forwarded[1]) or 0)
     args = _parser().parse_args(argv)
+    import gymnasium
+
     try:
         return _dispatch(args)
-    except (ValueError, FileNotFoundError, RuntimeError) as e:
+    except (ValueError, OSError, RuntimeError, TypeError, gymnasium.error.Error) as e:
+        # (TypeError, gymnasium's errors: what gymnasium.make raises for a bad id or keyword)
         print(f"dextgen {args.command}: error: {e}", file=sys.stderr)
         return 2
 
@@ -239,10 +242,12 @@ def _dispatch(args: argparse.Namespace) -> int:
         if args.env is not None:
             if args.hand or args.object or args.video:
                 raise ValueError("--env drives a registered env: leave out --hand, --object and --video")
+            from .envs import check_env_request
             from .scripted_env import evaluate_env_scripted
 
-            result = evaluate_env_scripted(args.env, args.episodes, args.seed, _json_dict(args.env_kwargs, "--env-kwargs"),
-                                           progress=not args.json)
+            kwargs = _json_dict(args.env_kwargs, "--env-kwargs")
+            check_env_request(args.env, kwargs)
+            result = evaluate_env_scripted(args.env, args.episodes, args.seed, kwargs, progress=not args.json)
             _print(result, args.json)
             return 0
         if args.hand is None or args.object is None:
@@ -254,11 +259,10 @@ def _dispatch(args: argparse.Namespace) -> int:
         _print(result, args.json)
         return 0
     if args.command == "render":
-        import json as _json
-
+        from .envs import check_env_request
         from .render import render_episodes
 
-        kwargs = _json.loads(args.env_kwargs)
+        kwargs = _json_dict(args.env_kwargs, "--env-kwargs")
         policy = None
         env_id = args.env
         if args.checkpoint is not None:
@@ -270,6 +274,7 @@ def _dispatch(args: argparse.Namespace) -> int:
             kwargs = {**getattr(loaded, "env_kwargs", {}), **kwargs}
         if env_id is None:
             raise ValueError("--env is required with --scripted")
+        check_env_request(env_id, kwargs)
         out = render_episodes(env_id, args.out, scripted=args.scripted, policy=policy, episodes=args.episodes,
                               seed=args.seed, camera=args.camera, env_kwargs=kwargs)
         print(f"wrote {out}")
@@ -282,8 +287,10 @@ def _dispatch(args: argparse.Namespace) -> int:
 
             _print(bench_ik(args.hand, n_targets=args.targets, seed=args.seed), args.json)
         elif args.bench == "env":
+            from .envs import check_env_request
             from .envs.bench import bench_env
 
+            check_env_request(args.env)
             _print(bench_env(args.env, steps=args.steps, seed=args.seed), args.json)
         return 0
     raise AssertionError(args.command)

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from .layout import HAND_NAMES, OBJECT_NAMES, env_id
 
-__all__ = ["ENV_IDS", "register_envs"]
+__all__ = ["ENV_IDS", "ENV_KWARGS", "check_env_request", "register_envs"]
 
 MAX_EPISODE_STEPS = 50
 
@@ -33,6 +33,33 @@ def _all_ids() -> dict[str, dict]:
 
 _IDS = _all_ids()
 ENV_IDS: tuple[str, ...] = tuple(_IDS)  #: every registered id
+
+
+#: The keyword arguments ``gymnasium.make`` accepts for a DextGen id (those of
+#: :class:`~.grasp_env.GraspEnv` that the id does not fix), with Gymnasium's own.
+ENV_KWARGS = ("orientation_repr", "orientation_control", "eigengrasps", "n_eigengrasps", "render_mode", "width",
+              "height", "camera")
+_GYM_KWARGS = ("max_episode_steps", "disable_env_checker", "autoreset", "apply_api_compatibility")
+
+
+def check_env_request(env_id: str, kwargs: dict | None = None) -> None:
+    """Refuse, with a ``ValueError`` that says what is expected, an ``env_id`` that is not a
+    DextGen id (listing them) or ``kwargs`` that are not keyword arguments of the envs (listing
+    those); a Reach id with ``eigengrasps`` or ``n_eigengrasps`` (a Reach task has no hand
+    command). What the values mean is checked by the env itself."""
+    import difflib
+
+    if env_id not in _IDS:
+        near = difflib.get_close_matches(str(env_id), ENV_IDS, n=3, cutoff=0.6)
+        hint = f" Did you mean {', '.join(near)}?" if near else ""
+        raise ValueError(f"unknown env id {env_id!r}.{hint} The DextGen ids are: {', '.join(ENV_IDS)}")
+    bad = sorted(k for k in (kwargs or {}) if k not in ENV_KWARGS + _GYM_KWARGS)
+    if bad:
+        raise ValueError(f"{env_id}: unknown keyword argument(s) {bad}; expected some of {list(ENV_KWARGS)}")
+    if _IDS[env_id]["object"] is None:
+        given = [k for k in ("eigengrasps", "n_eigengrasps") if (kwargs or {}).get(k) is not None]
+        if given:
+            raise ValueError(f"{env_id}: a Reach task has no hand command: {' and '.join(given)} do not apply")
 
 
 def register_envs() -> None:

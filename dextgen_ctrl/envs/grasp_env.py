@@ -118,6 +118,11 @@ class GraspEnv(gym.Env):
             raise ValueError(f"orientation_repr: expected '6d' or 'euler', got {orientation_repr!r}")
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode: expected None or 'rgb_array', got {render_mode!r}")
+        if object is None and (eigengrasps is not None or n_eigengrasps is not None):
+            given = " and ".join(k for k, v in (("eigengrasps", eigengrasps), ("n_eigengrasps", n_eigengrasps))
+                                 if v is not None)
+            raise ValueError(f"{L.env_id(hand, None, bool(orient))}: a Reach task has no hand command: {given} "
+                             f"do not apply (they are for the grasp tasks)")
         self.task = L.TaskSpec(hand, object, bool(orient))
         self.hand, self.object_name, self.orient = hand, object, bool(orient)
         self.reach = object is None

@@ -1,0 +1,56 @@
+"""`dextgen` commands of dextgen_ctrl/cli.py: bad input gives one clear line and exit status 2, no traceback."""
+
+from __future__ import annotations
+
+import dextgen_ctrl  # noqa: F401  (first: sets MUJOCO_GL before mujoco is imported)
+import re
+
+import gymnasium as gym
+import pytest
+
+from dextgen_ctrl.cli import main
+from dextgen_ctrl.envs import ENV_IDS, check_env_request
+
+
+@pytest.mark.parametrize("argv, pattern", [
+    (["scripted", "--env", "DextGen/Nope-v1", "--episodes", "1"],
+     r"dextgen scripted: error: unknown env id 'DextGen/Nope-v1'.*The DextGen ids are: DextGen/ParallelJawCube-v1"),
+    (["scripted", "--env", "DextGen/ParallelJawCube-v0", "--episodes", "1"], r"Did you mean DextGen/ParallelJawCube-v1"),
+    (["scripted", "--env", "DextGen/ParallelJawCube-v1", "--env-kwargs", '{"bogus": 1}', "--episodes", "1"],
+     r"unknown keyword argument\(s\) \['bogus'\]; expected some of \['orientation_repr'"),
+    (["scripted", "--env", "DextGen/ParallelJawCube-v1", "--env-kwargs", "{bad", "--episodes", "1"],
+     r"--env-kwargs: not valid JSON"),
+    (["scripted", "--env", "DextGen/ParallelJawCube-v1", "--env-kwargs", "[1]", "--episodes", "1"],
+     r"--env-kwargs: expected a JSON object"),
+    (["scripted", "--env", "DextGen/BarrettCube-v1", "--env-kwargs", '{"orientation_repr": "quat"}', "--episodes", "1"],
+     r"orientation_repr: expected '6d' or 'euler', got 'quat'"),
+    (["scripted", "--env", "DextGen/ShadowReach-v1", "--env-kwargs", '{"n_eigengrasps": 2}', "--episodes", "1"],
+     r"ShadowReach-v1: a Reach task has no hand command: n_eigengrasps"),
+    (["scripted", "--env", "DextGen/BarrettCube-v1", "--env-kwargs", '{"eigengrasps": "/nonexistent.json"}',
+      "--episodes", "1"], r"/nonexistent.json: no such eigengrasp file"),
+    (["render", "--env", "DextGen/Nope-v1", "--scripted", "--out", "x.mp4"], r"dextgen render: error: unknown env id"),
+    (["render", "--env", "DextGen/ParallelJawCube-v1", "--scripted", "--out", "x.mp4", "--env-kwargs", "{bad"],
+     r"dextgen render: error: --env-kwargs: not valid JSON"),
+    (["bench", "env", "--env", "Nope-v0", "--steps", "10"], r"dextgen bench: error: unknown env id 'Nope-v0'"),
+    (["scripted", "--hand", "barrett", "--episodes", "1"], r"give --env ID, or both --hand and --object"),
+])
+def test_clear_errors(argv: list[str], pattern: str, capsys: pytest.CaptureFixture, tmp_path) -> None:
+    argv = [str(tmp_path / a) if a == "x.mp4" else a for a in argv]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and err.count("\n") == 1, err
+    assert re.search(pattern, err), err
+
+
+def test_check_env_request() -> None:
+    for env_id in ENV_IDS:
+        check_env_request(env_id, {"orientation_repr": "euler"})
+    with pytest.raises(ValueError, match="unknown env id"):
+        check_env_request("DextGen/Foo-v1")
+
+
+@pytest.mark.parametrize("kwargs", [{"n_eigengrasps": 2}, {"eigengrasps": "policies/eigengrasps/barrett.json"},
+                                    {"eigengrasps": "policies/eigengrasps/barrett.json", "n_eigengrasps": 2}])
+def test_reach_envs_refuse_eigengrasps(kwargs: dict) -> None:
+    with pytest.raises(ValueError, match=r"BarrettReach-v1: a Reach task has no hand command"):
+        gym.make("DextGen/BarrettReach-v1", **kwargs)
