@@ -21,7 +21,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import sys
+import tempfile
 from collections import Counter
 from typing import Any
 
@@ -290,48 +292,110 @@ def _cmd_bench(args) -> dict[str, Any]:
     return run_bench(args.hand, n=args.n, seed=args.seed)
 
 
+def _stage_out(out: str) -> str:
+    """A fresh temporary folder beside the output folder ``out``, into which a run writes (then
+    :func:`_publish`). ``out`` that is a file (or a link to one) is refused."""
+    final = os.path.abspath(out)
+    if os.path.exists(final) and not os.path.isdir(final):
+        raise ValueError(f"--out {out}: is a file, expected a folder (existing or new)")
+    parent = os.path.dirname(final)
+    try:
+        os.makedirs(parent, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        raise ValueError(f"--out {out}: its parent {parent} is not a folder") from None
+    return tempfile.mkdtemp(dir=parent, prefix=f".{os.path.basename(final)}.tmp-")
+
+
+def _publish(staging: str, out: str) -> None:
+    """Replace the folder ``out`` (all of it) by ``staging``: renames, so that ``out`` is
+    always either the old folder or the new one, whole."""
+    final = os.path.abspath(out)
+    if os.path.isdir(final):
+        old = tempfile.mkdtemp(dir=os.path.dirname(final), prefix=f".{os.path.basename(final)}.old-")
+        os.rmdir(old)
+        os.rename(final, old)
+        try:
+            os.rename(staging, final)
+        except BaseException:
+            os.rename(old, final)  # put the old folder back
+            raise
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.rename(staging, final)
+
+
+def _unstage(value: Any, staging: str, out: str) -> Any:
+    """``value`` (a summary) with the paths under ``staging`` pointing into ``out``."""
+    if isinstance(value, str) and value.startswith(staging):
+        return os.path.join(out, os.path.relpath(value, staging))
+    if isinstance(value, dict):
+        return {k: _unstage(v, staging, out) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_unstage(v, staging, out) for v in value]
+    return value
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     args.command_line = "dextgen-retarget " + " ".join(sys.argv[1:] if argv is None else argv)
+    out = getattr(args, "out", None)
+    staging = None
     try:
-        if args.command == "contactpose":
-            from retargeting.readers import read_contactpose
-
-            ks = read_contactpose(args.root)
-            src = {"description": ks.description, "inputs_sha256": sha256_of_files(ks.files), "n_files": len(ks.files)}
-            summary = _retarget_and_fit(args, ks.points, ks.skipped, src)
-        elif args.command == "keypoints":
-            from retargeting.readers import read_keypoints
-
-            ks = read_keypoints(args.file)
-            src = {"description": ks.description, "inputs_sha256": sha256_of_files(ks.files)}
-            summary = _retarget_and_fit(args, ks.points, ks.skipped, src)
-        elif args.command == "synthetic":
-            from retargeting.human_hand import synthetic_grasps
-
-            g = synthetic_grasps(args.n, args.seed)
-            counts = Counter(g.labels)
-            src = {
-                "description": f"SYNTHETIC grasps, not human data: {args.n} grasps of the kinematic human hand "
-                f"of retargeting/human_hand.py (seed {args.seed}; types {dict(sorted(counts.items()))})",
-                "inputs_sha256": sha256_of_array(g.points),
-            }
-            summary = _retarget_and_fit(args, g.points, Counter(), src)
-        elif args.command == "joints":
-            summary = _cmd_joints(args)
-        elif args.command == "designed":
-            summary = _cmd_designed(args)
-        else:
-            summary = _cmd_bench(args)
-    except (ValueError, FileNotFoundError, KeyError, RuntimeError) as e:
+        if out is not None and args.command != "bench":
+            # Written into a temporary folder, then swapped in: a failed run leaves an existing
+            # folder as it was; a successful one replaces all of it (no stale plots).
+            staging = args.out = _stage_out(out)
+        summary = _run(args)
+        if staging is not None:
+            _publish(staging, out)
+            summary = _unstage(summary, staging, out)
+            staging = None
+    except (ValueError, OSError, KeyError, RuntimeError) as e:
         print(f"dextgen-retarget: error: {e}", file=sys.stderr)
         return 2
+    finally:
+        if staging is not None:
+            shutil.rmtree(staging, ignore_errors=True)
     if args.json:
         print(json.dumps(summary))
     else:
         for k, v in summary.items():
             print(f"{k}: {v}")
     return 0
+
+
+def _run(args: argparse.Namespace) -> dict[str, Any]:
+    """The subcommand (its outputs under ``args.out``); returns the summary."""
+    if args.command == "contactpose":
+        from retargeting.readers import read_contactpose
+
+        ks = read_contactpose(args.root)
+        src = {"description": ks.description, "inputs_sha256": sha256_of_files(ks.files), "n_files": len(ks.files)}
+        summary = _retarget_and_fit(args, ks.points, ks.skipped, src)
+    elif args.command == "keypoints":
+        from retargeting.readers import read_keypoints
+
+        ks = read_keypoints(args.file)
+        src = {"description": ks.description, "inputs_sha256": sha256_of_files(ks.files)}
+        summary = _retarget_and_fit(args, ks.points, ks.skipped, src)
+    elif args.command == "synthetic":
+        from retargeting.human_hand import synthetic_grasps
+
+        g = synthetic_grasps(args.n, args.seed)
+        counts = Counter(g.labels)
+        src = {
+            "description": f"SYNTHETIC grasps, not human data: {args.n} grasps of the kinematic human hand "
+            f"of retargeting/human_hand.py (seed {args.seed}; types {dict(sorted(counts.items()))})",
+            "inputs_sha256": sha256_of_array(g.points),
+        }
+        summary = _retarget_and_fit(args, g.points, Counter(), src)
+    elif args.command == "joints":
+        summary = _cmd_joints(args)
+    elif args.command == "designed":
+        summary = _cmd_designed(args)
+    else:
+        summary = _cmd_bench(args)
+    return summary
 
 
 if __name__ == "__main__":  # pragma: no cover

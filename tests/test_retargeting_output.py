@@ -1,0 +1,69 @@
+"""dextgen-retarget's output folder: written beside, then swapped in; nothing lost on a failure."""
+
+import json
+import os
+
+import numpy as np
+
+from retargeting import cli
+from retargeting.cli import main
+
+
+def _old_folder(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "eigengrasps.json").write_text('{"old": true}')
+    (out / "stale.png").write_bytes(b"old plot")
+    return out
+
+
+def _snapshot(folder):
+    return {p: (folder / p).read_bytes() for p in sorted(os.listdir(folder))}
+
+
+def test_failed_run_leaves_the_folder_as_it_was(tmp_path, capsys, monkeypatch):
+    out = _old_folder(tmp_path)
+    before = _snapshot(out)
+    constant = tmp_path / "constant.npz"
+    np.savez(constant, commands=np.full((10, 4), 0.2))
+    assert main(["joints", str(constant), "--hand", "barrett", "--out", str(out), "--no-plots"]) == 2
+    assert "same command" in capsys.readouterr().err
+    assert _snapshot(out) == before
+    # a run that fails half-way through its writing (here: after the eigengrasp file)
+    real = cli._write_outputs
+
+    def fail_after_writing(args, *a, **k):
+        real(args, *a, **k)
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(cli, "_write_outputs", fail_after_writing)
+    assert main(["designed", "--hand", "barrett", "--out", str(out), "--no-plots"]) == 2
+    assert "disk full" in capsys.readouterr().err
+    assert _snapshot(out) == before
+    assert sorted(os.listdir(tmp_path)) == ["constant.npz", "out"]  # no temporary folder left
+
+
+def test_successful_run_replaces_the_whole_folder(tmp_path, capsys):
+    out = _old_folder(tmp_path)
+    assert main(["designed", "--hand", "barrett", "--out", str(out), "--json", "--no-plots"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert sorted(os.listdir(out)) == ["eigengrasps.json"]  # the stale plot is gone
+    assert s["eigengrasps"] == str(out / "eigengrasps.json")
+    assert json.loads((out / "eigengrasps.json").read_text())["hand"] == "barrett"
+    assert sorted(os.listdir(tmp_path)) == ["out"]
+    # a new folder (and its parents) is made
+    new = tmp_path / "a" / "b"
+    assert main(["designed", "--hand", "barrett", "--out", str(new), "--no-plots"]) == 0
+    assert (new / "eigengrasps.json").is_file()
+
+
+def test_out_pointing_at_a_file_is_an_error(tmp_path, capsys):
+    f = tmp_path / "file.txt"
+    f.write_text("keep me")
+    assert main(["designed", "--hand", "barrett", "--out", str(f), "--no-plots"]) == 2
+    err = capsys.readouterr().err
+    assert f"--out {f}: is a file, expected a folder" in err
+    assert f.read_text() == "keep me"
+    assert main(["designed", "--hand", "barrett", "--out", str(f / "sub"), "--no-plots"]) == 2
+    assert "is not a folder" in capsys.readouterr().err
+    assert sorted(os.listdir(tmp_path)) == ["file.txt"]
