@@ -50,6 +50,8 @@ def _parser() -> argparse.ArgumentParser:
         sp.add_argument("--free-wrist", action="store_true", help="let the IK rotate the targets about the wrist")
         sp.add_argument("--starts", type=int, default=3, help="IK starts per grasp (at most)")
         sp.add_argument("--no-plots", action="store_true")
+        sp.add_argument("--mirror", action="store_true",
+                        help="mirror left hands into right hands (without it, left hands are refused)")
 
     s = sub.add_parser("contactpose", help="retarget a ContactPose tree")
     s.add_argument("root")
@@ -119,12 +121,25 @@ def _summary(result, e: Eigengrasps | None, extra: dict[str, Any]) -> dict[str, 
     return out
 
 
-def _retarget_and_fit(args, points: np.ndarray, skipped: Counter, source: dict[str, Any]) -> dict[str, Any]:
+def _retarget_and_fit(args, points: np.ndarray, skipped: Counter, source: dict[str, Any],
+                      ids: list[str] | None = None) -> dict[str, Any]:
     from retargeting.pipeline import retarget
+    from retargeting.preprocess import left_hands, mirror_hands
     from retargeting.robot_hand import RobotHand
 
     if len(points) == 0:
         raise ValueError("no hands to retarget (the input is empty or every hand was skipped)")
+    left = left_hands(points)
+    if left.any():
+        n_left = int(left.sum())
+        if not getattr(args, "mirror", False):
+            first = ids[int(np.flatnonzero(left)[0])] if ids else f"hand {int(np.flatnonzero(left)[0])}"
+            raise ValueError(f"{n_left} of {len(points)} hands are left hands (first: {first}; the palm normal, index "
+                             f"x little MCP from the wrist, points away from the thumb): the retargeting maps right "
+                             f"hands; pass --mirror to mirror them into right hands, or give right hands only")
+        points = np.array(points, dtype=float)
+        points[left] = mirror_hands(points[left])
+        source = {**source, "mirrored_left_hands": n_left}
     robot = RobotHand.from_hand(args.hand)
     result = retarget(
         points,
@@ -371,13 +386,13 @@ def _run(args: argparse.Namespace) -> dict[str, Any]:
 
         ks = read_contactpose(args.root)
         src = {"description": ks.description, "inputs_sha256": sha256_of_files(ks.files), "n_files": len(ks.files)}
-        summary = _retarget_and_fit(args, ks.points, ks.skipped, src)
+        summary = _retarget_and_fit(args, ks.points, ks.skipped, src, ks.ids)
     elif args.command == "keypoints":
         from retargeting.readers import read_keypoints
 
         ks = read_keypoints(args.file)
         src = {"description": ks.description, "inputs_sha256": sha256_of_files(ks.files)}
-        summary = _retarget_and_fit(args, ks.points, ks.skipped, src)
+        summary = _retarget_and_fit(args, ks.points, ks.skipped, src, ks.ids)
     elif args.command == "synthetic":
         from retargeting.human_hand import synthetic_grasps
 

@@ -69,6 +69,45 @@ def check_hand(points: np.ndarray) -> str | None:
     return None
 
 
+THUMB_MCP = 2  #: (retargeting.keypoints: thumb 1 CMC, 2 MCP, 3 IP, 4 tip)
+
+
+def handedness_score(points: np.ndarray) -> np.ndarray:
+    """Per hand of ``points`` ((N, 21, 3) or (21, 3)): the height of the thumb MCP over the
+    palm plane, along the normal ``(index MCP - wrist) x (little MCP - wrist)``, divided by the
+    palm size (wrist to middle MCP). That normal is the palmar side of a right hand, where its
+    thumb sits (the reference and synthetic right hands: +0.1 to +0.6, in any grasp); a left hand
+    (a mirror image) has it on the other side: a negative score. NaN where the hand is not
+    finite or its palm is degenerate (:func:`check_hand` rejects those)."""
+    p = np.asarray(points, dtype=float)
+    one = p.ndim == 2
+    p = p.reshape(-1, N_KEYPOINTS, 3)
+    w, i, l = p[:, WRIST], p[:, INDEX_MCP], p[:, LITTLE_MCP]
+    n = np.cross(i - w, l - w)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        size = np.linalg.norm(p[:, MIDDLE_MCP] - w, axis=1)
+        n_norm = np.linalg.norm(n, axis=1)
+        score = np.einsum("ij,ij->i", n, p[:, THUMB_MCP] - w) / (n_norm * size)
+    ok = np.isfinite(score) & (n_norm > 1e-12) & (size > 1e-9)
+    score = np.where(ok, score, np.nan)
+    return score[0] if one else score
+
+
+def left_hands(points: np.ndarray) -> np.ndarray:
+    """Boolean mask (N,) of the hands of ``points`` (N, 21, 3) that are left hands
+    (:func:`handedness_score` < 0)."""
+    s = handedness_score(np.asarray(points, dtype=float).reshape(-1, N_KEYPOINTS, 3))
+    return np.nan_to_num(s, nan=0.0) < 0.0
+
+
+def mirror_hands(points: np.ndarray) -> np.ndarray:
+    """The mirror images (x -> -x) of hands ``points`` (..., 21, 3): a left hand becomes a right
+    one (the wrist frame removes where the mirror puts it)."""
+    out = np.array(points, dtype=float, copy=True)
+    out[..., 0] *= -1.0
+    return out
+
+
 def palm_frame(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(R, origin)``: columns of ``R`` are forward, lateral, normal (see module docstring)."""
     w, i, l = (np.asarray(points[k], dtype=float) for k in (WRIST, INDEX_MCP, LITTLE_MCP))
