@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import mujoco
@@ -35,10 +35,12 @@ from .video import make_renderer, write_video
 
 __all__ = [
     "GOAL_TOLERANCE",
+    "ENV_GRASPS",
     "GRASPS",
     "Episode",
     "GraspSpec",
     "PickAndPlace",
+    "env_grasp_spec",
     "evaluate_scripted",
     "run_episode",
     "sample_episode",
@@ -165,9 +167,42 @@ GRASPS: dict[str, dict[str, GraspSpec]] = {
 }
 
 
+#: ShadowHand sphere through the env (:class:`~dextgen_ctrl.scripted_env.EnvPickPolicy`): the same
+#: pinch, fitted to the env's 50 steps and its re-anchored command. Causes, from the phases per step:
+#: the close took 24 periods (kp-1 fingers never read as still, so it ran to ``close_max_steps``)
+#: and the lift crept at 0.002 m per period, so the episode ended in the lift; and a zero
+#: translation action holds the *measured* palm, so during the close (speed 0) the contact forces
+#: pushed the palm up 1-3 mm a step (3 cm over the close), away from the sphere. Here: the close
+#: keeps servoing to the grasp pose (0.02 m per period), ends after 14 periods, the index and
+#: middle fingers are commanded past contact (J2 0.8, J1 1.0 instead of 0.63, 0.81: they press
+#: the sphere harder into the thumb, which at the old values let go in the first carry periods),
+#: a 5 cm lift at 0.01 and the carry at 0.03 m per period. 94 % over 100 episodes (seeds 0 and
+#: 100). On the controller it does worse (0.84 instead of 0.97: the harder squeeze), so the
+#: controller-level script keeps :data:`_SHADOW_PINCH`.
+_SHADOW_PINCH_ENV = replace(
+    _SHADOW_PINCH,
+    closed={**_SHADOW_PINCH.closed, "robot0:A_FFJ2": 0.8, "robot0:A_MFJ2": 0.8,
+            "robot0:A_FFJ1": 1.0, "robot0:A_MFJ1": 1.0},
+    close_max_steps=14, lift_height=0.05,
+    speeds={**_SHADOW_PINCH.speeds, "close": 0.02, "lift": 0.01, "carry": 0.03, "hold": 0.03})
+
+#: Grasps of the env-level script where it differs from :data:`GRASPS` (same lookup rules).
+ENV_GRASPS: dict[str, dict[str, GraspSpec]] = {
+    "shadow": {"default": _SHADOW_PINCH_ENV},
+}
+
+
 def grasp_spec(hand: str, obj: str) -> GraspSpec:
     table = GRASPS[hand]
     return table.get(obj, table["default"])
+
+
+def env_grasp_spec(hand: str, obj: str) -> GraspSpec:
+    """The grasp :class:`~dextgen_ctrl.scripted_env.EnvPickPolicy` uses: :data:`ENV_GRASPS`,
+    else :func:`grasp_spec`."""
+    table = ENV_GRASPS.get(hand, {})
+    spec = table.get(obj, table.get("default"))
+    return spec if spec is not None else grasp_spec(hand, obj)
 
 
 @dataclass(frozen=True)

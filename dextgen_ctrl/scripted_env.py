@@ -5,7 +5,8 @@
 the env's 50 steps. It proves that a task is solvable within its episode and is the
 regression test of the grip physics. The grasp geometry (postures, grasp height, palm
 orientation and offsets, speeds) is the one :mod:`dextgen_ctrl.scripted` uses on the
-controller directly (:func:`~dextgen_ctrl.scripted.grasp_spec`).
+controller directly (:func:`~dextgen_ctrl.scripted.grasp_spec`), except where the env's 50 steps
+and its re-anchored command need another (:func:`~dextgen_ctrl.scripted.env_grasp_spec`).
 
 ``dextgen scripted --env ID --episodes N --seed S --json`` prints :func:`evaluate_env_scripted`.
 """
@@ -20,7 +21,7 @@ import numpy as np
 
 from .hand_maps import HandCommandMap
 from .rotations import matrix_from_rot6d, matrix_to_euler, rotation_about
-from .scripted import GraspSpec, grasp_spec
+from .scripted import GraspSpec, env_grasp_spec
 
 __all__ = ["EnvPickPolicy", "evaluate_env_scripted", "make_env_policy", "reach_policy"]
 
@@ -61,7 +62,7 @@ class EnvPickPolicy:
         self.u = u = env.unwrapped
         if u.reach or u.n_eigengrasps is not None:
             raise ValueError("EnvPickPolicy needs a grasp task with per-actuator hand actions")
-        self.spec = s = spec or grasp_spec(u.hand, u.object_name)
+        self.spec = s = spec or env_grasp_spec(u.hand, u.object_name)
         cmd = HandCommandMap(u.model)
         base = np.asarray(u.model.key("home").ctrl)[cmd.actuator_ids].copy()
         opened = base.copy()
