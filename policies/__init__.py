@@ -15,7 +15,10 @@ Modules (one concept each):
 * :mod:`policies.fast_update` — the same update hand-written in bf16 (``precision``)
 * :mod:`policies.timing` — seconds per training phase (the metrics' ``t_*`` columns)
 * :mod:`policies.distributed` — torch.distributed helpers (no-ops in one process)
+* :mod:`policies.liveness` — workers end with their launcher or a stopped peer
 * :mod:`policies.checkpoint` — atomic files with ``format_version``
+* :mod:`policies.runlock` — one live training process per run folder
+* :mod:`policies.jsonout` — ``--json`` output without NaN (``null`` instead)
 * :mod:`policies.train` — the training loop and ``python -m policies.train``
 * :mod:`policies.evaluate` — :func:`load_policy` and greedy evaluation
 * :mod:`policies.plot`, :mod:`policies.bench`, :mod:`policies.train_bench`, :mod:`policies.cli`

@@ -32,6 +32,7 @@ import torch
 
 from .ddpg import AgentConfig, DDPGAgent
 from .fast_update import PRECISIONS, FusedAdamStep
+from .jsonout import dumps
 from .networks import parse_action_layout
 
 __all__ = ["matmul_shapes", "bench_update", "main"]
@@ -201,7 +202,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     res = bench_update(args.obs, args.goal, None, args.hidden, args.batch_size, args.iters,
                        threads=args.threads or None, device=args.device, precision=args.precision)
     if args.json:
-        print(json.dumps(res))
+        print(dumps(res))
     else:
         print(f"update {res['update_ms']:.2f} ms (fp32), {res['fast_update_ms']:.2f} ms ({res['fast_precision']}, "
               f"x{res['fast_vs_fp32']:.2f}), matmul floor {res['matmul_floor_ms']:.2f} ms, "

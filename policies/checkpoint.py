@@ -5,8 +5,11 @@ Files in a run directory (``RUN/``):
 * ``checkpoint.pt`` — everything to resume: agent (networks, targets, optimisers,
   normalisers), curriculum threshold, RNG states, epoch, env steps, metrics rows and the
   resolved config. Written by rank 0.
-* ``worker_<rank>.pt`` — per-worker state for an exact resume: that worker's replay
-  buffer, numpy / torch RNG states and env RNG states (optional, ``checkpoint_replay``).
+* ``worker_<rank>.e<epoch>.pt`` — per-worker state for an exact resume: that worker's replay
+  buffer, numpy / torch RNG states and env RNG states (optional, ``checkpoint_replay``);
+  written before ``checkpoint.pt``, whose ``worker_files`` names the ones it goes with
+  (runs written before that have ``worker_<rank>.pt``).
+* ``.lock`` — held by the live training process (:mod:`policies.runlock`).
 * ``policy.pt`` — what evaluation and rendering need: actor weights, normalisers,
   action heads (layout), env id, env kwargs, curriculum threshold.
 

@@ -24,6 +24,7 @@ import torch.distributed as dist
 import torch.multiprocessing as mp
 
 from .bench import _layers, _median_ms
+from .jsonout import dumps
 from .networks import mlp
 
 __all__ = ["bench_allreduce", "gradient_numel", "main"]
@@ -97,7 +98,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     res = bench_allreduce(args.numel, args.workers, args.iters)
     if args.json:
-        print(json.dumps(res))
+        print(dumps(res))
     else:
         print(f"all_reduce of {res['megabytes']} MB over {res['workers']} gloo workers: {res['allreduce_ms']} ms "
               f"(latency {res['latency_ms']} ms); hidden behind a {res['backward_ms']} ms backward: "

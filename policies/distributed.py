@@ -15,12 +15,17 @@ CPU: :class:`~policies.shm_reduce.SharedMemoryAllReduce`, ~10x cheaper than gloo
 ``"auto"`` (the trainer's default): ``"shm"`` when every worker runs on this machine (torchrun's
 ``LOCAL_WORLD_SIZE == WORLD_SIZE``) on an x86-64 CPU, else ``"collective"``. Gradients on a
 GPU always use the collective (nccl).
+
+Collectives time out after :data:`COLLECTIVE_TIMEOUT_S` (10 min, not torch's 30); each worker
+runs :func:`start_watchdog` (:mod:`policies.liveness`): it ends with its launcher, and a worker
+on this machine that stays stopped ends the run within about 20 s.
 """
 
 from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+from datetime import timedelta
 from typing import Iterable
 
 import numpy as np
@@ -40,6 +45,7 @@ __all__ = [
     "all_reduce_grads",
     "all_reduce_sum",
     "set_grad_reduce",
+    "start_watchdog",
     "barrier",
     "cleanup",
 ]
@@ -83,8 +89,35 @@ def init_from_env(device: str = "cpu") -> DistInfo:
         backend = "nccl" if str(device).startswith("cuda") else "gloo"
         if backend == "nccl":
             torch.cuda.set_device(local_rank)
-        dist.init_process_group(backend=backend, init_method="env://")
+        dist.init_process_group(backend=backend, init_method="env://",
+                                timeout=timedelta(seconds=COLLECTIVE_TIMEOUT_S))
     return DistInfo(dist.get_rank(), dist.get_world_size(), local_rank, dist.get_backend())
+
+
+#: How long a collective waits for the other workers before failing (torch's default is 30 min).
+#: A stopped worker on this machine is caught sooner by :func:`start_watchdog`.
+COLLECTIVE_TIMEOUT_S = 600.0
+_watchdog = None
+
+
+def start_watchdog(stop_timeout_s: float = 20.0):
+    """In a worker of a multi-worker run: end this process when its launcher ends, and the run
+    when another worker on this machine stays stopped (:mod:`policies.liveness`). Collective
+    (gathers every worker's pid and host once). No-op in a single process."""
+    global _watchdog
+    if not is_initialized() or get_world_size() == 1 or _watchdog is not None:
+        return _watchdog
+    import socket
+
+    from .liveness import Watchdog, die_with_parent, local_peers
+
+    die_with_parent()
+    me = (os.getpid(), socket.gethostname())
+    box = [None] * get_world_size()
+    dist.all_gather_object(box, me)
+    peers = local_peers(get_rank(), [b[0] for b in box], [b[1] for b in box], me[1])
+    _watchdog = Watchdog(get_rank(), peers, stop_timeout_s=stop_timeout_s).start()
+    return _watchdog
 
 
 def _flat(tensors: list[torch.Tensor]) -> torch.Tensor:
@@ -190,7 +223,10 @@ def barrier() -> None:
 
 def cleanup() -> None:
     """Destroy the process group if one was created (and the shared-memory reducer)."""
-    global _shm_reducer
+    global _shm_reducer, _watchdog
     _shm_reducer = None
+    if _watchdog is not None:
+        _watchdog.stop()
+        _watchdog = None
     if is_initialized():
         dist.destroy_process_group()

@@ -23,6 +23,7 @@ import numpy as np
 import torch
 
 from .checkpoint import POLICY_NAME, load_file, resolve_run_file
+from .jsonout import dumps
 from .networks import Actor, HeadSpec
 from .normalizer import Normalizer
 
@@ -55,11 +56,36 @@ class Policy:
         self.epoch: int = int(payload.get("epoch") or 0)
         self.train_success_rate = payload.get("success_rate")
 
+    def check_env(self, env) -> None:
+        """Raise a ``ValueError`` when ``env``'s observation, goal or action size differs from
+        the policy's (a policy of another env)."""
+        space = env.observation_space
+        try:
+            sizes = {"observation": int(np.prod(space["observation"].shape)),
+                     "desired_goal": int(np.prod(space["desired_goal"].shape)),
+                     "action": int(np.prod(env.action_space.shape))}
+        except (KeyError, TypeError, AttributeError):
+            raise ValueError(f"env {_env_name(env)}: not a goal env (a Dict observation with 'observation' and "
+                             f"'desired_goal'); the policy was trained on {self.env_id}") from None
+        want = {"observation": self.obs_dim, "desired_goal": self.goal_dim, "action": self.act_dim}
+        diff = [f"{k} {sizes[k]} (policy: {want[k]})" for k in want if sizes[k] != want[k]]
+        if diff:
+            raise ValueError(f"env {_env_name(env)} does not fit this policy, trained on {self.env_id}: "
+                             f"sizes {', '.join(diff)}")
+
     @torch.no_grad()
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         """Greedy action in env units for one observation dict (or a batch with a leading axis)."""
-        o = np.asarray(obs["observation"], np.float32)
-        g = np.asarray(obs["desired_goal"], np.float32)
+        try:
+            o = np.asarray(obs["observation"], np.float32)
+            g = np.asarray(obs["desired_goal"], np.float32)
+        except (KeyError, TypeError, IndexError):
+            raise ValueError(f"policy of {self.env_id}: expected a goal-env observation dict with 'observation' "
+                             f"and 'desired_goal', got {type(obs).__name__}") from None
+        if o.shape[-1:] != (self.obs_dim,) or g.shape[-1:] != (self.goal_dim,):
+            raise ValueError(f"policy of {self.env_id} (observation {self.obs_dim}, goal {self.goal_dim} values) "
+                             f"got an observation of {o.shape[-1] if o.ndim else 1} and a goal of "
+                             f"{g.shape[-1] if g.ndim else 1} values: is this the env it was trained on?")
         single = o.ndim == 1
         o, g = o.reshape(-1, self.obs_dim), g.reshape(-1, self.goal_dim)
         x = torch.cat(
@@ -76,15 +102,31 @@ class Policy:
         from .train import make_env
 
         env = make_env(self.env_id, {**self.env_kwargs, **kwargs})
+        try:
+            self.check_env(env)
+        except ValueError:
+            env.close()
+            raise
         if self.angle_threshold is not None and hasattr(env.unwrapped, "angle_threshold"):
             env.unwrapped.angle_threshold = float(self.angle_threshold)
         return env
 
 
+def _env_name(env) -> str:
+    spec = getattr(env, "spec", None)
+    return repr(spec.id) if spec is not None else type(getattr(env, "unwrapped", env)).__name__
+
+
 def load_policy(run: str | Path, device: str | torch.device = "cpu") -> Policy:
     """Load ``RUN/policy.pt`` (or a ``policy.pt`` path) as a :class:`Policy`."""
-    payload = load_file(resolve_run_file(run, POLICY_NAME), "policy", "cpu", weights_only=True)
-    return Policy(payload, device)
+    path = resolve_run_file(run, POLICY_NAME)
+    payload = load_file(path, "policy", "cpu", weights_only=True)
+    try:
+        return Policy(payload, device)
+    except KeyError as e:
+        raise ValueError(f"{path}: field {e.args[0]!r} missing; expected a policy file written by policies") from None
+    except RuntimeError as e:  # the actor's weights do not fit its recorded sizes
+        raise ValueError(f"{path}: the actor does not load ({e})") from None
 
 
 def evaluate(
@@ -95,12 +137,20 @@ def evaluate(
     env_kwargs: dict | None = None,
     angle_threshold: float | None = None,
 ) -> dict[str, Any]:
-    """Greedy episodes; success is the final step's ``info['is_success']``."""
+    """Greedy episodes; success is the final step's ``info['is_success']``. ``episodes >= 1``;
+    an env whose sizes differ from the policy's is refused (``ValueError``)."""
     from .train import make_env
 
+    if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
+        raise ValueError(f"--episodes: expected an integer >= 1, got {episodes!r}")
     env_id = env_id or policy.env_id
     kwargs = {**policy.env_kwargs, **(env_kwargs or {})}
     env = make_env(env_id, kwargs)
+    try:
+        policy.check_env(env)
+    except ValueError:
+        env.close()
+        raise
     thr = angle_threshold if angle_threshold is not None else policy.angle_threshold
     if thr is not None and hasattr(env.unwrapped, "angle_threshold"):
         env.unwrapped.angle_threshold = float(thr)
@@ -126,10 +176,10 @@ def evaluate(
         "env_id": env_id,
         "env_kwargs": kwargs,
         "episodes": episodes,
-        "success_rate": float(np.mean(successes)) if episodes else float("nan"),
-        "mean_return": float(np.mean(returns)) if episodes else float("nan"),
-        "std_return": float(np.std(returns)) if episodes else float("nan"),
-        "mean_length": float(np.mean(lengths)) if episodes else float("nan"),
+        "success_rate": float(np.mean(successes)),
+        "mean_return": float(np.mean(returns)),
+        "std_return": float(np.std(returns)),
+        "mean_length": float(np.mean(lengths)),
         "angle_threshold": thr,
         "seed": seed,
         "policy_epoch": policy.epoch,
@@ -158,12 +208,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ValueError(f"--env-kwargs: expected a JSON object, got {args.env_kwargs!r}")
         policy = load_policy(args.policy, args.device)
         res = evaluate(policy, args.episodes, args.seed, args.env_id, kw, args.threshold)
-    except (ValueError, FileNotFoundError, json.JSONDecodeError) as e:
+    except json.JSONDecodeError as e:
+        print(f"error: --env-kwargs: not valid JSON ({e}): {args.env_kwargs!r}", file=sys.stderr)
+        return 2
+    except (ValueError, FileNotFoundError, RuntimeError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     res["policy"] = str(args.policy)
     if args.json:
-        print(json.dumps(res))
+        print(dumps(res))
     else:
         print(f"{res['env_id']}: success {res['success_rate']:.3f} over {res['episodes']} episodes, "
               f"mean return {res['mean_return']:.2f}")

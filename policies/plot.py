@@ -21,6 +21,7 @@ from typing import Sequence
 import numpy as np
 
 from .checkpoint import atomic_write_bytes, atomic_write_text
+from .jsonout import dumps
 
 __all__ = ["read_run", "group_runs", "aggregate", "plot_runs", "main"]
 
@@ -148,7 +149,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     if args.json:
-        print(json.dumps({"out": args.out, "csv": args.csv, "groups": groups}))
+        print(dumps({"out": args.out, "csv": args.csv, "groups": groups}))
     else:
         print(f"wrote {args.out}" + (f" and {args.csv}" if args.csv else ""))
     return 0

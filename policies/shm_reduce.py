@@ -12,7 +12,9 @@ add their gradients in a shared file mapping (``/dev/shm``):
 
 The barriers are flags in shared memory (each worker writes its own generation number and
 waits until every other worker's reaches it), so one all-reduce costs two memory copies of the
-gradients and no system call. Stores become visible in program order only on x86-64 (total
+gradients and no system call. A worker that waits longer than 50 ms sleeps between looks
+(up to 10 ms) instead of spinning, and gives up after ``timeout_s`` (60 s) with an error naming
+the missing workers (a stopped worker is caught sooner: :mod:`policies.liveness`). Stores become visible in program order only on x86-64 (total
 store order); elsewhere the trainer uses the collective. ``dextgen train --grad-reduce shm``
 selects it, and the default ``auto`` does when every worker is on this machine (CPU); the
 file is created by rank 0 in
@@ -49,7 +51,7 @@ class SharedMemoryAllReduce:
     agree on the file and to wait until all have mapped it).
     """
 
-    def __init__(self, numel: int, timeout_s: float = 300.0) -> None:
+    def __init__(self, numel: int, timeout_s: float = 60.0) -> None:
         if not supported():
             raise RuntimeError(f"shared-memory gradient reduction needs x86-64 (this is {platform.machine()})")
         if not dist.is_initialized():
@@ -82,19 +84,25 @@ class SharedMemoryAllReduce:
         flags = self._flags[which * self.world: (which + 1) * self.world]
         gen = float(self._gen)
         flags[self.rank] = gen
-        deadline, spins = None, 0
+        start, spins, nap = None, 0, 0.0
         while True:
             if (flags == gen).all():
                 return
             spins += 1
-            if spins > 200:  # more workers than free cores: let the others run
+            if spins <= 200:
+                continue
+            now = time.monotonic()
+            if start is None:
+                start = now
+            elif now - start > self.timeout_s:
+                waiting = [i for i in range(self.world) if flags[i] != gen]
+                raise RuntimeError(f"shared-memory all-reduce: worker(s) {waiting} did not arrive within "
+                                   f"{self.timeout_s:.0f} s")
+            if now - start < 0.05:  # more workers than free cores: let the others run
                 os.sched_yield()
-                if deadline is None:
-                    deadline = time.monotonic() + self.timeout_s
-                elif time.monotonic() > deadline:
-                    waiting = [i for i in range(self.world) if flags[i] != gen]
-                    raise RuntimeError(f"shared-memory all-reduce: worker(s) {waiting} did not arrive within "
-                                       f"{self.timeout_s:.0f} s")
+            else:  # a long wait (a worker still collecting, or stopped): sleep, not spin
+                nap = min(0.01, max(2e-4, 2 * nap))
+                time.sleep(nap)
 
     @torch.no_grad()
     def average_(self, tensors: list[torch.Tensor]) -> None:

@@ -38,14 +38,24 @@ collected in lockstep batches of ``envs_per_worker`` env instances; normaliser s
 ``n_batches`` optimisation steps of ``batch_size``; Polyak update), then
 ``test_episodes`` greedy episodes split over the workers. Rank 0 writes, every epoch,
 ``checkpoint.pt``, ``policy.pt``, ``metrics.csv`` and TensorBoard events (``tb/``);
-each worker writes ``worker_<rank>.pt`` (its replay buffer and RNG states) when
-``checkpoint_replay`` is on, so that ``--resume`` continues exactly.
+each worker writes ``worker_<rank>.e<epoch>.pt`` (its replay buffer and RNG states) when
+``checkpoint_replay`` is on, so that ``--resume`` continues exactly. The worker files come
+first and ``checkpoint.pt``, which names them, commits them: a run killed between the two
+resumes from the previous checkpoint with its own worker files (older ones are removed).
+
+A run owns its folder. The config is checked (ranges, :func:`validate_config`), then the env,
+before anything is written; rank 0 holds ``RUN/.lock`` (:mod:`policies.runlock`) while it
+runs, so a second ``train`` or ``--resume`` on the folder is refused (a dead holder's lock is
+taken over); a fresh run refuses a folder that already holds run files. Workers of a
+multi-worker run end with their launcher and when one of them stays stopped
+(:mod:`policies.liveness`). A write that fails (a full disk) ends the run with a message; the
+previous checkpoint is intact.
 
 Each row of ``metrics.csv`` (and TensorBoard's ``time/`` scalars) also has the seconds
 rank 0 spent in each phase of :data:`policies.timing.PHASES` since the previous row
 (``t_rollout``, ``t_her_sample``, ..., ``t_other``; they add up to the row's wall time).
 A row is complete before ``checkpoint.pt``, which holds it, is written: ``t_checkpoint``
-holds the epoch's ``worker_<rank>.pt`` and ``policy.pt`` and the previous epoch's
+holds the epoch's worker files and ``policy.pt`` and the previous epoch's
 ``checkpoint.pt``, ``metrics.csv`` and TensorBoard writes. ``time_limit_s`` ends a run
 early (the cycle in which it passes finishes its epoch: tests, row, files), for
 benchmarks (``policies.train_bench``).
@@ -84,11 +94,15 @@ from .checkpoint import (
     resolve_run_file,
 )
 from .ddpg import AgentConfig, DDPGAgent
+from .fast_update import PRECISIONS
 from .her import HERReplayBuffer, future_p_from_k
+from .jsonout import dumps
 from .networks import parse_action_layout
+from .runlock import RunInUseError, RunLock, lock_holder
 from .timing import PHASES, PhaseTimer
 
-__all__ = ["TrainConfig", "load_config", "make_env", "EnvSpec", "inspect_env", "train", "main", "METRIC_FIELDS"]
+__all__ = ["TrainConfig", "load_config", "validate_config", "make_env", "EnvSpec", "inspect_env", "train", "main",
+           "METRIC_FIELDS"]
 
 METRIC_FIELDS = (
     "epoch",
@@ -166,6 +180,83 @@ class TrainConfig:
 
 _FIELD_TYPES = {f.name: f for f in dataclasses.fields(TrainConfig)}
 
+def _range_problems(cfg: TrainConfig) -> list[str]:
+    """What is out of range in ``cfg``: one ``"field 'x' expected ..., got ..."`` per field."""
+    out: list[str] = []
+
+    def bad(name: str, expected: str) -> None:
+        out.append(f"field {name!r} expected {expected}, got {getattr(cfg, name)!r}")
+
+    def num(name: str) -> float | None:
+        v = getattr(cfg, name)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            return None
+        return float(v)
+
+    for name in ("epochs", "cycles", "rollouts_per_worker", "envs_per_worker", "n_batches", "batch_size",
+                 "test_episodes", "buffer_size"):
+        v = num(name)
+        if v is None or v < 1 or v != int(v):
+            bad(name, "an integer >= 1")
+    for name in ("threads", "episode_length"):
+        v = num(name)
+        if v is None or v < 0 or v != int(v):
+            bad(name, "an integer >= 0")
+    for name in ("lr_actor", "lr_critic", "clip_obs", "norm_eps", "curriculum_start"):
+        v = num(name)
+        if v is None or v <= 0:
+            bad(name, "a finite number > 0")
+    for name in ("replay_k", "noise_eps", "action_l2", "preact_reg", "time_limit_s", "curriculum_floor"):
+        v = num(name)
+        if v is None or v < 0:
+            bad(name, "a finite number >= 0")
+    v = num("gamma")
+    if v is None or not 0 < v < 1:
+        bad("gamma", "a number with 0 < gamma < 1")
+    v = num("polyak_tau")
+    if v is None or not 0 < v <= 1:
+        bad("polyak_tau", "a number with 0 < polyak_tau <= 1")
+    for name in ("random_eps", "curriculum_success"):
+        v = num(name)
+        if v is None or not 0 <= v <= 1:
+            bad(name, "a probability in [0, 1]")
+    if cfg.early_stop_success is not None:
+        v = num("early_stop_success")
+        if v is None or not 0 <= v <= 1:
+            bad("early_stop_success", "a probability in [0, 1] or null")
+    v = num("curriculum_factor")
+    if v is None or v < 1:
+        bad("curriculum_factor", "a finite number >= 1")
+    if cfg.precision not in PRECISIONS:
+        bad("precision", "one of " + ", ".join(PRECISIONS))
+    if (not isinstance(cfg.hidden, (list, tuple)) or not cfg.hidden
+            or any(isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in cfg.hidden)):
+        bad("hidden", "a non-empty list of layer widths >= 1")
+    if not isinstance(cfg.env_id, str) or not cfg.env_id:
+        bad("env_id", "a Gymnasium id")
+    if not isinstance(cfg.env_kwargs, dict):
+        bad("env_kwargs", "a mapping of keyword arguments")
+    tc = cfg.target_clip
+    if tc is not None and not (isinstance(tc, str) and tc.lower() in ("auto", "none")):
+        ok = isinstance(tc, (list, tuple)) and len(tc) == 2
+        if ok:
+            try:
+                lo, hi = float(tc[0]), float(tc[1])
+                ok = lo < hi and not math.isnan(lo) and not math.isnan(hi)
+            except (TypeError, ValueError):
+                ok = False
+        if not ok:
+            bad("target_clip", "'auto', null or [low, high] with low < high")
+    return out
+
+
+def validate_config(cfg: TrainConfig, source: str = "config") -> TrainConfig:
+    """Raise a ``ValueError`` naming every out-of-range field of ``cfg`` (and what was expected)."""
+    problems = _range_problems(cfg)
+    if problems:
+        raise ValueError(f"{source}: " + "; ".join(problems))
+    return cfg
+
 
 def _coerce(key: str, value: Any, source: str) -> Any:
     if key not in _FIELD_TYPES:
@@ -232,7 +323,10 @@ def load_config(path: str | os.PathLike | None = None, overrides: dict | None = 
     for k in list(cfg):
         if k not in _FIELD_TYPES:
             raise ValueError(f"config: unknown field {k!r}")
-    return TrainConfig(**cfg)
+    sources = [str(path)] if path is not None else []
+    if overrides:
+        sources.append("command line")
+    return validate_config(TrainConfig(**cfg), " + ".join(sources) or "config")
 
 
 # ---------------------------------------------------------------------------------------
@@ -259,10 +353,40 @@ def _ensure_registered(env_id: str) -> None:
                 warnings.warn(f"gymnasium.envs entry point {ep.value!r} failed: {e}")
 
 
+def _known_ids(env_id: str) -> str:
+    """The registered ids near ``env_id`` (its namespace's), for an error message."""
+    namespace = env_id.split("/", 1)[0] if "/" in env_id and ":" not in env_id else None
+    if namespace is None:
+        return ""
+    ids = sorted(k for k in gym.registry if k.startswith(namespace + "/"))
+    if not ids:
+        return f" (no {namespace}/... ids are registered)"
+    return f"; registered {namespace} ids: {', '.join(ids)}"
+
+
 def make_env(env_id: str, env_kwargs: dict | None = None, **kwargs) -> gym.Env:
-    """``gymnasium.make(env_id, **env_kwargs)`` after making sure namespaced ids are registered."""
+    """``gymnasium.make(env_id, **env_kwargs)`` after making sure namespaced ids are registered.
+
+    An unknown id or bad keyword arguments raise a ``ValueError`` that names them (and, for a
+    namespaced id, lists the namespace's registered ids)."""
+    if not isinstance(env_id, str) or not env_id:
+        raise ValueError(f"env id: expected a Gymnasium id such as 'DextGen/ParallelJawReach-v1', got {env_id!r}")
+    kw = {**(env_kwargs or {}), **kwargs}
     _ensure_registered(env_id)
-    return gym.make(env_id, **{**(env_kwargs or {}), **kwargs})
+    try:
+        return gym.make(env_id, **kw)
+    except gym.error.Error as e:
+        if isinstance(e, (gym.error.NameNotFound, gym.error.NamespaceNotFound, gym.error.VersionNotFound,
+                          gym.error.UnregisteredEnv, gym.error.DeprecatedEnv)):
+            raise ValueError(f"env {env_id!r}: not a registered Gymnasium id ({e}){_known_ids(env_id)}") from None
+        raise ValueError(f"env {env_id!r}: {e}") from None
+    except ModuleNotFoundError as e:
+        raise ValueError(f"env {env_id!r}: cannot import the module that registers it ({e})") from None
+    except TypeError as e:
+        raise ValueError(f"env {env_id!r}: bad env_kwargs {json.dumps(kw, default=str)}: {e}") from None
+    except (ValueError, KeyError, AssertionError) as e:
+        raise ValueError(f"env {env_id!r} with env_kwargs {json.dumps(kw, default=str)}: "
+                         f"{type(e).__name__}: {e}") from None
 
 
 @dataclass
@@ -449,6 +573,72 @@ def _resolve_device(device: str, local_rank: int) -> torch.device:
 # ---------------------------------------------------------------------------------------
 # The loop
 # ---------------------------------------------------------------------------------------
+def _run_files(out_dir: Path) -> list[str]:
+    """The files of a training run already in ``out_dir`` (what a fresh run would overwrite)."""
+    if not out_dir.is_dir():
+        return []
+    names = [n for n in (CHECKPOINT_NAME, POLICY_NAME, "metrics.csv") if (out_dir / n).exists()]
+    names += sorted(p.name for p in out_dir.glob("worker_*.pt"))
+    return names
+
+
+def _out_dir_problem(out_dir: Path | None, resume, locked_by_me: bool = False) -> str | None:
+    """Why a run may not start in ``out_dir`` (read-only check), or ``None``."""
+    if out_dir is None:
+        return None
+    holder = None if locked_by_me else lock_holder(out_dir)
+    if holder is not None:
+        return str(RunLock(out_dir)._refuse(holder))
+    if resume is not None:
+        return None
+    files = _run_files(out_dir)
+    if CHECKPOINT_NAME in files:
+        return (f"{out_dir} already holds a run ({CHECKPOINT_NAME}); continue it with --resume {out_dir} "
+                f"or pick another --out")
+    if files:
+        return (f"{out_dir} already holds files of a run ({', '.join(files)}) but no {CHECKPOINT_NAME} to "
+                f"resume from; pick another --out (or move those files away)")
+    return None
+
+
+def _worker_name(rank: int, epoch: int) -> str:
+    """``worker_<rank>.e<epoch>.pt``: written before the checkpoint of that epoch, which names it."""
+    return f"worker_{rank}.e{epoch}.pt"
+
+
+def _worker_epoch(path: Path) -> int | None:
+    stem = path.name[: -len(".pt")]
+    tag = stem.rsplit(".e", 1)
+    if len(tag) != 2 or not tag[1].isdigit():
+        return None
+    return int(tag[1])
+
+
+def _clean_worker_files(out_dir: Path, rank: int, keep: set[int]) -> None:
+    """Remove this worker's epoch-tagged files except those of the epochs in ``keep``."""
+    for p in out_dir.glob(f"worker_{rank}.e*.pt"):
+        e = _worker_epoch(p)
+        if e is not None and e not in keep:
+            try:
+                p.unlink()
+            except OSError:
+                pass
+
+
+def _save(obj: dict, path: Path, kind: str, committed: str | None = None) -> None:
+    """:func:`atomic_torch_save`, an ``OSError`` (full disk...) turned into a message that says
+    what is still there."""
+    try:
+        atomic_torch_save(obj, path, kind)
+    except OSError as e:
+        kept = f"; {committed}" if committed else ""
+        raise RunWriteError(f"cannot write {path}: {e.strerror or e}{kept}") from None
+
+
+class RunWriteError(RuntimeError):
+    """A run file could not be written (its previous version is intact)."""
+
+
 def train(
     cfg: TrainConfig,
     out: str | os.PathLike | None,
@@ -458,22 +648,36 @@ def train(
 ) -> dict:
     """Train with ``cfg``; write into ``out`` (rank 0). Returns a summary dict.
 
-    ``resume``: a run directory whose ``checkpoint.pt`` (and ``worker_<rank>.pt``) to
+    ``resume``: a run directory whose ``checkpoint.pt`` (and ``worker_<rank>.e<epoch>.pt``) to
     continue from; ``init_from``: a run whose networks and normalisers initialise this one.
     ``stop_after_epochs`` ends this process after that many epochs (as if killed; tests).
+
+    Nothing is written before the config, the env and ``out`` have been checked; rank 0 holds
+    ``out``'s lock (:class:`policies.runlock.RunLock`) for the whole run.
     """
+    validate_config(cfg)
+    if resume is not None and init_from is not None:
+        raise ValueError("--resume and --init-from exclude each other: a resumed run continues its own networks")
+    lock = RunLock(out) if out is not None else None
+    try:
+        return _train(cfg, out, resume, init_from, stop_after_epochs, lock)
+    finally:
+        if lock is not None:
+            lock.release()
+
+
+def _train(cfg: TrainConfig, out, resume, init_from, stop_after_epochs, lock: RunLock | None) -> dict:
     want_cuda = cfg.device.startswith("cuda") or (cfg.device == "auto" and torch.cuda.is_available())
     dinfo = D.init_from_env("cuda" if want_cuda else "cpu")  # nccl on CUDA, gloo on CPU
     rank, world = dinfo.rank, dinfo.world_size
+    D.start_watchdog()  # workers end with their launcher, and when a peer stays stopped
     D.set_grad_reduce(cfg.grad_reduce)
     device = _resolve_device(cfg.device, dinfo.local_rank)
     if cfg.threads > 0:
         torch.set_num_threads(cfg.threads)
     out_dir = Path(out) if out is not None else None
     is_main = rank == 0
-    clash = None
-    if is_main and resume is None and out_dir is not None and (out_dir / CHECKPOINT_NAME).exists():
-        clash = f"{out_dir} already holds a run ({CHECKPOINT_NAME}); continue it with --resume {out_dir} or pick another --out"
+    clash = _out_dir_problem(out_dir, resume) if is_main else None
     clash = D.broadcast_object(clash)
     if clash:
         raise ValueError(clash)
@@ -484,14 +688,29 @@ def train(
     buffer_rng = np.random.default_rng([cfg.seed, rank, 2])
 
     # -- envs ---------------------------------------------------------------------------
-    n_envs = max(1, cfg.envs_per_worker)
+    n_envs = cfg.envs_per_worker
     train_envs = [make_env(cfg.env_id, cfg.env_kwargs) for _ in range(n_envs)]
     test_envs = [make_env(cfg.env_id, cfg.env_kwargs) for _ in range(n_envs)]
     spec = inspect_env(train_envs[0], cfg.episode_length)
     T = spec.T
+    if cfg.buffer_size < T:
+        raise ValueError(f"config: field 'buffer_size' expected at least one episode ({T} transitions of "
+                         f"{cfg.env_id}), got {cfg.buffer_size}")
     train_seeds = [cfg.seed * 100_003 + rank * 1_009 + i for i in range(n_envs)]
     test_seeds = [cfg.seed * 100_003 + rank * 1_009 + 500 + i for i in range(n_envs)]
     reward_fn = train_envs[0].unwrapped.compute_reward
+
+    # -- the run folder: rank 0 takes its lock (which creates it) ----------------------
+    clash = None
+    if is_main and lock is not None:
+        try:
+            lock.acquire()
+            clash = _out_dir_problem(out_dir, resume, locked_by_me=True)  # again, now that no one else can start
+        except (RunInUseError, OSError) as e:
+            clash = str(e)
+    clash = D.broadcast_object(clash)
+    if clash:
+        raise ValueError(clash)
 
     # -- agent & replay -----------------------------------------------------------------
     agent = DDPGAgent(
@@ -515,7 +734,10 @@ def train(
         start_epoch, env_steps, wall_offset = int(ck["epoch"]), int(ck["env_steps"]), float(ck["wall_s"])
         threshold, rows = ck["threshold"], list(ck["metrics"])
         torch.set_rng_state(ck["torch_rng"])
-        wpath = Path(resume) / f"worker_{rank}.pt"
+        # the worker files the checkpoint names (written before it); older runs: worker_<rank>.pt
+        named = ck.get("worker_files")
+        wname = named[rank] if isinstance(named, list) and len(named) == world else f"worker_{rank}.pt"
+        wpath = Path(resume) / wname
         if wpath.is_file():
             ws = load_file(wpath, "worker", "cpu", weights_only=False)
             if int(ws["epoch"]) == start_epoch and int(ws["world_size"]) == world:
@@ -553,7 +775,10 @@ def train(
         out_dir.mkdir(parents=True, exist_ok=True)
         import yaml
 
-        atomic_write_text(out_dir / "config.yaml", yaml.safe_dump(cfg.to_dict(), sort_keys=False))
+        try:
+            atomic_write_text(out_dir / "config.yaml", yaml.safe_dump(cfg.to_dict(), sort_keys=False))
+        except OSError as e:
+            raise RunWriteError(f"cannot write {out_dir / 'config.yaml'}: {e.strerror or e}") from None
         if cfg.tensorboard:
             try:
                 from torch.utils.tensorboard import SummaryWriter
@@ -580,7 +805,8 @@ def train(
     timer = PhaseTimer(torch.cuda.synchronize if device.type == "cuda" else None)  # rank 0's is reported
     phase_totals = dict.fromkeys(PHASES, 0.0)
     env_steps_start = env_steps
-    success_rate, stopped_early, out_of_time, epoch = float("nan"), False, False, start_epoch
+    success_rate = float(rows[-1]["success_rate"]) if rows else float("nan")  # a resume with no epoch left
+    stopped_early, out_of_time, epoch = False, False, start_epoch
     epochs_this_process = 0
     for epoch in range(start_epoch, cfg.epochs):
         # ---- training: cycles of (rollouts, normaliser sync, optimisation, Polyak) ----
@@ -647,9 +873,14 @@ def train(
             stopped_early = True
 
         # ---- write (rank 0; each worker its own replay / RNG file) -------------------
+        # Worker files first, under this epoch's name; the checkpoint that names them commits
+        # them (a crash in between resumes from the previous checkpoint and its own files).
+        committed = f"the previous checkpoint (epoch {epoch}) is intact" if epoch else None
         with timer("checkpoint"):
+            worker_files = None
             if out_dir is not None and cfg.checkpoint_replay:
-                atomic_torch_save(
+                wname = _worker_name(rank, epoch + 1)
+                _save(
                     {
                         "epoch": epoch + 1, "world_size": world, "rank": rank,
                         "replay": buffer.state_dict(),
@@ -657,11 +888,16 @@ def train(
                         "env_rng": [_env_rng_state(e) for e in train_envs + test_envs],
                         "envs_seeded": envs_seeded,
                     },
-                    out_dir / f"worker_{rank}.pt", "worker",
+                    out_dir / wname, "worker", committed,
                 )
+                # the checkpoint of epoch E - 1 is committed by now (rank 0 wrote it before
+                # this epoch's collectives): files older than that are no longer named
+                _clean_worker_files(out_dir, rank, {epoch, epoch + 1})
+                worker_files = [_worker_name(r, epoch + 1) for r in range(world)]
+                D.barrier()  # every worker's file is there before the checkpoint names them
             if out_dir is not None and is_main:
-                atomic_torch_save(policy_payload(agent, spec, cfg, threshold, epoch + 1, success_rate),
-                                  out_dir / POLICY_NAME, "policy")
+                _save(policy_payload(agent, spec, cfg, threshold, epoch + 1, success_rate),
+                      out_dir / POLICY_NAME, "policy", committed)
         # The row ends here (its time split is complete); the files that hold it follow.
         wall_s = time.perf_counter() - t0
         split = timer.take()
@@ -671,15 +907,20 @@ def train(
         row.update({f"t_{k}": round(v, 4) for k, v in split.items()})
         with timer("checkpoint"):
             if out_dir is not None and is_main:
-                atomic_torch_save(
+                _save(
                     {
                         "agent": agent.state_dict(), "epoch": epoch + 1, "env_steps": env_steps, "wall_s": wall_s,
                         "threshold": threshold, "metrics": rows, "config": cfg.to_dict(),
                         "torch_rng": torch.get_rng_state(), "world_size": world, "stopped_early": stopped_early,
+                        "worker_files": worker_files,
                     },
-                    out_dir / CHECKPOINT_NAME, "checkpoint",
+                    out_dir / CHECKPOINT_NAME, "checkpoint", committed,
                 )
-                _write_metrics(out_dir / "metrics.csv", rows)
+                try:
+                    _write_metrics(out_dir / "metrics.csv", rows)
+                except OSError as e:
+                    raise RunWriteError(f"cannot write {out_dir / 'metrics.csv'}: {e.strerror or e}; "
+                                        f"the checkpoint of epoch {epoch + 1} holds every row") from None
                 if writer is not None:
                     for k in METRIC_FIELDS[2:]:
                         if row[k] != "":
@@ -708,7 +949,9 @@ def train(
     loop_s = time.perf_counter() - t0 - wall_offset
     for e in train_envs + test_envs:
         e.close()
-    D.barrier()
+    D.barrier()  # rank 0's last checkpoint is written: older worker files are not named any more
+    if out_dir is not None and cfg.checkpoint_replay and epochs_this_process:
+        _clean_worker_files(out_dir, rank, {epoch + 1})
     return {
         "run_dir": str(out_dir) if out_dir is not None else None,
         "env_id": cfg.env_id,
@@ -756,6 +999,10 @@ def build_parser(prog: str = "python -m policies.train") -> argparse.ArgumentPar
                    help="override any config field (value parsed as YAML); repeatable")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-tensorboard", action="store_true", help="no TensorBoard events")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="worker processes (default 1): N > 1 launches `python -m torch.distributed.run "
+                        "--standalone --nproc-per-node N -m policies.train ...` with the other arguments; the "
+                        "workers end with the launcher (SIGINT, SIGTERM, even kill -9)")
     p.add_argument("--json", action="store_true", help="print the run summary as one JSON object")
     return p
 
@@ -787,6 +1034,9 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path, Path 
     if args.no_tensorboard:
         overrides["tensorboard"] = False
 
+    if args.resume and args.init_from:
+        raise ValueError(f"--resume {args.resume} and --init-from {args.init_from} exclude each other: a resumed "
+                         f"run continues its own networks")
     resume = Path(args.resume) if args.resume else None
     base = None
     if resume is not None:
@@ -805,18 +1055,35 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path, Path 
     return cfg, out, resume, (Path(args.init_from) if args.init_from else None)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+def main(argv: Sequence[str] | None = None, prog: str = "python -m policies.train") -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser(prog).parse_args(argv)
+    if args.workers is not None:
+        if args.workers < 1:
+            print(f"error: --workers: expected at least 1, got {args.workers}", file=sys.stderr)
+            return 2
+        in_torchrun = "WORLD_SIZE" in os.environ
+        if in_torchrun and args.workers != int(os.environ["WORLD_SIZE"]):
+            print(f"error: --workers {args.workers} inside a launcher of {os.environ['WORLD_SIZE']} workers",
+                  file=sys.stderr)
+            return 2
+        if args.workers > 1 and not in_torchrun:
+            from .cli import launch_workers, split_workers
+
+            return launch_workers(args.workers, split_workers(argv)[1])
     try:
         cfg, out, resume, init_from = config_from_args(args)
         summary = train(cfg, out, resume=resume, init_from=init_from)
-    except (ValueError, FileNotFoundError, RuntimeError) as e:
-        print(f"error: {e}", file=sys.stderr)
+    except (ValueError, FileNotFoundError, RuntimeError, OSError) as e:
+        msg = e.strerror if isinstance(e, OSError) and not isinstance(e, FileNotFoundError) and e.strerror else e
+        if isinstance(e, OSError) and getattr(e, "filename", None):
+            msg = f"{e.filename}: {msg}"
+        print(f"error: {msg}", file=sys.stderr)
         D.cleanup()
         return 2
     if D.is_main_process():
         if args.json:
-            print(json.dumps(summary))
+            print(dumps(summary))
         else:
             print(f"run {summary['run_dir']}: {summary['epochs']} epochs, success {summary['success_rate']:.3f}, "
                   f"{summary['env_steps']} env steps, {summary['wall_s']:.1f} s", file=sys.stderr)

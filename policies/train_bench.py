@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Sequence
 
 from .fast_update import PRECISIONS
+from .jsonout import dumps
 from .timing import PHASES
 
 __all__ = ["run_once", "bench_train", "main"]
@@ -121,7 +122,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     if args.json:
-        print(json.dumps(res, allow_nan=False))
+        print(dumps(res))
     else:
         runs = [res] + ([res["fp32"]] if "fp32" in res else [])
         for r in runs:

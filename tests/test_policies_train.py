@@ -163,7 +163,9 @@ def test_two_workers_with_torchrun(tmp_path):
     summary = json.loads([l for l in p.stdout.splitlines() if l.startswith("{")][-1])
     assert summary["world_size"] == 2
     assert summary["env_steps"] == 2 * 2 * 2 * 10  # both workers' steps counted
-    assert (run / "worker_0.pt").exists() and (run / "worker_1.pt").exists()
+    assert (run / "worker_0.e1.pt").exists() and (run / "worker_1.e1.pt").exists()  # named by the checkpoint
+    assert load_file(run / "checkpoint.pt", "checkpoint", weights_only=False)["worker_files"] == [
+        "worker_0.e1.pt", "worker_1.e1.pt"]
     assert len(_rows(run)) == 1
 
 
