@@ -79,6 +79,10 @@ class GraspSpec:
     #: so that a goal on the table is approached from just above it (fingers that wrap under the
     #: object would hit the table and be pushed open); 0: straight to the goal
     carry_clearance: float = 0.0
+    #: carry and hold through the env (EnvPickPolicy only): steer the palm by the object's
+    #: observed position (palm + goal - object) instead of the palm-object offset measured after
+    #: the lift, so that the object's creep in the hand during the carry is corrected
+    carry_track_object: bool = False
     #: speed of the commanded palm position per phase, m per period (the object must not slip)
     speeds: dict[str, float] = field(default_factory=lambda: {
         "pregrasp": 0.05, "descend": 0.02, "close": 0.0, "lift": 0.01, "carry": 0.02, "hold": 0.02})
@@ -108,12 +112,15 @@ _SLOW = {"pregrasp": 0.05, "descend": 0.02, "close": 0.0, "lift": 0.005, "carry"
 #: of the episodes; at 0.45 and more F3, closer to the palm centre, pushes the sphere out between
 #: F1 and F2); the palm 1.5 cm toward F3, so the three fingers reach the sphere together. The grasp
 #: holds the lift at 0.03 and the carry at the env's full 0.05 m per period. Goals on the table are
-#: approached 2.5 cm above it (carry_clearance): the tips under the sphere would hit the table and
-#: be pushed open. 100 % through the env over 100 episodes (seeds 0 and 100).
+#: approached 2 cm above it (carry_clearance): the tips under the sphere hit the table when it is
+#: 1.1 cm above its rest height, were pushed open and the sphere slid out. Through the env the
+#: carry steers by the observed sphere (carry_track_object): it still creeps 2-3 cm in the hand
+#: during a full-speed carry, which left final distances up to 4.1 cm with the fixed offset
+#: (2.1 cm tracked). 100 % through the env over 100 episodes (seeds 0 and 100).
 _BARRETT_SPHERE = GraspSpec(open={"spread": 0.3, "f1_prox": 0.8, "f2_prox": 0.8, "f3_prox": 0.8},
                             closed={"spread": 0.3, "f1_prox": 2.2, "f2_prox": 2.2, "f3_prox": 2.2},
                             grasp_height=0.066, palm_offset=(0.0, 0.015), yaw_symmetry=0.0,
-                            close_steps=6, close_max_steps=10, carry_clearance=0.025,
+                            close_steps=6, close_max_steps=10, carry_clearance=0.02, carry_track_object=True,
                             speeds={"pregrasp": 0.05, "descend": 0.03, "close": 0.0, "lift": 0.03,
                                     "carry": 0.05, "hold": 0.05})
 _BARRETT_CYL = GraspSpec(open={"spread": 0.0, "f1_prox": 0.4, "f2_prox": 0.4, "f3_prox": 0.4},

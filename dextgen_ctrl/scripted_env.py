@@ -131,7 +131,8 @@ class EnvPickPolicy:
                 self.phase, self.t, self._offset = "carry", 0, palm - obj
         else:
             goal[2] = max(goal[2], self._rest_z + s.carry_clearance)
-            hand, target = self._closed, goal + self._offset
+            hand = self._closed
+            target = palm + (goal - obj) if s.carry_track_object else goal + self._offset
         self._qh_last = qh.copy()
         self.t += 1
         # the palm moves toward the phase's target at the phase's speed (m per step), braking
