@@ -406,14 +406,23 @@ class PalmPoseController:
         self._ws, self._iws = np.zeros(_k.WS_SIZE), np.zeros(21, dtype=np.int64)  # kernel scratch
         self._no_geoms = np.zeros(0, dtype=np.int64)
         tl = self._table_limit
-        # the table limit's geoms (hand and arm links: its broadphase) and the hand's alone
-        # (the finger sync of ik_kernel.sync_hand)
-        self._table_geoms = self._no_geoms if tl is None else tl._hand
-        self._table_lowest = self._no_dq if tl is None else tl._lowest
+        # the table limit's geoms are the hand's and the arm links'; the hand's alone for the
+        # finger sync (ik_kernel.sync_hand) and the compiled broadphase
         is_hand = (np.zeros(0, dtype=bool) if tl is None else
                    np.array([self.ik_model.body(self.ik_model.geom_bodyid[g]).name.startswith(HAND_PREFIX) for g in tl._hand], dtype=bool))
         self._hand_geoms = self._no_geoms if tl is None else np.ascontiguousarray(tl._hand[is_hand])
         self._hand_rbound = self._no_dq if tl is None else np.ascontiguousarray(tl._rbound[is_hand])
+        # The compiled period's table broadphase: the hand geoms' bounding spheres (as before the
+        # arm links joined the table limit); the arm links by their exact lowest points
+        # (ik_kernel.geoms_near), which, when near, force the table path (offsets of +inf).
+        self._hand_lowest = self._no_dq if tl is None else np.ascontiguousarray(tl._lowest[is_hand])
+        self._force_table = np.full(len(self._hand_geoms), np.inf)
+        arm = ~is_hand
+        self._arm_near_args = None if tl is None or not arm.any() else (
+            np.ascontiguousarray(tl._hand[arm]), np.ascontiguousarray(tl._rbound[arm]),
+            np.ascontiguousarray(tl._gtype[arm]), np.ascontiguousarray(tl._gsize[arm]),
+            np.ascontiguousarray(tl._vert_adr[arm]), np.ascontiguousarray(tl._vert_num[arm]), tl._mesh_vert,
+            tl._table_top, tl.collision_detection_distance)
         self._q_meas = self.data.qpos[self._qsl]  # a view when the arm joints are contiguous (they are)
         # Braking margins (ik_kernel.brake) for the torque-limited arm servos only.
         dof = model.jnt_dofadr[self._jnt]
@@ -580,8 +589,12 @@ class PalmPoseController:
         d, ikd = self.data, self._ikd
         V, S, ctrl = self._V, self._S, self._ctrl_view
         mujoco.mj_kinematics(self.ik_model, ikd)
+        lowest = self._hand_lowest
+        a = self._arm_near_args
+        if a is not None and _k.geoms_near(ikd.geom_xpos, ikd.geom_xmat, *a):
+            lowest = self._force_table  # an arm link near the table: its rows (the table path)
         status = _k.control_period(V, self._P, S, self._site_xpos, self._site_xmat, self._xanchor, self._xaxis,
-                                   ikd.geom_xpos, self._table_geoms, self._table_lowest, self._H, ctrl,
+                                   ikd.geom_xpos, self._hand_geoms, lowest, self._H, ctrl,
                                    self.frame_task.transform_target_to_world.wxyz_xyz, self._ws, self._iws,
                                    self._ik_qpos)
         if status != _k.PERIOD_DONE:

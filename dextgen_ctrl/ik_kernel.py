@@ -981,6 +981,27 @@ def table_rows(geom_xpos: np.ndarray, geom_xmat: np.ndarray, geoms: np.ndarray, 
     return n
 
 
+@njit(cache=True)
+def geoms_near(geom_xpos: np.ndarray, geom_xmat: np.ndarray, geoms: np.ndarray, rbound: np.ndarray,
+               gtype: np.ndarray, gsize: np.ndarray, vert_adr: np.ndarray, vert_num: np.ndarray,
+               mesh_vert: np.ndarray, top: float, detect: float) -> bool:
+    """Whether the lowest point (:func:`lowest_point`) of a geom ``geoms[k]`` is less than
+    ``detect`` above the table top ``top``; the bounding spheres (``rbound``) cull first, and a
+    geom of an unknown type counts as near. The controller's exact test for the arm links (their
+    bounding spheres are large: a sphere test alone would take the table path far too often)."""
+    p = np.empty(3)
+    for k in range(geoms.shape[0]):
+        g = geoms[k]
+        if geom_xpos[g, 2] - rbound[k] >= top + detect:
+            continue
+        a, nv = vert_adr[k], vert_num[k]
+        if not lowest_point(gtype[k], gsize[k], geom_xpos[g], geom_xmat[g], mesh_vert[a:a + nv], p):
+            return True
+        if p[2] - top < detect:
+            return True
+    return False
+
+
 _warm = False
 
 
@@ -1031,6 +1052,9 @@ def warm_up() -> None:
     lowest(np.zeros((2, 3)), ids, np.zeros(1))
     normal_row(np.arange(6.0), True, np.zeros((7, 3)), np.ones((7, 3)), np.ones(7, np.bool_), np.zeros(7))
     table = np.zeros(T_SIZE)
+    geoms_near(np.zeros((2, 3)), np.eye(3).reshape(1, 9).repeat(2, 0), np.zeros(1, np.int64), np.zeros(1),
+               np.full(1, _BOX, np.int64), np.ones((1, 3)), np.zeros(1, np.int64), np.zeros(1, np.int64),
+               np.ones((1, 3)), 0.0, 0.03)
     table[T_XMIN], table[T_XMAX], table[T_YMIN], table[T_YMAX], table[T_DETECT] = -1.0, 1.0, -1.0, 1.0, 1.0
     table_rows(np.zeros((2, 3)), np.eye(3).reshape(1, 9).repeat(2, 0), ids, np.full(1, _BOX, np.int64),
                np.ones((1, 3)), ids, ids, np.ones((1, 3)), table, np.zeros((7, 3)), np.ones((7, 3)),
