@@ -126,12 +126,12 @@ def test_parallel_jaw_holds_cube_at_full_speed() -> None:
     assert rate >= 0.95, _summary(results)
 
 
-def test_barrett_holds_sphere_at_its_scripted_speed() -> None:
-    """The BarrettHand's sphere grasp (0.5 kg; fingers holding position around it) holds at its
-    scripted lift speed, 0.005 m per period (measured: 20/20, moved at most 16.5 mm). Faster it
-    does not: at 0.01 m per period 13/20 stay in the hand, 2 within 2 cm; at 0.02, 0/20 (the
-    arm is not torque-limited in the Barrett scene: see robots/README.md)."""
-    rate, results = hold_rate("barrett", "sphere", 0.005, tries=20, seed=0, tol=0.02)
+def test_barrett_holds_sphere_at_full_speed() -> None:
+    """The BarrettHand's sphere squeeze (0.5 kg; fingers commanded past contact press it up
+    against the knuckles) holds at the env's full speed, 0.05 m per period (measured: 20/20 in
+    the hand, moved at most 28 mm, 16/20 within 2 cm; at 0.02 m per period 20/20 within 2 cm).
+    The old cage of position-held fingers held only at 0.005 m per period (0/20 at 0.02)."""
+    rate, results = hold_rate("barrett", "sphere", FULL_SPEED, tries=20, seed=0, tol=0.03)
     assert rate >= 0.9, _summary(results)
 
 

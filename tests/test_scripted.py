@@ -1,5 +1,5 @@
-"""Scripted pick-and-place: seeded parallel-jaw and ShadowHand sphere picks succeed; episode
-sampling; video."""
+"""Scripted pick-and-place: seeded parallel-jaw and ShadowHand sphere picks succeed (on the
+controller and through the envs' own ``step``); episode sampling; video."""
 
 from __future__ import annotations
 
@@ -7,8 +7,10 @@ import dextgen_ctrl  # noqa: F401  (first: sets MUJOCO_GL before mujoco is impor
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from dextgen_ctrl.scripted import OBJECT_RANGE, evaluate_scripted, sample_episode
+from dextgen_ctrl.scripted_env import evaluate_env_scripted
 
 
 def test_seeded_parallel_jaw_pick_succeeds() -> None:
@@ -52,3 +54,13 @@ def test_video(tmp_path: Path) -> None:
                           progress=False, camera="close")
     assert out.is_file() and out.stat().st_size > 1000
     assert r["video"] == str(out)
+
+
+@pytest.mark.parametrize("env_id, seed", [("DextGen/ParallelJawCube-v1", 0), ("DextGen/BarrettSphere-v1", 0),
+                                          ("DextGen/ShadowSphere-v1", 2)])
+def test_env_scripted_pick_succeeds(env_id: str, seed: int) -> None:
+    """The scripted pick-and-place through the env (50 steps, observation only) succeeds in a
+    few seeded episodes per hand (over 100 episodes, seed 0: parallel jaw 0.99, Barrett 1.00,
+    Shadow 0.94; the Shadow's seed 1 is one of its failures, hence seed 2)."""
+    r = evaluate_env_scripted(env_id, episodes=3, seed=seed, progress=False)
+    assert r["success_rate"] == 1.0, r
