@@ -414,15 +414,16 @@ class PalmPoseController:
         self._hand_rbound = self._no_dq if tl is None else np.ascontiguousarray(tl._rbound[is_hand])
         # The compiled period's table broadphase: the hand geoms' bounding spheres (as before the
         # arm links joined the table limit); the arm links by their exact lowest points
-        # (ik_kernel.geoms_near), which, when near, force the table path (offsets of +inf).
+        # (ik_kernel.geoms_near, in ik_kernel.control_period).
         self._hand_lowest = self._no_dq if tl is None else np.ascontiguousarray(tl._lowest[is_hand])
-        self._force_table = np.full(len(self._hand_geoms), np.inf)
         arm = ~is_hand
-        self._arm_near_args = None if tl is None or not arm.any() else (
-            np.ascontiguousarray(tl._hand[arm]), np.ascontiguousarray(tl._rbound[arm]),
-            np.ascontiguousarray(tl._gtype[arm]), np.ascontiguousarray(tl._gsize[arm]),
-            np.ascontiguousarray(tl._vert_adr[arm]), np.ascontiguousarray(tl._vert_num[arm]), tl._mesh_vert,
-            tl._table_top, tl.collision_detection_distance)
+        if tl is None or not arm.any():
+            self._arm_i, self._arm_f, self._arm_vert = np.zeros((0, 4), np.int64), np.zeros((0, 4)), np.zeros((0, 3))
+        else:
+            self._arm_i = np.ascontiguousarray(np.stack([tl._hand[arm], tl._gtype[arm], tl._vert_adr[arm],
+                                                         tl._vert_num[arm]], axis=1).astype(np.int64))
+            self._arm_f = np.ascontiguousarray(np.column_stack([tl._rbound[arm], tl._gsize[arm]]))
+            self._arm_vert = tl._mesh_vert
         self._q_meas = self.data.qpos[self._qsl]  # a view when the arm joints are contiguous (they are)
         # Braking margins (ik_kernel.brake) for the torque-limited arm servos only.
         dof = model.jnt_dofadr[self._jnt]
@@ -589,14 +590,10 @@ class PalmPoseController:
         d, ikd = self.data, self._ikd
         V, S, ctrl = self._V, self._S, self._ctrl_view
         mujoco.mj_kinematics(self.ik_model, ikd)
-        lowest = self._hand_lowest
-        a = self._arm_near_args
-        if a is not None and _k.geoms_near(ikd.geom_xpos, ikd.geom_xmat, *a):
-            lowest = self._force_table  # an arm link near the table: its rows (the table path)
         status = _k.control_period(V, self._P, S, self._site_xpos, self._site_xmat, self._xanchor, self._xaxis,
-                                   ikd.geom_xpos, self._hand_geoms, lowest, self._H, ctrl,
+                                   ikd.geom_xpos, self._hand_geoms, self._hand_lowest, self._H, ctrl,
                                    self.frame_task.transform_target_to_world.wxyz_xyz, self._ws, self._iws,
-                                   self._ik_qpos)
+                                   self._ik_qpos, ikd.geom_xmat, self._arm_i, self._arm_f, self._arm_vert)
         if status != _k.PERIOD_DONE:
             q = self._q
             dq = self._solve_dq(CONTROL_PERIOD, skip_problem=True, table=status >= _k.PERIOD_TABLE,
@@ -642,7 +639,7 @@ class PalmPoseController:
         tl = self._table_limit
         S[:] = (p.max_translation, p.max_rotation, p.target_leash[0], p.target_leash[1], ft.gain, ft.lm_damping,
                 pt.gain, pt.lm_damping, p.damping, cl.gain, -math.inf if tl is None else tl._table_top,
-                float(p.velocity_feedforward), p.max_lead, FINGER_SYNC_HEIGHT)
+                float(p.velocity_feedforward), p.max_lead, FINGER_SYNC_HEIGHT, p.collision_detection_distance)
         self._packed = key
 
     def _check_step_max(self, dt: float) -> None:

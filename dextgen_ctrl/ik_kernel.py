@@ -657,7 +657,8 @@ def brake(ctrl: np.ndarray, q_meas: np.ndarray, v_meas: np.ndarray, M: np.ndarra
             dist_all = 0.0
         q, v = q_meas[i], v_meas[i]
         t = nsub * dt
-        for up in (True, False):
+        for side in range(2):
+            up = side == 0
             stop = B[i, B_HI] if up else B[i, B_LO]
             dist = min(max(dist_all, 0.0), tau) if up else max(min(dist_all, 0.0), -tau)
             a_full = (tau + abs(dist)) * inv_m
@@ -712,15 +713,16 @@ P_SIZE = 20
 #: configuration-limit gain, table top height, velocity feed-forward (0 / 1), max lead of
 #: ``q_des`` over the measured joints, finger-sync height above the table.
 (S_MAX_TRANSLATION, S_MAX_ROTATION, S_LEASH_POS, S_LEASH_ROT, S_FRAME_GAIN, S_FRAME_LM, S_POSTURE_GAIN,
- S_POSTURE_LM, S_DAMPING, S_LIMIT_GAIN, S_TABLE_TOP, S_FEEDFORWARD, S_MAX_LEAD, S_FINGER_SYNC) = range(14)
-S_SIZE = 14
+ S_POSTURE_LM, S_DAMPING, S_LIMIT_GAIN, S_TABLE_TOP, S_FEEDFORWARD, S_MAX_LEAD, S_FINGER_SYNC, S_DETECT) = range(15)
+S_SIZE = 15
 
 
 @njit(cache=True)
 def control_period(V: np.ndarray, P: np.ndarray, S: np.ndarray, site_xpos: np.ndarray,
                    site_xmat: np.ndarray, xanchor: np.ndarray, xaxis: np.ndarray, geom_xpos: np.ndarray,
                    hand_geoms: np.ndarray, geom_lowest: np.ndarray, H: np.ndarray, ctrl: np.ndarray,
-                   task_target: np.ndarray, ws: np.ndarray, iws: np.ndarray, ik_qpos: np.ndarray) -> int:
+                   task_target: np.ndarray, ws: np.ndarray, iws: np.ndarray, ik_qpos: np.ndarray,
+                   geom_xmat: np.ndarray, arm_i: np.ndarray, arm_f: np.ndarray, mesh_vert: np.ndarray) -> int:
     """One control period after the forward kinematics of ``q`` (the IK data: ``site_xpos``,
     ``site_xmat`` of the palm, ``xanchor``, ``xaxis`` of the arm hinges, ``geom_xpos``).
 
@@ -736,7 +738,11 @@ def control_period(V: np.ndarray, P: np.ndarray, S: np.ndarray, site_xpos: np.nd
     still has to do: ``PERIOD_BOX`` (box_qp did not terminate), ``PERIOD_TABLE`` or
     ``PERIOD_TABLE_INTERIOR`` (``H``, ``V[V_C]``, ``V[V_UB]``, ``V[V_LB]`` hold the QP,
     ``V[V_X]`` the unconstrained minimiser). ``ws`` (:data:`WS_SIZE` float64) and ``iws``
-    (21 int64; its last 7 keep the box QP's active set between periods) are scratch."""
+    (21 int64; its last 7 keep the box QP's active set between periods) are scratch. The arm
+    links of the table limit (``arm_i`` (m, 4): geom, type, first vertex, vertex count;
+    ``arm_f`` (m, 4): bounding radius, size; ``mesh_vert``; ``geom_xmat``) take the table path
+    only when one's exact lowest point is within ``S[S_DETECT]`` of the table
+    (:func:`geoms_near`: their bounding spheres are large)."""
     tracked = P[P_TRACKED]
     advance_target(tracked, P[P_TARGET_POS], P[P_TARGET_QUAT], site_xpos, site_xmat, S[S_MAX_TRANSLATION],
                    S[S_MAX_ROTATION], S[S_LEASH_POS], S[S_LEASH_ROT])
@@ -747,7 +753,9 @@ def control_period(V: np.ndarray, P: np.ndarray, S: np.ndarray, site_xpos: np.nd
                           S[S_FRAME_LM], V[V_POSTURE_COST], S[S_POSTURE_GAIN], S[S_POSTURE_LM],
                           V[V_POSTURE_TARGET], S[S_DAMPING], V[V_LOWER], V[V_UPPER], S[S_LIMIT_GAIN],
                           V[V_STEP_MAX], H, c, ub, lb, x, ws)
-    if hand_geoms.shape[0] and lowest(geom_xpos, hand_geoms, geom_lowest) < S[S_TABLE_TOP]:
+    if hand_geoms.shape[0] and (lowest(geom_xpos, hand_geoms, geom_lowest) < S[S_TABLE_TOP] or (
+            arm_i.shape[0] and geoms_near(geom_xpos, geom_xmat, arm_i[:, 0], arm_f[:, 0], arm_i[:, 1], arm_f[:, 1:4],
+                                          arm_i[:, 2], arm_i[:, 3], mesh_vert, S[S_TABLE_TOP], S[S_DETECT]))):
         return PERIOD_TABLE_INTERIOR if interior else PERIOD_TABLE
     if not interior and not box_qp(H, c, lb, ub, x, ws[_WS_BOX:], iws):
         return PERIOD_BOX
@@ -1037,7 +1045,8 @@ def warm_up() -> None:
     P[P_TARGET_QUAT] = quat
     control_period(V, P, np.ones(S_SIZE), z3, z9, np.zeros((7, 3)), np.ones((7, 3)), np.zeros((2, 3)),
                    np.zeros(1, np.int64), np.zeros(1), np.zeros((7, 7)), np.zeros(7), target.copy(),
-                   np.zeros(WS_SIZE), np.zeros(21, np.int64), np.zeros(7))
+                   np.zeros(WS_SIZE), np.zeros(21, np.int64), np.zeros(7), np.eye(3).reshape(1, 9).repeat(2, 0),
+                   np.zeros((0, 4), np.int64), np.zeros((0, 4)), np.zeros((0, 3)))
     box_qp(np.eye(7), z7 + 1, z7 - 0.5, z7 + 0.5, np.zeros(7), np.zeros(WS_SIZE), np.zeros(21, np.int64))
     ids = np.zeros(1, np.int64)
     pose_hinge_bodies(np.ones((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)), np.ones((1, 4)), np.zeros(1), ids, ids,
