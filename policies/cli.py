@@ -16,8 +16,8 @@ import sys
 import time
 from typing import Sequence
 
-__all__ = ["train_main", "launch_workers", "eval_main", "plot_main", "bench_update_main", "bench_allreduce_main", "bench_train_main",
-           "split_workers"]
+__all__ = ["train_main", "launch_workers", "eval_main", "plot_main", "bench_update_main", "bench_allreduce_main",
+           "bench_train_main", "split_workers"]
 
 
 def split_workers(argv: Sequence[str]) -> tuple[int, list[str]]:

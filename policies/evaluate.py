@@ -82,10 +82,12 @@ class Policy:
         except (KeyError, TypeError, IndexError):
             raise ValueError(f"policy of {self.env_id}: expected a goal-env observation dict with 'observation' "
                              f"and 'desired_goal', got {type(obs).__name__}") from None
-        if o.shape[-1:] != (self.obs_dim,) or g.shape[-1:] != (self.goal_dim,):
+        fits_o = (o.ndim >= 1 and o.shape[-1] == self.obs_dim) or o.size == self.obs_dim
+        fits_g = (g.ndim >= 1 and g.shape[-1] == self.goal_dim) or g.size == self.goal_dim
+        if not (fits_o and fits_g and o.size // self.obs_dim == g.size // self.goal_dim):
             raise ValueError(f"policy of {self.env_id} (observation {self.obs_dim}, goal {self.goal_dim} values) "
-                             f"got an observation of {o.shape[-1] if o.ndim else 1} and a goal of "
-                             f"{g.shape[-1] if g.ndim else 1} values: is this the env it was trained on?")
+                             f"got an observation of shape {o.shape} and a goal of shape {g.shape}: is this the "
+                             f"env it was trained on?")
         single = o.ndim == 1
         o, g = o.reshape(-1, self.obs_dim), g.reshape(-1, self.goal_dim)
         x = torch.cat(

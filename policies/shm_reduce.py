@@ -14,8 +14,8 @@ The barriers are flags in shared memory (each worker writes its own generation n
 waits until every other worker's reaches it), so one all-reduce costs two memory copies of the
 gradients and no system call. A worker that waits longer than 50 ms sleeps between looks
 (up to 10 ms) instead of spinning, and gives up after ``timeout_s`` (60 s) with an error naming
-the missing workers (a stopped worker is caught sooner: :mod:`policies.liveness`). Stores become visible in program order only on x86-64 (total
-store order); elsewhere the trainer uses the collective. ``dextgen train --grad-reduce shm``
+the missing workers (a stopped worker is caught sooner: :mod:`policies.liveness`). Stores
+become visible in program order only on x86-64 (total store order); elsewhere the trainer uses the collective. ``dextgen train --grad-reduce shm``
 selects it, and the default ``auto`` does when every worker is on this machine (CPU); the
 file is created by rank 0 in
 ``/dev/shm`` and unlinked as soon as every worker has mapped it, so nothing is left behind,

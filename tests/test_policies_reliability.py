@@ -401,3 +401,19 @@ def test_train_help_lists_workers(capsys):
     assert e.value.code == 0
     text = capsys.readouterr().out
     assert "--workers N" in text and text.startswith("usage: dextgen train")
+
+
+def test_shm_barrier_waits_without_burning_a_core():
+    """A worker waiting at the shared-memory barrier for a missing one sleeps, and gives up
+    with the missing worker's rank."""
+    from policies.shm_reduce import SharedMemoryAllReduce
+
+    r = SharedMemoryAllReduce.__new__(SharedMemoryAllReduce)  # the barrier alone, no process group
+    r.rank, r.world, r.timeout_s, r._gen = 0, 2, 1.5, 1
+    r._flags = np.zeros(4, np.float32)
+    cpu0, t0 = time.process_time(), time.monotonic()
+    with pytest.raises(RuntimeError, match=r"worker\(s\) \[1\] did not arrive within 2 s"):
+        r._barrier(0)
+    assert time.monotonic() - t0 >= 1.5
+    assert time.process_time() - cpu0 < 0.5  # mostly asleep
+    assert SharedMemoryAllReduce.__init__.__defaults__[-1] <= 60
