@@ -11,7 +11,8 @@ joint targets for the arm's position servos, once per control period (0.04 s):
    (:func:`build_ik_model`): a :class:`mink.FrameTask` on site ``palm``, a
    :class:`mink.PostureTask` toward a neutral arm posture, :class:`mink.ConfigurationLimit`,
    :class:`mink.VelocityLimit` (the Panda's joint velocity limits) and a
-   :class:`mink.CollisionAvoidanceLimit` between the hand geoms and the table. With
+   :class:`mink.CollisionAvoidanceLimit` between the table and the hand geoms and arm links
+   (from ``panda_link2``: far targets folded the arm onto the table). With
    ``qp="mink"`` it is :func:`mink.solve_ik` with solver ``daqp``. The default ``qp="bounds"``
    builds the same QP in compiled code (:mod:`.ik_kernel`, tested equal to mink's) with the
    two limits as box bounds; near the table (table rows) daqp solves it; otherwise the box-only
@@ -20,7 +21,10 @@ joint targets for the arm's position servos, once per control period (0.04 s):
    period at ~20 µs inside an env step;
 4. the solution is integrated in the controller's own joint configuration ``q_des`` (not the
    measured one, so the IK does not fight the servo lag; ``q_des`` is kept within ``max_lead``
-   rad of the measured joints) and written to the arm actuators' ``ctrl``.
+   rad of the measured joints) and written to the arm actuators' ``ctrl``; for torque-limited
+   servos (the parallel-jaw scene) a target is pulled back just enough that the joint, from its
+   measured position and velocity, can still stop ``brake_margin`` inside its range
+   (:func:`.ik_kernel.brake`; targets away from the limits are unchanged).
 
 The hand's joints are not IK variables: the IK model has the hand as rigid bodies, and before
 each solve their poses are copied from the simulation (so the ShadowHand's wrist joints and the

@@ -5,10 +5,23 @@ target after the other without a reset (the arm arrives at each one moving). The
 joints must stay within their range to ``TOLERANCE``.
 
 The joints are read after every physics step. CI runs ``N_TARGETS`` targets per hand on one
-seed; ``DEXTGEN_FULL_TESTS=1`` runs four seeds. Measured before the braking margins and the arm's table clearance (300 targets, seeds 0
-and 1, every physics step): worst overshoot 0.010 rad (parallel jaw), 0.026 (Barrett), 0.061
-(Shadow); after: see ``WORST`` (what remains is a contact or the other joints' motion pushing a
-joint whose servo is already braking at its torque limit).
+seed; ``DEXTGEN_FULL_TESTS=1`` runs four seeds.
+
+Worst overshoot (rad), 300 targets, seeds 0-3, every physics step:
+
+============  ==============================  ==============================
+hand          before                          after (arm links clear of the
+                                              table, braking margins)
+============  ==============================  ==============================
+parallel jaw  0.0126 0.0092 0.0083 0.0091     0.0000 0.0018 0.0021 0.0027
+Barrett       0.0014 0.0261 0.0643 0.0133     0.0022 0.0012 0.0008 0.0149
+Shadow        0.0610 0.0529 0.0174 0.0179     0.0000 0.0043 0.0000 0.0044
+============  ==============================  ==============================
+
+What remains is a contact or the other joints' motion pushing a joint whose servo already
+brakes at its torque limit (parallel jaw), or a finger or bracket pressed into the table by the
+rigid arm against the soft joint limits of the Barrett and Shadow scenes (solref 0.02; the
+parallel jaw's scene has a stiff one): Barrett seed 3 fails the full run.
 """
 
 from __future__ import annotations
@@ -28,11 +41,7 @@ HANDS = ("parallel_jaw", "barrett", "shadow")
 FULL = os.environ.get("DEXTGEN_FULL_TESTS", "") not in ("", "0")
 N_TARGETS = 300
 SEEDS = (0, 1, 2, 3) if FULL else (1,)
-#: The overshoot bound asserted (rad). The goal is 1e-3 everywhere; what remains (seeds 0-3,
-#: 300 targets) is a joint pushed by a contact or by the other joints' motion while its servo
-#: already brakes at its torque limit (parallel jaw: 2.5e-3), or a finger or bracket pressed
-#: into the table by the rigid arm against the scenes' soft joint limits (Barrett: 2.2e-3,
-#: 1.5e-2 on seed 3, which the full run reports; Shadow: 4.4e-3).
+#: The overshoot bound asserted (rad). The goal is 1e-3 everywhere: not reached yet (see above).
 TOLERANCE = 5e-3
 
 
