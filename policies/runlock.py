@@ -105,6 +105,8 @@ class RunLock:
         self.path = self.run_dir / LOCK_NAME
         self._fd: int | None = None
         self._created = False
+        #: the recorded holder of a stale lock this one took over (its process had ended)
+        self.taken_over: dict | None = None
 
     @property
     def held(self) -> bool:
@@ -152,6 +154,8 @@ class RunLock:
                     except OSError:
                         pass
                 raise
+            prev = _read_info(self.path)
+            self.taken_over = prev if prev.get("pid") not in (None, os.getpid()) else None
             info = {"pid": os.getpid(), "host": socket.gethostname(),
                     "started": time.strftime("%Y-%m-%dT%H:%M:%S"), "argv": sys.argv}
             os.ftruncate(fd, 0)

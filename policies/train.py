@@ -180,12 +180,12 @@ class TrainConfig:
 
 _FIELD_TYPES = {f.name: f for f in dataclasses.fields(TrainConfig)}
 
-def _range_problems(cfg: TrainConfig) -> list[str]:
-    """What is out of range in ``cfg``: one ``"field 'x' expected ..., got ..."`` per field."""
-    out: list[str] = []
+def _range_problems(cfg: TrainConfig) -> list[tuple[str, str]]:
+    """What is out of range in ``cfg``: ``(field, "field 'x' expected ..., got ...")`` per field."""
+    out: list[tuple[str, str]] = []
 
     def bad(name: str, expected: str) -> None:
-        out.append(f"field {name!r} expected {expected}, got {getattr(cfg, name)!r}")
+        out.append((name, f"field {name!r} expected {expected}, got {getattr(cfg, name)!r}"))
 
     def num(name: str) -> float | None:
         v = getattr(cfg, name)
@@ -250,11 +250,15 @@ def _range_problems(cfg: TrainConfig) -> list[str]:
     return out
 
 
-def validate_config(cfg: TrainConfig, source: str = "config") -> TrainConfig:
-    """Raise a ``ValueError`` naming every out-of-range field of ``cfg`` (and what was expected)."""
+def validate_config(cfg: TrainConfig, source: str | dict = "config") -> TrainConfig:
+    """Raise a ``ValueError`` naming every out-of-range field of ``cfg`` (and what was expected).
+
+    ``source`` names where the values came from: one name, or ``{field: name}`` (others:
+    ``"config"``)."""
     problems = _range_problems(cfg)
     if problems:
-        raise ValueError(f"{source}: " + "; ".join(problems))
+        where = (lambda k: source.get(k, "config")) if isinstance(source, dict) else (lambda k: source)
+        raise ValueError("; ".join(f"{where(k)}: {msg}" for k, msg in problems))
     return cfg
 
 
@@ -306,6 +310,7 @@ def load_config(path: str | os.PathLike | None = None, overrides: dict | None = 
     import yaml
 
     cfg = dict(base.to_dict() if isinstance(base, TrainConfig) else (base or TrainConfig().to_dict()))
+    origin: dict[str, str] = {}  # where each field not at its base value came from (for messages)
     if path is not None:
         p = Path(path)
         try:
@@ -318,15 +323,14 @@ def load_config(path: str | os.PathLike | None = None, overrides: dict | None = 
             raise ValueError(f"{p}: expected a mapping of config fields, got {type(data).__name__}")
         for k, v in data.items():
             cfg[k] = _coerce(k, v, str(p))
+            origin[k] = str(p)
     for k, v in (overrides or {}).items():
         cfg[k] = _coerce(k, v, "command line")
+        origin[k] = "command line"
     for k in list(cfg):
         if k not in _FIELD_TYPES:
             raise ValueError(f"config: unknown field {k!r}")
-    sources = [str(path)] if path is not None else []
-    if overrides:
-        sources.append("command line")
-    return validate_config(TrainConfig(**cfg), " + ".join(sources) or "config")
+    return validate_config(TrainConfig(**cfg), origin)
 
 
 # ---------------------------------------------------------------------------------------
@@ -706,6 +710,9 @@ def _train(cfg: TrainConfig, out, resume, init_from, stop_after_epochs, lock: Ru
         try:
             lock.acquire()
             clash = _out_dir_problem(out_dir, resume, locked_by_me=True)  # again, now that no one else can start
+            if lock.taken_over:
+                warnings.warn(f"{lock.path}: took over the lock of a process that has ended "
+                              f"(pid {lock.taken_over.get('pid')}, since {lock.taken_over.get('started')})")
         except (RunInUseError, OSError) as e:
             clash = str(e)
     clash = D.broadcast_object(clash)

@@ -343,7 +343,8 @@ def test_lock_refuses_a_second_run_and_a_stale_lock_is_taken_over(tmp_path, caps
         p.communicate()
     assert (out / ".lock").exists()  # left behind by the killed process: stale
     done = load_file(out / "checkpoint.pt", "checkpoint", weights_only=False)["epoch"]
-    assert cli.train_main(["--resume", str(out), "--epochs", str(done + 1), "--no-progress"]) == 0
+    with pytest.warns(UserWarning, match=f"took over the lock of a process that has ended \\(pid {p.pid}"):
+        assert cli.train_main(["--resume", str(out), "--epochs", str(done + 1), "--no-progress"]) == 0
     assert load_file(out / "checkpoint.pt", "checkpoint", weights_only=False)["epoch"] == done + 1
     assert not (out / ".lock").exists()  # released at the end
 
