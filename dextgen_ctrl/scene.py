@@ -392,9 +392,10 @@ def _arm(spec: mujoco.MjSpec, torque_limits: bool) -> mujoco.MjsBody:
         if torque_limits and effort > 0:
             act.forcerange = [-effort, effort]
             act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-            # A torque-limited servo cannot always stop the joint before its range ends: a stiff
-            # end stop (2 physics steps) instead of the default soft one (0.02 s; 9 mrad past).
-            spec.joint(j).solref_limit = [0.004, 1.0]
+        # A stiff end stop (2 physics steps) instead of MuJoCo's soft default (0.02 s): a
+        # torque-limited servo cannot always stop the joint before its range ends (9 mrad past),
+        # and a hand pressed into the table pushes a joint past it (Barrett 15 mrad).
+        spec.joint(j).solref_limit = [0.004, 1.0]
     return bodies["panda_link8"]
 
 

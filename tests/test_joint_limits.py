@@ -41,7 +41,8 @@ HANDS = ("parallel_jaw", "barrett", "shadow")
 FULL = os.environ.get("DEXTGEN_FULL_TESTS", "") not in ("", "0")
 N_TARGETS = 300
 SEEDS = (0, 1, 2, 3) if FULL else (1,)
-#: The overshoot bound asserted (rad). The goal is 1e-3 everywhere: not reached yet (see above).
+#: The overshoot bound asserted (rad). The goal is 1e-3 everywhere: not reached yet (worst over
+#: seeds 0-3 with stiff end stops on every hand: parallel jaw 2.7e-3, Barrett 3.5e-3, Shadow 1.5e-3).
 TOLERANCE = 5e-3
 
 
