@@ -663,14 +663,23 @@ def train(
     if resume is not None and init_from is not None:
         raise ValueError("--resume and --init-from exclude each other: a resumed run continues its own networks")
     lock = RunLock(out) if out is not None else None
+    envs: list[gym.Env] = []  # made by _train; closed here when it fails
     try:
-        return _train(cfg, out, resume, init_from, stop_after_epochs, lock)
+        return _train(cfg, out, resume, init_from, stop_after_epochs, lock, envs)
+    except BaseException:
+        for e in envs:
+            try:
+                e.close()
+            except Exception:  # noqa: BLE001 - the first error is the one to report
+                pass
+        raise
     finally:
         if lock is not None:
             lock.release()
 
 
-def _train(cfg: TrainConfig, out, resume, init_from, stop_after_epochs, lock: RunLock | None) -> dict:
+def _train(cfg: TrainConfig, out, resume, init_from, stop_after_epochs, lock: RunLock | None,
+           envs: list) -> dict:
     want_cuda = cfg.device.startswith("cuda") or (cfg.device == "auto" and torch.cuda.is_available())
     dinfo = D.init_from_env("cuda" if want_cuda else "cpu")  # nccl on CUDA, gloo on CPU
     rank, world = dinfo.rank, dinfo.world_size
@@ -695,6 +704,7 @@ def _train(cfg: TrainConfig, out, resume, init_from, stop_after_epochs, lock: Ru
     n_envs = cfg.envs_per_worker
     train_envs = [make_env(cfg.env_id, cfg.env_kwargs) for _ in range(n_envs)]
     test_envs = [make_env(cfg.env_id, cfg.env_kwargs) for _ in range(n_envs)]
+    envs += train_envs + test_envs
     spec = inspect_env(train_envs[0], cfg.episode_length)
     T = spec.T
     if cfg.buffer_size < T:
