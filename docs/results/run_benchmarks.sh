@@ -9,7 +9,7 @@ cd "$(dirname "$0")/../.."
 B=.venv/bin/dextgen
 D=docs/results
 HANDS="parallel_jaw barrett shadow"
-sections=${*:-"physics ik env update allreduce scripted retarget scaling"}
+sections=${*:-"physics ik env update allreduce scripted scripted_env retarget scaling train"}
 
 scaling() {  # env steps per second of the same training epochs on 1 and on 2 workers
   local threads=$1 reduce=${2:-collective}
@@ -39,7 +39,7 @@ for s in $sections; do
              done ;;
     ik) for h in $HANDS; do $B bench ik --hand $h --json >> "$out"; done ;;
     env|env_repeat) for h in ParallelJaw Barrett Shadow; do for o in Reach Cube Sphere Cylinder Mesh; do for v in "" Orient; do
-           $B bench env --env DextGen/$h$o$v-v0 --steps 5000 --json >> "$out"
+           $B bench env --env DextGen/$h$o$v-v1 --steps 5000 --json >> "$out"
          done; done; done ;;
     update) $B bench update --json >> "$out" ;;
     allreduce) $B bench allreduce --json >> "$out" ;;
@@ -47,6 +47,13 @@ for s in $sections; do
                 set -- $spec
                 $B scripted --hand $1 --object $2 --episodes 100 --seed 0 --json >> "$out"
               done ;;
+    scripted_env) for e in ParallelJawCube BarrettSphere ShadowSphere; do
+                    $B scripted --env DextGen/$e-v1 --episodes 100 --seed 0 --json >> "$out"
+                  done ;;
+    train) # a real 2-worker training run, the fast path and fp32 in turn (issue baseline: ddpg_her.yaml)
+           $B bench train --env DextGen/ParallelJawCube-v1 --workers 2 --config configs/ddpg_her.yaml --seconds 45 --json >> "$out"
+           $B bench train --env DextGen/ParallelJawCube-v1 --workers 2 --config configs/parallel_jaw_cube.yaml \
+             --set cycles=10 --set test_episodes=32 --seconds 45 --json >> "$out" ;;
     retarget) .venv/bin/dextgen-retarget bench --json >> "$out" ;;
     scaling) for reduce in collective shm; do scaling 1 $reduce >> "$out"; scaling 0 $reduce >> "$out"; done ;;
     *) echo "unknown section $s" >&2; exit 2 ;;
