@@ -305,16 +305,21 @@ def check_hand_actuators(hand: Any, names: Any, where: str = "eigengrasps") -> N
         raise EigengraspFileError(f"{where}: field 'hand' is {hand!r}, expected one of {list(HANDS)}")
     exp = list(hand_actuator_names(hand))
     if list(names) != exp:
-        extra = [a for a in names if a not in exp]
-        lacking = [a for a in exp if a not in names]
-        msg = f"{where}: field 'actuators' does not match the {hand} hand's actuators"
-        if extra:
-            msg += f"; not in the hand: {extra}"
-        if lacking:
-            msg += f"; missing: {lacking}"
-        if not extra and not lacking:
-            msg += f"; same names in another order: got {list(names)}, expected {exp} (env order)"
-        raise EigengraspFileError(msg)
+        raise EigengraspFileError(_actuator_mismatch(where, names, exp, f"the {hand} hand's actuators"))
+
+
+def _actuator_mismatch(where: str, names: Any, exp: list[str], what: str) -> str:
+    """The message for actuator ``names`` that are not ``exp`` (extra, missing, or reordered)."""
+    extra = [a for a in names if a not in exp]
+    lacking = [a for a in exp if a not in names]
+    msg = f"{where}: field 'actuators' does not match {what}"
+    if extra:
+        msg += f"; not in the hand: {extra}"
+    if lacking:
+        msg += f"; missing: {lacking}"
+    if not extra and not lacking:
+        msg += f"; same names in another order: got {list(names)}, expected {exp} (env order)"
+    return msg
 
 
 def eigengrasps_from_dict(d: Any, where: str = "eigengrasps", hand: str | None = None,
@@ -341,17 +346,7 @@ def eigengrasps_from_dict(d: Any, where: str = "eigengrasps", hand: str | None =
         dup = sorted({a for a in names if names.count(a) > 1})
         raise EigengraspFileError(f"{where}: field 'actuators' has duplicates: {dup}")
     if actuators is not None and list(names) != list(actuators):
-        exp = list(actuators)
-        extra = [a for a in names if a not in exp]
-        lacking = [a for a in exp if a not in names]
-        msg = f"{where}: field 'actuators' does not match the hand's actuators"
-        if extra:
-            msg += f"; not in the hand: {extra}"
-        if lacking:
-            msg += f"; missing: {lacking}"
-        if not extra and not lacking:
-            msg += f"; same names in another order: got {list(names)}, expected {exp} (env order)"
-        raise EigengraspFileError(msg)
+        raise EigengraspFileError(_actuator_mismatch(where, names, list(actuators), "the hand's actuators"))
     n = len(names)
     mean = _array(d, "mean", where, (n,), f"one value per actuator (n = {n})")
     comps = _array(d, "components", where, None, "a k x n matrix")
