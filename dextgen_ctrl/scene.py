@@ -40,6 +40,7 @@ __all__ = [
     "ARM_ACTUATORS",
     "ARM_TORQUE_LIMITED",
     "ELLIPTIC_CONE",
+    "END_STOP_MARGIN",
     "HANDS",
     "HAND_PREFIX",
     "OBJECTS",
@@ -76,6 +77,12 @@ ARM_ARMATURE = np.array([0.5, 0.5, 0.5, 0.5, 0.3, 0.3, 0.3])
 #: scales with 1/timeconst; with MuJoCo's default 0.02 s (0.012 s averaged with the object's)
 #: the grasped cube crept 1-2 cm out of place during a lift (see robots/README.md).
 PAD_SOLREF = (0.004, 1.0)
+
+#: Where an arm joint's end stop engages, inside each end of its range (rad; MuJoCo's joint
+#: ``margin``). The stop is compliant: driven into it by the table, a joint gave 3.5 mrad past
+#: where it engaged (``tests/test_joint_limits.py``). With this margin the give stays within the
+#: datasheet range; the controller keeps 10 mrad from it and brakes 8 mrad from it anyway.
+END_STOP_MARGIN = 0.004
 
 #: Hands whose scenes give the arm servos the Panda's joint torque limits (87 N m joints 1-4,
 #: 12 N m joints 5-7, the URDF's effort). The Franka Hand: with a rigid arm, every period's
@@ -394,8 +401,11 @@ def _arm(spec: mujoco.MjSpec, torque_limits: bool) -> mujoco.MjsBody:
             act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
         # A stiff end stop (2 physics steps) instead of MuJoCo's soft default (0.02 s): a
         # torque-limited servo cannot always stop the joint before its range ends (9 mrad past),
-        # and a hand pressed into the table pushes a joint past it (Barrett 15 mrad).
+        # and a hand pressed into the table pushes a joint past it (Barrett 15 mrad). Even the
+        # stiff stop gives way (3.5 mrad when the table drives a joint into it), so it engages
+        # END_STOP_MARGIN inside the range: its give ends within the Panda's datasheet limits.
         spec.joint(j).solref_limit = [0.004, 1.0]
+        spec.joint(j).margin = END_STOP_MARGIN
     return bodies["panda_link8"]
 
 

@@ -9,19 +9,20 @@ seed; ``DEXTGEN_FULL_TESTS=1`` runs four seeds.
 
 Worst overshoot (rad), 300 targets, seeds 0-3, every physics step:
 
-============  ==============================  ==============================
-hand          before                          after (arm links clear of the
-                                              table, braking margins)
-============  ==============================  ==============================
-parallel jaw  0.0126 0.0092 0.0083 0.0091     0.0000 0.0018 0.0021 0.0027
-Barrett       0.0014 0.0261 0.0643 0.0133     0.0022 0.0012 0.0008 0.0149
-Shadow        0.0610 0.0529 0.0174 0.0179     0.0000 0.0043 0.0000 0.0044
-============  ==============================  ==============================
+============  ===========================  ===========================  =================
+hand          before                       stiff end stops, arm         end stops 4 mrad
+                                           links clear, braking         inside the range
+============  ===========================  ===========================  =================
+parallel jaw  0.0126 0.0092 0.0083 0.0091  0.0000 0.0018 0.0021 0.0027  0 0 0 0
+Barrett       0.0014 0.0261 0.0643 0.0133  0.0000 0.0010 0.0005 0.0035  0 0 0 0
+Shadow        0.0610 0.0529 0.0174 0.0179  0.0000 0.0012 0.0000 0.0015  0 0 0 0
+============  ===========================  ===========================  =================
 
-What remains is a contact or the other joints' motion pushing a joint whose servo already
-brakes at its torque limit (parallel jaw), or a finger or bracket pressed into the table by the
-rigid arm against the soft joint limits of the Barrett and Shadow scenes (solref 0.02; the
-parallel jaw's scene has a stiff one): Barrett seed 3 fails the full run.
+What the stiff stop alone let through was a joint driven into it, mostly by the table pressing on
+a finger or bracket (Barrett seed 3: 7 contacts, the joint at 0.5 rad/s into its stop with its
+servo target 10 mrad inside). Harder stops (solimp 0.99/0.999, or a direct stiffness of 1e6)
+halved it, and blew up at the 2 ms step on parallel-jaw seed 2; a stop engaging
+``scene.END_STOP_MARGIN`` inside the range keeps the give within the range.
 """
 
 from __future__ import annotations
@@ -41,9 +42,8 @@ HANDS = ("parallel_jaw", "barrett", "shadow")
 FULL = os.environ.get("DEXTGEN_FULL_TESTS", "") not in ("", "0")
 N_TARGETS = 300
 SEEDS = (0, 1, 2, 3) if FULL else (1,)
-#: The overshoot bound asserted (rad). The goal is 1e-3 everywhere: not reached yet (worst over
-#: seeds 0-3 with stiff end stops on every hand: parallel jaw 2.7e-3, Barrett 3.5e-3, Shadow 1.5e-3).
-TOLERANCE = 5e-3
+#: The overshoot bound asserted (rad): the issue's 1e-3.
+TOLERANCE = 1e-3
 
 
 def palm_targets(rng: np.random.Generator, n: int) -> list[tuple[np.ndarray, np.ndarray]]:
