@@ -50,6 +50,7 @@ import copy
 import ctypes
 import math
 from functools import lru_cache
+from typing import NamedTuple
 
 import daqp
 import mink
@@ -258,6 +259,139 @@ def _hand_bodies(model: mujoco.MjModel) -> list[str]:
     return [model.body(b).name for b in range(model.nbody) if model.body(b).name.startswith(HAND_PREFIX)]
 
 
+def _make_table_limit(ik: mujoco.MjModel, p: ControllerParams) -> TableCollisionLimit | None:
+    """The table limit on the IK model (``None`` without ``collision_avoidance``): the hand's
+    collision geoms and those of the arm links that can swing down to the table."""
+    if not p.collision_avoidance:
+        return None
+    hand_geoms = [g for g in range(ik.ngeom) if ik.geom_contype[g] != 0
+                  and ik.body(ik.geom_bodyid[g]).name.startswith(HAND_PREFIX)]
+    # The arm links keep clear of the table too: far or absurd targets fold the arm onto the
+    # table, and the contact (kN against the stiff servos) pushed a joint past its limit
+    # (tests/test_joint_limits.py).
+    moving = _subtree(ik, ik.body(TABLE_CLEAR_FROM).id)
+    arm_geoms = [g for g in range(ik.ngeom) if ik.geom_contype[g] != 0 and g not in hand_geoms
+                 and int(ik.geom_bodyid[g]) in moving]
+    return TableCollisionLimit(ik, hand_geoms + arm_geoms, minimum_distance_from_collisions=p.table_clearance,
+                               collision_detection_distance=p.collision_detection_distance)
+
+
+class _HandSync(NamedTuple):
+    """What :func:`.ik_kernel.sync_hand` reads to pose the IK model's moving hand bodies."""
+
+    chain: list[tuple[int, int, int]]  #: (sim body, sim parent, IK body) between flange and palm site
+    chain_f: np.ndarray  #: per chain body: hinge axis, anchor, body pos and quat at angle 0
+    chain_i: np.ndarray  #: per chain body: its actuator, its IK body
+    fing_i: np.ndarray  #: per finger body: sim body, sim parent, IK body
+
+
+def _hand_sync_tables(model: mujoco.MjModel, ik: mujoco.MjModel) -> _HandSync:
+    """The hand bodies that move relative to their parent in the simulation (they carry
+    joints); their relative poses are set in the IK model before each solve. Those between the
+    flange and the palm site (the ShadowHand's wrist) at their actuators' targets; the fingers
+    as measured while the hand is within :data:`FINGER_SYNC_HEIGHT` of the table (their poses
+    only matter for the table clearance)."""
+    palm_chain: set[int] = set()
+    b = int(model.site_bodyid[model.site("palm").id])
+    while b > 0:
+        palm_chain.add(b)
+        b = int(model.body_parentid[b])
+    chain: list[tuple[int, int, int]] = []
+    fingers: list[tuple[int, int]] = []
+    for n in _hand_bodies(ik):
+        sid = model.body(n).id
+        if model.body_jntnum[sid] == 0:
+            continue
+        if sid in palm_chain:
+            chain.append((sid, int(model.body_parentid[sid]), ik.body(n).id))
+        else:
+            fingers.append((sid, ik.body(n).id))
+    fing_sim = np.array([f[0] for f in fingers], dtype=np.int64)
+    fing_i = np.stack([fing_sim, model.body_parentid[fing_sim], [f[1] for f in fingers]],
+                      axis=1).astype(np.int64).reshape(-1, 3)
+    chain_f, chain_i = _palm_chain_hinges(model, chain)
+    return _HandSync(chain, chain_f, chain_i, fing_i)
+
+
+def _palm_chain_hinges(model: mujoco.MjModel, chain: list[tuple[int, int, int]]) -> tuple[np.ndarray, np.ndarray]:
+    """Packed palm-chain bodies for :func:`.ik_kernel.sync_hand`: per body its hinge axis,
+    anchor and pose at angle 0, and its actuator and IK body. Each has one hinge driven by a
+    position actuator and is posed at the actuator's target (ctrl), not at the measured angle:
+    following a weak wrist servo's measured angle closes a loop (arm moves -> wrist swings ->
+    IK chases it) that oscillates."""
+    act_of_joint = {int(model.actuator_trnid[a, 0]): a for a in range(model.nu)
+                    if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT}
+    chain_act, axes, anchors = [], [], []
+    for sid, _, _ in chain:
+        j = int(model.body_jntadr[sid])
+        if (model.body_jntnum[sid] != 1 or model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE
+                or j not in act_of_joint):
+            raise NotImplementedError(f"palm-chain body {model.body(sid).name!r} needs one actuated hinge")
+        axes.append(model.jnt_axis[j])
+        anchors.append(model.jnt_pos[j])
+        chain_act.append(act_of_joint[j])
+    sim_ids = [c[0] for c in chain]
+    chain_f = np.hstack([np.array(axes, dtype=float).reshape(-1, 3), np.array(anchors, dtype=float).reshape(-1, 3),
+                         model.body_pos[sim_ids].reshape(-1, 3), model.body_quat[sim_ids].reshape(-1, 4)])
+    chain_i = np.array([(a, c[2]) for a, c in zip(chain_act, chain)], dtype=np.int64).reshape(-1, 2)
+    return chain_f, chain_i
+
+
+class _TableGeoms(NamedTuple):
+    """The compiled period's table broadphase (:func:`.ik_kernel.control_period`): the hand
+    geoms by their bounding spheres (also the finger sync's test), the arm links by their exact
+    lowest points (:func:`.ik_kernel.geoms_near`)."""
+
+    hand_geoms: np.ndarray  #: the table limit's hand geoms
+    hand_rbound: np.ndarray  #: their bounding-sphere radii
+    hand_lowest: np.ndarray  #: radius + detection distance
+    arm_i: np.ndarray  #: per arm geom: id, type, first mesh vertex, vertex count
+    arm_f: np.ndarray  #: per arm geom: bounding radius, size (3)
+    arm_vert: np.ndarray  #: the mesh vertices the arm geoms index
+
+
+def _table_broadphase(ik: mujoco.MjModel, tl: TableCollisionLimit | None) -> _TableGeoms:
+    """The table limit's geoms split into the hand's and the arm links' (empty without a limit)."""
+    if tl is None:
+        no_dq = np.zeros(0)
+        return _TableGeoms(np.zeros(0, dtype=np.int64), no_dq, no_dq, np.zeros((0, 4), np.int64),
+                           np.zeros((0, 4)), np.zeros((0, 3)))
+    is_hand = np.array([ik.body(ik.geom_bodyid[g]).name.startswith(HAND_PREFIX) for g in tl._hand], dtype=bool)
+    hand = (np.ascontiguousarray(tl._hand[is_hand]), np.ascontiguousarray(tl._rbound[is_hand]),
+            np.ascontiguousarray(tl._lowest[is_hand]))
+    arm = ~is_hand
+    if not arm.any():
+        return _TableGeoms(*hand, np.zeros((0, 4), np.int64), np.zeros((0, 4)), np.zeros((0, 3)))
+    arm_i = np.ascontiguousarray(np.stack([tl._hand[arm], tl._gtype[arm], tl._vert_adr[arm], tl._vert_num[arm]],
+                                          axis=1).astype(np.int64))
+    arm_f = np.ascontiguousarray(np.column_stack([tl._rbound[arm], tl._gsize[arm]]))
+    return _TableGeoms(*hand, arm_i, arm_f, tl._mesh_vert)
+
+
+def _servo_gains(model: mujoco.MjModel, act: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(kp, kv) of the arm's position servos: ``force = kp (ctrl - q) - kv qdot``."""
+    return model.actuator_gainprm[act, 0], -model.actuator_biasprm[act, 2]
+
+
+def _brake_table(model: mujoco.MjModel, jnt: np.ndarray, act: np.ndarray,
+                 margin: float) -> tuple[np.ndarray, bool]:
+    """The constants of :func:`.ik_kernel.brake` per arm joint (servo gains, torque limit,
+    physics step and steps per period, the range ``margin`` inside the joint limits, an
+    inertia floor), and whether any servo is torque-limited (only those are braked)."""
+    kp, kv = _servo_gains(model, act)
+    dof = model.jnt_dofadr[jnt]
+    limited = (model.actuator_forcelimited[act] == 1) | (
+        (model.actuator_forcelimited[act] == 2) & (model.actuator_forcerange[act, 1] > 0))
+    tau = np.where(limited, np.minimum(-model.actuator_forcerange[act, 0], model.actuator_forcerange[act, 1]), np.inf)
+    B = np.zeros((7, _k.B_SIZE))
+    B[:, _k.B_KP], B[:, _k.B_KV], B[:, _k.B_TAU] = kp, kv, tau
+    B[:, _k.B_DT], B[:, _k.B_NSUB] = model.opt.timestep, round(CONTROL_PERIOD / model.opt.timestep)
+    rng = model.jnt_range[jnt]
+    B[:, _k.B_LO], B[:, _k.B_HI] = rng[:, 0] + margin, rng[:, 1] - margin
+    B[:, _k.B_MIN_INERTIA] = np.maximum(model.dof_armature[dof], 1e-3)
+    return B, bool(np.any(np.isfinite(tau)))
+
+
 class PalmPoseController:
     """Tracks a commanded palm pose (site ``palm``) with the arm, by differential IK.
 
@@ -279,102 +413,70 @@ class PalmPoseController:
         self.model, self.data, self.hand = model, data, hand
         self.params = p = params or ControllerParams()
         self.min_palm_height = MIN_PALM_HEIGHT[hand] if p.min_palm_height is None else p.min_palm_height
+        self._index_arm()
+        self._build_ik()
+        if p.qp not in ("bounds", "mink"):
+            raise ValueError(f"ControllerParams.qp must be 'bounds' or 'mink', got {p.qp!r}")
+        self._allocate_qp()
+        self._chain, self._chain_f, self._chain_i, self._fing_i = _hand_sync_tables(model, self.ik_model)
+        self._pack_command_state()
+        self._pack_joint_state()
+        self._view_buffers()
+        (self._hand_geoms, self._hand_rbound, self._hand_lowest,
+         self._arm_i, self._arm_f, self._arm_vert) = _table_broadphase(self.ik_model, self._table_limit)
+        self._view_measured()
+        self._B, self._brake_on = _brake_table(model, self._jnt, self._act, p.brake_margin)
+        self.reset()
 
+    # ------------------------------------------------------------------ set-up steps
+
+    def _index_arm(self) -> None:
+        """The arm's joints, qpos addresses and actuators in the simulation, and the qpos and
+        ctrl ranges as slices where contiguous (they are), so that reads are views."""
+        model = self.model
         self._jnt = np.array([model.joint(j).id for j in ARM_JOINTS])
         self._qadr = model.jnt_qposadr[self._jnt]
         self._act = np.array([model.actuator(a).id for a in ARM_ACTUATORS])
+        self._qsl = _as_slice(self._qadr)
+        self._asl = _as_slice(self._act)
 
-        self.ik_model = build_ik_model(hand)
-        self.configuration = mink.Configuration(self.ik_model, np.asarray(p.neutral_posture, float))
-        self._palm_ik = self.ik_model.site("palm").id
-        self._palm_sim = model.site("palm").id
+    def _build_ik(self) -> None:
+        """The IK problem in mink's terms: the kinematic model (:func:`build_ik_model`) and its
+        configuration at the neutral posture, the palm :class:`mink.FrameTask` and the
+        :class:`mink.PostureTask`, the joint-range and velocity limits and, with
+        ``collision_avoidance``, the :class:`TableCollisionLimit`."""
+        p = self.params
+        self.ik_model = ik = build_ik_model(self.hand)
+        self.configuration = mink.Configuration(ik, np.asarray(p.neutral_posture, float))
+        self._palm_ik = ik.site("palm").id
+        self._palm_sim = self.model.site("palm").id
         self.frame_task = mink.FrameTask("palm", "site", position_cost=p.position_cost,
                                          orientation_cost=p.orientation_cost, lm_damping=p.lm_damping)
-        self.posture_task = mink.PostureTask(self.ik_model, cost=p.posture_cost)
+        self.posture_task = mink.PostureTask(ik, cost=p.posture_cost)
         self.posture_task.set_target(np.asarray(p.neutral_posture, float))
+        if self.posture_task._v_ids is not None:  # pragma: no cover - the IK model has hinges only
+            raise NotImplementedError("the IK model must have hinge joints only")
         self.tasks = [self.frame_task, self.posture_task]
         self.limits: list[mink.Limit] = [
-            mink.ConfigurationLimit(self.ik_model, min_distance_from_limits=p.limit_margin),
-            mink.VelocityLimit(self.ik_model, dict(zip(ARM_JOINTS, PANDA_VELOCITY_LIMITS))),
+            mink.ConfigurationLimit(ik, min_distance_from_limits=p.limit_margin),
+            mink.VelocityLimit(ik, dict(zip(ARM_JOINTS, PANDA_VELOCITY_LIMITS))),
         ]
-        self._table_limit: TableCollisionLimit | None = None
-        if p.collision_avoidance:
-            ik = self.ik_model
-            hand_geoms = [g for g in range(ik.ngeom) if ik.geom_contype[g] != 0
-                          and ik.body(ik.geom_bodyid[g]).name.startswith(HAND_PREFIX)]
-            # The arm links that can swing down to the table keep clear of it too: far or
-            # absurd targets fold the arm onto the table, and the contact (kN against the
-            # stiff servos) pushed a joint past its limit (tests/test_joint_limits.py).
-            moving = _subtree(ik, ik.body(TABLE_CLEAR_FROM).id)
-            arm_geoms = [g for g in range(ik.ngeom) if ik.geom_contype[g] != 0 and g not in hand_geoms
-                         and int(ik.geom_bodyid[g]) in moving]
-            self._table_limit = TableCollisionLimit(
-                ik, hand_geoms + arm_geoms, minimum_distance_from_collisions=p.table_clearance,
-                collision_detection_distance=p.collision_detection_distance)
+        self._table_limit = _make_table_limit(ik, p)
+        if self._table_limit is not None:
             self.limits.append(self._table_limit)
-        if p.qp not in ("bounds", "mink"):
-            raise ValueError(f"ControllerParams.qp must be 'bounds' or 'mink', got {p.qp!r}")
+
+    def _allocate_qp(self) -> None:
+        """daqp's buffers for the ``"bounds"`` QP (:meth:`_solve_dq`): the constraint senses
+        and bounds of the 7 box rows plus at most one table row per table-limit geom."""
         self._sense_box = np.zeros(7, dtype=ctypes.c_int)
-        n_rows = 0 if self._table_limit is None else len(self._table_limit._hand)  # at most one per geom
+        n_rows = 0 if self._table_limit is None else len(self._table_limit._hand)
         self._bupper, self._blower = np.zeros(7 + n_rows), np.full(7 + n_rows, -1e30)
         self._sense_rows = np.zeros(7 + n_rows, dtype=ctypes.c_int)
-        # Servo velocity feed-forward: a position servo (kp, kv) lags a ramp by kv/kp * velocity.
-        kp = model.actuator_gainprm[self._act, 0]
-        kv = -model.actuator_biasprm[self._act, 2]
-        self._ff = np.where(kp > 0, kv / np.maximum(kp, 1e-12), 0.0)
-        self._ctrl_lo, self._ctrl_hi = model.actuator_ctrlrange[self._act].T.copy()
-        self._lo = self.ik_model.jnt_range[:, 0] + p.limit_margin
-        self._hi = self.ik_model.jnt_range[:, 1] - p.limit_margin
 
-        # Hand bodies that move relative to their parent in the simulation (they carry joints):
-        # their relative poses are set in the IK model before each solve. Those between the
-        # flange and the palm site (the ShadowHand's wrist) at their actuators' targets; the
-        # fingers as measured while the hand is within FINGER_SYNC_HEIGHT of the table (their
-        # poses only matter for the table clearance).
-        names = _hand_bodies(self.ik_model)
-        palm_chain: set[int] = set()
-        b = int(model.site_bodyid[model.site("palm").id])
-        while b > 0:
-            palm_chain.add(b)
-            b = int(model.body_parentid[b])
-        self._chain: list[tuple[int, int, int]] = []  # (sim body, sim parent, ik body)
-        fingers: list[tuple[int, int]] = []
-        for n in names:
-            sid = model.body(n).id
-            if model.body_jntnum[sid] == 0:
-                continue
-            if sid in palm_chain:
-                self._chain.append((sid, int(model.body_parentid[sid]), self.ik_model.body(n).id))
-            else:
-                fingers.append((sid, self.ik_model.body(n).id))
-        fing_sim = np.array([f[0] for f in fingers], dtype=np.int64)
-        # (simulation body, its parent, IK body) per finger body, for ik_kernel.sync_hand
-        self._fing_i = np.stack([fing_sim, model.body_parentid[fing_sim], [f[1] for f in fingers]],
-                                axis=1).astype(np.int64).reshape(-1, 3)
-        # Palm-chain bodies: one hinge each, driven by a position actuator; posed at the
-        # actuator's target (ctrl), not at the measured angle: following a weak wrist servo's
-        # measured angle closes a loop (arm moves -> wrist swings -> IK chases it) that oscillates.
-        act_of_joint = {int(model.actuator_trnid[a, 0]): a for a in range(model.nu)
-                        if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT}
-        chain_act, axes, anchors = [], [], []
-        for sid, _, iid in self._chain:
-            j = int(model.body_jntadr[sid])
-            if (model.body_jntnum[sid] != 1 or model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE
-                    or j not in act_of_joint):
-                raise NotImplementedError(f"palm-chain body {model.body(sid).name!r} needs one actuated hinge")
-            axes.append(model.jnt_axis[j])
-            anchors.append(model.jnt_pos[j])
-            chain_act.append(act_of_joint[j])
-        sim_ids = [c[0] for c in self._chain]
-        # packed for ik_kernel.sync_hand: hinge axis, anchor, body pose at angle 0; actuator, IK body
-        self._chain_f = np.hstack([np.array(axes, dtype=float).reshape(-1, 3),
-                                   np.array(anchors, dtype=float).reshape(-1, 3),
-                                   model.body_pos[sim_ids].reshape(-1, 3), model.body_quat[sim_ids].reshape(-1, 4)])
-        self._chain_i = np.array([(a, c[2]) for a, c in zip(chain_act, self._chain)], dtype=np.int64).reshape(-1, 2)
-
-        # Packed state of the compiled period (ik_kernel.control_period); the attributes below
-        # are views into it.
-        self._V = V = np.zeros((_k.V_ROWS, 7))
+    def _pack_command_state(self) -> None:
+        """The commanded and the tracked palm pose as views into the packed scalars ``P`` of
+        the compiled period (:func:`.ik_kernel.control_period`), both at the identity rotation
+        until :meth:`reset`; ``S`` holds the packed parameters (:meth:`_pack`)."""
         self._P = P = np.zeros(_k.P_SIZE)
         self._S = np.zeros(_k.S_SIZE)
         self._target_pos = P[_k.P_TARGET_POS]
@@ -385,72 +487,56 @@ class PalmPoseController:
         self._tracked_quat, self._tracked_pos = self._tracked7[:4], self._tracked7[4:]
         self._quat_now = np.zeros(4)
 
-        # Preallocated buffers of step() and of the "bounds" QP path of solve().
-        self._ikd = self.configuration.data
-        self._ik_qpos = self._ikd.qpos  # a view (MjData buffers are never reallocated)
-        self._ff_per_period = self._ff / CONTROL_PERIOD
-        self._qsl = _as_slice(self._qadr)  # arm qpos / ctrl as views when contiguous (they are)
-        self._asl = _as_slice(self._act)
-        V[_k.V_RANGE_LO], V[_k.V_RANGE_HI] = self.ik_model.jnt_range[:, 0], self.ik_model.jnt_range[:, 1]
+    def _pack_joint_state(self) -> None:
+        """The per-joint rows ``V`` of the compiled period and the attributes that view them:
+        the joint ranges (with and without ``limit_margin``), the servo constants (velocity
+        feed-forward ``kv/kp`` per period, ctrl range), the configuration ``q`` and its start
+        ``q0``, and the QP's vectors; plus the cache of ``vmax dt`` (:meth:`_check_step_max`)
+        and of what :meth:`_pack` copied."""
+        p, model, ik = self.params, self.model, self.ik_model
+        self._V = V = np.zeros((_k.V_ROWS, 7))
+        # Servo velocity feed-forward: a position servo (kp, kv) lags a ramp by kv/kp * velocity.
+        kp, kv = _servo_gains(model, self._act)
+        self._ff = np.where(kp > 0, kv / np.maximum(kp, 1e-12), 0.0)
+        V[_k.V_RANGE_LO], V[_k.V_RANGE_HI] = ik.jnt_range[:, 0], ik.jnt_range[:, 1]
+        V[_k.V_LO], V[_k.V_HI] = ik.jnt_range[:, 0] + p.limit_margin, ik.jnt_range[:, 1] - p.limit_margin
+        V[_k.V_FF] = self._ff / CONTROL_PERIOD
+        V[_k.V_CTRL_LO], V[_k.V_CTRL_HI] = model.actuator_ctrlrange[self._act].T
         self._rlo, self._rhi = V[_k.V_RANGE_LO], V[_k.V_RANGE_HI]
-        V[_k.V_LO], V[_k.V_HI] = self._lo, self._hi
-        V[_k.V_FF] = self._ff_per_period
-        V[_k.V_CTRL_LO], V[_k.V_CTRL_HI] = self._ctrl_lo, self._ctrl_hi
         self._lo, self._hi, self._ff_per_period = V[_k.V_LO], V[_k.V_HI], V[_k.V_FF]
         self._ctrl_lo, self._ctrl_hi = V[_k.V_CTRL_LO], V[_k.V_CTRL_HI]
         self._q, self._q0 = V[_k.V_Q], V[_k.V_Q0]
-        self._ctrl = np.zeros(7)
-        self._ctrl_view = self.data.ctrl[self._asl] if isinstance(self._asl, slice) else self._ctrl
-        self._site_xmat = self._ikd.site_xmat[self._palm_ik]  # views into the IK data
-        self._site_xpos = self._ikd.site_xpos[self._palm_ik]
-        self._xanchor, self._xaxis = self._ikd.xanchor, self._ikd.xaxis  # the 7 arm hinges (njnt = 7)
         self._H, self._c = np.zeros((7, 7)), V[_k.V_C]
         self._ub, self._lb, self._x = V[_k.V_UB], V[_k.V_LB], V[_k.V_X]
+        self._step_dt, self._step_vlim, self._step_max = None, None, V[_k.V_STEP_MAX]
+        self._packed: tuple = ()  # what _pack() last copied (identity of mink's arrays, scalars)
+
+    def _view_buffers(self) -> None:
+        """Views into the IK data (qpos, the palm site's pose, the 7 arm hinges' anchors and
+        axes: MjData buffers are never reallocated), the simulation's arm ctrl (a view when the
+        actuators are contiguous, else a buffer copied out), and the kernels' scratch."""
+        self._ikd = ikd = self.configuration.data
+        self._ik_qpos = ikd.qpos
+        self._ctrl = np.zeros(7)
+        self._ctrl_view = self.data.ctrl[self._asl] if isinstance(self._asl, slice) else self._ctrl
+        self._site_xmat = ikd.site_xmat[self._palm_ik]
+        self._site_xpos = ikd.site_xpos[self._palm_ik]
+        self._xanchor, self._xaxis = ikd.xanchor, ikd.xaxis  # (njnt = 7)
         self._no_dq = np.zeros(0)
         self._ws, self._iws = np.zeros(_k.WS_SIZE), np.zeros(21, dtype=np.int64)  # kernel scratch
         self._no_geoms = np.zeros(0, dtype=np.int64)
-        tl = self._table_limit
-        # the table limit's geoms are the hand's and the arm links'; the hand's alone for the
-        # finger sync (ik_kernel.sync_hand) and the compiled broadphase
-        is_hand = (np.zeros(0, dtype=bool) if tl is None else
-                   np.array([self.ik_model.body(self.ik_model.geom_bodyid[g]).name.startswith(HAND_PREFIX) for g in tl._hand], dtype=bool))
-        self._hand_geoms = self._no_geoms if tl is None else np.ascontiguousarray(tl._hand[is_hand])
-        self._hand_rbound = self._no_dq if tl is None else np.ascontiguousarray(tl._rbound[is_hand])
-        # The compiled period's table broadphase: the hand geoms' bounding spheres (as before the
-        # arm links joined the table limit); the arm links by their exact lowest points
-        # (ik_kernel.geoms_near, in ik_kernel.control_period).
-        self._hand_lowest = self._no_dq if tl is None else np.ascontiguousarray(tl._lowest[is_hand])
-        arm = ~is_hand
-        if tl is None or not arm.any():
-            self._arm_i, self._arm_f, self._arm_vert = np.zeros((0, 4), np.int64), np.zeros((0, 4)), np.zeros((0, 3))
-        else:
-            self._arm_i = np.ascontiguousarray(np.stack([tl._hand[arm], tl._gtype[arm], tl._vert_adr[arm],
-                                                         tl._vert_num[arm]], axis=1).astype(np.int64))
-            self._arm_f = np.ascontiguousarray(np.column_stack([tl._rbound[arm], tl._gsize[arm]]))
-            self._arm_vert = tl._mesh_vert
-        self._q_meas = self.data.qpos[self._qsl]  # a view when the arm joints are contiguous (they are)
-        # Braking margins (ik_kernel.brake) for the torque-limited arm servos only.
+
+    def _view_measured(self) -> None:
+        """Views into the simulation's measured arm state that a period reads: the joint
+        positions (the ``max_lead`` clip) and, for the braking, velocities, accelerations,
+        actuator and constraint forces and the diagonal of the mass matrix (its CSR address)."""
+        model, d = self.model, self.data
+        self._q_meas = d.qpos[self._qsl]
         dof = model.jnt_dofadr[self._jnt]
         dsl = _as_slice(dof)
-        self._v_meas, self._a_meas = self.data.qvel[dsl], self.data.qacc[dsl]
-        self._frc_act, self._frc_con = self.data.qfrc_actuator[dsl], self.data.qfrc_constraint[dsl]
-        self._madr = (model.M_rowadr[dof] + model.M_rownnz[dof] - 1).astype(np.int64)  # diagonal of data.M (CSR)
-        limited = (model.actuator_forcelimited[self._act] == 1) | (
-            (model.actuator_forcelimited[self._act] == 2) & (model.actuator_forcerange[self._act, 1] > 0))
-        tau = np.where(limited, np.minimum(-model.actuator_forcerange[self._act, 0],
-                                           model.actuator_forcerange[self._act, 1]), np.inf)
-        self._brake_on = bool(np.any(np.isfinite(tau)))
-        B = self._B = np.zeros((7, _k.B_SIZE))
-        B[:, _k.B_KP], B[:, _k.B_KV], B[:, _k.B_TAU] = kp, kv, tau
-        B[:, _k.B_DT], B[:, _k.B_NSUB] = model.opt.timestep, round(CONTROL_PERIOD / model.opt.timestep)
-        rng = model.jnt_range[self._jnt]
-        B[:, _k.B_LO], B[:, _k.B_HI] = rng[:, 0] + p.brake_margin, rng[:, 1] - p.brake_margin
-        B[:, _k.B_MIN_INERTIA] = np.maximum(model.dof_armature[dof], 1e-3)
-        self._step_dt, self._step_vlim, self._step_max = None, None, V[_k.V_STEP_MAX]
-        self._packed: tuple = ()  # what _pack() last copied (identity of mink's arrays, scalars)
-        if self.posture_task._v_ids is not None:  # pragma: no cover - the IK model has hinges only
-            raise NotImplementedError("the IK model must have hinge joints only")
-        self.reset()
+        self._v_meas, self._a_meas = d.qvel[dsl], d.qacc[dsl]
+        self._frc_act, self._frc_con = d.qfrc_actuator[dsl], d.qfrc_constraint[dsl]
+        self._madr = (model.M_rowadr[dof] + model.M_rownnz[dof] - 1).astype(np.int64)
 
     # ------------------------------------------------------------------ public API
 
