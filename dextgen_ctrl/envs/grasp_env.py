@@ -111,18 +111,7 @@ class GraspEnv(gym.Env):
                  eigengrasps: str | Path | None = None, n_eigengrasps: int | None = None,
                  render_mode: str | None = None, width: int = 640, height: int = 480,
                  camera: str = "front") -> None:
-        hand_info(hand)
-        if object is not None:
-            object_info(object, hand)
-        if orientation_repr not in ("6d", "euler"):
-            raise ValueError(f"orientation_repr: expected '6d' or 'euler', got {orientation_repr!r}")
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode: expected None or 'rgb_array', got {render_mode!r}")
-        if object is None and (eigengrasps is not None or n_eigengrasps is not None):
-            given = " and ".join(k for k, v in (("eigengrasps", eigengrasps), ("n_eigengrasps", n_eigengrasps))
-                                 if v is not None)
-            raise ValueError(f"{L.env_id(hand, None, bool(orient))}: a Reach task has no hand command: {given} "
-                             f"do not apply (they are for the grasp tasks)")
+        _check_arguments(hand, object, bool(orient), orientation_repr, render_mode, eigengrasps, n_eigengrasps)
         self.task = L.TaskSpec(hand, object, bool(orient))
         self.hand, self.object_name, self.orient = hand, object, bool(orient)
         self.reach = object is None
@@ -132,9 +121,26 @@ class GraspEnv(gym.Env):
         self.render_mode = render_mode
         self._width, self._height, self._camera = int(width), int(height), camera
         self._renderer = None
+        hand_joints = self._index_model()
+        # Hand command: normalised per-actuator commands or eigengrasp weights -> ctrl.
+        self._hand_map = None if self.reach else _make_hand_map(self.model, hand, self.hand_actuators, eigengrasps,
+                                                                n_eigengrasps)
+        n_hand = 0 if self._hand_map is None else self._hand_map.n_inputs
+        self.n_eigengrasps = None if self._hand_map is None or not self._hand_map.eigengrasps else n_hand
+        self._make_spaces(len(hand_joints), n_hand)
+        self._action_bounds()
+        self._allocate()
+        self._make_controller()
+        self._pack_step_constants(hand_joints)
 
-        self.model = m = _model(hand, object)
-        self.data = d = mujoco.MjData(m)
+    # ------------------------------------------------------------------ set-up steps
+
+    def _index_model(self) -> list[int]:
+        """The env's own copy of the scene and its data, and the ids that reset and step use:
+        the palm site, the arm joints (qpos and dof addresses, ranges), the hand actuators and,
+        on grasp tasks, the object. Returns the hand's hinge and slide joints (observed)."""
+        self.model = m = _model(self.hand, self.object_name)
+        self.data = mujoco.MjData(m)
         self._dt = m.opt.timestep
         self._key = m.key("home").id
         self._palm = m.site("palm").id
@@ -150,73 +156,77 @@ class GraspEnv(gym.Env):
             self._obj_body = m.body("object").id
             jid = m.joint("object_joint").id
             self._obj_qadr = int(m.jnt_qposadr[jid])
-            self._obj_rest_z = object_info(object, hand).half_height
+            self._obj_rest_z = object_info(self.object_name, self.hand).half_height
+        return hand_j
 
-        # Hand command: normalised per-actuator commands or eigengrasp weights -> ctrl.
-        self._hand_map = None
-        n_hand = 0
-        if not self.reach:
-            self._hand_map = _make_hand_map(m, hand, self.hand_actuators, eigengrasps, n_eigengrasps)
-            n_hand = self._hand_map.n_inputs
-        self.n_eigengrasps = None if self._hand_map is None or not self._hand_map.eigengrasps else n_hand
-
-        # Layouts.
-        self.action_layout = L.action_layout(self.orientation_control, orientation_repr, n_hand)
-        n_act = max(s.stop for s in self.action_layout.values())
-        self.observation_layout = L.observation_layout(len(m.jnt_qposadr[hand_j]), not self.reach)
-        n_obs = max(s.stop for s in self.observation_layout.values())
+    def _make_spaces(self, n_hand_joints: int, n_hand: int) -> None:
+        """The action, observation and goal layouts (:mod:`.layout`) and the Gymnasium spaces of
+        their sizes; the goal and its thresholds packed for the compiled observation
+        (``step_kernel.GP_*``)."""
+        self.action_layout = L.action_layout(self.orientation_control, self.orientation_repr, n_hand)
+        self.observation_layout = L.observation_layout(n_hand_joints, not self.reach)
         self.goal_layout = L.goal_layout(self.orient)
-        n_goal = max(s.stop for s in self.goal_layout.values())
         self.orientation_obs_indices = L.slices_to_indices(
             self.observation_layout, ("palm_rot6d", "object_rot6d", "object_rel_rot6d"))
         self.goal_orientation_indices = L.slices_to_indices(self.goal_layout, ("rot6d",))
-        # goal and thresholds, packed for the compiled observation (step_kernel.GP_*)
         self._gp = np.zeros(K.GP_SIZE)
         self._gp[K.GP_DISTANCE], self._gp[K.GP_ANGLE] = L.DISTANCE_THRESHOLD, np.pi
-
-        self.action_space = spaces.Box(-1.0, 1.0, (n_act,), np.float32)
+        n_goal = _size(self.goal_layout)
+        self.action_space = spaces.Box(-1.0, 1.0, (_size(self.action_layout),), np.float32)
         box = lambda n: spaces.Box(-np.inf, np.inf, (n,), np.float64)  # noqa: E731
-        self.observation_space = spaces.Dict(
-            {"observation": box(n_obs), "achieved_goal": box(n_goal), "desired_goal": box(n_goal)})
+        self.observation_space = spaces.Dict({"observation": box(_size(self.observation_layout)),
+                                              "achieved_goal": box(n_goal), "desired_goal": box(n_goal)})
 
-        # Workspace (the z floor is the controller's minimum palm height of the hand).
+    def _action_bounds(self) -> None:
+        """The workspace the commanded palm position is clipped to (its z floor: the
+        controller's minimum palm height of the hand), and where the orientation and hand
+        parts of the action start."""
         self.workspace = L.WORKSPACE.copy()
-        self.workspace[2, 0] = max(self.workspace[2, 0], MIN_PALM_HEIGHT[hand])
+        self.workspace[2, 0] = max(self.workspace[2, 0], MIN_PALM_HEIGHT[self.hand])
         self._ws_lo, self._ws_hi = self.workspace[:, 0].copy(), self.workspace[:, 1].copy()
-
-        # Where the orientation and hand parts of the action start (step path).
         rot = self.action_layout.get("orientation")
         self._rot_start = 0 if rot is None else rot.start
         self._has_rot = rot is not None
         self._a_hand = self.action_layout.get("hand")
 
-        # Preallocated buffers.
+    def _allocate(self) -> None:
+        """Preallocated buffers of reset and step: two observations and achieved goals (the
+        next one is observed into the spare, kept only when finite), the goal and its rotation
+        as views into the packed goal, the commanded rotation, the episode's fault state."""
+        n_obs, n_goal = _size(self.observation_layout), _size(self.goal_layout)
         self._obs, self._obs_new = np.zeros(n_obs), np.zeros(n_obs)
         self._ag, self._ag_new = np.zeros(n_goal), np.zeros(n_goal)
         self._last_reward = -1.0
-        self._goal = self._gp[:n_goal]  # views into the packed goal
+        self._goal = self._gp[:n_goal]
         self._goal_mat = self._gp[K.GP_GOAL_MAT].reshape(3, 3)
         self._goal_mat[:] = np.eye(3)
         self._target_rot = np.eye(3)
-        self._act_shape = (n_act,)
+        self._act_shape = (_size(self.action_layout),)
         self._dead: str | None = None  # physics error message of this episode
         self._warn0 = 0
         self._t_next = 0.0
+        self._jac = np.zeros((6, self.model.nv))
 
-        # Home palm orientation (facing down) from the keyframe.
+    def _make_controller(self) -> None:
+        """The home palm orientation (facing down, from the keyframe) and the palm-pose
+        controller. The action writes the commanded palm pose straight into the controller's
+        buffers (the workspace keeps the position above its minimum palm height)."""
+        m, d = self.model, self.data
         mujoco.mj_resetDataKeyframe(m, d, self._key)
         mujoco.mj_forward(m, d)
         self.home_rotation = d.site_xmat[self._palm].reshape(3, 3).copy()
         self._target_rot[:] = self.home_rotation
-        self.controller = PalmPoseController(m, d, hand, ControllerParams(posture_cost=L.POSTURE_COST))
-        # the commanded palm pose: the action writes straight into the controller's buffers
-        # (the workspace keeps the position above the controller's minimum palm height)
+        self.controller = PalmPoseController(m, d, self.hand, ControllerParams(posture_cost=L.POSTURE_COST))
         self._target_pos, self._target_quat = self.controller.command_buffers()
-        self._jac = np.zeros((6, m.nv))
-        # Constants of the compiled step (step_kernel).
+
+    def _pack_step_constants(self, hand_joints: list[int]) -> None:
+        """The constants of the compiled step (:mod:`.step_kernel`): the action's scales, parts
+        and hand map, the observed bodies and joints, the data arrays the observation reads
+        (MjData's arrays are views that stay valid) and the watched warning counters."""
         K.warm_up()
+        m, d, hm = self.model, self.data, self._hand_map
+        rot = self.action_layout.get("orientation")
         rot_len = 0 if rot is None else rot.stop - rot.start
-        hm = self._hand_map
         if hm is None:
             hs, mean, basis, low, half = -1, np.zeros(0), np.zeros((0, 0)), np.zeros(0), np.zeros(0)
         else:
@@ -225,8 +235,7 @@ class GraspEnv(gym.Env):
                                                        rot_len, hs, mean, basis, low, half,
                                                        self._hand_act if hm is not None else [])
         self._oi = K.observe_params(m.body_rootid, self._palm, int(m.site_bodyid[self._palm]),
-                                    -1 if self.reach else self._obj_body, self.orient, m.jnt_qposadr[hand_j])
-        # the data arrays the observation reads (MjData's arrays are views that stay valid)
+                                    -1 if self.reach else self._obj_body, self.orient, m.jnt_qposadr[hand_joints])
         self._obs_src = (d.site_xpos, d.site_xmat, d.xpos, d.xmat, d.qpos, d.cvel, d.subtree_com)
         self._warn_stats = tuple(d.warning[i] for i in _WATCHED_WARNINGS)  # live views
 
@@ -488,6 +497,29 @@ class GraspEnv(gym.Env):
         i = int(np.flatnonzero(~np.isfinite(a))[0])
         part = next(f"{k}[{i - s.start}]" for k, s in self.action_layout.items() if s.start <= i < s.stop)
         return f"action[{i}] ({part}) is {a[i]}: actions must be finite numbers in [-1, 1]"
+
+
+def _check_arguments(hand: str, obj: str | None, orient: bool, orientation_repr: str, render_mode: str | None,
+                     eigengrasps: str | Path | None, n_eigengrasps: int | None) -> None:
+    """A clear error for an unknown hand or object, a bad ``orientation_repr`` or
+    ``render_mode``, and for a hand command asked of a Reach task (which has none)."""
+    hand_info(hand)
+    if obj is not None:
+        object_info(obj, hand)
+    if orientation_repr not in ("6d", "euler"):
+        raise ValueError(f"orientation_repr: expected '6d' or 'euler', got {orientation_repr!r}")
+    if render_mode not in (None, "rgb_array"):
+        raise ValueError(f"render_mode: expected None or 'rgb_array', got {render_mode!r}")
+    if obj is None and (eigengrasps is not None or n_eigengrasps is not None):
+        given = " and ".join(k for k, v in (("eigengrasps", eigengrasps), ("n_eigengrasps", n_eigengrasps))
+                             if v is not None)
+        raise ValueError(f"{L.env_id(hand, None, orient)}: a Reach task has no hand command: {given} "
+                         f"do not apply (they are for the grasp tasks)")
+
+
+def _size(layout: dict[str, slice]) -> int:
+    """The length of the vector a layout (name -> slice) describes."""
+    return max(s.stop for s in layout.values())
 
 
 def _sample_away(rng: np.random.Generator, half_range: np.ndarray, away_from: np.ndarray,
