@@ -16,17 +16,33 @@ Files in a run directory (``RUN/``):
 Every file carries ``format_version`` and is written to a temporary file in the same
 directory, flushed and then renamed over the old one, so a killed run never leaves a
 half-written file behind.
+
+Besides the file primitives this module holds the run folder's life cycle as the trainer
+uses it: the check that a folder may take a run (:func:`folder_problem`), the state a
+resume restores (:class:`Progress`, :func:`restore`, :func:`init_networks`) and one
+worker's writes of an epoch (:class:`RunFiles`).
 """
 
 from __future__ import annotations
 
+import csv
 import io
 import os
 import tempfile
+import warnings
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Sequence
 
+import numpy as np
 import torch
+
+from . import distributed as D
+from .runlock import RunLock, lock_holder
+
+if TYPE_CHECKING:
+    from .ddpg import DDPGAgent
+    from .her import HERReplayBuffer
 
 __all__ = [
     "FORMAT_VERSION",
@@ -37,6 +53,14 @@ __all__ = [
     "atomic_torch_save",
     "load_file",
     "resolve_run_file",
+    "RunWriteError",
+    "save_file",
+    "folder_problem",
+    "read_checkpoint",
+    "Progress",
+    "restore",
+    "init_networks",
+    "RunFiles",
 ]
 
 FORMAT_VERSION = 1
@@ -64,6 +88,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
+    """:func:`atomic_write_bytes` of ``text`` in UTF-8."""
     atomic_write_bytes(path, text.encode("utf-8"))
 
 
@@ -107,3 +132,247 @@ def resolve_run_file(run: str | os.PathLike, name: str) -> Path:
     if not p.is_file():
         raise FileNotFoundError(f"{p}: no such file (expected a run directory containing {name}, or the file)")
     return p
+
+
+# ---------------------------------------------------------------------------------------
+# The run folder
+# ---------------------------------------------------------------------------------------
+class RunWriteError(RuntimeError):
+    """A run file could not be written (its previous version is intact)."""
+
+
+def save_file(obj: dict, path: Path, kind: str, committed: str | None = None) -> None:
+    """:func:`atomic_torch_save`, an ``OSError`` (full disk...) turned into a message that says
+    what is still there (``committed``)."""
+    try:
+        atomic_torch_save(obj, path, kind)
+    except OSError as e:
+        kept = f"; {committed}" if committed else ""
+        raise RunWriteError(f"cannot write {path}: {e.strerror or e}{kept}") from None
+
+
+def _run_files(out_dir: Path) -> list[str]:
+    """The files of a training run already in ``out_dir`` (what a fresh run would overwrite)."""
+    if not out_dir.is_dir():
+        return []
+    names = [n for n in (CHECKPOINT_NAME, POLICY_NAME, "metrics.csv") if (out_dir / n).exists()]
+    names += sorted(p.name for p in out_dir.glob("worker_*.pt"))
+    return names
+
+
+def folder_problem(out_dir: Path | None, resume, locked_by_me: bool = False) -> str | None:
+    """Why a run may not start in ``out_dir`` (read-only check), or ``None``: another live
+    process holds it, or a fresh run would overwrite a run's files."""
+    if out_dir is None:
+        return None
+    holder = None if locked_by_me else lock_holder(out_dir)
+    if holder is not None:
+        return str(RunLock(out_dir)._refuse(holder))
+    if resume is not None:
+        return None
+    files = _run_files(out_dir)
+    if CHECKPOINT_NAME in files:
+        return (f"{out_dir} already holds a run ({CHECKPOINT_NAME}); continue it with --resume {out_dir} "
+                f"or pick another --out")
+    if files:
+        return (f"{out_dir} already holds files of a run ({', '.join(files)}) but no {CHECKPOINT_NAME} to "
+                f"resume from; pick another --out (or move those files away)")
+    return None
+
+
+def _worker_name(rank: int, epoch: int) -> str:
+    """``worker_<rank>.e<epoch>.pt``: written before the checkpoint of that epoch, which names it."""
+    return f"worker_{rank}.e{epoch}.pt"
+
+
+def _worker_epoch(path: Path) -> int | None:
+    """The epoch tag of a ``worker_<rank>.e<epoch>.pt`` file name (``None`` for other names)."""
+    stem = path.name[: -len(".pt")]
+    tag = stem.rsplit(".e", 1)
+    if len(tag) != 2 or not tag[1].isdigit():
+        return None
+    return int(tag[1])
+
+
+def _clean_worker_files(out_dir: Path, rank: int, keep: set[int]) -> None:
+    """Remove this worker's epoch-tagged files except those of the epochs in ``keep``."""
+    for p in out_dir.glob(f"worker_{rank}.e*.pt"):
+        e = _worker_epoch(p)
+        if e is not None and e not in keep:
+            try:
+                p.unlink()
+            except OSError:
+                pass
+
+
+def _env_rng_state(env):
+    """The state of ``env.unwrapped.np_random`` (``None`` if the env has none)."""
+    try:
+        return env.unwrapped.np_random.bit_generator.state
+    except AttributeError:
+        return None
+
+
+def _set_env_rng_state(env, state) -> None:
+    """Give ``env`` a generator in ``state`` (as :func:`_env_rng_state` returned it)."""
+    if state is None:
+        return
+    g = np.random.Generator(getattr(np.random, state["bit_generator"])())
+    g.bit_generator.state = state
+    env.unwrapped.np_random = g
+
+
+# ---------------------------------------------------------------------------------------
+# Resume
+# ---------------------------------------------------------------------------------------
+@dataclass
+class Progress:
+    """Where a run stands after its last finished epoch: what ``checkpoint.pt`` keeps and a
+    resume restores (``envs_seeded``: the envs' RNGs continue, no fresh seeds)."""
+
+    epoch: int = 0
+    env_steps: int = 0
+    wall_s: float = 0.0
+    rows: list = field(default_factory=list)
+    threshold: float | None = None
+    envs_seeded: bool = False
+
+
+def read_checkpoint(run: str | os.PathLike) -> dict[str, Any]:
+    """``RUN/checkpoint.pt`` (or the file ``run``), checked."""
+    return load_file(resolve_run_file(run, CHECKPOINT_NAME), "checkpoint", "cpu", weights_only=False)
+
+
+def _shared_checkpoint(run: str | os.PathLike, rank: int) -> dict[str, Any]:
+    """Rank 0 reads the checkpoint of ``run``; every worker gets its contents."""
+    return D.broadcast_object(read_checkpoint(run) if rank == 0 else None)
+
+
+def restore(run: str | os.PathLike, agent: DDPGAgent, buffer: HERReplayBuffer, explore_rng: np.random.Generator,
+            envs: Sequence, rank: int, world: int) -> Progress:
+    """Continue the run in ``run``: the agent, torch's RNG and the progress from its checkpoint;
+    this worker's replay, exploration and env RNGs from the worker file the checkpoint names."""
+    ck = _shared_checkpoint(run, rank)
+    agent.load_state_dict(ck["agent"])
+    progress = Progress(int(ck["epoch"]), int(ck["env_steps"]), float(ck["wall_s"]), list(ck["metrics"]),
+                        ck["threshold"])
+    torch.set_rng_state(ck["torch_rng"])
+    # the worker files the checkpoint names (written before it); older runs: worker_<rank>.pt
+    named = ck.get("worker_files")
+    wname = named[rank] if isinstance(named, list) and len(named) == world else f"worker_{rank}.pt"
+    progress.envs_seeded = _restore_worker(Path(run) / wname, progress.epoch, buffer, explore_rng, envs, rank, world)
+    return progress
+
+
+def _restore_worker(wpath: Path, epoch: int, buffer: HERReplayBuffer, explore_rng: np.random.Generator,
+                    envs: Sequence, rank: int, world: int) -> bool:
+    """Load one worker file if it belongs to ``epoch`` and this world size (else warn: the
+    run goes on with an empty replay buffer). Returns whether the envs' RNGs were restored."""
+    if not wpath.is_file():
+        if rank == 0:
+            warnings.warn(f"{wpath}: not found; resuming with an empty replay buffer")
+        return False
+    ws = load_file(wpath, "worker", "cpu", weights_only=False)
+    if int(ws["epoch"]) != epoch or int(ws["world_size"]) != world:
+        if rank == 0:
+            warnings.warn(f"{wpath}: saved at epoch {ws['epoch']} / {ws['world_size']} workers; "
+                          f"resuming epoch {epoch} with an empty replay buffer")
+        return False
+    buffer.load_state_dict(ws["replay"])
+    explore_rng.bit_generator.state = ws["explore_rng"]
+    for e, s in zip(envs, ws["env_rng"]):
+        _set_env_rng_state(e, s)
+    return bool(ws["envs_seeded"])
+
+
+def init_networks(run: str | os.PathLike, agent: DDPGAgent, rank: int) -> None:
+    """Start from the networks and normalisers of ``run`` (``--init-from``), nothing else."""
+    ck = _shared_checkpoint(run, rank)
+    try:
+        agent.load_state_dict(ck["agent"], networks_only=True)
+    except ValueError as e:
+        raise ValueError(f"--init-from {run}: {e}") from None
+
+
+# ---------------------------------------------------------------------------------------
+# One worker's writes
+# ---------------------------------------------------------------------------------------
+class RunFiles:
+    """What one worker writes into the run folder each epoch (nothing when ``out_dir`` is
+    ``None``). Every worker writes its worker file first (with ``replay``); rank 0 then writes
+    ``policy.pt``, and ``checkpoint.pt``, which names the worker files and so commits them (a
+    run killed in between resumes from the previous checkpoint with its own files)."""
+
+    def __init__(self, out_dir: Path | None, rank: int, world: int, replay: bool):
+        self.out_dir, self.rank, self.world, self.replay = out_dir, rank, world, replay
+        self.writes = out_dir is not None and rank == 0  # rank 0's files
+
+    @staticmethod
+    def _committed(epoch: int) -> str | None:
+        """What is intact while the files of ``epoch`` are written."""
+        return f"the previous checkpoint (epoch {epoch - 1}) is intact" if epoch > 1 else None
+
+    def save_worker(self, epoch: int, buffer: HERReplayBuffer, explore_rng: np.random.Generator, envs: Sequence,
+                    envs_seeded: bool) -> list[str] | None:
+        """This worker's replay and RNG states as ``worker_<rank>.e<epoch>.pt``; waits until every
+        worker has written its file. Returns the names for the checkpoint (``None``: no files)."""
+        if self.out_dir is None or not self.replay:
+            return None
+        save_file(
+            {
+                "epoch": epoch, "world_size": self.world, "rank": self.rank,
+                "replay": buffer.state_dict(),
+                "explore_rng": explore_rng.bit_generator.state,
+                "env_rng": [_env_rng_state(e) for e in envs],
+                "envs_seeded": envs_seeded,
+            },
+            self.out_dir / _worker_name(self.rank, epoch), "worker", self._committed(epoch),
+        )
+        # the checkpoint of epoch - 1 is committed by now (rank 0 wrote it before this epoch's
+        # collectives): files older than that are no longer named
+        _clean_worker_files(self.out_dir, self.rank, {epoch - 1, epoch})
+        D.barrier()  # every worker's file is there before the checkpoint names them
+        return [_worker_name(r, epoch) for r in range(self.world)]
+
+    def save_policy(self, payload: dict, epoch: int) -> None:
+        """``policy.pt`` (rank 0)."""
+        if self.writes:
+            save_file(payload, self.out_dir / POLICY_NAME, "policy", self._committed(epoch))
+
+    def save_checkpoint(self, agent: DDPGAgent, progress: Progress, config: dict, stopped_early: bool,
+                        worker_files: list[str] | None) -> None:
+        """``checkpoint.pt`` (rank 0): everything to resume after ``progress.epoch``."""
+        if not self.writes:
+            return
+        save_file(
+            {
+                "agent": agent.state_dict(), "epoch": progress.epoch, "env_steps": progress.env_steps,
+                "wall_s": progress.wall_s, "threshold": progress.threshold, "metrics": progress.rows,
+                "config": config, "torch_rng": torch.get_rng_state(), "world_size": self.world,
+                "stopped_early": stopped_early, "worker_files": worker_files,
+            },
+            self.out_dir / CHECKPOINT_NAME, "checkpoint", self._committed(progress.epoch),
+        )
+
+    def write_metrics(self, rows: list[dict], fields: Sequence[str], epoch: int) -> None:
+        """``metrics.csv`` (rank 0): one row per epoch, the columns ``fields``."""
+        if not self.writes:
+            return
+        path = self.out_dir / "metrics.csv"
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=list(fields), lineterminator="\n")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: r.get(k, "") for k in fields})
+        try:
+            atomic_write_text(path, buf.getvalue())
+        except OSError as e:
+            raise RunWriteError(f"cannot write {path}: {e.strerror or e}; "
+                                f"the checkpoint of epoch {epoch} holds every row") from None
+
+    def finish(self, last_epoch: int | None) -> None:
+        """At the end of the run: once rank 0's last checkpoint is written, remove this worker's
+        files that it no longer names (``last_epoch``: the last epoch written, ``None``: none)."""
+        D.barrier()
+        if self.out_dir is not None and self.replay and last_epoch is not None:
+            _clean_worker_files(self.out_dir, self.rank, {last_epoch})

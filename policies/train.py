@@ -42,6 +42,8 @@ each worker writes ``worker_<rank>.e<epoch>.pt`` (its replay buffer and RNG stat
 ``checkpoint_replay`` is on, so that ``--resume`` continues exactly. The worker files come
 first and ``checkpoint.pt``, which names them, commits them: a run killed between the two
 resumes from the previous checkpoint with its own worker files (older ones are removed).
+Those files and the resume live in :mod:`policies.checkpoint`; the curriculum and the early
+stop in :class:`policies.curriculum.Curriculum`.
 
 A run owns its folder. The config is checked (ranges, :func:`validate_config`), then the env,
 before anything is written; rank 0 holds ``RUN/.lock`` (:mod:`policies.runlock`) while it
@@ -64,12 +66,10 @@ benchmarks (``policies.train_bench``).
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
 import gc
 import importlib
 import importlib.metadata
-import io
 import json
 import math
 import os
@@ -86,19 +86,22 @@ import torch
 
 from . import distributed as D
 from .checkpoint import (
-    CHECKPOINT_NAME,
-    POLICY_NAME,
-    atomic_torch_save,
+    Progress,
+    RunFiles,
+    RunWriteError,
     atomic_write_text,
-    load_file,
-    resolve_run_file,
+    folder_problem,
+    init_networks,
+    read_checkpoint,
+    restore,
 )
+from .curriculum import Curriculum
 from .ddpg import AgentConfig, DDPGAgent
 from .fast_update import PRECISIONS
 from .her import HERReplayBuffer, future_p_from_k
 from .jsonout import dumps
 from .networks import parse_action_layout
-from .runlock import RunInUseError, RunLock, lock_holder
+from .runlock import RunInUseError, RunLock
 from .timing import PHASES, PhaseTimer
 
 __all__ = ["TrainConfig", "load_config", "validate_config", "make_env", "EnvSpec", "inspect_env", "train", "main",
@@ -458,26 +461,10 @@ def inspect_env(env: gym.Env, episode_length: int = 0) -> EnvSpec:
     )
 
 
-def _set_threshold(envs: Sequence[gym.Env], threshold: float | None) -> None:
-    if threshold is None:
-        return
-    for e in envs:
-        e.unwrapped.angle_threshold = float(threshold)
 
 
-def _env_rng_state(env: gym.Env):
-    try:
-        return env.unwrapped.np_random.bit_generator.state
-    except AttributeError:
-        return None
 
 
-def _set_env_rng_state(env: gym.Env, state) -> None:
-    if state is None:
-        return
-    g = np.random.Generator(getattr(np.random, state["bit_generator"])())
-    g.bit_generator.state = state
-    env.unwrapped.np_random = g
 
 
 def rollout(
@@ -554,13 +541,6 @@ def policy_payload(agent: DDPGAgent, spec: EnvSpec, cfg: TrainConfig, threshold:
     }
 
 
-def _write_metrics(path: Path, rows: list[dict]) -> None:
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(METRIC_FIELDS), lineterminator="\n")
-    w.writeheader()
-    for r in rows:
-        w.writerow({k: r.get(k, "") for k in METRIC_FIELDS})
-    atomic_write_text(path, buf.getvalue())
 
 
 def _resolve_device(device: str, local_rank: int) -> torch.device:
@@ -575,74 +555,218 @@ def _resolve_device(device: str, local_rank: int) -> torch.device:
 
 
 # ---------------------------------------------------------------------------------------
+# Set-up
+# ---------------------------------------------------------------------------------------
+def _start_worker(cfg: TrainConfig) -> tuple[int, int, torch.device]:
+    """Join the workers' process group (none for one worker), pick the device and the torch
+    threads. Returns ``(rank, world_size, device)``."""
+    want_cuda = cfg.device.startswith("cuda") or (cfg.device == "auto" and torch.cuda.is_available())
+    dinfo = D.init_from_env("cuda" if want_cuda else "cpu")  # nccl on CUDA, gloo on CPU
+    D.start_watchdog()  # workers end with their launcher, and when a peer stays stopped
+    D.set_grad_reduce(cfg.grad_reduce)
+    device = _resolve_device(cfg.device, dinfo.local_rank)
+    if cfg.threads > 0:
+        torch.set_num_threads(cfg.threads)
+    return dinfo.rank, dinfo.world_size, device
+
+
+def _refuse_on_problem(problem: str | None) -> None:
+    """Raise rank 0's ``problem`` with the run folder as a ``ValueError`` on every worker."""
+    problem = D.broadcast_object(problem)
+    if problem:
+        raise ValueError(problem)
+
+
+def _make_envs(cfg: TrainConfig, made: list) -> tuple[list[gym.Env], list[gym.Env], EnvSpec]:
+    """This worker's train and test envs (``envs_per_worker`` each) and what the trainer reads
+    from them. The envs are also appended to ``made``, so that a later failure closes them."""
+    train_envs = [make_env(cfg.env_id, cfg.env_kwargs) for _ in range(cfg.envs_per_worker)]
+    test_envs = [make_env(cfg.env_id, cfg.env_kwargs) for _ in range(cfg.envs_per_worker)]
+    made += train_envs + test_envs
+    spec = inspect_env(train_envs[0], cfg.episode_length)
+    if cfg.buffer_size < spec.T:
+        raise ValueError(f"config: field 'buffer_size' expected at least one episode ({spec.T} transitions of "
+                         f"{cfg.env_id}), got {cfg.buffer_size}")
+    return train_envs, test_envs, spec
+
+
+def _claim_folder(out_dir: Path | None, resume, lock: RunLock | None) -> str | None:
+    """Rank 0 takes the run folder's lock (which creates the folder) and checks the folder
+    again, now that no one else can start in it. Returns why the run may not start, or ``None``."""
+    if lock is None:
+        return None
+    try:
+        lock.acquire()
+        problem = folder_problem(out_dir, resume, locked_by_me=True)
+        if lock.taken_over:
+            warnings.warn(f"{lock.path}: took over the lock of a process that has ended "
+                          f"(pid {lock.taken_over.get('pid')}, since {lock.taken_over.get('started')})")
+    except (RunInUseError, OSError) as e:
+        problem = str(e)
+    return problem
+
+
+def _start_progress(cfg: TrainConfig, spec: EnvSpec, resume, init_from, agent: DDPGAgent, buffer: HERReplayBuffer,
+                    explore_rng: np.random.Generator, envs: Sequence[gym.Env], rank: int, world: int) -> Progress:
+    """Where the loop starts: epoch 0 (networks from ``init_from`` if given), or where the
+    checkpoint of ``resume`` left the run."""
+    if resume is not None:
+        return restore(resume, agent, buffer, explore_rng, envs, rank, world)
+    if init_from is not None:
+        init_networks(init_from, agent, rank)
+    return Progress(threshold=cfg.curriculum_start if spec.has_curriculum else None)
+
+
+def _seed_envs(cfg: TrainConfig, envs: Sequence[gym.Env], rank: int, progress: Progress) -> None:
+    """Seed every env once (later resets continue its RNG), unless a resume restored the RNGs.
+    The seeds differ per worker, and per segment of a resumed run."""
+    if progress.envs_seeded:
+        return
+    base = cfg.seed * 100_003 + rank * 1_009 + 7_919 * progress.epoch
+    n = cfg.envs_per_worker
+    for e, sd in zip(envs, [base + i for i in range(n)] + [base + 500 + i for i in range(n)]):
+        e.reset(seed=sd)
+    progress.envs_seeded = True
+
+
+def _open_writer(cfg: TrainConfig, out_dir: Path, start_epoch: int):
+    """Rank 0: write ``config.yaml`` into the run folder and open TensorBoard's writer (``None``
+    without ``tensorboard`` or the package)."""
+    import yaml
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        atomic_write_text(out_dir / "config.yaml", yaml.safe_dump(cfg.to_dict(), sort_keys=False))
+    except OSError as e:
+        raise RunWriteError(f"cannot write {out_dir / 'config.yaml'}: {e.strerror or e}") from None
+    if not cfg.tensorboard:
+        return None
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError:
+        return None
+    return SummaryWriter(str(out_dir / "tb"), purge_step=start_epoch + 1 if start_epoch else None)
+
+
+def _open_bar(cfg: TrainConfig, start_epoch: int):
+    """Rank 0's progress bar over the epochs (``None`` without ``progress`` or tqdm)."""
+    if not cfg.progress:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=cfg.epochs, initial=start_epoch, desc="epochs", unit="epoch", dynamic_ncols=True)
+
+
+def _freeze_set_up() -> None:
+    """Take the set-up's objects (modules, models, buffers), which live as long as the run, out
+    of the garbage collector's full passes, whose pauses would otherwise grow with them (and,
+    with several workers, stall every other worker at the next all_reduce)."""
+    gc.collect()
+    gc.freeze()
+
+
+# ---------------------------------------------------------------------------------------
+# One epoch's parts
+# ---------------------------------------------------------------------------------------
+def _collect(envs: Sequence[gym.Env], agent: DDPGAgent, buffer: HERReplayBuffer, T: int, episodes: int,
+             rng: np.random.Generator) -> int:
+    """``episodes`` exploratory episodes in lockstep batches of up to ``len(envs)``: stored in the
+    replay buffer and counted in the normalisers' sums. Returns the env steps taken."""
+    steps = 0
+    while episodes > 0:
+        k = min(len(envs), episodes)
+        ep = rollout(envs[:k], agent, T, explore=True, rng=rng)
+        buffer.store_episodes(ep["obs"], ep["ag"], ep["g"], ep["actions"], ep["lengths"])
+        for i, L in enumerate(ep["lengths"]):
+            agent.o_norm.update(ep["obs"][i, : L + 1])
+            agent.g_norm.update(ep["g"][i, :L])
+            agent.g_norm.update(ep["ag"][i, 1 : L + 1])  # relabelled goals are achieved goals
+        steps += int(ep["lengths"].sum())
+        episodes -= k
+    return steps
+
+
+def _train_cycles(cfg: TrainConfig, agent: DDPGAgent, buffer: HERReplayBuffer, envs: Sequence[gym.Env], T: int,
+                  rng: np.random.Generator, reward_fn, timer: PhaseTimer, started: float):
+    """One epoch's training: ``cycles`` x (rollouts, normaliser sync, ``n_batches`` updates on
+    HER batches, Polyak update). Returns the summed update statistics, the number of updates,
+    the env steps, and whether ``time_limit_s`` (counted from ``started``) has passed: the same
+    decision on every worker."""
+    stats = torch.zeros(4, device=agent.device)
+    steps, n_upd = 0, 0
+    for _cycle in range(cfg.cycles):
+        with timer("rollout"):
+            steps += _collect(envs, agent, buffer, T, cfg.rollouts_per_worker, rng)
+        with timer("normalizer_sync"):
+            agent.sync_normalizers()
+        for _ in range(cfg.n_batches):
+            with timer("her_sample"):
+                batch = agent.batch_to_torch(buffer.sample(cfg.batch_size, reward_fn))
+            stats += agent.update(batch, timer)  # splits itself into the update's phases
+        n_upd += cfg.n_batches
+        with timer("target_update"):
+            agent.soft_update()
+        if cfg.time_limit_s > 0:
+            late = time.perf_counter() - started >= cfg.time_limit_s
+            if D.all_reduce_sum(float(late)) > 0:
+                return stats, n_upd, steps, True
+    return stats, n_upd, steps, False
+
+
+def _test(envs: Sequence[gym.Env], agent: DDPGAgent, T: int, episodes: int) -> float:
+    """``episodes`` greedy episodes in lockstep batches of up to ``len(envs)``; the number of
+    successes."""
+    successes, done = 0.0, 0
+    while done < episodes:
+        k = min(len(envs), episodes - done)
+        successes += float(rollout(envs[:k], agent, T, explore=False, rng=None)["success"].sum())
+        done += k
+    return successes
+
+
+def _row(epoch: int, env_steps: int, success_rate: float, threshold: float | None, losses: Sequence[float]) -> dict:
+    """An epoch's metrics row, before its wall time and time split are known."""
+    return {"epoch": epoch, "env_steps": env_steps, "success_rate": success_rate,
+            "threshold": "" if threshold is None else threshold,
+            **dict(zip(("critic_loss", "actor_loss", "mean_q", "regulariser"), losses))}
+
+
+def _take_split(timer: PhaseTimer, totals: dict[str, float]) -> dict[str, float]:
+    """The seconds per phase since the last take, also added to the run's ``totals``."""
+    split = timer.take()
+    for k, v in split.items():
+        totals[k] += v
+    return split
+
+
+def _log_row(writer, row: dict, epoch: int, env_steps: int) -> None:
+    """The row's scalars in TensorBoard (``time/`` for the phases, ``train/`` for the rest)."""
+    if writer is None:
+        return
+    for k in METRIC_FIELDS[2:]:
+        if row[k] != "":
+            tag = f"time/{k[2:]}" if k.startswith("t_") else f"train/{k}"
+            writer.add_scalar(tag, float(row[k]), epoch)
+    writer.add_scalar("train/success_vs_env_steps", row["success_rate"], env_steps)
+    writer.flush()
+
+
+def _show(bar, success_rate: float, threshold: float | None) -> None:
+    """Advance the progress bar by one epoch, with its success (and curriculum threshold)."""
+    if bar is None:
+        return
+    bar.update(1)
+    post = {"success": f"{success_rate:.3f}"}
+    if threshold is not None:
+        post["thr"] = f"{threshold:.3f}"
+    bar.set_postfix(post)
+
+
+# ---------------------------------------------------------------------------------------
 # The loop
 # ---------------------------------------------------------------------------------------
-def _run_files(out_dir: Path) -> list[str]:
-    """The files of a training run already in ``out_dir`` (what a fresh run would overwrite)."""
-    if not out_dir.is_dir():
-        return []
-    names = [n for n in (CHECKPOINT_NAME, POLICY_NAME, "metrics.csv") if (out_dir / n).exists()]
-    names += sorted(p.name for p in out_dir.glob("worker_*.pt"))
-    return names
-
-
-def _out_dir_problem(out_dir: Path | None, resume, locked_by_me: bool = False) -> str | None:
-    """Why a run may not start in ``out_dir`` (read-only check), or ``None``."""
-    if out_dir is None:
-        return None
-    holder = None if locked_by_me else lock_holder(out_dir)
-    if holder is not None:
-        return str(RunLock(out_dir)._refuse(holder))
-    if resume is not None:
-        return None
-    files = _run_files(out_dir)
-    if CHECKPOINT_NAME in files:
-        return (f"{out_dir} already holds a run ({CHECKPOINT_NAME}); continue it with --resume {out_dir} "
-                f"or pick another --out")
-    if files:
-        return (f"{out_dir} already holds files of a run ({', '.join(files)}) but no {CHECKPOINT_NAME} to "
-                f"resume from; pick another --out (or move those files away)")
-    return None
-
-
-def _worker_name(rank: int, epoch: int) -> str:
-    """``worker_<rank>.e<epoch>.pt``: written before the checkpoint of that epoch, which names it."""
-    return f"worker_{rank}.e{epoch}.pt"
-
-
-def _worker_epoch(path: Path) -> int | None:
-    stem = path.name[: -len(".pt")]
-    tag = stem.rsplit(".e", 1)
-    if len(tag) != 2 or not tag[1].isdigit():
-        return None
-    return int(tag[1])
-
-
-def _clean_worker_files(out_dir: Path, rank: int, keep: set[int]) -> None:
-    """Remove this worker's epoch-tagged files except those of the epochs in ``keep``."""
-    for p in out_dir.glob(f"worker_{rank}.e*.pt"):
-        e = _worker_epoch(p)
-        if e is not None and e not in keep:
-            try:
-                p.unlink()
-            except OSError:
-                pass
-
-
-def _save(obj: dict, path: Path, kind: str, committed: str | None = None) -> None:
-    """:func:`atomic_torch_save`, an ``OSError`` (full disk...) turned into a message that says
-    what is still there."""
-    try:
-        atomic_torch_save(obj, path, kind)
-    except OSError as e:
-        kept = f"; {committed}" if committed else ""
-        raise RunWriteError(f"cannot write {path}: {e.strerror or e}{kept}") from None
-
-
-class RunWriteError(RuntimeError):
-    """A run file could not be written (its previous version is intact)."""
-
-
 def train(
     cfg: TrainConfig,
     out: str | os.PathLike | None,
@@ -680,310 +804,81 @@ def train(
 
 def _train(cfg: TrainConfig, out, resume, init_from, stop_after_epochs, lock: RunLock | None,
            envs: list) -> dict:
-    want_cuda = cfg.device.startswith("cuda") or (cfg.device == "auto" and torch.cuda.is_available())
-    dinfo = D.init_from_env("cuda" if want_cuda else "cpu")  # nccl on CUDA, gloo on CPU
-    rank, world = dinfo.rank, dinfo.world_size
-    D.start_watchdog()  # workers end with their launcher, and when a peer stays stopped
-    D.set_grad_reduce(cfg.grad_reduce)
-    device = _resolve_device(cfg.device, dinfo.local_rank)
-    if cfg.threads > 0:
-        torch.set_num_threads(cfg.threads)
-    out_dir = Path(out) if out is not None else None
-    is_main = rank == 0
-    clash = _out_dir_problem(out_dir, resume) if is_main else None
-    clash = D.broadcast_object(clash)
-    if clash:
-        raise ValueError(clash)
-
-    # -- seeding: same seed, same result in one process ---------------------------------
-    torch.manual_seed(cfg.seed)
+    """Set-up (workers, envs, run folder, agent, replay buffer, resume), then the epoch loop."""
+    rank, world, device = _start_worker(cfg)
+    is_main, out_dir = rank == 0, (Path(out) if out is not None else None)
+    _refuse_on_problem(folder_problem(out_dir, resume) if is_main else None)
+    torch.manual_seed(cfg.seed)  # same seed, same result in one process
     explore_rng = np.random.default_rng([cfg.seed, rank, 1])
     buffer_rng = np.random.default_rng([cfg.seed, rank, 2])
-
-    # -- envs ---------------------------------------------------------------------------
-    n_envs = cfg.envs_per_worker
-    train_envs = [make_env(cfg.env_id, cfg.env_kwargs) for _ in range(n_envs)]
-    test_envs = [make_env(cfg.env_id, cfg.env_kwargs) for _ in range(n_envs)]
-    envs += train_envs + test_envs
-    spec = inspect_env(train_envs[0], cfg.episode_length)
-    T = spec.T
-    if cfg.buffer_size < T:
-        raise ValueError(f"config: field 'buffer_size' expected at least one episode ({T} transitions of "
-                         f"{cfg.env_id}), got {cfg.buffer_size}")
-    train_seeds = [cfg.seed * 100_003 + rank * 1_009 + i for i in range(n_envs)]
-    test_seeds = [cfg.seed * 100_003 + rank * 1_009 + 500 + i for i in range(n_envs)]
-    reward_fn = train_envs[0].unwrapped.compute_reward
-
-    # -- the run folder: rank 0 takes its lock (which creates it) ----------------------
-    clash = None
-    if is_main and lock is not None:
-        try:
-            lock.acquire()
-            clash = _out_dir_problem(out_dir, resume, locked_by_me=True)  # again, now that no one else can start
-            if lock.taken_over:
-                warnings.warn(f"{lock.path}: took over the lock of a process that has ended "
-                              f"(pid {lock.taken_over.get('pid')}, since {lock.taken_over.get('started')})")
-        except (RunInUseError, OSError) as e:
-            clash = str(e)
-    clash = D.broadcast_object(clash)
-    if clash:
-        raise ValueError(clash)
-
-    # -- agent & replay -----------------------------------------------------------------
-    agent = DDPGAgent(
-        spec.obs_dim, spec.goal_dim, spec.heads, spec.action_low, spec.action_high,
-        cfg.agent_config(), spec.obs_raw, spec.goal_raw, device,
-    )
-    buffer = HERReplayBuffer(
-        spec.obs_dim, spec.goal_dim, spec.act_dim, T, cfg.buffer_size, future_p_from_k(cfg.replay_k), buffer_rng
-    )
-
-    start_epoch, env_steps, wall_offset = 0, 0, 0.0
-    threshold = cfg.curriculum_start if spec.has_curriculum else None
-    rows: list[dict] = []
-    envs_seeded = False
-    if resume is not None:
-        ck = None
-        if is_main:
-            ck = load_file(resolve_run_file(resume, CHECKPOINT_NAME), "checkpoint", "cpu", weights_only=False)
-        ck = D.broadcast_object(ck)
-        agent.load_state_dict(ck["agent"])
-        start_epoch, env_steps, wall_offset = int(ck["epoch"]), int(ck["env_steps"]), float(ck["wall_s"])
-        threshold, rows = ck["threshold"], list(ck["metrics"])
-        torch.set_rng_state(ck["torch_rng"])
-        # the worker files the checkpoint names (written before it); older runs: worker_<rank>.pt
-        named = ck.get("worker_files")
-        wname = named[rank] if isinstance(named, list) and len(named) == world else f"worker_{rank}.pt"
-        wpath = Path(resume) / wname
-        if wpath.is_file():
-            ws = load_file(wpath, "worker", "cpu", weights_only=False)
-            if int(ws["epoch"]) == start_epoch and int(ws["world_size"]) == world:
-                buffer.load_state_dict(ws["replay"])
-                explore_rng.bit_generator.state = ws["explore_rng"]
-                for e, s in zip(train_envs + test_envs, ws["env_rng"]):
-                    _set_env_rng_state(e, s)
-                envs_seeded = bool(ws["envs_seeded"])
-            elif is_main:
-                warnings.warn(f"{wpath}: saved at epoch {ws['epoch']} / {ws['world_size']} workers; "
-                              f"resuming epoch {start_epoch} with an empty replay buffer")
-        elif is_main:
-            warnings.warn(f"{wpath}: not found; resuming with an empty replay buffer")
-        if not envs_seeded:  # fresh env RNGs, distinct from the first segment's
-            train_seeds = [s + 7_919 * start_epoch for s in train_seeds]
-            test_seeds = [s + 7_919 * start_epoch for s in test_seeds]
-    elif init_from is not None:
-        ck = None
-        if is_main:
-            ck = load_file(resolve_run_file(init_from, CHECKPOINT_NAME), "checkpoint", "cpu", weights_only=False)
-        ck = D.broadcast_object(ck)
-        try:
-            agent.load_state_dict(ck["agent"], networks_only=True)
-        except ValueError as e:
-            raise ValueError(f"--init-from {init_from}: {e}") from None
-    _set_threshold(train_envs + test_envs, threshold)
-    if not envs_seeded:  # seed every env once; later resets continue its RNG
-        for e, sd in zip(train_envs + test_envs, train_seeds + test_seeds):
-            e.reset(seed=sd)
-        envs_seeded = True
-
-    # -- outputs ------------------------------------------------------------------------
-    writer = None
-    if is_main and out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        import yaml
-
-        try:
-            atomic_write_text(out_dir / "config.yaml", yaml.safe_dump(cfg.to_dict(), sort_keys=False))
-        except OSError as e:
-            raise RunWriteError(f"cannot write {out_dir / 'config.yaml'}: {e.strerror or e}") from None
-        if cfg.tensorboard:
-            try:
-                from torch.utils.tensorboard import SummaryWriter
-
-                writer = SummaryWriter(str(out_dir / "tb"), purge_step=start_epoch + 1 if start_epoch else None)
-            except ImportError:
-                writer = None
-    bar = None
-    if is_main and cfg.progress:
-        try:
-            from tqdm import tqdm
-
-            bar = tqdm(total=cfg.epochs, initial=start_epoch, desc="epochs", unit="epoch", dynamic_ncols=True)
-        except ImportError:
-            bar = None
-
+    train_envs, test_envs, spec = _make_envs(cfg, envs)
+    all_envs, reward_fn = train_envs + test_envs, train_envs[0].unwrapped.compute_reward
+    _refuse_on_problem(_claim_folder(out_dir, resume, lock) if is_main else None)
+    agent = DDPGAgent(spec.obs_dim, spec.goal_dim, spec.heads, spec.action_low, spec.action_high,
+                      cfg.agent_config(), spec.obs_raw, spec.goal_raw, device)
+    buffer = HERReplayBuffer(spec.obs_dim, spec.goal_dim, spec.act_dim, spec.T, cfg.buffer_size,
+                             future_p_from_k(cfg.replay_k), buffer_rng)
+    progress = _start_progress(cfg, spec, resume, init_from, agent, buffer, explore_rng, all_envs, rank, world)
+    curriculum = Curriculum.from_config(cfg, progress.threshold)
+    curriculum.apply(all_envs)  # before the first seeded reset: goals follow the threshold
+    _seed_envs(cfg, all_envs, rank, progress)
+    files = RunFiles(out_dir, rank, world, cfg.checkpoint_replay)
+    writer = _open_writer(cfg, out_dir, progress.epoch) if is_main and out_dir is not None else None
+    bar = _open_bar(cfg, progress.epoch) if is_main else None
     my_tests = cfg.test_episodes // world + int(rank < cfg.test_episodes % world)
-    # The set-up's objects (modules, models, buffers) will live as long as the run: take them out
-    # of the collector's full passes, whose pauses would otherwise scale with them (and, with
-    # several workers, stall every other worker at the next all_reduce).
-    gc.collect()
-    gc.freeze()
-    t0 = time.perf_counter() - wall_offset
+    _freeze_set_up()
+
+    started = time.perf_counter()
+    t0 = started - progress.wall_s  # the run's wall clock counts earlier segments too
     timer = PhaseTimer(torch.cuda.synchronize if device.type == "cuda" else None)  # rank 0's is reported
     phase_totals = dict.fromkeys(PHASES, 0.0)
-    env_steps_start = env_steps
-    success_rate = float(rows[-1]["success_rate"]) if rows else float("nan")  # a resume with no epoch left
-    stopped_early, out_of_time, epoch = False, False, start_epoch
-    epochs_this_process = 0
+    env_steps_start, start_epoch = progress.env_steps, progress.epoch
+    success_rate = float(progress.rows[-1]["success_rate"]) if progress.rows else float("nan")  # no epoch left
+    stopped_early, out_of_time, epoch, epochs_this_process = False, False, start_epoch, 0
     for epoch in range(start_epoch, cfg.epochs):
-        # ---- training: cycles of (rollouts, normaliser sync, optimisation, Polyak) ----
-        stats = torch.zeros(4, device=device)
-        local_steps, n_upd = 0, 0
-        for _cycle in range(cfg.cycles):
-            with timer("rollout"):
-                remaining = cfg.rollouts_per_worker
-                while remaining > 0:
-                    k = min(n_envs, remaining)
-                    ep = rollout(train_envs[:k], agent, T, explore=True, rng=explore_rng)
-                    buffer.store_episodes(ep["obs"], ep["ag"], ep["g"], ep["actions"], ep["lengths"])
-                    for i, L in enumerate(ep["lengths"]):
-                        agent.o_norm.update(ep["obs"][i, : L + 1])
-                        agent.g_norm.update(ep["g"][i, :L])
-                        agent.g_norm.update(ep["ag"][i, 1 : L + 1])  # relabelled goals are achieved goals
-                    local_steps += int(ep["lengths"].sum())
-                    remaining -= k
-            with timer("normalizer_sync"):
-                agent.sync_normalizers()
-            for _ in range(cfg.n_batches):
-                with timer("her_sample"):
-                    batch = agent.batch_to_torch(buffer.sample(cfg.batch_size, reward_fn))
-                stats += agent.update(batch, timer)  # splits itself into the update's phases
-            n_upd += cfg.n_batches
-            with timer("target_update"):
-                agent.soft_update()
-            if cfg.time_limit_s > 0:  # the same decision on every worker
-                late = time.perf_counter() - t0 - wall_offset >= cfg.time_limit_s
-                if D.all_reduce_sum(float(late)) > 0:
-                    out_of_time = True
-                    break
-
-        # ---- greedy test episodes, split over workers --------------------------------
-        with timer("test"):
-            succ_sum, done = 0.0, 0
-            while done < my_tests:
-                k = min(n_envs, my_tests - done)
-                ep = rollout(test_envs[:k], agent, T, explore=False, rng=None)
-                succ_sum += float(ep["success"].sum())
-                done += k
-            red = D.all_reduce_sum(np.concatenate([[succ_sum, my_tests, local_steps],
-                                                   stats.cpu().numpy() / max(1, n_upd)]))
+        stats, n_upd, steps, out_of_time = _train_cycles(cfg, agent, buffer, train_envs, spec.T, explore_rng,
+                                                         reward_fn, timer, started)
+        with timer("test"):  # greedy episodes split over the workers, then the epoch's sums
+            successes = _test(test_envs, agent, spec.T, my_tests)
+            red = D.all_reduce_sum(np.concatenate([[successes, my_tests, steps], stats.cpu().numpy() / max(1, n_upd)]))
         success_rate = float(red[0] / max(1.0, red[1]))
-        env_steps += int(red[2])
-        critic_loss, actor_loss, mean_q, reg = (red[3:] / world).tolist()
-
-        row = {
-            "epoch": epoch + 1, "env_steps": env_steps,
-            "success_rate": success_rate, "threshold": "" if threshold is None else threshold,
-            "critic_loss": critic_loss, "actor_loss": actor_loss, "mean_q": mean_q, "regulariser": reg,
-        }
-        rows.append(row)
-
-        # ---- curriculum and early stop (same decision on every worker) ---------------
-        if threshold is not None:
-            at_floor = threshold <= cfg.curriculum_floor + 1e-9
-            if cfg.early_stop_success is not None and at_floor and success_rate >= cfg.early_stop_success:
-                stopped_early = True
-            elif not at_floor and success_rate >= cfg.curriculum_success:
-                threshold = max(cfg.curriculum_floor, threshold / cfg.curriculum_factor)
-                _set_threshold(train_envs + test_envs, threshold)
-        elif cfg.early_stop_success is not None and success_rate >= cfg.early_stop_success:
-            stopped_early = True
-
-        # ---- write (rank 0; each worker its own replay / RNG file) -------------------
-        # Worker files first, under this epoch's name; the checkpoint that names them commits
-        # them (a crash in between resumes from the previous checkpoint and its own files).
-        committed = f"the previous checkpoint (epoch {epoch}) is intact" if epoch else None
-        with timer("checkpoint"):
-            worker_files = None
-            if out_dir is not None and cfg.checkpoint_replay:
-                wname = _worker_name(rank, epoch + 1)
-                _save(
-                    {
-                        "epoch": epoch + 1, "world_size": world, "rank": rank,
-                        "replay": buffer.state_dict(),
-                        "explore_rng": explore_rng.bit_generator.state,
-                        "env_rng": [_env_rng_state(e) for e in train_envs + test_envs],
-                        "envs_seeded": envs_seeded,
-                    },
-                    out_dir / wname, "worker", committed,
-                )
-                # the checkpoint of epoch E - 1 is committed by now (rank 0 wrote it before
-                # this epoch's collectives): files older than that are no longer named
-                _clean_worker_files(out_dir, rank, {epoch, epoch + 1})
-                worker_files = [_worker_name(r, epoch + 1) for r in range(world)]
-                D.barrier()  # every worker's file is there before the checkpoint names them
-            if out_dir is not None and is_main:
-                _save(policy_payload(agent, spec, cfg, threshold, epoch + 1, success_rate),
-                      out_dir / POLICY_NAME, "policy", committed)
-        # The row ends here (its time split is complete); the files that hold it follow.
-        wall_s = time.perf_counter() - t0
-        split = timer.take()
-        for k, v in split.items():
-            phase_totals[k] += v
-        row["wall_s"] = round(wall_s, 3)
-        row.update({f"t_{k}": round(v, 4) for k, v in split.items()})
-        with timer("checkpoint"):
-            if out_dir is not None and is_main:
-                _save(
-                    {
-                        "agent": agent.state_dict(), "epoch": epoch + 1, "env_steps": env_steps, "wall_s": wall_s,
-                        "threshold": threshold, "metrics": rows, "config": cfg.to_dict(),
-                        "torch_rng": torch.get_rng_state(), "world_size": world, "stopped_early": stopped_early,
-                        "worker_files": worker_files,
-                    },
-                    out_dir / CHECKPOINT_NAME, "checkpoint", committed,
-                )
-                try:
-                    _write_metrics(out_dir / "metrics.csv", rows)
-                except OSError as e:
-                    raise RunWriteError(f"cannot write {out_dir / 'metrics.csv'}: {e.strerror or e}; "
-                                        f"the checkpoint of epoch {epoch + 1} holds every row") from None
-                if writer is not None:
-                    for k in METRIC_FIELDS[2:]:
-                        if row[k] != "":
-                            tag = f"time/{k[2:]}" if k.startswith("t_") else f"train/{k}"
-                            writer.add_scalar(tag, float(row[k]), epoch + 1)
-                    writer.add_scalar("train/success_vs_env_steps", success_rate, env_steps)
-                    writer.flush()
-        if bar is not None:
-            bar.update(1)
-            post = {"success": f"{success_rate:.3f}"}
-            if threshold is not None:
-                post["thr"] = f"{threshold:.3f}"
-            bar.set_postfix(post)
+        progress.env_steps += int(red[2])
+        row = _row(epoch + 1, progress.env_steps, success_rate, curriculum.threshold, (red[3:] / world).tolist())
+        progress.rows.append(row)
+        stopped_early = curriculum.update(success_rate, all_envs)  # the same decision on every worker
+        progress.epoch, progress.threshold = epoch + 1, curriculum.threshold
+        with timer("checkpoint"):  # worker files, then policy.pt
+            worker_files = files.save_worker(epoch + 1, buffer, explore_rng, all_envs, progress.envs_seeded)
+            files.save_policy(policy_payload(agent, spec, cfg, curriculum.threshold, epoch + 1, success_rate),
+                              epoch + 1)
+        progress.wall_s = time.perf_counter() - t0  # the row ends here: its time split is complete
+        split = _take_split(timer, phase_totals)
+        row.update({"wall_s": round(progress.wall_s, 3), **{f"t_{k}": round(v, 4) for k, v in split.items()}})
+        with timer("checkpoint"):  # the files that hold the row; checkpoint.pt commits the worker files
+            files.save_checkpoint(agent, progress, cfg.to_dict(), stopped_early, worker_files)
+            files.write_metrics(progress.rows, METRIC_FIELDS, epoch + 1)
+            _log_row(writer, row, epoch + 1, progress.env_steps)
+        _show(bar, success_rate, curriculum.threshold)
         epochs_this_process += 1
-        if stopped_early or out_of_time:
-            break
-        if stop_after_epochs is not None and epochs_this_process >= stop_after_epochs:
+        killed = stop_after_epochs is not None and epochs_this_process >= stop_after_epochs
+        if stopped_early or out_of_time or killed:
             break
 
-    if bar is not None:
-        bar.close()
-    if writer is not None:
-        writer.close()
-    for k, v in timer.take().items():  # what followed the last row (its files)
-        phase_totals[k] += v
-    loop_s = time.perf_counter() - t0 - wall_offset
-    for e in train_envs + test_envs:
+    for closing in (bar, writer):
+        if closing is not None:
+            closing.close()
+    _take_split(timer, phase_totals)  # what followed the last row (its files)
+    loop_s = time.perf_counter() - started
+    for e in all_envs:
         e.close()
-    D.barrier()  # rank 0's last checkpoint is written: older worker files are not named any more
-    if out_dir is not None and cfg.checkpoint_replay and epochs_this_process:
-        _clean_worker_files(out_dir, rank, {epoch + 1})
+    files.finish(epoch + 1 if epochs_this_process else None)
     return {
-        "run_dir": str(out_dir) if out_dir is not None else None,
-        "env_id": cfg.env_id,
-        "epochs": len(rows),
-        "success_rate": success_rate,
-        "env_steps": env_steps,
-        "wall_s": rows[-1]["wall_s"] if rows else 0.0,
-        "threshold": threshold,
-        "stopped_early": stopped_early,
-        "world_size": world,
-        "precision": agent.precision,
+        "run_dir": str(out_dir) if out_dir is not None else None, "env_id": cfg.env_id,
+        "epochs": len(progress.rows), "success_rate": success_rate, "env_steps": progress.env_steps,
+        "wall_s": progress.rows[-1]["wall_s"] if progress.rows else 0.0, "threshold": curriculum.threshold,
+        "stopped_early": stopped_early, "world_size": world, "precision": agent.precision,
         # this process's loop (not earlier segments of a resumed run); phases are this worker's
-        "loop_s": loop_s,
-        "loop_env_steps": env_steps - env_steps_start,
-        "phase_s": phase_totals,
+        "loop_s": loop_s, "loop_env_steps": progress.env_steps - env_steps_start, "phase_s": phase_totals,
     }
 
 
@@ -1057,8 +952,7 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path, Path 
     resume = Path(args.resume) if args.resume else None
     base = None
     if resume is not None:
-        ck = load_file(resolve_run_file(resume, CHECKPOINT_NAME), "checkpoint", "cpu", weights_only=False)
-        base = ck["config"]
+        base = read_checkpoint(resume)["config"]
         if args.out and Path(args.out).resolve() != resume.resolve():
             raise ValueError(f"--resume {resume} writes into {resume}; --out {args.out} differs")
     cfg = load_config(args.config, overrides, base)
