@@ -86,49 +86,23 @@ def _bench_agent(obs: int, goal: int, heads, act: int, hidden: Sequence[int], pr
     return agent
 
 
-def bench_update(obs: int = 40, goal: int = 3, act_layout: dict | None = None, hidden: Sequence[int] = (256,) * 4,
-                 batch: int = 256, iters: int = 50, warmup: int = 10, threads: int | None = 1,
-                 device: str = "cpu", seed: int = 0, precision: str = "auto") -> dict:
-    old_threads = None
-    if threads:
-        old_threads = torch.get_num_threads()
-        torch.set_num_threads(threads)
-    layout = act_layout or {"translation": slice(0, 3), "orientation": slice(3, 9), "hand": slice(9, 10)}
-    act = max(s.stop for s in layout.values())
-    heads = parse_action_layout(layout, act, "6d")
-    agent = _bench_agent(obs, goal, heads, act, hidden, "fp32", device, seed)
-    fast = _bench_agent(obs, goal, heads, act, hidden, precision, device, seed)
-    rng = np.random.default_rng(seed)
+def _random_batch(agent: DDPGAgent, rng: np.random.Generator, batch: int, obs: int, goal: int,
+                  act: int) -> dict[str, torch.Tensor]:
+    """A replay batch of random values (actions projected onto the actor's heads), on the agent's device."""
     a = rng.uniform(-1, 1, (batch, act)).astype(np.float32)
     a = agent.actor.project(torch.as_tensor(a)).numpy()
-    batch_np = {
+    return agent.batch_to_torch({
         "obs": rng.standard_normal((batch, obs)).astype(np.float32),
         "obs_next": rng.standard_normal((batch, obs)).astype(np.float32),
         "g": rng.standard_normal((batch, goal)).astype(np.float32),
         "actions": a,
         "rewards": -(rng.random(batch) < 0.5).astype(np.float32),
-    }
-    tb = agent.batch_to_torch(batch_np)
-    sync = torch.cuda.synchronize if device.startswith("cuda") else (lambda: None)
+    })
 
-    def step():
-        agent.update(tb)
-        sync()
 
-    def fast_step():
-        fast.update(tb)
-        sync()
-
-    shapes = matmul_shapes(obs, goal, act, hidden, batch)
-    mats = [(torch.randn(m, k, device=device), torch.randn(k, n, device=device), torch.empty(m, n, device=device))
-            for m, k, n in shapes]
-
-    def floor():
-        for x, y, z in mats:
-            torch.mm(x, y, out=z)
-        sync()
-
-    # Interleave the two measurements so that both see the same machine load.
+def _interleaved_ms(step, floor, iters: int, warmup: int) -> tuple[float, float]:
+    """Median milliseconds of ``step()`` and ``floor()``, called in turn so that both see the
+    same machine load."""
     for _ in range(warmup):
         step()
         floor()
@@ -140,17 +114,51 @@ def bench_update(obs: int = 40, goal: int = 3, act_layout: dict | None = None, h
         t = time.perf_counter()
         floor()
         t_fl.append(time.perf_counter() - t)
-    update_ms, floor_ms = 1000.0 * float(np.median(t_up)), 1000.0 * float(np.median(t_fl))
-    # fp32 against fast: alternating blocks of consecutive updates, as the trainer runs them.
+    return 1000.0 * float(np.median(t_up)), 1000.0 * float(np.median(t_fl))
+
+
+def _blocks_ms(step, fast_step, iters: int) -> tuple[float, float]:
+    """Median milliseconds of ``step()`` and ``fast_step()`` in alternating blocks of
+    consecutive calls, as the trainer runs its updates (the first round warms up)."""
     t_32, t_fast = [], []
     for i in range(-1, -(-iters // _BLOCK)):
         for fn, ts in ((step, t_32), (fast_step, t_fast)):
             for _ in range(_BLOCK):
                 t = time.perf_counter()
                 fn()
-                if i >= 0:  # the first round warms up
+                if i >= 0:
                     ts.append(time.perf_counter() - t)
-    fp32_ms, fast_ms = 1000.0 * float(np.median(t_32)), 1000.0 * float(np.median(t_fast))
+    return 1000.0 * float(np.median(t_32)), 1000.0 * float(np.median(t_fast))
+
+
+def bench_update(obs: int = 40, goal: int = 3, act_layout: dict | None = None, hidden: Sequence[int] = (256,) * 4,
+                 batch: int = 256, iters: int = 50, warmup: int = 10, threads: int | None = 1,
+                 device: str = "cpu", seed: int = 0, precision: str = "auto") -> dict:
+    """Time one fp32 update, the fast update at ``precision``, their matrix-multiply floor and
+    Adam alone (see the module doc for each field of the result)."""
+    old_threads = None
+    if threads:
+        old_threads = torch.get_num_threads()
+        torch.set_num_threads(threads)
+    layout = act_layout or {"translation": slice(0, 3), "orientation": slice(3, 9), "hand": slice(9, 10)}
+    act = max(s.stop for s in layout.values())
+    heads = parse_action_layout(layout, act, "6d")
+    agent = _bench_agent(obs, goal, heads, act, hidden, "fp32", device, seed)
+    fast = _bench_agent(obs, goal, heads, act, hidden, precision, device, seed)
+    tb = _random_batch(agent, np.random.default_rng(seed), batch, obs, goal, act)
+    sync = torch.cuda.synchronize if device.startswith("cuda") else (lambda: None)
+    shapes = matmul_shapes(obs, goal, act, hidden, batch)
+    mats = [(torch.randn(m, k, device=device), torch.randn(k, n, device=device), torch.empty(m, n, device=device))
+            for m, k, n in shapes]
+
+    def floor():
+        for x, y, z in mats:
+            torch.mm(x, y, out=z)
+        sync()
+
+    step = lambda: (agent.update(tb), sync())  # noqa: E731
+    update_ms, floor_ms = _interleaved_ms(step, floor, iters, warmup)
+    fp32_ms, fast_ms = _blocks_ms(step, lambda: (fast.update(tb), sync()), iters)
     floor_hot_ms = _median_ms(floor, iters, warmup)  # back to back: caches hot, optimistic
     adam_ms = _median_ms(lambda: (agent.opt.step(), sync()), iters, warmup)
     fast_adam = FusedAdamStep(agent.opt)
@@ -158,28 +166,14 @@ def bench_update(obs: int = 40, goal: int = 3, act_layout: dict | None = None, h
     if old_threads is not None:
         torch.set_num_threads(old_threads)
     return {
-        "update_ms": round(update_ms, 3),
-        "fp32_update_ms": round(fp32_ms, 3),
-        "fast_update_ms": round(fast_ms, 3),
-        "fast_precision": fast.precision,
-        "fast_vs_fp32": round(fast_ms / fp32_ms, 3),
-        "matmul_floor_ms": round(floor_ms, 3),
-        "ratio": round(update_ms / floor_ms, 3),
-        "matmul_floor_hot_ms": round(floor_hot_ms, 3),
-        "ratio_hot": round(update_ms / floor_hot_ms, 3),
-        "adam_ms": round(adam_ms, 3),
-        "adam_fast_ms": round(adam_fast_ms, 3),
-        "n_matmuls": len(shapes),
-        "gflop_per_update": round(sum(2 * m * k * n for m, k, n in shapes) / 1e9, 4),
-        "batch": batch,
-        "hidden": list(hidden),
-        "obs_dim": obs,
-        "goal_dim": goal,
-        "act_dim": act,
-        "threads": threads or torch.get_num_threads(),
-        "device": device,
-        "torch": torch.__version__,
-        "iters": iters,
+        "update_ms": round(update_ms, 3), "fp32_update_ms": round(fp32_ms, 3), "fast_update_ms": round(fast_ms, 3),
+        "fast_precision": fast.precision, "fast_vs_fp32": round(fast_ms / fp32_ms, 3),
+        "matmul_floor_ms": round(floor_ms, 3), "ratio": round(update_ms / floor_ms, 3),
+        "matmul_floor_hot_ms": round(floor_hot_ms, 3), "ratio_hot": round(update_ms / floor_hot_ms, 3),
+        "adam_ms": round(adam_ms, 3), "adam_fast_ms": round(adam_fast_ms, 3),
+        "n_matmuls": len(shapes), "gflop_per_update": round(sum(2 * m * k * n for m, k, n in shapes) / 1e9, 4),
+        "batch": batch, "hidden": list(hidden), "obs_dim": obs, "goal_dim": goal, "act_dim": act,
+        "threads": threads or torch.get_num_threads(), "device": device, "torch": torch.__version__, "iters": iters,
     }
 
 
