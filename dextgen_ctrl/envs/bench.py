@@ -28,11 +28,15 @@ from __future__ import annotations
 import gc
 import platform
 import time
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, Callable
 
 import gymnasium as gym
 import mujoco
 import numpy as np
+
+from . import grasp_env
+from .grasp_env import N_SUBSTEPS
 
 __all__ = ["STALL_FACTOR", "bench_env"]
 
@@ -56,13 +60,43 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
         raise ValueError(f"steps must be >= 1, got {steps}")
     env = gym.make(env_id, disable_env_checker=True, **(env_kwargs or {}))
     u = env.unwrapped
-    m, d = u.model, u.data
-    n_sub = 20
-    spec = mujoco.mjtState.mjSTATE_INTEGRATION
-    size = mujoco.mj_stateSize(m, spec)
-    step_t = np.empty(steps)
+    rec = _Record(np.empty(steps), np.empty(steps), np.zeros(steps), np.zeros(steps), [0])
+    restore = _time_in_place(u, rec)
+    rng = np.random.default_rng(seed)
+    lo, hi = env.action_space.low.astype(np.float64), env.action_space.high.astype(np.float64)
+    actions = rng.uniform(lo, hi, size=(steps, lo.shape[0])).astype(np.float32)
+    replay = _Replay(u.model, u.data)
+    gc.collect()
+    gc.freeze()
+    try:
+        _run(env, actions, seed, replay, rec)
+    finally:
+        restore()
+        gc.unfreeze()
+    env.close()
+    return _summary(env_id, seed, rec)
 
-    ctrl_t, env_phys_t, cur = np.zeros(steps), np.zeros(steps), [0]  # per step; cur: its index
+
+@dataclass
+class _Record:
+    """What a run measured: per step (s), and the resets and checks of the whole run."""
+
+    step: np.ndarray  #: each env ``step`` call
+    physics: np.ndarray  #: its replay: the same 20 ``mj_step`` alone
+    controller: np.ndarray  #: the controller's ``step`` inside the env step (timed in place)
+    env_physics: np.ndarray  #: the env's own 20 ``mj_step`` inside the env step (timed in place)
+    cur: list[int]  #: the index of the step running, for the in-place timers
+    reset: float = 0.0  #: all ``reset`` calls (s)
+    n_resets: int = 0
+    mismatches: int = 0  #: steps whose replay did not end in the env step's state
+    errors: int = 0  #: steps that reported a physics error
+
+
+def _time_in_place(u: Any, rec: _Record) -> Callable[[], None]:
+    """Time the controller's ``step`` and the env's own 20 ``mj_step`` (the env module's
+    ``mujoco``, proxied) where the env runs them, adding to ``rec`` at step ``rec.cur[0]``:
+    the same physics as the replay, but after the controller and Python. Returns the undo."""
+    ctrl_t, env_phys_t, cur = rec.controller, rec.env_physics, rec.cur
     controller = u.controller
     inner = controller.step
 
@@ -73,10 +107,6 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
         return out
 
     controller.step = timed_step
-    # The env's own 20 mj_step, timed in place (the env module's mujoco, proxied): the same
-    # physics as the replay, but run where the env runs it, after the controller and Python.
-    from . import grasp_env
-
     real_mujoco = grasp_env.mujoco
 
     class _TimedMujoco:
@@ -90,49 +120,72 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
             env_phys_t[cur[0]] += time.perf_counter() - t0
 
     grasp_env.mujoco = _TimedMujoco()
-    rng = np.random.default_rng(seed)
-    lo, hi = env.action_space.low.astype(np.float64), env.action_space.high.astype(np.float64)
-    actions = rng.uniform(lo, hi, size=(steps, lo.shape[0])).astype(np.float32)
-    state = np.empty(size)
-    after = np.empty(m.nq + m.nv)  # qpos, qvel the env step left
-    phys_t = np.empty(steps)
-    reset_t, n_resets, errors, mismatches, wall = 0.0, 0, 0, 0, 0.0
-    gc.collect()
-    gc.freeze()
-    try:
-        t0 = time.perf_counter()
-        env.reset(seed=seed)
-        reset_t += time.perf_counter() - t0
-        n_resets += 1
-        for i in range(steps):
-            cur[0] = i
-            mujoco.mj_getState(m, d, state, spec)
-            t0 = time.perf_counter()
-            _, _, terminated, truncated, info = env.step(actions[i])
-            step_t[i] = time.perf_counter() - t0
-            after[:m.nq], after[m.nq:] = d.qpos, d.qvel
-            ctrl = d.ctrl.copy()  # the command held during that step
-            mujoco.mj_setState(m, d, state, spec)
-            d.ctrl[:] = ctrl
-            t1 = time.perf_counter()
-            mujoco.mj_step(m, d, nstep=n_sub)
-            phys_t[i] = time.perf_counter() - t1
-            if not (np.array_equal(after[:m.nq], d.qpos) and np.array_equal(after[m.nq:], d.qvel)):
-                mismatches += 1
-            if "physics_error" in info:
-                errors += 1
-            if terminated or truncated:
-                t0 = time.perf_counter()
-                env.reset()
-                reset_t += time.perf_counter() - t0
-                n_resets += 1
-    finally:
+
+    def restore() -> None:
         controller.step = inner
         grasp_env.mujoco = real_mujoco
-        gc.unfreeze()
-    env.close()
-    wall = float(np.sum(step_t)) + reset_t
 
+    return restore
+
+
+class _Replay:
+    """An env step's physics again, on the env's own data: from the state saved before the
+    step, with the ``ctrl`` the step held, ``N_SUBSTEPS`` timed ``mj_step``; MuJoCo is
+    deterministic, so it ends in the state the env step left (checked)."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        self.model, self.data = model, data
+        self.spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        self.state = np.empty(mujoco.mj_stateSize(model, self.spec))
+        self.after = np.empty(model.nq + model.nv)  # qpos, qvel the env step left
+
+    def save(self) -> None:
+        """Keep the state before the env step."""
+        mujoco.mj_getState(self.model, self.data, self.state, self.spec)
+
+    def replay(self) -> tuple[float, bool]:
+        """(seconds of the replayed ``mj_step``, whether it ended where the env step did)."""
+        m, d, after = self.model, self.data, self.after
+        after[:m.nq], after[m.nq:] = d.qpos, d.qvel
+        ctrl = d.ctrl.copy()  # the command held during that step
+        mujoco.mj_setState(m, d, self.state, self.spec)
+        d.ctrl[:] = ctrl
+        t1 = time.perf_counter()
+        mujoco.mj_step(m, d, nstep=N_SUBSTEPS)
+        seconds = time.perf_counter() - t1
+        return seconds, np.array_equal(after[:m.nq], d.qpos) and np.array_equal(after[m.nq:], d.qvel)
+
+
+def _run(env: gym.Env, actions: np.ndarray, seed: int, replay: _Replay, rec: _Record) -> None:
+    """Step ``env`` through ``actions`` (reset first with ``seed``, and at each episode's end),
+    timing every step and its replay into ``rec``."""
+    step_t, phys_t, cur = rec.step, rec.physics, rec.cur
+    t0 = time.perf_counter()
+    env.reset(seed=seed)
+    rec.reset += time.perf_counter() - t0
+    rec.n_resets += 1
+    for i in range(len(actions)):
+        cur[0] = i
+        replay.save()
+        t0 = time.perf_counter()
+        _, _, terminated, truncated, info = env.step(actions[i])
+        step_t[i] = time.perf_counter() - t0
+        phys_t[i], same = replay.replay()
+        if not same:
+            rec.mismatches += 1
+        if "physics_error" in info:
+            rec.errors += 1
+        if terminated or truncated:
+            t0 = time.perf_counter()
+            env.reset()
+            rec.reset += time.perf_counter() - t0
+            rec.n_resets += 1
+
+
+def _summary(env_id: str, seed: int, rec: _Record) -> dict[str, Any]:
+    """The dict :func:`bench_env` returns, from what the run measured."""
+    step_t, phys_t, steps = rec.step, rec.physics, len(rec.step)
+    wall = float(np.sum(step_t)) + rec.reset
     # VM stalls: steps during which the process did not run (single pauses of 10-80 ms were
     # measured inside 200-1000 us steps) are left out of the means, pairwise (env step and
     # replay of the same state): a step or replay slower than STALL_FACTOR times its median.
@@ -140,8 +193,8 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
     kept = (step_t <= STALL_FACTOR * np.median(step_t)) & (phys_t <= STALL_FACTOR * np.median(phys_t))
     env_step_us = float(np.mean(step_t[kept]) * 1e6)
     physics_us = float(np.mean(phys_t[kept]) * 1e6)
-    controller_us = float(np.mean(ctrl_t[kept]) * 1e6)
-    env_physics_us = float(np.mean(env_phys_t[kept]) * 1e6)
+    controller_us = float(np.mean(rec.controller[kept]) * 1e6)
+    env_physics_us = float(np.mean(rec.env_physics[kept]) * 1e6)
     return {
         "env_id": env_id,
         "steps": steps,
@@ -149,7 +202,7 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
         "steps_per_s": steps / wall,
         "env_step_us": env_step_us,
         "env_step_median_us": float(np.median(step_t) * 1e6),
-        "reset_us": reset_t / n_resets * 1e6,
+        "reset_us": rec.reset / rec.n_resets * 1e6,
         "physics_us": physics_us,
         "physics_median_us": float(np.median(phys_t) * 1e6),
         "controller_us": controller_us,
@@ -162,8 +215,8 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
         "env_step_us_raw": float(np.mean(step_t) * 1e6),
         "physics_us_raw": float(np.mean(phys_t) * 1e6),
         "overhead_ratio_raw": float(np.mean(step_t) / np.mean(phys_t)),
-        "replay_mismatches": mismatches,
-        "physics_errors": errors,
+        "replay_mismatches": rec.mismatches,
+        "physics_errors": rec.errors,
         "mujoco": mujoco.__version__,
         "machine": platform.machine(),
     }
