@@ -19,6 +19,7 @@ import dataclasses
 import json
 import os
 import sys
+from typing import Any
 
 import numpy as np
 
@@ -98,21 +99,32 @@ def scripted(spec, episodes: int, seed: int) -> dict:
             "failures": failures}
 
 
-def main(argv: list[str] | None = None) -> int:
+@dataclasses.dataclass
+class RealGrasps:
+    """The sh_eigen grasps mapped onto the ShadowHand's actuators, and the shipped eigengrasps."""
+
+    real: Any  #: ``shadow.json`` (the PCA of these grasps)
+    synth: Any  #: ``shadow_synthetic.json``
+    robot: Any  #: the ShadowHand (:class:`retargeting.robot_hand.RobotHand`)
+    cmap: Any  #: the sh_eigen column map
+    data: Any  #: the sh_eigen fits as read
+    hold: dict[str, float]  #: the wrist columns held at 0, as the shipped file
+    mapped: Any  #: the mapped grasps (``commands``, ``z``, ``clipped``)
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--data", default="/work/shared/data/contactpose_shadow", help="the sh_eigen folder")
     p.add_argument("--episodes", type=int, default=50, help="scripted sphere episodes per posture (0: skip)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=HERE)
-    args = p.parse_args(argv)
+    return p.parse_args(argv)
 
-    import mujoco
 
-    from dextgen_ctrl.hand_maps import HandCommandMap
-    from dextgen_ctrl.scene import load_scene
-    from dextgen_ctrl.scripted import grasp_spec
-    from retargeting.pca import Eigengrasps, fit_pca, variance_explained
-    from retargeting.plots import plot_covariance, plot_eigengrasps, plot_variance
+def load_real(data_dir: str) -> RealGrasps:
+    """Read the shipped files and the sh_eigen folder; stop when the shipped real file is not
+    this data's PCA."""
+    from retargeting.pca import Eigengrasps
     from retargeting.robot_hand import RobotHand
     from retargeting.sh_eigen import WRIST_COLUMNS, ShadowColumnMap, read_sh_eigen
 
@@ -120,34 +132,39 @@ def main(argv: list[str] | None = None) -> int:
     synth = Eigengrasps.load(os.path.join(EG, "shadow_synthetic.json"))
     robot = RobotHand.from_hand("shadow")
     cmap = ShadowColumnMap(robot)
-    data = read_sh_eigen(args.data)
+    data = read_sh_eigen(data_dir)
     hold = {n: 0.0 for n in WRIST_COLUMNS}  # as the shipped file (dextgen-retarget joints --wrist hold)
     mapped = cmap.map(data.angles, hold=hold)
-    U = mapped.commands
-    out: dict = {"data": os.path.abspath(args.data), "kept": len(data), "rejected": dict(data.rejected),
-                 "clipped": mapped.clipped}
-    # the shipped file is this data's PCA
-    if not np.allclose(real.mean, U.mean(axis=0), atol=1e-9):
+    if not np.allclose(real.mean, mapped.commands.mean(axis=0), atol=1e-9):
         raise SystemExit("policies/eigengrasps/shadow.json is not the PCA of this data: regenerate it")
+    return RealGrasps(real, synth, robot, cmap, data, hold, mapped)
 
-    # figures
-    os.makedirs(args.out, exist_ok=True)
+
+def write_figures(g: RealGrasps, out_dir: str) -> object:
+    """The four figures into ``out_dir``; returns what ``plot_eigengrasps`` reports."""
+    from retargeting.plots import plot_covariance, plot_eigengrasps, plot_variance
+
+    os.makedirs(out_dir, exist_ok=True)
+    robot, cmap = g.robot, g.cmap
     labels = [f"{c.name} ({c.joint})" for c in cmap.columns]
-    Xz = mapped.z[:, [robot.z_names.index("robot0:" + c.joint) for c in cmap.columns]]
-    plot_covariance(Xz, labels, os.path.join(args.out, "shadow_real_covariance.png"),
-                    title=f"ShadowHand joints of {len(data)} ContactPose grasps: covariance, rad² (diagonal zeroed)")
-    plot_variance(real, os.path.join(args.out, "shadow_real_variance.png"))
-    out["eigengrasp_plot"] = plot_eigengrasps(real, robot, os.path.join(args.out, "shadow_real_eigengrasps.png"),
-                                              n=7, size=300)
-    plot_two_variances([("real: ContactPose via sh_eigen", real), ("synthetic: retargeting/human_hand.py", synth)],
-                       os.path.join(args.out, "shadow_real_vs_synthetic_variance.png"))
+    Xz = g.mapped.z[:, [robot.z_names.index("robot0:" + c.joint) for c in cmap.columns]]
+    plot_covariance(Xz, labels, os.path.join(out_dir, "shadow_real_covariance.png"),
+                    title=f"ShadowHand joints of {len(g.data)} ContactPose grasps: covariance, rad² (diagonal zeroed)")
+    plot_variance(g.real, os.path.join(out_dir, "shadow_real_variance.png"))
+    eigengrasp_plot = plot_eigengrasps(g.real, robot, os.path.join(out_dir, "shadow_real_eigengrasps.png"),
+                                       n=7, size=300)
+    plot_two_variances([("real: ContactPose via sh_eigen", g.real), ("synthetic: retargeting/human_hand.py", g.synth)],
+                       os.path.join(out_dir, "shadow_real_vs_synthetic_variance.png"))
+    return eigengrasp_plot
 
-    # variance, principal angles, reconstruction of the real grasps
-    out["variance"] = {name: {"variance_2": variance_explained(e, 2), "variance_7": variance_explained(e, 7)}
-                       for name, e in (("real", real), ("synthetic", synth))}
-    out["principal_angles_deg"] = {f"k{k}": subspace_angles_deg(real, synth, k) for k in (2, 7)}
+
+def reconstruction_7(g: RealGrasps) -> dict:
+    """Joint errors of the real grasps projected onto the first 7 real and synthetic
+    eigengrasps (weights free and clipped to +-1), the share of weights outside +-1, and the
+    median error per joint."""
+    robot, U = g.robot, g.mapped.commands
     rec = {}
-    for name, e in (("real", real), ("synthetic", synth)):
+    for name, e in (("real", g.real), ("synthetic", g.synth)):
         for clip in (False, True):
             V = reconstruct(e, U, 7, clip)
             key = f"{name}{'_weights_clipped' if clip else ''}"
@@ -156,10 +173,47 @@ def main(argv: list[str] | None = None) -> int:
         rec[name]["weights_outside_pm1_fraction"] = float(np.mean(np.abs(w) > 1.0 + 1e-9))
         err = joint_errors(robot, U, reconstruct(e, U, 7, False))
         rec[name]["per_joint_median_rad"] = {a.split("A_")[-1]: float(v) for a, v in zip(e.actuators, np.median(err, axis=0))}
-    out["reconstruction_7"] = rec
-    out["real_data_spread_rad"] = {"median_abs_dev_from_mean": float(np.median(np.abs(robot.denormalise_ctrl(U) - robot.denormalise_ctrl(U.mean(0)))))}
+    return rec
 
-    # the scripted ShadowHand sphere grasp in the real 7-eigengrasp space
+
+def alternative_th1_flipped(g: RealGrasps) -> tuple[Any, dict]:
+    """Sensitivity: the thumb's distal column read with the opposite sign (the spec's range
+    [0, 1.571] mapped onto ours [-1.571, 0]), which the kinematic check in
+    retargeting/sh_eigen.py rejects. Returns its eigengrasps and their numbers."""
+    from retargeting.pca import fit_pca, variance_explained
+    from retargeting.sh_eigen import ShadowColumnMap
+
+    alt_cols = tuple(dataclasses.replace(c, sign=-1.0) if c.name == "th1" else c for c in g.cmap.columns)
+    alt_map = ShadowColumnMap(g.robot, alt_cols).map(g.data.angles, hold=g.hold)
+    alt = fit_pca(alt_map.commands, "shadow", g.robot.actuator_names)
+    return alt, {"clipped": alt_map.clipped, "variance_2": variance_explained(alt, 2),
+                 "variance_7": variance_explained(alt, 7),
+                 "principal_angles_deg_vs_real": {f"k{k}": subspace_angles_deg(g.real, alt, k) for k in (2, 7)}}
+
+
+def alternative_wrist_from_data(g: RealGrasps) -> dict:
+    """The wrist columns kept (the authors' 20-column PCA): what they take."""
+    from retargeting.pca import fit_pca, variance_explained
+
+    wr = g.cmap.map(g.data.angles)
+    e_wr = fit_pca(wr.commands, "shadow", g.robot.actuator_names)
+    return {
+        "clipped": wr.clipped, "variance_2": variance_explained(e_wr, 2), "variance_7": variance_explained(e_wr, 7),
+        "wrist_variance_share": float(np.sum(wr.commands[:, :2].var(0)) / np.sum(wr.commands.var(0))),
+        "wrist_loading_first7": [round(float(np.linalg.norm(c[:2])), 3) for c in e_wr.components[:7]],
+        "principal_angles_deg_vs_real": {f"k{k}": subspace_angles_deg(g.real, e_wr, k) for k in (2, 7)}}
+
+
+def closed_posture(files: list[tuple[str, Any]]) -> tuple[dict, dict]:
+    """The scripted ShadowHand sphere grasp's closed posture in each 7-eigengrasp space:
+    weights, errors of the reconstructed ctrl, and the grasp spec with that posture. Returns
+    (numbers per name, grasp spec per name, the original's included)."""
+    import mujoco
+
+    from dextgen_ctrl.hand_maps import HandCommandMap
+    from dextgen_ctrl.scene import load_scene
+    from dextgen_ctrl.scripted import grasp_spec
+
     model = load_scene("shadow", "sphere")
     d = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, d, 0)
@@ -169,27 +223,9 @@ def main(argv: list[str] | None = None) -> int:
     for n, v in spec.closed.items():
         closed[hm.names.index(n)] = v
     x = hm.from_ctrl(closed)
-    # sensitivity: the thumb's distal column read with the opposite sign (the spec's range
-    # [0, 1.571] mapped onto ours [-1.571, 0]), which the kinematic check in retargeting/sh_eigen.py rejects
-    alt_cols = tuple(dataclasses.replace(c, sign=-1.0) if c.name == "th1" else c for c in cmap.columns)
-    alt_map = ShadowColumnMap(robot, alt_cols).map(data.angles, hold=hold)
-    alt = fit_pca(alt_map.commands, "shadow", robot.actuator_names)
-    out["alternative_th1_flipped"] = {"clipped": alt_map.clipped, "variance_2": variance_explained(alt, 2),
-                                      "variance_7": variance_explained(alt, 7),
-                                      "principal_angles_deg_vs_real": {f"k{k}": subspace_angles_deg(real, alt, k) for k in (2, 7)}}
-
-    # the wrist columns kept (the authors' 20-column PCA): what they take
-    wr = cmap.map(data.angles)
-    e_wr = fit_pca(wr.commands, "shadow", robot.actuator_names)
-    out["alternative_wrist_from_data"] = {
-        "clipped": wr.clipped, "variance_2": variance_explained(e_wr, 2), "variance_7": variance_explained(e_wr, 7),
-        "wrist_variance_share": float(np.sum(wr.commands[:, :2].var(0)) / np.sum(wr.commands.var(0))),
-        "wrist_loading_first7": [round(float(np.linalg.norm(c[:2])), 3) for c in e_wr.components[:7]],
-        "principal_angles_deg_vs_real": {f"k{k}": subspace_angles_deg(real, e_wr, k) for k in (2, 7)}}
-
     use = {}
     variants = {"original": spec}
-    for name, e in (("real", real), ("synthetic", synth), ("alternative_th1_flipped", alt)):
+    for name, e in files:
         if tuple(e.actuators) != hm.names:
             raise SystemExit(f"{name} eigengrasps: actuators differ from the scene's")
         w = e.components[:7] @ (x - e.mean) / e.scale[:7]
@@ -202,11 +238,30 @@ def main(argv: list[str] | None = None) -> int:
                      "error_median_rad": float(np.median(err)),
                      "worst": {hm.names[i].split("A_")[-1]: [round(float(closed[i]), 3), round(float(ctrl_h[i]), 3)] for i in worst}}
         variants[name] = dataclasses.replace(spec, closed={n: float(v) for n, v in zip(hm.names, ctrl_h)})
+    return use, variants
+
+
+def main(argv: list[str] | None = None) -> int:
+    from retargeting.pca import variance_explained
+
+    args = parse_args(argv)
+    g = load_real(args.data)
+    real, synth, robot, U = g.real, g.synth, g.robot, g.mapped.commands
+    out: dict = {"data": os.path.abspath(args.data), "kept": len(g.data), "rejected": dict(g.data.rejected),
+                 "clipped": g.mapped.clipped}
+    out["eigengrasp_plot"] = write_figures(g, args.out)
+    out["variance"] = {name: {"variance_2": variance_explained(e, 2), "variance_7": variance_explained(e, 7)}
+                       for name, e in (("real", real), ("synthetic", synth))}
+    out["principal_angles_deg"] = {f"k{k}": subspace_angles_deg(real, synth, k) for k in (2, 7)}
+    out["reconstruction_7"] = reconstruction_7(g)
+    out["real_data_spread_rad"] = {"median_abs_dev_from_mean": float(np.median(np.abs(robot.denormalise_ctrl(U) - robot.denormalise_ctrl(U.mean(0)))))}
+    alt, out["alternative_th1_flipped"] = alternative_th1_flipped(g)
+    out["alternative_wrist_from_data"] = alternative_wrist_from_data(g)
+    use, variants = closed_posture([("real", real), ("synthetic", synth), ("alternative_th1_flipped", alt)])
     if args.episodes > 0:
         for name, sp in variants.items():
             print(f"scripted {name}: {args.episodes} episodes", file=sys.stderr)
-            r = scripted(sp, args.episodes, args.seed)
-            use.setdefault(name, {})["scripted"] = r
+            use.setdefault(name, {})["scripted"] = scripted(sp, args.episodes, args.seed)
     out["scripted_closed_posture"] = use
     out["command"] = "MUJOCO_GL=egl .venv/bin/python docs/results/shadow_eigengrasps.py " + " ".join(sys.argv[1:] if argv is None else argv)
     with open(os.path.join(args.out, "shadow_eigengrasps.json"), "w", encoding="utf-8") as f:
