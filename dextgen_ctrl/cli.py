@@ -17,7 +17,7 @@ from typing import Any, Sequence
 
 __all__ = ["main", "scene_summary", "bench_physics"]
 
-_FORWARDED = {"train": "train_main", "eval": "eval_main", "plot": "plot_main"}
+_FORWARDED = {"train": "train_main", "eval": "eval_main", "plot": "plot_main", "experiment": "experiment_main"}
 _FORWARDED_BENCH = {"update": "bench_update_main", "allreduce": "bench_allreduce_main",
                     "train": "bench_train_main"}  # dextgen bench <name>
 
@@ -153,7 +153,8 @@ def _parser() -> argparse.ArgumentParser:
 
     for name, help_ in (("train", "train DDPG+HER (see `dextgen train --help`)"),
                         ("eval", "evaluate a trained policy (see `dextgen eval --help`)"),
-                        ("plot", "plot success curves of runs (see `dextgen plot --help`)")):
+                        ("plot", "plot success curves of runs (see `dextgen plot --help`)"),
+                        ("experiment", "run one of the paper's experiments (see `dextgen experiment --help`)")):
         sub.add_parser(name, help=help_, add_help=False)
 
     s = sub.add_parser("render", help="record a video of an environment (scripted or a trained policy)")

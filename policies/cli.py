@@ -1,4 +1,4 @@
-"""Entry points that the ``dextgen`` CLI forwards to (``dextgen train|eval|plot|bench update|bench train``).
+"""Entry points that the ``dextgen`` CLI forwards to (``dextgen train|eval|plot|experiment|bench update|bench train``).
 
 Each takes the remaining ``argv`` (a list of strings) and returns an exit status.
 ``train_main`` accepts ``--workers N``: with ``N > 1`` (and not already inside torchrun)
@@ -17,7 +17,7 @@ import time
 from typing import Sequence
 
 __all__ = ["train_main", "launch_workers", "eval_main", "plot_main", "bench_update_main", "bench_allreduce_main",
-           "bench_train_main", "split_workers"]
+           "bench_train_main", "split_workers", "experiment_main"]
 
 
 def split_workers(argv: Sequence[str]) -> tuple[int, list[str]]:
@@ -119,6 +119,13 @@ def train_main(argv: Sequence[str]) -> int:
 def eval_main(argv: Sequence[str]) -> int:
     """``dextgen eval --policy RUN [--episodes 160] [--json]``."""
     from .evaluate import main
+
+    return main(list(argv))
+
+
+def experiment_main(argv: Sequence[str]) -> int:
+    """``dextgen experiment NAME [--scale reduced|full]``: see :mod:`policies.experiment`."""
+    from .experiment import main
 
     return main(list(argv))
 

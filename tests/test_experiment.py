@@ -1,0 +1,112 @@
+"""policies.experiment: experiment files, the plan of runs, resuming, the curves and figure."""
+
+from __future__ import annotations
+
+import csv
+import os
+from pathlib import Path
+
+import pytest
+import yaml
+
+from policies.experiment import EXPERIMENTS_DIR, check, load_experiment, main, plan, run_experiment, torchrun_command
+
+PAPER = ("orientation", "pretraining", "eigengrasps", "shadow_mesh")
+FULL = os.environ.get("DEXTGEN_FULL_TESTS", "") not in ("", "0")
+
+
+def test_the_paper_experiments_load_and_plan(tmp_path: Path) -> None:
+    assert sorted(p.stem for p in EXPERIMENTS_DIR.glob("*.yaml")) == sorted(PAPER)
+    for name in PAPER:
+        exp = load_experiment(name)
+        assert set(exp.scales) == {"reduced", "full"}
+        full = exp.scales["full"]
+        assert full.workers == 16 and full.seeds == (1, 50, 100, 150, 200)
+        for scale in ("reduced", "full"):
+            runs = plan(exp, scale, tmp_path)
+            assert len(runs) == len(exp.arms) * len(exp.scales[scale].seeds)
+            for r in runs:
+                # an epoch of the paper's global numbers is 80k env steps on either scale
+                budget = exp.scales[scale].budgets.get(r.arm.name, exp.scales[scale].budget)
+                assert r.epochs == -(-budget // 80_000), (name, scale, r.arm.name)
+                if r.arm.init_from:
+                    assert r.init_from == tmp_path / name / scale / f"{r.arm.init_from}_s{r.seed}"
+    exp = load_experiment("orientation")
+    assert exp.threshold and {a.env_kwargs["orientation_repr"] for a in exp.arms} == {"6d", "euler"}
+
+
+def test_torchrun_command_for_several_machines(tmp_path: Path) -> None:
+    exp = load_experiment("pretraining")
+    cmd = torchrun_command(exp, "full", "pretrained", 50, tmp_path)
+    assert cmd.startswith("torchrun --nnodes 2 --nproc-per-node 8 --rdzv-backend c10d")
+    assert "-m policies.train" in cmd and "--seed 50" in cmd and "--init-from" in cmd
+    assert "rollouts_per_worker=2" in cmd and "batch_size=256" in cmd and "--epochs 300" in cmd
+
+
+def _write(tmp_path: Path, spec: dict) -> Path:
+    path = tmp_path / "exp.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    return path
+
+
+def _toy(budget: int = 400) -> dict:
+    arm = {"config": "configs/toy_point.yaml", "env_id": "policies.toy_env:PointGoal-v0",
+           "set": {"threads": 1, "cycles": 2, "n_batches": 2, "test_episodes": 4, "episode_length": 10}}
+    return {"name": "toy", "arms": [{"name": "a", **arm}, {"name": "b", **arm, "init_from": "a"}],
+            "scales": {"reduced": {"workers": 1, "seeds": [0, 1], "budget": budget}}}
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: d.pop("name"), "field 'name' missing"),
+    (lambda d: d["arms"][1].update(init_from="b"), "must name an earlier arm"),
+    (lambda d: d["arms"][1].update(name="a"), "names must differ"),
+    (lambda d: d["scales"]["reduced"].update(budget=0), "budget >= 1"),
+    (lambda d: d["scales"]["reduced"].update(budgets={"zz": 5}), "unknown arms ['zz']"),
+    (lambda d: d["arms"][0].pop("env_id"), "arms[0]: field 'env_id' missing"),
+])
+def test_bad_experiment_files_are_refused_by_field(tmp_path: Path, change, message: str) -> None:
+    spec = _toy()
+    change(spec)
+    with pytest.raises(ValueError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        load_experiment(_write(tmp_path, spec))
+
+
+def test_runs_resumes_skips_and_draws(tmp_path: Path) -> None:
+    """Two arms (the second initialised from the first), two seeds: 400 env steps = 10 epochs of
+    40 (1 worker x 2 rollouts x 2 cycles x 10 steps); then a larger budget resumes each run."""
+    path = _write(tmp_path, _toy(budget=400))
+    root = tmp_path / "runs"
+    exp = load_experiment(path)
+    rows = run_experiment(exp, "reduced", root)
+    assert [(r["arm"], r["seed"], r["status"]) for r in rows] == [("a", 0, "done"), ("a", 1, "done"),
+                                                                  ("b", 0, "done"), ("b", 1, "done")]
+    assert all(r["epochs"] == 10 for r in rows)
+    assert "--init-from" in rows[2]["command"] and str(root / "toy" / "reduced" / "a_s0") in rows[2]["command"]
+    again = run_experiment(exp, "reduced", root, dry_run=True)
+    assert {r["status"] for r in again} == {"done"}  # nothing left to train
+    more = run_experiment(exp, "reduced", root, seeds=[0], budget=480, dry_run=True)
+    assert {r["status"] for r in more} == {"resume"} and all("--resume" in r["command"] for r in more)
+
+    assert main([str(path), "--root", str(root), "--seeds", "0", "--budget", "480"]) == 0
+    with (root / "toy" / "reduced" / "a_s0" / "metrics.csv").open() as f:
+        assert [int(r["epoch"]) for r in csv.DictReader(f)] == list(range(1, 13))  # resumed, not restarted
+    with (root / "toy" / "reduced" / "curves.csv").open() as f:
+        curves = list(csv.DictReader(f))
+    assert {(c["arm"], c["seed"]) for c in curves} == {("a", "0"), ("b", "0")}
+    assert max(int(c["env_steps"]) for c in curves) == 480
+    assert (root / "toy" / "reduced" / "figure.png").stat().st_size > 10_000
+
+
+def test_unknown_experiment_names_the_known_ones(capsys) -> None:
+    assert main(["no_such_experiment", "--dry-run"]) == 2
+    err = capsys.readouterr().err
+    assert "no experiment 'no_such_experiment'" in err and "orientation" in err
+
+
+@pytest.mark.parametrize("name", PAPER if FULL else ("pretraining",))
+def test_full_scale_configs_run_one_cycle_with_one_worker(tmp_path: Path, name: str) -> None:
+    """The full-scale configs: each arm's config loads, its env builds and one cycle runs with 1
+    worker (the pre-trained arm initialised from the sphere arm's check run). CI checks one
+    experiment; ``DEXTGEN_FULL_TESTS=1`` all four."""
+    rows = check(load_experiment(name), "full", tmp_path)
+    assert rows and all(r["ok"] for r in rows), rows
