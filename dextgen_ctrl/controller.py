@@ -615,15 +615,21 @@ class PalmPoseController:
         tp[0], tp[1], tp[2] = x, y, max(z, self.min_palm_height)
         mujoco.mju_mat2Quat(self._target_quat, rotation.reshape(-1))
 
-    def anchor_to_palm(self) -> None:
+    def anchor_to_palm(self, joints: bool = True) -> None:
         """Restart the rate-limited tracked pose at the *measured* palm pose (``data`` as the
-        last physics step left it). The envs call it before each command, as the authors'
-        code re-anchors its mocap to the hand every step: the next period then starts from the
-        observed state instead of from a target that may have run ahead of the hand. The
-        joint targets ``q_des`` are kept (they hold the servo's load)."""
+        last physics step left it) and, with ``joints``, the joint targets ``q_des`` at the
+        measured arm joints. The envs call it before each command, as the authors' code
+        re-anchors its mocap to the hand every step: the next period then starts from the
+        observed state instead of from targets that may have run ahead of the arm. Kept
+        joint targets (``joints=False``) are hidden state: a moving arm runs on toward them
+        after the command stops."""
         d = self.data
         self._tracked_pos[:] = d.site_xpos[self._palm_sim]
         mujoco.mju_mat2Quat(self._tracked_quat, d.site_xmat[self._palm_sim])
+        if joints:
+            q = np.clip(d.qpos[self._qadr], self.ik_model.jnt_range[:, 0], self.ik_model.jnt_range[:, 1])
+            self._q[:] = q
+            self._ik_qpos[:] = q
 
     def command_buffers(self) -> tuple[np.ndarray, np.ndarray]:
         """The arrays ``(position (3,), quaternion wxyz (4,))`` each period reads the commanded

@@ -328,6 +328,28 @@ def test_command_is_anchored_to_the_measured_palm(env_id: str) -> None:
         assert np.linalg.norm(new - want) < 0.85 * np.linalg.norm(palm - want)
 
 
+@pytest.mark.parametrize("env_id", ["DextGen/ParallelJawCube-v1", "DextGen/BarrettSphere-v1", "DextGen/ShadowSphere-v1"])
+def test_palm_stops_when_the_command_stops(env_id: str) -> None:
+    """No hidden joint targets: after one full-speed step and then zero translation, the palm
+    stops within two steps (the joint targets restart at the measured arm every step; kept, a
+    moving arm ran on toward them for 1.5 cm over the next six steps)."""
+    env = _make(env_id)
+    u = env.unwrapped
+    ol, tr = u.observation_layout, u.action_layout["translation"]
+    hold = np.zeros(env.action_space.shape, np.float32)
+    if "orientation" in u.action_layout:
+        hold[u.action_layout["orientation"]] = np.concatenate([u.home_rotation[:, 0], u.home_rotation[:, 1]])
+    for seed in range(3):
+        env.reset(seed=seed)
+        for _ in range(3):
+            env.step(hold)
+        a = hold.copy()
+        a[tr] = (1.0, 0.0, 0.0)
+        env.step(a)
+        xs = [env.step(hold)[0]["observation"][ol["palm_pos"]][0] for _ in range(7)]
+        assert abs(xs[-1] - xs[1]) < 2e-3, (seed, np.round(xs, 4))
+
+
 # ----------------------------------------------------------------------------- hand / eigengrasps
 
 

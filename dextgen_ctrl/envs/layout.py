@@ -52,8 +52,13 @@ In ``-v0`` the action moved a commanded target that the observation did not hold
 random actions it drifted 1–10 cm from the palm, a hidden state. We chose re-anchoring over
 observing the target because it is what the reference learned with and it bounds every
 command to one step from the measured state (no wind-up against the table or the object).
-What stays unobserved is the servo's own lag (the arm joints' targets within
-``ControllerParams.max_lead`` of the measured joints), which the palm velocity reflects.
+The arm's joint targets restart at the measured joints too
+(``PalmPoseController.anchor_to_palm``): kept from the last period, they were a hidden state of
+their own, and after one full-speed step a moving arm ran on toward them for about 1.5 cm over
+the next six steps; restarted, the palm stops within two steps, as the authors' mocap-held
+gripper does (``tests/test_envs.py::test_palm_stops_when_the_command_stops``). This came
+after the first ``-v1`` cube run; it completes ``-v1``'s promise (the observation holds the
+state) rather than making a new task, so the ids stay ``-v1``.
 
 Start and goal regions (``-v1``, the authors' ``FlatBase``, around :data:`TABLE_CENTER`):
 the palm starts facing down at ``TABLE_CENTER + U(+-PALM_START_RANGE)`` at the hand's
