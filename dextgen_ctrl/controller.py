@@ -17,8 +17,8 @@ joint targets for the arm's position servos, once per control period (0.04 s):
    builds the same QP in compiled code (:mod:`.ik_kernel`, tested equal to mink's) with the
    two limits as box bounds; near the table (table rows) daqp solves it; otherwise the box-only
    QP is solved in the same compiled call (the unconstrained minimiser when it is inside the
-   box, else an exact active-set method, tested equal to daqp), which is what keeps a control
-   period at ~20 µs inside an env step;
+   box, else an exact active-set method, tested equal to daqp): one compiled call for most
+   periods (``dextgen bench ik`` measures it);
 4. the solution is integrated in the controller's own joint configuration ``q_des`` (not the
    measured one, so the IK does not fight the servo lag; ``q_des`` is kept within ``max_lead``
    rad of the measured joints) and written to the arm actuators' ``ctrl``; for torque-limited

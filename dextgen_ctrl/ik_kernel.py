@@ -1,9 +1,9 @@
 """Compiled (numba) inner loop of :class:`~dextgen_ctrl.controller.PalmPoseController`.
 
 One control period of the controller is a handful of small dense operations on 3-vectors,
-quaternions and 7x7 matrices. Written as numpy and MuJoCo calls it costs ~40 µs hot and ~100 µs
-inside an env step (between two physics runs the interpreter's and numpy's code and data are
-out of cache); a call into compiled code costs about 1 µs. The functions here are the same
+quaternions and 7x7 matrices. Written as numpy and MuJoCo calls, the interpreter's overhead
+dominates it, the more so inside an env step (between two physics runs that code and its data
+are out of cache); compiled, it is one call. The functions here are the same
 arithmetic as the Python path, tested equal to it and to :func:`mink.solve_ik`:
 
 * :func:`control_period` — all of the below after the forward kinematics, in one call, when
@@ -180,7 +180,7 @@ _WS_QP, _WS_BOX = 0, 224  # offsets of the functions' scratch
 
 @njit(cache=True)
 def _mm_to(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
-    """``out = a @ b`` for small matrices, as loops (numba's ``@`` calls BLAS: ~0.3 µs each)."""
+    """``out = a @ b`` for small matrices, as loops (numba's ``@`` calls BLAS, whose call overhead dominates at these sizes)."""
     n, k = a.shape
     m = b.shape[1]
     for i in range(n):
@@ -726,7 +726,7 @@ def control_period(V: np.ndarray, P: np.ndarray, S: np.ndarray, site_xpos: np.nd
     """One control period after the forward kinematics of ``q`` (the IK data: ``site_xpos``,
     ``site_xmat`` of the palm, ``xanchor``, ``xaxis`` of the arm hinges, ``geom_xpos``).
 
-    The controller's state is packed (one numba argument costs ~0.15 µs to pass): ``V``
+    The controller's state is packed (each numba argument costs a conversion at the call): ``V``
     (``V_ROWS`` x 7: ``V_*`` rows), ``P`` (``P_*`` slices), ``S`` (``S_*`` scalars). Advances
     the tracked target (:func:`advance_target`; the result also goes to ``task_target``, the
     frame task's own target), builds the QP (:func:`qp_problem`) and, when only the box applies

@@ -1,9 +1,8 @@
 """Gradient all-reduce through shared memory, for workers on one machine.
 
 The trainer averages the gradients of every backward pass over its workers. With gloo (the
-default on CPU) one all_reduce of the ~1.7 MB of DDPG gradients costs 2.7 ms on this 2-core
-machine and 4–5 ms inside a training run (``dextgen bench allreduce``), against a ~12 ms
-update: it is what keeps a 2-worker run from scaling. Workers on the same machine can instead
+default on CPU) one all_reduce of the ~1.7 MB of DDPG gradients is a large fraction of an update
+(``dextgen bench allreduce``; ``docs/results``): it is what kept a 2-worker run from scaling. Workers on the same machine can instead
 add their gradients in a shared file mapping (``/dev/shm``):
 
 1. each worker copies its flat gradient into its row of a shared ``(world, n)`` array;

@@ -9,14 +9,13 @@ load). MuJoCo is deterministic, so the replay ends in the very state the env ste
 ``overhead_ratio = env_step_us / physics_us``: what the IK, the observation and Python add on top
 of the physics (target <= 1.25).
 
-Replaying on the env's own data matters: a replay on a second ``MjData`` (as this benchmark did
-first) puts that data through the caches between any two env steps, which no user's loop does,
-and made each env step ~30 us slower (ParallelJawReachOrient: 249 against 218 us, means).
+Replaying on the env's own data matters: a replay on a second ``MjData`` puts that data
+through the caches between any two env steps, which no user's loop does, and slows each step.
 
 The means leave out the steps this VM stalled in (``stalled_steps``: an env step or its replay
-slower than :data:`STALL_FACTOR` times its median; both are dropped): single pauses of 10-80 ms
-land in a few of 5000 steps of 200-1000 us and move a mean by tens of us, so the ratio of raw
-means (``overhead_ratio_raw``, also reported) swings by +-0.1 between runs of the same code.
+slower than :data:`STALL_FACTOR` times its median; both are dropped): a single pause of a VM
+is many steps long, so a few of them move a mean and the ratio of raw means
+(``overhead_ratio_raw``, also reported) swings between runs of the same code.
 The objects made during set-up are moved out of the garbage collector's reach
 (:func:`gc.freeze`, as the trainer does), so that a collector pause, which scales with the
 whole process's heap rather than with the env, does not land inside a timed step.
@@ -186,10 +185,9 @@ def _summary(env_id: str, seed: int, rec: _Record) -> dict[str, Any]:
     """The dict :func:`bench_env` returns, from what the run measured."""
     step_t, phys_t, steps = rec.step, rec.physics, len(rec.step)
     wall = float(np.sum(step_t)) + rec.reset
-    # VM stalls: steps during which the process did not run (single pauses of 10-80 ms were
-    # measured inside 200-1000 us steps) are left out of the means, pairwise (env step and
-    # replay of the same state): a step or replay slower than STALL_FACTOR times its median.
-    # No env code path comes near that (the slowest, a table-limited period, adds ~0.3x).
+    # VM stalls: steps during which the process did not run are left out of the means,
+    # pairwise (env step and replay of the same state): a step or replay slower than
+    # STALL_FACTOR times its median. No env code path comes near that.
     kept = (step_t <= STALL_FACTOR * np.median(step_t)) & (phys_t <= STALL_FACTOR * np.median(phys_t))
     env_step_us = float(np.mean(step_t[kept]) * 1e6)
     physics_us = float(np.mean(phys_t[kept]) * 1e6)

@@ -1,8 +1,8 @@
 """Compiled (numba) action and observation arithmetic of :class:`~.grasp_env.GraspEnv`.
 
 An env step is 20 physics steps plus a few dozen small array operations (the action to a palm
-target and a hand command, the observation, the reward). As numpy calls those cost ~50 µs per
-step inside a rollout, as much as a quarter of the physics; compiled they cost a few µs.
+target and a hand command, the observation, the reward). As numpy calls their overhead is a
+sizeable share of the physics (``dextgen bench env``); compiled, they are one call each.
 The arithmetic is the one documented in :mod:`.layout` and :mod:`.grasp_env` (tested equal to
 the reference implementations in ``tests/test_envs.py``):
 
@@ -46,8 +46,8 @@ AF_SIZE = 7
 def action_params(scale: float, ws_lo: np.ndarray, ws_hi: np.ndarray, rot_start: int, rot_len: int,
                   hand_start: int, mean: np.ndarray, basis: np.ndarray, low: np.ndarray, half: np.ndarray,
                   hand_act: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The packed parameters ``(ai, af, hm)`` of :func:`apply_action` (one numba argument costs
-    ~0.1 µs to pass): ``rot_len`` 0 (no orientation part), 6 (6D) or 3 (Euler); ``hand_start``
+    """The packed parameters ``(ai, af, hm)`` of :func:`apply_action` (few arguments: each one
+    costs a conversion at the numba boundary): ``rot_len`` 0 (no orientation part), 6 (6D) or 3 (Euler); ``hand_start``
     < 0: no hand part; else ``basis`` (k, n) maps the k hand entries to the n actuators
     ``hand_act`` (indices into ``ctrl``): ``ctrl = low + (clip(mean + w basis, -1, 1) + 1) half``."""
     basis = np.asarray(basis, dtype=np.float64)
