@@ -180,6 +180,8 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--hand", required=True, choices=list(HANDS))
     b.add_argument("--targets", type=int, default=200)
     b.add_argument("--seed", type=int, default=0)
+    b.add_argument("--backend", choices=("mink", "pink"), default="mink",
+                   help="mink: the MuJoCo controller (default); pink: the Pinocchio/Pink one on the same scene")
     b.add_argument("--json", action="store_true")
     b = bsub.add_parser("env", help="environment step rate and overhead over the physics (means without the steps the VM stalled in)")
     b.add_argument("--env", required=True)
@@ -286,7 +288,7 @@ def _dispatch(args: argparse.Namespace) -> int:
         elif args.bench == "ik":
             from .ik_bench import bench_ik
 
-            _print(bench_ik(args.hand, n_targets=args.targets, seed=args.seed), args.json)
+            _print(bench_ik(args.hand, n_targets=args.targets, seed=args.seed, backend=args.backend), args.json)
         elif args.bench == "env":
             from .envs import check_env_request
             from .envs.bench import bench_env

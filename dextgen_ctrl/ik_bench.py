@@ -7,7 +7,12 @@ keyframe and the controller tracks the target for up to 25 control periods, each
 site after the last period; a target counts as reached at the first period after which the
 palm is within 5 mm and 0.05 rad.
 
-``dextgen bench ik --hand H --json`` prints :func:`bench_ik`'s dictionary.
+``backend="pink"`` times :class:`~dextgen_ctrl.pink_controller.PinkPalmPoseController` on the
+same targets (same seed): it reads the simulated arm joints and writes the arm ctrl through an
+:class:`~dextgen_ctrl.pink_controller.ArmInterface` on the scene (:class:`SimArm`), with the
+scene servos' ``kv/kp`` as its feed-forward lag; the physics and the errors are as above.
+
+``dextgen bench ik --hand H [--backend pink] --json`` prints :func:`bench_ik`'s dictionary.
 """
 
 from __future__ import annotations
@@ -19,9 +24,9 @@ import numpy as np
 
 from .controller import PalmPoseController
 from .rotations import geodesic_angle
-from .scene import load_scene
+from .scene import ARM_ACTUATORS, ARM_JOINTS, load_scene
 
-__all__ = ["bench_ik", "sample_palm_target", "track"]
+__all__ = ["SimArm", "bench_ik", "sample_palm_target", "track"]
 
 POS_TOL, ROT_TOL = 0.005, 0.05  #: "reached": palm within 5 mm and 0.05 rad
 N_PERIODS = 25  #: periods per target (1 s)
@@ -63,11 +68,14 @@ def sample_palm_target(rng: np.random.Generator, controller: PalmPoseController,
     raise RuntimeError("no reachable palm target found")  # pragma: no cover
 
 
-def track(controller: PalmPoseController, position: np.ndarray, rotation: np.ndarray,
-          n_periods: int = N_PERIODS, timings: list[float] | None = None) -> dict:
+def track(controller, position: np.ndarray, rotation: np.ndarray,
+          n_periods: int = N_PERIODS, timings: list[float] | None = None,
+          sim: tuple[mujoco.MjModel, mujoco.MjData] | None = None) -> dict:
     """Track one target with physics; returns the final errors and the first period at which
-    the palm was within tolerance (``None`` if never)."""
-    model, data = controller.model, controller.data
+    the palm was within tolerance (``None`` if never). ``sim``: the scene's (model, data) when
+    the controller is not the MuJoCo one (the errors are always the simulated palm's)."""
+    model, data = sim if sim is not None else (controller.model, controller.data)
+    palm = data.site("palm")
     controller.set_target(position, rotation)
     reached = None
     pos_err = rot_err = float("nan")
@@ -78,7 +86,7 @@ def track(controller: PalmPoseController, position: np.ndarray, rotation: np.nda
             timings.append(time.perf_counter() - t0)
         mujoco.mj_step(model, data, nstep=PHYSICS_STEPS)
         mujoco.mj_kinematics(model, data)
-        pos, rot = controller.palm_pose()
+        pos, rot = palm.xpos.copy(), palm.xmat.reshape(3, 3).copy()
         pos_err = float(np.linalg.norm(pos - position))
         rot_err = float(geodesic_angle(rot, rotation))
         if reached is None and pos_err < POS_TOL and rot_err < ROT_TOL:
@@ -86,20 +94,50 @@ def track(controller: PalmPoseController, position: np.ndarray, rotation: np.nda
     return {"pos_err": pos_err, "rot_err": rot_err, "reached": reached}
 
 
-def bench_ik(hand: str, n_targets: int = 200, seed: int = 0) -> dict:
-    """Time ``PalmPoseController.step`` and measure tracking with physics (see module doc)."""
+class SimArm:
+    """An :class:`~dextgen_ctrl.pink_controller.ArmInterface` on a scene: reads the arm's
+    ``qpos``, writes the arm actuators' ``ctrl`` (the physics is stepped by the caller)."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        self.data = data
+        self._qadr = np.array([model.joint(j).qposadr[0] for j in ARM_JOINTS])
+        self._act = np.array([model.actuator(a).id for a in ARM_ACTUATORS])
+        kp = model.actuator_gainprm[self._act, 0]
+        #: the position servos' lag behind a ramp (s): kv / kp
+        self.servo_lag = -model.actuator_biasprm[self._act, 2] / kp
+
+    def read_joint_positions(self) -> np.ndarray:
+        return self.data.qpos[self._qadr].copy()
+
+    def send_joint_targets(self, q: np.ndarray) -> None:
+        self.data.ctrl[self._act] = q
+
+
+def bench_ik(hand: str, n_targets: int = 200, seed: int = 0, backend: str = "mink") -> dict:
+    """Time the controller's ``step`` (``backend``: ``"mink"`` or ``"pink"``) and measure
+    tracking with physics (see module doc)."""
     model = load_scene(hand)
     data = mujoco.MjData(model)
-    controller = PalmPoseController(model, data, hand)
+    controller = sampler = PalmPoseController(model, data, hand)  # (its IK model samples the targets)
+    sim = None
+    if backend == "pink":
+        from .pink_controller import PinkPalmPoseController
+
+        arm = SimArm(model, data)
+        controller, sim = PinkPalmPoseController(hand, arm=arm, servo_lag=arm.servo_lag), (model, data)
+    elif backend != "mink":
+        raise ValueError(f"unknown controller backend {backend!r}; expected mink or pink")
     rng = np.random.default_rng(seed)
     timings: list[float] = []
     pos_errs, rot_errs, steps = [], [], []
     for _ in range(n_targets):
         mujoco.mj_resetDataKeyframe(model, data, 0)
         mujoco.mj_forward(model, data)
-        controller.reset()
-        pos, rot = sample_palm_target(rng, controller)
-        r = track(controller, pos, rot, timings=timings)
+        sampler.reset()
+        if controller is not sampler:
+            controller.reset()
+        pos, rot = sample_palm_target(rng, sampler)
+        r = track(controller, pos, rot, timings=timings, sim=sim)
         pos_errs.append(r["pos_err"])
         rot_errs.append(r["rot_err"])
         steps.append(np.inf if r["reached"] is None else r["reached"])
