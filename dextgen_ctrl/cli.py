@@ -15,6 +15,8 @@ import time
 from pathlib import Path
 from typing import Any, Sequence
 
+from policies.jsonout import dumps as finite_json  # (no NaN in printed JSON)
+
 __all__ = ["main", "scene_summary", "bench_physics"]
 
 _FORWARDED = {"train": "train_main", "eval": "eval_main", "plot": "plot_main", "experiment": "experiment_main"}
@@ -24,7 +26,7 @@ _FORWARDED_BENCH = {"update": "bench_update_main", "allreduce": "bench_allreduce
 
 def _print(result: dict[str, Any], as_json: bool) -> None:
     if as_json:
-        print(json.dumps(result))
+        print(finite_json(result))
     else:
         for k, v in result.items():
             print(f"{k}: {v}")
@@ -233,7 +235,7 @@ def _dispatch(args: argparse.Namespace) -> int:
         if args.image is not None:
             result["image"] = str(render_scene_image(args.hand, args.object, args.image, args.camera))
         if args.json:
-            print(json.dumps(result))
+            print(finite_json(result))
         else:
             for k in ("hand", "object", "nq", "nv", "nu", "masses_kg", "palm_home", "image"):
                 if k in result:

@@ -19,7 +19,6 @@ source index), ``covariance.png``, ``variance.png``, ``eigengrasps.png``.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import shutil
 import sys
@@ -29,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from policies.jsonout import dumps as finite_json  # (no NaN in printed JSON)
 from retargeting.hand_source import hand_names
 from retargeting.files import sha256_of_array, sha256_of_files
 from retargeting.pca import Eigengrasps, fit_pca, variance_explained
@@ -372,7 +372,7 @@ def main(argv: list[str] | None = None) -> int:
         if staging is not None:
             shutil.rmtree(staging, ignore_errors=True)
     if args.json:
-        print(json.dumps(summary))
+        print(finite_json(summary))
     else:
         for k, v in summary.items():
             print(f"{k}: {v}")

@@ -54,3 +54,19 @@ def test_check_env_request() -> None:
 def test_reach_envs_refuse_eigengrasps(kwargs: dict) -> None:
     with pytest.raises(ValueError, match=r"BarrettReach-v1: a Reach task has no hand command"):
         gym.make("DextGen/BarrettReach-v1", **kwargs)
+
+
+def test_measuring_commands_print_json_without_nan(monkeypatch, capsys) -> None:
+    """A benchmark whose figure is NaN (here: physics timed as NaN) prints ``null``, valid JSON."""
+    import json
+
+    import dextgen_ctrl.cli as cli
+
+    def nan_bench(hand, obj, steps=20000, seed=0):
+        return {"hand": hand, "steps_per_s": float("nan"), "mean_us": float("inf")}
+
+    monkeypatch.setattr(cli, "bench_physics", nan_bench)
+    assert main(["bench", "physics", "--hand", "parallel_jaw", "--json"]) == 0
+    out = capsys.readouterr().out
+    assert json.loads(out, parse_constant=lambda c: pytest.fail(f"{c} in JSON")) == {
+        "hand": "parallel_jaw", "steps_per_s": None, "mean_us": None}
