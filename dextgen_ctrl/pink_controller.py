@@ -88,8 +88,10 @@ class TableClearanceLimit(Limit):
         # per frame: the farthest a geom's bounding sphere reaches from the frame origin
         self._reach = np.array([max(np.linalg.norm(g.pos[k]) + g.rbound[k] for k in np.flatnonzero(g.frame == f))
                                 for f in self._frames])
-        self._geoms_of = {int(f): np.flatnonzero(g.frame == f) for f in self._frames}
         self._frame_reach = [(int(f), float(r)) for f, r in zip(self._frames, self._reach)]
+        self._fpose = np.zeros((len(self._frames), 12))  # per frame with geoms: rotation (row-major), origin
+        self._geom_row = np.searchsorted(self._frames, g.frame).astype(np.int64)
+        self._sel = np.zeros(len(g.frame), dtype=np.int64)
         n = len(g.frame)
         self._xpos, self._xmat = np.zeros((n, 3)), np.zeros((n, 9))
         self._anchor, self._axis = np.zeros((7, 3)), np.zeros((7, 3))
@@ -100,30 +102,30 @@ class TableClearanceLimit(Limit):
         """``(G (k, 7), h (k,))`` over the arm joints, or ``None`` when no geom is near the table."""
         data = configuration.data
         limit = self._top + self.table[_k.T_DETECT]
-        oMf = data.oMf
-        near = [f for f, r in self._frame_reach if oMf[f].translation[2] < limit + r]
+        oMf, fpose = data.oMf, self._fpose
+        near = False
+        for row, (f, r) in enumerate(self._frame_reach):
+            T = oMf[f]
+            p = T.translation
+            if p[2] < limit + r:
+                fpose[row, :9] = T.rotation.reshape(9)
+                fpose[row, 9:] = p
+                near = True
+            else:
+                fpose[row, 0] = math.nan
         if not near:
             return None
         g, xpos, xmat = self.geometry, self._xpos, self._xmat
-        idx = []
-        for f in near:
-            T = data.oMf[f]
-            R, p = T.rotation, T.translation
-            for k in self._geoms_of[f]:
-                xpos[k] = p + R @ g.pos[k]
-                if xpos[k, 2] - g.rbound[k] < limit:
-                    xmat[k] = (R @ g.rot[k]).reshape(9)
-                    idx.append(k)
-        if not idx:
+        n = _near_geoms(fpose, self._geom_row, g.pos, g.rot, g.rbound, limit, xpos, xmat, self._sel)
+        if n == 0:
             return None
         for i, j in enumerate(self._arm_joints):
             T = data.oMi[int(j)]
             self._anchor[i] = T.translation
             self._axis[i] = T.rotation[:, 2]  # the Panda's joints turn about their z axis
-        sel = np.array(idx, dtype=np.int64)
-        n = _k.table_rows(xpos[sel], xmat[sel], np.arange(len(sel), dtype=np.int64), g.gtype[sel], g.size[sel],
-                          g.vert_adr[sel], g.vert_num[sel], g.verts, self.table, self._anchor, self._axis,
-                          g.ancestor[sel], self._G, self._h)
+        sel = self._sel[:n]
+        n = _k.table_rows(xpos, xmat, sel, g.gtype[sel], g.size[sel], g.vert_adr[sel], g.vert_num[sel], g.verts,
+                          self.table, self._anchor, self._axis, g.ancestor[sel], self._G, self._h)
         if n < 0:  # some geom off the top face: keep the rows of those over it
             rows = [self._one_row(k, xpos, xmat) for k in sel]
             rows = [r for r in rows if r is not None]
@@ -149,6 +151,31 @@ class TableClearanceLimit(Limit):
         G = np.zeros((rows[0].shape[0], configuration.model.nv))
         G[:, :7] = rows[0]
         return G, rows[1].copy()
+
+
+@njit(cache=True)
+def _near_geoms(fpose: np.ndarray, geom_row: np.ndarray, gpos: np.ndarray, grot: np.ndarray, rbound: np.ndarray,
+                limit: float, xpos: np.ndarray, xmat: np.ndarray, sel: np.ndarray) -> int:
+    """World poses (``xpos``, row-major ``xmat``) of the geoms whose frame pose is given (row
+    ``geom_row[k]`` of ``fpose``; NaN: the frame is far from the table) and whose bounding sphere
+    reaches below ``limit``; their indices into ``sel``. Returns how many."""
+    n = 0
+    for k in range(geom_row.shape[0]):
+        r = geom_row[k]
+        if fpose[r, 0] != fpose[r, 0]:
+            continue
+        for i in range(3):
+            xpos[k, i] = fpose[r, 9 + i] + (fpose[r, 3 * i] * gpos[k, 0] + fpose[r, 3 * i + 1] * gpos[k, 1]
+                                            + fpose[r, 3 * i + 2] * gpos[k, 2])
+        if xpos[k, 2] - rbound[k] >= limit:
+            continue
+        for i in range(3):
+            for j in range(3):
+                xmat[k, 3 * i + j] = (fpose[r, 3 * i] * grot[k, 0, j] + fpose[r, 3 * i + 1] * grot[k, 1, j]
+                                      + fpose[r, 3 * i + 2] * grot[k, 2, j])
+        sel[n] = k
+        n += 1
+    return n
 
 
 class PinkPalmPoseController:
@@ -274,7 +301,8 @@ class PinkPalmPoseController:
         """Restart from the arm configuration ``q_arm`` (rad, (7,); default: read from ``arm``).
 
         ``q_des``, the tracked and the commanded pose are set to that configuration's palm pose;
-        the measured joints are taken to be ``q_arm``. Returns the configuration (a copy)."""
+        the measured joints are taken to be ``q_arm`` and, with an ``arm``, it is sent as the
+        joint targets (as the MuJoCo path sets the arm ctrl). Returns the configuration (a copy)."""
         if q_arm is None:
             if self.arm is None:
                 raise ValueError("reset() needs q_arm when the controller has no arm")
@@ -290,6 +318,8 @@ class PinkPalmPoseController:
         self.frame_task.set_target(T)
         self.posture_task.set_target(_posture_target(self.params, self._q_full))
         self._ctrl[:] = q
+        if self.arm is not None:
+            self.arm.send_joint_targets(q.copy())
         return q.copy()
 
     def set_target(self, position: np.ndarray, rotation: np.ndarray) -> None:

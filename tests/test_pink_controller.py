@@ -227,7 +227,7 @@ def test_real_arm_loop_makes_no_mujoco_call(monkeypatch):
                  "mj_fwdPosition"):
         monkeypatch.setattr(mujoco, name, _refuse(name))
     result = loop.evaluate(loop.DEFAULT_POLICY, episodes=10, seed=1)
-    assert result["success_rate"] >= 0.7, result
+    assert result["success_rate"] >= 0.9, result
 
 
 def _refuse(name):
