@@ -5,7 +5,7 @@ seed: 0
 device: cpu
 threads: 1
 grad_reduce: auto
-epochs: 3
+epochs: 8
 cycles: 20
 rollouts_per_worker: 2
 envs_per_worker: 2
@@ -13,7 +13,7 @@ n_batches: 40
 batch_size: 256
 test_episodes: 40
 episode_length: 0
-early_stop_success: 0.95
+early_stop_success: null
 time_limit_s: 0.0
 buffer_size: 200000
 replay_k: 4.0
