@@ -33,6 +33,8 @@ import torch
 import torch.distributed as dist
 from torch import nn
 
+from .flat import flat as _flat, unflat_into as _unflat_into
+
 __all__ = [
     "DistInfo",
     "init_from_env",
@@ -118,22 +120,6 @@ def start_watchdog(stop_timeout_s: float = 20.0):
     peers = local_peers(get_rank(), [b[0] for b in box], [b[1] for b in box], me[1])
     _watchdog = Watchdog(get_rank(), peers, stop_timeout_s=stop_timeout_s).start()
     return _watchdog
-
-
-def _flat(tensors: list[torch.Tensor]) -> torch.Tensor:
-    return torch.cat([t.reshape(-1) for t in tensors])
-
-
-def _unflat_into(flat: torch.Tensor, tensors: list[torch.Tensor], scale: float | None = None) -> None:
-    """Copy consecutive pieces of ``flat`` into ``tensors`` (times ``scale`` when given)."""
-    off = 0
-    for t in tensors:
-        n = t.numel()
-        if scale is None:
-            t.copy_(flat[off : off + n].view_as(t))
-        else:
-            torch.mul(flat[off : off + n].view_as(t), scale, out=t)
-        off += n
 
 
 @torch.no_grad()

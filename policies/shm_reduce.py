@@ -32,7 +32,7 @@ import uuid
 import torch
 import torch.distributed as dist
 
-from .distributed import _unflat_into
+from .flat import unflat_into as _unflat_into
 
 __all__ = ["SharedMemoryAllReduce", "supported"]
 

@@ -10,8 +10,8 @@ The env is any Gymnasium goal env: a Dict observation with ``observation``,
 ``achieved_goal`` and ``desired_goal``, ``env.unwrapped.compute_reward(achieved,
 desired, info)`` vectorised over a batch (called with ``info = {}``), and
 ``info["is_success"]`` from ``step``. Ids may be registered ids or ``module:Name-vN``
-(``gymnasium.make`` imports ``module``); ``DextGen/...`` ids import ``dextgen_ctrl`` (or
-the ``gymnasium.envs`` entry point) to register them.
+(``gymnasium.make`` imports ``module``); a ``Namespace/...`` id not yet registered loads the
+``gymnasium.envs`` entry point of that name (``DextGen``: declared by the project).
 
 Optional attributes of ``env.unwrapped`` used when present:
 
@@ -342,14 +342,7 @@ def load_config(path: str | os.PathLike | None = None, overrides: dict | None = 
 def _ensure_registered(env_id: str) -> None:
     if ":" in env_id or env_id in gym.registry or "/" not in env_id:
         return  # gymnasium.make imports "module:Name" itself
-    namespace = env_id.split("/", 1)[0]
-    if namespace == "DextGen":
-        try:  # registration only: policies uses envs through the Gymnasium API
-            importlib.import_module("dextgen_ctrl")
-        except ImportError:
-            pass
-    if env_id in gym.registry:
-        return
+    namespace = env_id.split("/", 1)[0]  # e.g. DextGen: dextgen_ctrl declares the entry point
     for ep in importlib.metadata.entry_points(group="gymnasium.envs"):
         if ep.name == namespace:
             try:
@@ -979,7 +972,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "python -m policies.trai
                   file=sys.stderr)
             return 2
         if args.workers > 1 and not in_torchrun:
-            from .cli import launch_workers, split_workers
+            from .launch import launch_workers, split_workers
 
             return launch_workers(args.workers, split_workers(argv)[1])
     try:
