@@ -12,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from dextgen_ctrl.controller import ControllerParams, PalmPoseController, build_ik_model
+from dextgen_ctrl.controller import PalmPoseController, build_ik_model
 from dextgen_ctrl.ik_bench import sample_palm_target
 from dextgen_ctrl.pin_model import build_pin_robot, mujoco_qpos_addresses
 from dextgen_ctrl.pink_controller import PinkPalmPoseController, make_controller
