@@ -6,7 +6,7 @@ an H.264 mp4 (25 fps = real time: one frame per 0.04 s env step) of ``episodes``
 
 Scripted driving: :func:`dextgen_ctrl.scripted_env.make_env_policy` (Reach: palm straight to
 the goal pose; grasp tasks: :class:`~dextgen_ctrl.scripted_env.EnvPickPolicy`, the policy of
-``dextgen scripted --env``).
+``dextgen scripted --env``, whose decisions are :func:`dextgen_ctrl.pick_machine.decide`'s).
 """
 
 from __future__ import annotations

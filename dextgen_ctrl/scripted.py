@@ -1,17 +1,16 @@
 """Scripted pick-and-place over :class:`~dextgen_ctrl.controller.PalmPoseController`.
 
-A state machine, one decision per control period (0.04 s):
+:class:`PickAndPlace` runs the state machine of :mod:`dextgen_ctrl.pick_machine` once per
+control period (0.04 s): it measures the palm and the object, asks :func:`~dextgen_ctrl.pick_machine.decide`
+for a command, moves the controller's palm target toward it at the phase's speed and sends the
+hand command. This module also holds the grasps (:data:`GRASPS`: postures, grasp height, palm
+orientation and offsets, speeds per hand and object).
 
-``pregrasp`` (palm above the object, facing down, turned to the object's yaw: for the cube to a
-face; hand open) -> ``descend`` (to the grasp height) -> ``close`` (hand-specific closing
-posture: parallel jaw closes; Barrett closes its three fingers; Shadow pinches the sphere
-between the thumb and the index/middle fingers) -> ``lift`` -> ``carry`` (the object to the goal,
-keeping the palm-object offset measured after the lift) -> ``hold``.
-
-Episodes start like the envs': the object at a random table position (x in [0.4, 0.7],
-y in [-0.2, 0.2] m) with a random yaw; the goal on the table with probability 0.5, else above it
-(up to 0.3 m). Success: object centre within 0.05 m of the goal at the end (at most
-``max_steps`` control periods).
+Episodes: the object at a random table position (x in [0.4, 0.7], y in [-0.2, 0.2] m) with a
+random yaw; the goal on the table or above it (the env's :data:`~dextgen_ctrl.envs.layout.GOAL_IN_AIR_PROB`
+and :data:`~dextgen_ctrl.envs.layout.GOAL_HEIGHT_MAX`). Success: object centre within the env's
+:data:`~dextgen_ctrl.envs.layout.DISTANCE_THRESHOLD` of the goal at the end (at most ``max_steps``
+control periods).
 
 ``dextgen scripted --hand H --object O --episodes N --seed S --json [--video out.mp4]`` prints
 :func:`evaluate_scripted`'s dictionary.
@@ -21,14 +20,18 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from .controller import PalmPoseController
+from .envs.grasp_env import N_SUBSTEPS
+from .envs.layout import DISTANCE_THRESHOLD, GOAL_HEIGHT_MAX, GOAL_IN_AIR_PROB
 from .hand_maps import HandCommandMap
+from .pick_machine import CONTROLLER_RULES, LIFTED_HEIGHT, GraspSpec, PickInput, PickParams, PickState
+from .pick_machine import count_failures, decide, failure_reason, finished, postures
 from .rotations import rotation_about
 from .scene import HAND_PREFIX, load_scene, object_info
 from .video import make_renderer, write_video
@@ -46,46 +49,12 @@ __all__ = [
     "sample_episode",
 ]
 
-GOAL_TOLERANCE = 0.05  #: success: object centre within this distance of the goal (m)
-OBJECT_RANGE = ((0.4, 0.7), (-0.2, 0.2))  #: object x, y ranges on the table (m)
-GOAL_MAX_HEIGHT = 0.3  #: goals in the air are up to this high above the object's rest height (m)
-PHYSICS_STEPS = 20  #: physics steps per control period
-
-
-@dataclass(frozen=True)
-class GraspSpec:
-    """How one hand grasps one object.
-
-    Postures are hand ctrl values by actuator name (without the ``hand/`` prefix); actuators
-    not named keep their ``open`` value (default: the keyframe's ctrl).
-    """
-
-    open: dict[str, float] = field(default_factory=dict)
-    closed: dict[str, float] = field(default_factory=dict)
-    grasp_height: float = 0.0  #: palm site height above the object centre at the grasp (m)
-    approach_height: float = 0.10  #: pregrasp: this much above the grasp height (m)
-    yaw_symmetry: float = math.pi / 2  #: object yaw symmetry used for the palm yaw (0: ignore yaw)
-    yaw_offset: float = 0.0  #: palm yaw relative to the object's (rad)
-    palm_offset: tuple[float, float] = (0.0, 0.0)  #: palm xy offset from the object centre, palm frame (m)
-    palm_normal_offset: float = 0.0  #: ... and along the palm normal (palm z) (m)
-    #: palm orientation at yaw 0 (world frame, rows of the 3x3 matrix); None: the home palm-down one
-    palm_rotation: tuple[tuple[float, float, float], ...] | None = None
-    #: pregrasp offset from the grasp pose in the palm frame (m); None: approach_height straight up
-    approach: tuple[float, float, float] | None = None
-    close_steps: int = 8  #: periods spent closing at least (the command ramps over close_steps - 2)
-    close_max_steps: int = 25  #: ... at most: the lift starts once the hand joints are still
-    lift_height: float = 0.10  #: lift this much before carrying (m)
-    #: carry and hold: the object's centre stays at least this high above its rest height (m),
-    #: so that a goal on the table is approached from just above it (fingers that wrap under the
-    #: object would hit the table and be pushed open); 0: straight to the goal
-    carry_clearance: float = 0.0
-    #: carry and hold through the env (EnvPickPolicy only): steer the palm by the object's
-    #: observed position (palm + goal - object) instead of the palm-object offset measured after
-    #: the lift, so that the object's creep in the hand during the carry is corrected
-    carry_track_object: bool = False
-    #: speed of the commanded palm position per phase, m per period (the object must not slip)
-    speeds: dict[str, float] = field(default_factory=lambda: {
-        "pregrasp": 0.05, "descend": 0.02, "close": 0.0, "lift": 0.01, "carry": 0.02, "hold": 0.02})
+GOAL_TOLERANCE = DISTANCE_THRESHOLD  #: success: object centre within this distance of the goal (m)
+#: Object and goal x, y ranges on the table (m). Wider than the env's (layout.TABLE_CENTER +-
+#: layout.OBJECT_RANGE / GOAL_RANGE), which has no constant for this box; kept so that the
+#: controller-level success rates stay comparable with those measured before.
+OBJECT_RANGE = ((0.4, 0.7), (-0.2, 0.2))
+PHYSICS_STEPS = N_SUBSTEPS  #: physics steps per control period, as the env's
 
 
 #: Parallel jaw: lift, carry and hold at the env's full speed (0.05 m per period), which the grip
@@ -223,18 +192,19 @@ class Episode:
 
 def sample_episode(rng: np.random.Generator, rest_height: float) -> Episode:
     """Object uniform on :data:`OBJECT_RANGE` with a uniform yaw; goal xy on the same range,
-    on the table (probability 0.5) or up to :data:`GOAL_MAX_HEIGHT` above the rest height."""
+    on the table or (probability ``GOAL_IN_AIR_PROB``) up to ``GOAL_HEIGHT_MAX`` above the rest height."""
     (x0, x1), (y0, y1) = OBJECT_RANGE
     obj = np.array([rng.uniform(x0, x1), rng.uniform(y0, y1), rest_height])
     yaw = float(rng.uniform(-math.pi, math.pi))
     goal = np.array([rng.uniform(x0, x1), rng.uniform(y0, y1), rest_height])
-    if rng.uniform() >= 0.5:
-        goal[2] += rng.uniform(0.0, GOAL_MAX_HEIGHT)
+    if rng.uniform() >= 1.0 - GOAL_IN_AIR_PROB:
+        goal[2] += rng.uniform(0.0, GOAL_HEIGHT_MAX)
     return Episode(obj, yaw, goal)
 
 
 class PickAndPlace:
-    """The state machine. Call :meth:`act` once per control period, then step the physics."""
+    """The state machine on the controller. Call :meth:`act` once per control period, then step
+    the physics."""
 
     def __init__(self, controller: PalmPoseController, hand_map: HandCommandMap, spec: GraspSpec,
                  goal: np.ndarray, object_body: str = "object") -> None:
@@ -242,97 +212,41 @@ class PickAndPlace:
         self.goal = np.asarray(goal, dtype=float)
         data, model = controller.data, controller.model
         self._obj = data.body(object_body)
-        self._open = self._posture(spec.open, base=data.ctrl[hand_map.actuator_ids].copy())
-        self._closed = self._posture(spec.closed, base=self._open)
+        opened, closed = postures(spec, hand_map.names, data.ctrl[hand_map.actuator_ids])
         # The hand's palm-down orientation at yaw 0: its home palm frame (palm z straight down).
-        _, rot_home = controller.tracked_pose
-        self._down = rot_home if spec.palm_rotation is None else np.asarray(spec.palm_rotation, dtype=float)
-        self._cmd, _ = controller.tracked_pose
+        self._cmd, rot_home = controller.tracked_pose
+        down = rot_home if spec.palm_rotation is None else np.asarray(spec.palm_rotation, dtype=float)
+        self.params = PickParams(spec, CONTROLLER_RULES, down, opened, closed)
+        self.state = PickState()
         self._hand_dofs = np.array([model.jnt_dofadr[j] for j in range(model.njnt)
                                     if model.joint(j).name.startswith(HAND_PREFIX)], dtype=int)
-        self.phase = "pregrasp"
-        self._t = 0  # periods in the current phase
-        self._grip_offset: np.ndarray | None = None  # palm - object, world frame, after the lift
         self.max_object_height = float(self._obj.xpos[2])
-        self._rest_z = float(self._obj.xpos[2])  # the object's height at the start (at rest)
 
-    def _posture(self, values: dict[str, float], base: np.ndarray) -> np.ndarray:
-        ctrl = base.copy()
-        for name, v in values.items():
-            ctrl[self.hand_map.names.index(name)] = v
-        return ctrl
-
-    def _palm_rotation(self) -> np.ndarray:
-        s = self.spec
-        if s.yaw_symmetry <= 0:
-            yaw = s.yaw_offset
-        else:
-            q = self._obj.xquat
-            obj_yaw = math.atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2))
-            # the symmetric copy of the object's yaw closest to the home palm yaw
-            yaw = (obj_yaw + s.yaw_offset + s.yaw_symmetry / 2) % s.yaw_symmetry - s.yaw_symmetry / 2
-        return rotation_about((0, 0, 1), yaw) @ self._down
-
-    def _next(self, phase: str) -> None:
-        self.phase, self._t = phase, 0
+    @property
+    def phase(self) -> str:
+        return self.state.phase
 
     def act(self) -> None:
         """Decide this period's palm target and hand command, then run the controller."""
-        c, s = self.controller, self.spec
+        c = self.controller
         obj = self._obj.xpos.copy()
         self.max_object_height = max(self.max_object_height, float(obj[2]))
         palm, _ = c.palm_pose()
-        hand = self._open
-        if self.phase in ("pregrasp", "descend"):
-            self._rot = self._palm_rotation()
-            off = self._rot @ np.array([*s.palm_offset, s.palm_normal_offset])
-            grasp = obj + off + np.array([0.0, 0.0, s.grasp_height])
-            if self.phase == "pregrasp":
-                approach = (np.array([0.0, 0.0, s.approach_height]) if s.approach is None
-                            else self._rot @ np.asarray(s.approach, dtype=float))
-                target = grasp + approach
-                err = np.linalg.norm(palm - target)
-                if (err < 0.01 and self._t >= 3) or self._t >= 40:
-                    self._next("descend")
-            else:
-                target = grasp
-                if np.linalg.norm(palm - target) < 0.006 or self._t >= 20:
-                    self._next("close")
-            self._grasp_target = target
-        elif self.phase == "close":
-            target = self._grasp_target
-            a = min(1.0, (self._t + 1) / max(1, s.close_steps - 2))
-            hand = self._open + a * (self._closed - self._open)
-            still = float(np.abs(c.data.qvel[self._hand_dofs]).max()) < 0.05 if len(self._hand_dofs) else True
-            if (self._t + 1 >= s.close_steps and still) or self._t + 1 >= s.close_max_steps:
-                self._next("lift")
-        elif self.phase == "lift":
-            hand = self._closed
-            target = self._grasp_target + np.array([0.0, 0.0, s.lift_height])
-            if np.linalg.norm(palm - target) < 0.01 or self._t >= 15:
-                self._grip_offset = palm - obj
-                self._next("carry")
-        else:  # carry, hold
-            hand = self._closed
-            assert self._grip_offset is not None
-            goal = self.goal.copy()
-            goal[2] = max(goal[2], self._rest_z + s.carry_clearance)
-            target = goal + self._grip_offset
-            if self.phase == "carry" and (np.linalg.norm(palm - target) < 0.01 or self._t >= 60):
-                self._next("hold")
-        self._t += 1
+        q = self._obj.xquat
+        yaw = math.atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2))
+        speed = float(np.abs(c.data.qvel[self._hand_dofs]).max()) if len(self._hand_dofs) else 0.0
+        self.state, cmd = decide(self.state, PickInput(palm, obj, self.goal, yaw, speed), self.params)
         # the commanded palm position moves toward the phase's target at the phase's speed
-        step = target - self._cmd
+        step = cmd.target - self._cmd
         dist = float(np.linalg.norm(step))
-        v = s.speeds.get(self.phase, 0.05)
-        self._cmd = target.copy() if dist <= v else self._cmd + step * (v / dist)
-        c.set_target(self._cmd, self._rot)
+        self._cmd = cmd.target.copy() if dist <= cmd.speed else self._cmd + step * (cmd.speed / dist)
+        c.set_target(self._cmd, cmd.rotation)
         c.step()
-        self.hand_map.apply(c.data, self.hand_map.from_ctrl(hand))
+        self.hand_map.apply(c.data, self.hand_map.from_ctrl(cmd.hand))
 
     @property
     def done(self) -> bool:
-        return self.phase == "hold" and self._t >= 10
+        return finished(self.state, self.params.rules)
 
 
 def _place_object(model: mujoco.MjModel, data: mujoco.MjData, ep: Episode) -> None:
@@ -362,7 +276,7 @@ def run_episode(model: mujoco.MjModel, data: mujoco.MjData, controller: PalmPose
         mujoco.mj_step(model, data, nstep=PHYSICS_STEPS)
         if not np.all(np.isfinite(data.qpos)):
             return {"success": False, "reason": "unstable", "steps": steps, "final_distance": float("nan")}
-        lifted = lifted or obj.xpos[2] > rest + 0.03
+        lifted = lifted or obj.xpos[2] > rest + LIFTED_HEIGHT
         if renderer is not None and frames is not None:
             renderer.update_scene(data, camera=camera)
             frames.append(renderer.render().copy())
@@ -370,16 +284,8 @@ def run_episode(model: mujoco.MjModel, data: mujoco.MjData, controller: PalmPose
             break
     dist = float(np.linalg.norm(obj.xpos - ep.goal))
     success = dist < GOAL_TOLERANCE
-    if success:
-        reason = None
-    elif machine.phase in ("pregrasp", "descend", "close"):
-        reason = "timeout_before_lift"
-    elif not lifted:
-        reason = "not_lifted"
-    elif obj.xpos[2] < rest + 0.01 and ep.goal[2] > rest + GOAL_TOLERANCE:
-        reason = "dropped"
-    else:
-        reason = "goal_missed"
+    reason = None if success else failure_reason(machine.phase, lifted, float(obj.xpos[2]), rest,
+                                                 float(ep.goal[2]), GOAL_TOLERANCE)
     return {"success": bool(success), "reason": reason, "steps": steps, "final_distance": dist,
             "phase": machine.phase}
 
@@ -417,10 +323,7 @@ def evaluate_scripted(hand: str, obj: str, episodes: int, seed: int, video: str 
     if renderer is not None:
         renderer.close()
         write_video(Path(video), frames, fps=1.0 / (PHYSICS_STEPS * model.opt.timestep))
-    failures: dict[str, int] = {}
-    for r in results:
-        if not r["success"]:
-            failures[r["reason"]] = failures.get(r["reason"], 0) + 1
+    failures = count_failures(results)
     dists = np.array([r["final_distance"] for r in results])
     out = {
         "success_rate": float(np.mean([r["success"] for r in results])) if results else 0.0,

@@ -3,10 +3,10 @@
 :class:`EnvPickPolicy` acts as a policy would: it reads only the observation dict
 (palm and object pose, hand joints, goal) and returns actions in ``[-1, 1]``; the episode is
 the env's 50 steps. It proves that a task is solvable within its episode and is the
-regression test of the grip physics. The grasp geometry (postures, grasp height, palm
-orientation and offsets, speeds) is the one :mod:`dextgen_ctrl.scripted` uses on the
-controller directly (:func:`~dextgen_ctrl.scripted.grasp_spec`), except where the env's 50 steps
-and its re-anchored command need another (:func:`~dextgen_ctrl.scripted.env_grasp_spec`).
+regression test of the grip physics. Its decisions are :func:`dextgen_ctrl.pick_machine.decide`'s
+under :data:`~dextgen_ctrl.pick_machine.ENV_RULES`, the same machine as the controller-level
+script's, with the grasps of :mod:`dextgen_ctrl.scripted` (:func:`~dextgen_ctrl.scripted.env_grasp_spec`:
+where the env's 50 steps and its re-anchored command need another grasp).
 
 ``dextgen scripted --env ID --episodes N --seed S --json`` prints :func:`evaluate_env_scripted`.
 """
@@ -19,9 +19,13 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from .envs.grasp_env import N_SUBSTEPS
+from .envs.layout import ACTION_SCALE, DISTANCE_THRESHOLD
 from .hand_maps import HandCommandMap
-from .rotations import matrix_from_rot6d, matrix_to_euler, rotation_about
-from .scripted import GraspSpec, env_grasp_spec
+from .pick_machine import ENV_RULES, LIFTED_HEIGHT, GraspSpec, PickInput, PickParams, PickState, decide, postures
+from .pick_machine import count_failures, failure_reason
+from .rotations import matrix_from_rot6d, matrix_to_euler
+from .scripted import env_grasp_spec
 
 __all__ = ["EnvPickPolicy", "evaluate_env_scripted", "make_env_policy", "reach_policy"]
 
@@ -41,7 +45,7 @@ def reach_policy(env: gym.Env):
     def act(obs: dict) -> np.ndarray:
         a = np.zeros(n, dtype=np.float32)
         g, ag = np.asarray(obs["desired_goal"], float), np.asarray(obs["achieved_goal"], float)
-        a[layout["translation"]] = np.clip((g[:3] - ag[:3]) / 0.05, -1.0, 1.0)
+        a[layout["translation"]] = np.clip((g[:3] - ag[:3]) / ACTION_SCALE, -1.0, 1.0)
         if "orientation" in layout:
             rot = matrix_from_rot6d(g[3:9]) if g.shape[0] >= 9 else u.home_rotation
             a[layout["orientation"]] = _orientation_action(u, rot)
@@ -51,7 +55,7 @@ def reach_policy(env: gym.Env):
 
 
 class EnvPickPolicy:
-    """Pregrasp, descend, close, lift, carry, hold, as env actions from the observation.
+    """The state machine of :mod:`dextgen_ctrl.pick_machine` as env actions from the observation.
 
     Per-actuator hand actions only (the postures are per-actuator ctrl values). Without an
     orientation part in the action (``orientation_control=False``) the palm cannot turn to
@@ -64,88 +68,44 @@ class EnvPickPolicy:
             raise ValueError("EnvPickPolicy needs a grasp task with per-actuator hand actions")
         self.spec = s = spec or env_grasp_spec(u.hand, u.object_name)
         cmd = HandCommandMap(u.model)
-        base = np.asarray(u.model.key("home").ctrl)[cmd.actuator_ids].copy()
-        opened = base.copy()
-        for name, v in s.open.items():
-            opened[cmd.names.index(name)] = v
-        closed = opened.copy()
-        for name, v in s.closed.items():
-            closed[cmd.names.index(name)] = v
-        self._open, self._closed = cmd.from_ctrl(opened), cmd.from_ctrl(closed)
-        self._down = u.home_rotation if s.palm_rotation is None else np.asarray(s.palm_rotation, float)
+        opened, closed = postures(s, cmd.names, np.asarray(u.model.key("home").ctrl)[cmd.actuator_ids])
+        down = u.home_rotation if s.palm_rotation is None else np.asarray(s.palm_rotation, float)
+        self.params = PickParams(s, ENV_RULES, down, cmd.from_ctrl(opened), cmd.from_ctrl(closed))
+        self._period = N_SUBSTEPS * float(u.model.opt.timestep)  # s per env step
         self.n = env.action_space.shape[0]
         self.reset()
 
     def reset(self) -> None:
-        self.phase, self.t = "pregrasp", 0
-        self._offset: np.ndarray | None = None
-        self._grasp = None
-        self._rot = self._down
+        self.state = PickState()
         self._qh_last: np.ndarray | None = None
-        self._rest_z: float | None = None  # the object's height in the episode's first observation
 
-    def _palm_rotation(self, obj_rot6d: np.ndarray) -> np.ndarray:
-        s = self.spec
-        if s.yaw_symmetry <= 0:
-            yaw = s.yaw_offset
-        else:
-            r = matrix_from_rot6d(obj_rot6d)
-            obj_yaw = float(np.arctan2(r[1, 0], r[0, 0]))
-            yaw = (obj_yaw + s.yaw_offset + s.yaw_symmetry / 2) % s.yaw_symmetry - s.yaw_symmetry / 2
-        return rotation_about((0, 0, 1), yaw) @ self._down
+    @property
+    def phase(self) -> str:
+        return self.state.phase
 
     def __call__(self, obs: dict) -> np.ndarray:
-        u, s, ol = self.u, self.spec, self.u.observation_layout
+        u, ol = self.u, self.u.observation_layout
         o = np.asarray(obs["observation"], float)
-        palm, obj = o[ol["palm_pos"]], o[ol["object_pos"]]
-        qh = o[ol["hand_qpos"]]
-        goal = np.asarray(obs["desired_goal"], float)[:3].copy()
-        if self._rest_z is None:
-            self._rest_z = float(obj[2])
-        hand = self._open
-        if self.phase in ("pregrasp", "descend"):
-            if "orientation" in u.action_layout:
-                self._rot = self._palm_rotation(o[ol["object_rot6d"]])
-            grasp = obj + self._rot @ np.array([*s.palm_offset, s.palm_normal_offset]) + [0.0, 0.0, s.grasp_height]
-            if self.phase == "pregrasp":
-                approach = (np.array([0.0, 0.0, s.approach_height]) if s.approach is None
-                            else self._rot @ np.asarray(s.approach, float))
-                target = grasp + approach
-                if np.linalg.norm(palm - target) < 0.015 or self.t >= 30:
-                    self.phase, self.t = "descend", 0
-            else:
-                target = grasp
-                if np.linalg.norm(palm - target) < 0.006 or self.t >= 15:
-                    self.phase, self.t = "close", 0
-            self._grasp = target
-        elif self.phase == "close":
-            target = self._grasp
-            frac = min(1.0, (self.t + 1) / max(1, s.close_steps - 2))
-            hand = self._open + frac * (self._closed - self._open)
-            still = self._qh_last is not None and float(np.abs(qh - self._qh_last).max()) < 0.002
-            if (self.t + 1 >= s.close_steps and still) or self.t + 1 >= s.close_max_steps:
-                self.phase, self.t = "lift", 0
-        elif self.phase == "lift":
-            hand, target = self._closed, self._grasp + [0.0, 0.0, s.lift_height]
-            if np.linalg.norm(palm - target) < 0.01 or self.t >= 15:
-                self.phase, self.t, self._offset = "carry", 0, palm - obj
-        else:
-            goal[2] = max(goal[2], self._rest_z + s.carry_clearance)
-            hand = self._closed
-            target = palm + (goal - obj) if s.carry_track_object else goal + self._offset
+        palm, obj, qh = o[ol["palm_pos"]], o[ol["object_pos"]], o[ol["hand_qpos"]]
+        yaw = None
+        if "orientation" in u.action_layout:
+            r = matrix_from_rot6d(o[ol["object_rot6d"]])
+            yaw = float(np.arctan2(r[1, 0], r[0, 0]))
+        speed = np.inf if self._qh_last is None else float(np.abs(qh - self._qh_last).max()) / self._period
+        inp = PickInput(palm, obj, np.asarray(obs["desired_goal"], float)[:3], yaw, speed)
+        self.state, cmd = decide(self.state, inp, self.params)
         self._qh_last = qh.copy()
-        self.t += 1
         # the palm moves toward the phase's target at the phase's speed (m per step), braking
         # near it: the arm's momentum carries the palm on after the command stops
-        step = target - palm
+        step = cmd.target - palm
         dist = float(np.linalg.norm(step))
-        v = min(s.speeds.get(self.phase, 0.05), BRAKING * dist)
+        v = min(cmd.speed, BRAKING * dist)
         a = np.zeros(self.n, dtype=np.float32)
-        a[u.action_layout["translation"]] = step * (min(1.0, v / dist) if dist > 0 else 0.0) / 0.05
+        a[u.action_layout["translation"]] = step * (min(1.0, v / dist) if dist > 0 else 0.0) / ACTION_SCALE
         if "orientation" in u.action_layout:
             palm_rot = matrix_from_rot6d(o[ol["palm_rot6d"]])
-            a[u.action_layout["orientation"]] = _orientation_action(u, _overdrive(palm_rot, self._rot))
-        a[u.action_layout["hand"]] = hand
+            a[u.action_layout["orientation"]] = _orientation_action(u, _overdrive(palm_rot, cmd.rotation))
+        a[u.action_layout["hand"]] = cmd.hand
         return np.clip(a, -1.0, 1.0)
 
 
@@ -209,7 +169,7 @@ def evaluate_env_scripted(env_id: str, episodes: int, seed: int, env_kwargs: dic
                 obs, _, terminated, truncated, info = env.step(act(obs))
                 steps += 1
                 if "object_pos" in ol:
-                    lifted = lifted or float(obs["observation"][ol["object_pos"]][2]) > z0 + 0.03
+                    lifted = lifted or float(obs["observation"][ol["object_pos"]][2]) > z0 + LIFTED_HEIGHT
                 done = terminated or truncated
             d = float(np.linalg.norm(obs["achieved_goal"][:3] - obs["desired_goal"][:3]))
             ok = bool(info.get("is_success", 0.0))
@@ -217,22 +177,16 @@ def evaluate_env_scripted(env_id: str, episodes: int, seed: int, env_kwargs: dic
             if not ok:
                 if "physics_error" in info:
                     reason = "physics_error"
-                elif getattr(act, "phase", None) in ("pregrasp", "descend", "close"):
-                    reason = "timeout_before_lift"
-                elif "object_pos" in ol and not lifted:
-                    reason = "not_lifted"
-                elif "object_pos" in ol and float(obs["observation"][ol["object_pos"]][2]) < z0 + 0.01 \
-                        and float(obs["desired_goal"][2]) > z0 + 0.05:
-                    reason = "dropped"
+                elif "object_pos" in ol:
+                    z = float(obs["observation"][ol["object_pos"]][2])
+                    reason = failure_reason(getattr(act, "phase", None), lifted, z, z0, float(obs["desired_goal"][2]),
+                                            DISTANCE_THRESHOLD)
                 else:
                     reason = "goal_missed"
             results.append({"success": ok, "reason": reason, "steps": steps, "final_distance": d})
     finally:
         env.close()
-    failures: dict[str, int] = {}
-    for r in results:
-        if r["reason"]:
-            failures[r["reason"]] = failures.get(r["reason"], 0) + 1
+    failures = count_failures(results)
     return {
         "env_id": env_id,
         "episodes": episodes,
