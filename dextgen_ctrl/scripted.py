@@ -152,9 +152,9 @@ GRASPS: dict[str, dict[str, GraspSpec]] = {
 #: keeps servoing to the grasp pose (0.02 m per period), ends after 14 periods, the index and
 #: middle fingers are commanded past contact (J2 0.8, J1 1.0 instead of 0.63, 0.81: they press
 #: the sphere harder into the thumb, which at the old values let go in the first carry periods),
-#: a 5 cm lift at 0.01 and the carry at 0.03 m per period. 94 % over 100 episodes (seeds 0 and
-#: 100). On the controller it does worse (0.84 instead of 0.97: the harder squeeze), so the
-#: controller-level script keeps :data:`_SHADOW_PINCH`.
+#: a 5 cm lift at 0.01 and the carry at 0.03 m per period. On the controller it does worse (the
+#: harder squeeze), so the controller-level script keeps :data:`_SHADOW_PINCH`. Success rates:
+#: ``docs/results/README.md``.
 _SHADOW_PINCH_ENV = replace(
     _SHADOW_PINCH,
     closed={**_SHADOW_PINCH.closed, "robot0:A_FFJ2": 0.8, "robot0:A_MFJ2": 0.8,
