@@ -1,14 +1,19 @@
-"""Hand command maps: normalised actuator commands, couplings, eigengrasps.
+"""The hand command: normalised commands, eigengrasps, couplings, and their one map to ctrl.
 
-* :class:`HandCommandMap`: per-actuator normalised commands in [-1, 1] (-1 = lower, +1 = upper
-  ctrl limit) and back, for the hand actuators of a scene (those named ``hand/...``, in the
-  model's order: the env order).
+* :class:`ActuatorMap`: the one affine map from the hand part of an action (per-actuator
+  commands in [-1, 1], or eigengrasp weights) to actuator controls,
+  ``ctrl = low + (clip(mean + w @ basis, -1, 1) + 1) * half``, ``half = (high - low) / 2``;
+  per-actuator commands have ``mean = 0``, ``basis = I`` (-1 = lower, +1 = upper ctrl limit).
+  The env's compiled step evaluates its packed form (:meth:`ActuatorMap.packed`), the
+  retargeter its normalisation.
+* :class:`HandCommandMap`: that map for the hand actuators of a scene (those named
+  ``hand/...``, in the model's order: the env order), with their ids.
 * :func:`hand_couplings`: the kinematic couplings of the hand (joint equalities such as the
   parallel jaw's mimic finger or the Barrett's distal joints, and the ShadowHand's J1/J0
   tendons), for documentation, tests and the retargeter.
-* :class:`Eigengrasps` / :func:`load_eigengrasps`: the eigengrasp file (written by the
-  retargeting tools) and its projection
-  ``cmd = clip(mean + sum_i w_i * scale_i * component_i, -1, 1)`` (:func:`eigengrasp_command`).
+* :class:`Eigengrasps` / :func:`load_eigengrasps`: the one eigengrasp type and file reader
+  (the files are written by the retargeting tools, shipped in ``robots/eigengrasps/``), with
+  the projection ``cmd = clip(mean + sum_i w_i * scale_i * component_i, -1, 1)``.
 
 File format (JSON, ``format_version`` 1): ``hand``; ``actuators`` (n hand actuator names without
 the scene's ``hand/`` prefix, in env order); ``mean`` (n,); ``components`` (k, n); ``scale`` (k,);
@@ -19,17 +24,21 @@ the scene's ``hand/`` prefix, in env order); ``mean`` (n,); ``components`` (k, n
 from __future__ import annotations
 
 import json
-from functools import lru_cache
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from functools import cached_property, lru_cache
+from pathlib import Path
 from typing import Any
 
 import mujoco
 import numpy as np
 
+from .assets import ROBOTS_DIR, atomic_write_bytes
 from .scene import HAND_PREFIX
 
 __all__ = [
+    "ActuatorMap",
+    "EIGENGRASP_DIR",
     "EIGENGRASP_FORMAT_VERSION",
     "Coupling",
     "EigengraspFileError",
@@ -37,6 +46,8 @@ __all__ = [
     "ORTHONORMAL_TOL",
     "check_eigengrasp_arrays",
     "check_hand_actuators",
+    "default_eigengrasp_file",
+    "hand_actuator_map",
     "hand_actuator_names",
     "Eigengrasps",
     "HandCommandMap",
@@ -47,9 +58,87 @@ __all__ = [
 ]
 
 EIGENGRASP_FORMAT_VERSION = 1
+#: The shipped eigengrasp files, one or more per hand, with the robot descriptions.
+EIGENGRASP_DIR = ROBOTS_DIR / "eigengrasps"
 
 
-# --------------------------------------------------------------------------- normalisation
+# --------------------------------------------------------------------------- the map to ctrl
+
+
+@dataclass(frozen=True)
+class ActuatorMap:
+    """Hand inputs ``w`` (..., m) -> ctrl (..., n): ``low + (clip(mean + w @ basis, -1, 1) + 1) * half``.
+
+    The one affine map of the hand command: per-actuator commands (:meth:`per_actuator`,
+    ``mean = 0``, ``basis = I``) or eigengrasp weights (:meth:`with_eigengrasps`,
+    ``basis = scale * components``). The env's compiled step evaluates :meth:`packed`.
+    """
+
+    low: np.ndarray  #: (n,) lower ctrl limits
+    high: np.ndarray  #: (n,) upper ctrl limits
+    mean: np.ndarray  #: (n,) normalised command at w = 0
+    basis: np.ndarray  #: (m, n) normalised command per unit input
+    eigengrasps: Eigengrasps | None = None  #: where ``mean`` and ``basis`` come from, if any
+
+    @classmethod
+    def per_actuator(cls, low: np.ndarray, high: np.ndarray) -> ActuatorMap:
+        """One input per actuator: -1 = ``low``, +1 = ``high``."""
+        low, high = np.array(low, dtype=np.float64), np.array(high, dtype=np.float64)
+        return cls(low, high, np.zeros(len(low)), np.eye(len(low)))
+
+    def with_eigengrasps(self, eigengrasps: Eigengrasps) -> ActuatorMap:
+        """The same actuators driven by eigengrasp weights:
+        ``w @ basis = sum_i w_i scale_i component_i``."""
+        if eigengrasps.n != self.n:
+            raise ValueError(f"{eigengrasps.n} eigengrasp actuators for {self.n} hand actuators")
+        basis = np.ascontiguousarray(eigengrasps.scale[:, None] * eigengrasps.components, dtype=np.float64)
+        return replace(self, mean=eigengrasps.mean.astype(np.float64), basis=basis, eigengrasps=eigengrasps)
+
+    @property
+    def n(self) -> int:
+        """Number of actuators."""
+        return len(self.low)
+
+    @property
+    def n_inputs(self) -> int:
+        """Number of inputs (actuators, or eigengrasp weights)."""
+        return int(self.basis.shape[0])
+
+    @property
+    def half(self) -> np.ndarray:
+        """Half the ctrl range, (n,)."""
+        return 0.5 * (self.high - self.low)
+
+    @cached_property
+    def _identity(self) -> bool:
+        """Per-actuator (``mean = 0``, ``basis = I``): the command is the input itself."""
+        return self.basis.shape == (self.n, self.n) and np.array_equal(self.basis, np.eye(self.n)) \
+            and not self.mean.any()
+
+    def command(self, w: np.ndarray, clip: bool = True) -> np.ndarray:
+        """Normalised command ``clip(mean + w @ basis, -1, 1)`` of inputs (..., m)
+        (``clip=False``: unclipped, the affine extension beyond the ctrl range)."""
+        w = np.asarray(w, dtype=float)
+        c = w if self._identity else self.mean + w @ self.basis
+        return np.clip(c, -1.0, 1.0) if clip else c
+
+    def to_ctrl(self, w: np.ndarray, clip: bool = True) -> np.ndarray:
+        """ctrl of inputs (..., m) (``clip``: see :meth:`command`)."""
+        return self.low + (self.command(w, clip) + 1.0) * self.half
+
+    def from_ctrl(self, ctrl: np.ndarray) -> np.ndarray:
+        """Normalised commands of ctrl values (..., n) (not clipped; the inverse of a
+        per-actuator map)."""
+        width = np.where(self.high > self.low, self.high - self.low, 1.0)
+        return 2.0 * (np.asarray(ctrl, dtype=float) - self.low) / width - 1.0
+
+    def packed(self) -> np.ndarray:
+        """``[basis; mean; low; half]`` (m + 3, n), the form :func:`.envs.step_kernel.apply_action` reads."""
+        return np.ascontiguousarray(np.vstack([self.basis, self.mean[None], self.low[None], self.half[None]]),
+                                    dtype=np.float64)
+
+
+# --------------------------------------------------------------------------- a scene's hand
 
 
 class HandCommandMap:
@@ -59,6 +148,7 @@ class HandCommandMap:
         names: actuator names without the ``hand/`` prefix, in the model's (env) order.
         actuator_ids: their ids in ``model``.
         low, high: their ctrl ranges.
+        map: their per-actuator :class:`ActuatorMap`.
     """
 
     def __init__(self, model: mujoco.MjModel) -> None:
@@ -72,7 +162,8 @@ class HandCommandMap:
         if unlimited.any():
             bad = [self.names[i] for i in np.flatnonzero(unlimited)]
             raise ValueError(f"hand actuators without a ctrl range cannot be normalised: {bad}")
-        self.low, self.high = rng[:, 0], rng[:, 1]
+        self.map = ActuatorMap.per_actuator(rng[:, 0], rng[:, 1])
+        self.low, self.high = self.map.low, self.map.high
 
     @property
     def n(self) -> int:
@@ -81,13 +172,11 @@ class HandCommandMap:
 
     def to_ctrl(self, command: np.ndarray) -> np.ndarray:
         """ctrl values of normalised commands (..., n); commands are clipped to [-1, 1]."""
-        c = np.clip(self._check(command), -1.0, 1.0)
-        return self.low + (c + 1.0) * 0.5 * (self.high - self.low)
+        return self.map.to_ctrl(self._check(command))
 
     def from_ctrl(self, ctrl: np.ndarray) -> np.ndarray:
         """Normalised commands of ctrl values (..., n) (not clipped)."""
-        width = np.where(self.high > self.low, self.high - self.low, 1.0)
-        return 2.0 * (self._check(ctrl) - self.low) / width - 1.0
+        return self.map.from_ctrl(self._check(ctrl))
 
     def apply(self, data: mujoco.MjData, command: np.ndarray) -> np.ndarray:
         """Write the ctrl of ``command`` (n,) into ``data.ctrl``; returns the ctrl values."""
@@ -104,6 +193,28 @@ class HandCommandMap:
         if x.shape[-1:] != (self.n,):
             raise ValueError(f"expected {self.n} hand values ({', '.join(self.names)}), got shape {x.shape}")
         return x
+
+
+def hand_actuator_map(model: mujoco.MjModel, hand: str, eigengrasps: str | os.PathLike | None = None,
+                      n_eigengrasps: int | None = None) -> ActuatorMap:
+    """The env's hand command of ``model``: per-actuator, or the weights of the eigengrasp
+    file ``eigengrasps`` (checked against the hand and its actuators; ``None`` with
+    ``n_eigengrasps`` given: :func:`default_eigengrasp_file`), truncated to ``n_eigengrasps``."""
+    cmd = HandCommandMap(model)
+    if eigengrasps is None and n_eigengrasps is not None:
+        eigengrasps = default_eigengrasp_file(hand)
+    if eigengrasps is None:
+        return cmd.map
+    eg = load_eigengrasps(eigengrasps, hand=hand, actuators=cmd.names, n_eigengrasps=n_eigengrasps)
+    return cmd.map.with_eigengrasps(eg)
+
+
+def default_eigengrasp_file(hand: str) -> Path:
+    """``robots/eigengrasps/<hand>.json``, the hand's default eigengrasp file."""
+    path = EIGENGRASP_DIR / f"{hand}.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"no default eigengrasp file for hand {hand!r} ({path})")
+    return path
 
 
 # --------------------------------------------------------------------------- couplings
@@ -180,16 +291,29 @@ def eigengrasp_command(weights: np.ndarray, mean: np.ndarray, components: np.nda
 
 @dataclass(frozen=True)
 class Eigengrasps:
-    """Eigengrasps of one hand (see the module docstring for the fields)."""
+    """Eigengrasps of one hand: the file format (module docstring) as a value.
+
+    Read with :func:`load_eigengrasps` (:meth:`load`), checked with
+    :func:`eigengrasps_from_dict` (:meth:`from_dict`), written with :meth:`save`; fitted by
+    :func:`retargeting.pca.fit_pca`.
+    """
 
     hand: str
     actuators: tuple[str, ...]
     mean: np.ndarray  #: (n,)
-    components: np.ndarray  #: (k, n)
+    components: np.ndarray  #: (k, n), orthonormal rows
     scale: np.ndarray  #: (k,)
     explained_variance_ratio: np.ndarray  #: (k,)
-    extra: dict[str, Any] = field(default_factory=dict)  #: the optional fields
-    path: str = ""  #: file it was loaded from
+    singular_values: np.ndarray | None = None  #: (k,), zeros where the file has none
+    n_samples: int = 0
+    source: dict[str, Any] = field(default_factory=dict)
+    created: str = ""
+    path: str = ""  #: the file it was read from (not written)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "actuators", tuple(self.actuators))
+        if self.singular_values is None:
+            object.__setattr__(self, "singular_values", np.zeros(self.k))
 
     @property
     def k(self) -> int:
@@ -203,19 +327,49 @@ class Eigengrasps:
         """Normalised hand command (..., n) of eigengrasp weights (..., m), m <= k."""
         return eigengrasp_command(weights, self.mean, self.components, self.scale)
 
+    def weights(self, command: np.ndarray) -> np.ndarray:
+        """Weights of the projection of a command onto the eigengrasps."""
+        return (self.components @ (np.asarray(command) - self.mean)) / self.scale
+
     def truncated(self, n_eigengrasps: int) -> Eigengrasps:
         """The first ``n_eigengrasps`` components."""
         if not 1 <= n_eigengrasps <= self.k:
             raise EigengraspFileError(f"{self.path or 'eigengrasps'}: n_eigengrasps = {n_eigengrasps}, "
                                       f"expected 1 <= n_eigengrasps <= k = {self.k}")
         m = n_eigengrasps
-        return Eigengrasps(self.hand, self.actuators, self.mean, self.components[:m], self.scale[:m],
-                           self.explained_variance_ratio[:m], dict(self.extra), self.path)
+        return replace(self, components=self.components[:m], scale=self.scale[:m],
+                       explained_variance_ratio=self.explained_variance_ratio[:m],
+                       singular_values=self.singular_values[:m], source=dict(self.source))
 
     def to_dict(self) -> dict[str, Any]:
+        """The file's fields (all of them, the optional ones included)."""
         return {"format_version": EIGENGRASP_FORMAT_VERSION, "hand": self.hand, "actuators": list(self.actuators),
-                "mean": self.mean.tolist(), "components": self.components.tolist(), "scale": self.scale.tolist(),
-                "explained_variance_ratio": self.explained_variance_ratio.tolist(), **self.extra}
+                "mean": [float(v) for v in self.mean],
+                "components": [[float(v) for v in row] for row in self.components],
+                "scale": [float(v) for v in self.scale],
+                "explained_variance_ratio": [float(v) for v in self.explained_variance_ratio],
+                "singular_values": [float(v) for v in self.singular_values], "n_samples": int(self.n_samples),
+                "source": self.source, "created": self.created}
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Write the JSON file atomically, after the readers' checks
+        (:func:`check_eigengrasp_arrays`, the hand and its actuators): a file the env would
+        refuse is never written."""
+        where = os.fspath(path)
+        check_eigengrasp_arrays(self.mean, self.components, self.scale, where)
+        check_hand_actuators(self.hand, self.actuators, where)
+        text = json.dumps(self.to_dict(), indent=2, sort_keys=False) + "\n"
+        atomic_write_bytes(Path(os.path.abspath(where)), text.encode("utf-8"))
+
+    @staticmethod
+    def from_dict(d: Any, where: str = "eigengrasps") -> Eigengrasps:
+        """:func:`eigengrasps_from_dict` (the file's own hand and actuators are checked)."""
+        return eigengrasps_from_dict(d, where)
+
+    @staticmethod
+    def load(path: str | os.PathLike) -> Eigengrasps:
+        """:func:`load_eigengrasps` (the file's own hand and actuators are checked)."""
+        return load_eigengrasps(path)
 
 
 _REQUIRED = ("format_version", "hand", "actuators", "mean", "components", "scale", "explained_variance_ratio")
@@ -356,13 +510,13 @@ def eigengrasps_from_dict(d: Any, where: str = "eigengrasps", hand: str | None =
     k = comps.shape[0]
     scale = _array(d, "scale", where, (k,), f"one value per component (k = {k})")
     evr = _array(d, "explained_variance_ratio", where, (k,), f"one value per component (k = {k})")
-    if "singular_values" in d:
-        _array(d, "singular_values", where, (k,), f"one value per component (k = {k})")
+    sv = _array(d, "singular_values", where, (k,), f"one value per component (k = {k})") \
+        if "singular_values" in d else None
     check_eigengrasp_arrays(mean, comps, scale, where)
     if actuators is None:  # the file's own hand and names must still be a hand of ours
         check_hand_actuators(d["hand"], names, where)
-    extra = {key: d[key] for key in d if key not in _REQUIRED}
-    e = Eigengrasps(d["hand"], tuple(names), mean, comps, scale, evr, extra, where)
+    e = Eigengrasps(d["hand"], tuple(names), mean, comps, scale, evr, sv, int(d.get("n_samples", 0)),
+                    dict(d.get("source", {})), str(d.get("created", "")), where)
     if n_eigengrasps is not None:
         if not isinstance(n_eigengrasps, (int, np.integer)) or not 1 <= n_eigengrasps <= k:
             raise EigengraspFileError(f"{where}: n_eigengrasps = {n_eigengrasps!r}, expected an integer in "
@@ -383,4 +537,6 @@ def load_eigengrasps(path: str | os.PathLike, hand: str | None = None,
         raise EigengraspFileError(f"{where}: no such eigengrasp file") from None
     except json.JSONDecodeError as e:
         raise EigengraspFileError(f"{where}: not valid JSON ({e})") from None
+    except OSError as e:
+        raise EigengraspFileError(f"{where}: cannot read the eigengrasp file ({e.strerror or e})") from None
     return eigengrasps_from_dict(d, where, hand, actuators, n_eigengrasps)

@@ -1,6 +1,6 @@
 # Paper claim 3: on the ShadowHand sphere, 7 eigengrasps reach 0.9 and full joint control 0.8,
 # after long plateaus near 0.5. The eigengrasps are the real human ones
-# (policies/eigengrasps/shadow.json, from ContactPose grasps).
+# (robots/eigengrasps/shadow.json, from ContactPose grasps).
 name: eigengrasps
 title: "Eigengrasps: DextGen/ShadowSphere-v1, 7 eigengrasps against 20 joints"
 claim: "7 eigengrasps reach 0.9, full joint control 0.8, after plateaus near 0.5"

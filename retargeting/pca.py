@@ -1,109 +1,24 @@
-"""Principal components of hand postures in the env's normalised actuator space, and the
-eigengrasp file format.
+"""Principal components of hand postures in the env's normalised actuator space.
 
 Data ``X`` (N, n): one row per grasp, one column per actuator, values in [-1, 1]. The mean is
 removed, ``X - mean = U S V^T``; the eigengrasps are the first ``k`` rows of ``V^T`` (unit
 norm, sign fixed so the largest entry is positive); ``scale[i]`` is the largest ``|weight|`` of
 the data along component ``i``, so weights in [-1, 1] span the data:
-``cmd = clip(mean + sum_i w_i * scale_i * component_i, -1, 1)``.
+``cmd = clip(mean + sum_i w_i * scale_i * component_i, -1, 1)``. The result is the hand
+command's :class:`~dextgen_ctrl.hand_maps.Eigengrasps` (its file format, reader and writer).
 """
 
 from __future__ import annotations
 
 import datetime as _dt
-import json
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from dextgen_ctrl.hand_maps import (EigengraspFileError, check_eigengrasp_arrays, check_hand_actuators,
-                                   eigengrasps_from_dict)
-from retargeting.files import write_json
+from dextgen_ctrl.hand_maps import EIGENGRASP_FORMAT_VERSION as FORMAT_VERSION
+from dextgen_ctrl.hand_maps import Eigengrasps
 
-FORMAT_VERSION = 1
-
-
-@dataclass
-class Eigengrasps:
-    hand: str
-    actuators: list[str]
-    mean: np.ndarray  # (n,)
-    components: np.ndarray  # (k, n), unit rows
-    scale: np.ndarray  # (k,)
-    explained_variance_ratio: np.ndarray  # (k,)
-    singular_values: np.ndarray  # (k,)
-    n_samples: int
-    source: dict[str, Any] = field(default_factory=dict)
-    created: str = ""
-
-    @property
-    def k(self) -> int:
-        return int(self.components.shape[0])
-
-    def command(self, weights: np.ndarray) -> np.ndarray:
-        """Normalised actuator command of eigengrasp weights (length <= k)."""
-        w = np.asarray(weights, dtype=float)
-        return np.clip(self.mean + (w * self.scale[: len(w)]) @ self.components[: len(w)], -1.0, 1.0)
-
-    def weights(self, command: np.ndarray) -> np.ndarray:
-        """Weights of the projection of a command onto the eigengrasps."""
-        return (self.components @ (np.asarray(command) - self.mean)) / self.scale
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "format_version": FORMAT_VERSION,
-            "hand": self.hand,
-            "actuators": list(self.actuators),
-            "mean": [float(v) for v in self.mean],
-            "components": [[float(v) for v in row] for row in self.components],
-            "scale": [float(v) for v in self.scale],
-            "explained_variance_ratio": [float(v) for v in self.explained_variance_ratio],
-            "singular_values": [float(v) for v in self.singular_values],
-            "n_samples": int(self.n_samples),
-            "source": self.source,
-            "created": self.created,
-        }
-
-    def save(self, path: str) -> None:
-        """Write the JSON file atomically, after the checks of the readers
-        (:func:`dextgen_ctrl.hand_maps.check_eigengrasp_arrays`, the hand and its actuators):
-        a file the env would refuse is never written."""
-        check_eigengrasp_arrays(self.mean, self.components, self.scale, path)
-        check_hand_actuators(self.hand, self.actuators, path)
-        write_json(path, self.to_dict())
-
-    @staticmethod
-    def from_dict(d: dict[str, Any], where: str = "eigengrasps") -> Eigengrasps:
-        """Parse and validate a dict in the file format: the env's checks
-        (:func:`dextgen_ctrl.hand_maps.eigengrasps_from_dict`: fields, shapes, orthonormal
-        components, scales, mean, the hand and its actuator names); errors name ``where`` and the
-        field (:class:`~dextgen_ctrl.hand_maps.EigengraspFileError`, a ``ValueError``)."""
-        eigengrasps_from_dict(d, where)
-        k = len(d["components"])
-        return Eigengrasps(
-            hand=str(d["hand"]),
-            actuators=list(d["actuators"]),
-            mean=np.asarray(d["mean"], dtype=float),
-            components=np.asarray(d["components"], dtype=float),
-            scale=np.asarray(d["scale"], dtype=float),
-            explained_variance_ratio=np.asarray(d["explained_variance_ratio"], dtype=float),
-            singular_values=np.asarray(d.get("singular_values", [0.0] * k), dtype=float),
-            n_samples=int(d.get("n_samples", 0)),
-            source=dict(d.get("source", {})),
-            created=str(d.get("created", "")),
-        )
-
-    @staticmethod
-    def load(path: str) -> Eigengrasps:
-        try:
-            with open(path, encoding="utf-8") as f:
-                d = json.load(f)
-        except json.JSONDecodeError as e:
-            raise EigengraspFileError(f"{path}: not valid JSON ({e})") from e
-        except OSError as e:
-            raise EigengraspFileError(f"{path}: cannot read the eigengrasp file ({e.strerror or e})") from None
-        return Eigengrasps.from_dict(d, where=path)
+__all__ = ["FORMAT_VERSION", "Eigengrasps", "fit_pca", "now_iso", "variance_explained"]
 
 
 def now_iso() -> str:
@@ -159,7 +74,7 @@ def fit_pca(
     scale = np.where(scale > 1e-12, scale, 1.0)
     return Eigengrasps(
         hand=hand,
-        actuators=list(actuators),
+        actuators=tuple(actuators),
         mean=mean,
         components=comps,
         scale=scale,

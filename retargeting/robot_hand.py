@@ -11,8 +11,9 @@ analytic frame Jacobians for the IK. The class takes care of three things:
   ShadowHand's ``T_FFJ1c``). The IK works over the *independent* coordinates ``z`` and maps them
   to the full configuration with ``q = q_offset + B @ z``;
 * the map from joints to the env's normalised actuator commands (-1 = lower, +1 = upper
-  ``ctrlrange``): the command of a servo actuator is the control at which it is in equilibrium at
-  that configuration, computed from MuJoCo's ``actuator_length``.
+  ``ctrlrange``, :class:`dextgen_ctrl.hand_maps.ActuatorMap`): the command of a servo actuator
+  is the control at which it is in equilibrium at that configuration, computed from MuJoCo's
+  ``actuator_length``.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from dextgen_ctrl.hand_maps import ActuatorMap
 from retargeting.hand_source import hand_mjcf
 
 
@@ -89,6 +91,8 @@ class RobotHand:
         self._build_coordinate_map()
         self._check_actuators()
         self.actuator_names = [m.actuator(i).name for i in range(m.nu)]
+        #: the env's per-actuator hand command (-1 = lower, +1 = upper ctrl limit)
+        self.command_map = ActuatorMap.per_actuator(m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1])
         self._fit_actuator_map()
 
     # ------------------------------------------------------------------ construction
@@ -369,12 +373,12 @@ class RobotHand:
         return -(m.actuator_biasprm[:, 0] + m.actuator_biasprm[:, 1] * length) / m.actuator_gainprm[:, 0]
 
     def normalise_ctrl(self, ctrl: np.ndarray) -> np.ndarray:
-        lo, hi = self.mj_model.actuator_ctrlrange.T
-        return 2.0 * (np.asarray(ctrl) - lo) / (hi - lo) - 1.0
+        """Normalised commands of ctrl values (not clipped): the env's hand command map."""
+        return self.command_map.from_ctrl(ctrl)
 
     def denormalise_ctrl(self, u: np.ndarray) -> np.ndarray:
-        lo, hi = self.mj_model.actuator_ctrlrange.T
-        return lo + 0.5 * (np.asarray(u) + 1.0) * (hi - lo)
+        """ctrl values of normalised commands (not clipped)."""
+        return self.command_map.to_ctrl(u, clip=False)
 
     def actuator_commands(self, q: np.ndarray) -> np.ndarray:
         """Env hand action in [-1, 1] (clipped) that commands configuration ``q``."""

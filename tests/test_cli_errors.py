@@ -49,8 +49,8 @@ def test_check_env_request() -> None:
         check_env_request("DextGen/Foo-v1")
 
 
-@pytest.mark.parametrize("kwargs", [{"n_eigengrasps": 2}, {"eigengrasps": "policies/eigengrasps/barrett.json"},
-                                    {"eigengrasps": "policies/eigengrasps/barrett.json", "n_eigengrasps": 2}])
+@pytest.mark.parametrize("kwargs", [{"n_eigengrasps": 2}, {"eigengrasps": "robots/eigengrasps/barrett.json"},
+                                    {"eigengrasps": "robots/eigengrasps/barrett.json", "n_eigengrasps": 2}])
 def test_reach_envs_refuse_eigengrasps(kwargs: dict) -> None:
     with pytest.raises(ValueError, match=r"BarrettReach-v1: a Reach task has no hand command"):
         gym.make("DextGen/BarrettReach-v1", **kwargs)

@@ -471,12 +471,15 @@ def test_step_kernel_action_matches_reference() -> None:
     euler_to_matrix (and their quaternion), the clipped translation, the hand projection;
     degenerate 6D and non-finite actions are reported, not written."""
     from dextgen_ctrl.envs import step_kernel as K
+    from dextgen_ctrl.hand_maps import ActuatorMap
 
     rng = np.random.default_rng(0)
     ws_lo, ws_hi = np.array([0.2, -0.4, 0.02]), np.array([0.8, 0.4, 0.5])
     k, n = 3, 5
     mean, basis = rng.uniform(-0.5, 0.5, n), rng.normal(size=(k, n))
-    low, half = rng.uniform(-1, 0, n), rng.uniform(0.1, 1, n)
+    low = rng.uniform(-1, 0, n)
+    hand = ActuatorMap(low, low + 2 * rng.uniform(0.1, 1, n), mean, basis)
+    half = hand.half
     act = np.array([4, 0, 6, 2, 1], dtype=np.int64)
     cases = list(rng.uniform(-1.3, 1.3, size=(200, 3 + 6 + k)))
     cases += [np.r_[0, 0, 0, 1.0, 2, 3, 2, 4, 6, 0, 0, 0], np.r_[0, 0, 0, 1e-12, 0, 0, 0, 1, 0, 0, 0, 0]]
@@ -485,7 +488,7 @@ def test_step_kernel_action_matches_reference() -> None:
             a = a.astype(dtype)
             x = np.clip(a.astype(np.float64), -1, 1)
             pos, rot, quat, ctrl = np.array([0.5, 0.0, 0.3]), np.eye(3), np.zeros(4), np.zeros(7)
-            status = K.apply_action(a, *K.action_params(0.05, ws_lo, ws_hi, 3, 6, 9, mean, basis, low, half, act),
+            status = K.apply_action(a, *K.action_params(0.05, ws_lo, ws_hi, 3, 6, 9, hand, act),
                                     pos, rot, quat, ctrl)
             np.testing.assert_allclose(pos, np.clip([0.5, 0.0, 0.3] + 0.05 * x[:3], ws_lo, ws_hi), atol=1e-15)
             ref = rotations.matrix_from_rot6d(x[3:9])
@@ -498,15 +501,16 @@ def test_step_kernel_action_matches_reference() -> None:
                 assert status == K.ACTION_DEGENERATE_6D and i >= 200
             c = np.clip(mean + x[9:] @ basis, -1, 1)
             np.testing.assert_allclose(ctrl[act], low + (c + 1) * half, atol=1e-12)
+            np.testing.assert_allclose(ctrl[act], hand.to_ctrl(x[9:]), atol=1e-12)  # the one map
     for e in rng.uniform(-1, 1, size=(50, 3)):
         rot, quat = np.eye(3), np.zeros(4)
         a = np.r_[0, 0, 0, e]
-        params = K.action_params(0.05, ws_lo - 1, ws_hi, 3, 3, -1, mean, basis, low, half, act)
+        params = K.action_params(0.05, ws_lo - 1, ws_hi, 3, 3, -1, None, act[:0])
         assert K.apply_action(a, *params, np.zeros(3), rot, quat, np.zeros(7)) == K.ACTION_OK
         np.testing.assert_allclose(rot, rotations.euler_to_matrix(np.pi * e), atol=1e-12)
     pos, ctrl = np.array([0.5, 0.0, 0.3]), np.zeros(7)
     bad = np.r_[0.1, 0, 0, 1, 0, 0, 0, 1, 0, np.nan, 0, 0]
-    params = K.action_params(0.05, ws_lo, ws_hi, 3, 6, 9, mean, basis, low, half, act)
+    params = K.action_params(0.05, ws_lo, ws_hi, 3, 6, 9, hand, act)
     assert K.apply_action(bad, *params, pos, np.eye(3), np.zeros(4), ctrl) == K.ACTION_NOT_FINITE
     np.testing.assert_array_equal(pos, [0.5, 0.0, 0.3])
     assert not ctrl.any()

@@ -96,7 +96,7 @@ def test_projection_formula() -> None:
 
 def test_load_good_file(tmp_path: Path) -> None:
     e = load_eigengrasps(write(tmp_path, good()), hand="barrett", actuators=ACT)
-    assert e.k == 2 and e.n == 4 and e.extra["n_samples"] == 10
+    assert e.k == 2 and e.n == 4 and e.n_samples == 10 and e.source == {"kind": "test"}
     np.testing.assert_allclose(e.command([0.0, 0.0]), [0.1, -0.2, 0.0, 0.3])
     e1 = load_eigengrasps(write(tmp_path, good()), n_eigengrasps=1)
     assert e1.k == 1
@@ -168,7 +168,7 @@ def test_not_json_and_missing_file(tmp_path: Path) -> None:
 
 
 def test_shipped_eigengrasp_files_load() -> None:
-    files = sorted((Path(__file__).resolve().parents[1] / "policies" / "eigengrasps").glob("*.json"))
+    files = sorted((Path(__file__).resolve().parents[1] / "robots" / "eigengrasps").glob("*.json"))
     assert files
     for f in files:
         e = load_eigengrasps(f)
@@ -187,3 +187,49 @@ def test_env_refuses_zero_components(tmp_path: Path) -> None:
     with pytest.raises(EigengraspFileError, match=r"'components': component 0 is zero") as err:
         gym.make("DextGen/BarrettSphere-v1", eigengrasps=str(path), n_eigengrasps=2)
     assert str(path) in str(err.value)
+
+
+# ----------------------------------------------------------------------------- the one map to ctrl
+
+
+@pytest.mark.parametrize("hand", HANDS)
+def test_actuator_map_per_actuator_and_eigengrasps(hand: str) -> None:
+    """The scene's per-actuator map and its eigengrasp version (the env's hand command), and the
+    packed form the compiled step reads."""
+    from dextgen_ctrl.hand_maps import ActuatorMap, default_eigengrasp_file, hand_actuator_map
+
+    model = model_of(hand)
+    cmd = HandCommandMap(model)
+    rng = np.random.default_rng(2)
+    u = rng.uniform(-1.5, 1.5, (20, cmd.n))
+    amap = hand_actuator_map(model, hand)
+    assert amap.eigengrasps is None and amap.n_inputs == cmd.n
+    np.testing.assert_array_equal(amap.to_ctrl(u), cmd.low + (np.clip(u, -1, 1) + 1) * 0.5 * (cmd.high - cmd.low))
+    np.testing.assert_array_equal(amap.to_ctrl(u, clip=False), cmd.low + 0.5 * (u + 1) * (cmd.high - cmd.low))
+    np.testing.assert_allclose(amap.from_ctrl(amap.to_ctrl(u, clip=False)), u, atol=1e-12)
+    path = default_eigengrasp_file(hand)
+    assert path.parent.name == "eigengrasps" and path.parent.parent.name == "robots"
+    eg_map = hand_actuator_map(model, hand, n_eigengrasps=1)
+    eg = load_eigengrasps(path, hand, cmd.names, 1)
+    assert eg_map.n_inputs == 1 and eg_map.eigengrasps.path == str(path)
+    w = rng.uniform(-1, 1, (20, 1))
+    np.testing.assert_allclose(eg_map.to_ctrl(w), cmd.to_ctrl(eg.command(w)), atol=1e-12)
+    packed = eg_map.packed()
+    np.testing.assert_array_equal(packed[:1], eg.scale[:, None] * eg.components)
+    np.testing.assert_array_equal(packed[1:], np.vstack([eg.mean, cmd.low, 0.5 * (cmd.high - cmd.low)]))
+    assert isinstance(eg_map, ActuatorMap) and packed.flags.c_contiguous
+
+
+def test_retargeting_normalisation_is_the_env_map() -> None:
+    """RobotHand's (un)normalisation is the per-actuator map of its hand description (whose
+    ctrl ranges equal the scene's to the precision of the MJCF text)."""
+    from retargeting.robot_hand import RobotHand
+
+    robot = RobotHand.from_hand("barrett")
+    cmd = HandCommandMap(model_of("barrett"))
+    lo, hi = robot.mj_model.actuator_ctrlrange.T
+    ctrl = np.random.default_rng(3).uniform(lo, hi, (10, robot.nu))
+    u = robot.normalise_ctrl(ctrl)
+    np.testing.assert_array_equal(u, 2.0 * (ctrl - lo) / (hi - lo) - 1.0)
+    np.testing.assert_array_equal(robot.denormalise_ctrl(u), lo + 0.5 * (u + 1.0) * (hi - lo))
+    np.testing.assert_allclose(u, cmd.from_ctrl(ctrl), atol=1e-5)

@@ -126,16 +126,16 @@ def test_fit_refuses_degenerate_data(tmp_path):
 
 @pytest.mark.parametrize("hand", ["shadow", "barrett", "parallel_jaw"])
 def test_shipped_files_match_the_scene(hand):
-    e = Eigengrasps.load(os.path.join(ROOT, "policies", "eigengrasps", f"{hand}.json"))
+    e = Eigengrasps.load(os.path.join(ROOT, "robots", "eigengrasps", f"{hand}.json"))
     robot = RobotHand.from_hand(hand)
-    assert e.hand == hand and e.actuators == robot.actuator_names
+    assert e.hand == hand and list(e.actuators) == robot.actuator_names
     assert e.components.shape[1] == robot.nu
     np.testing.assert_allclose(np.linalg.norm(e.components, axis=1), 1.0, atol=1e-9)
     assert np.all(np.abs(e.mean) <= 1) and np.all(e.scale > 0)
     if hand == "shadow":  # the real one (ContactPose via sh_eigen); the synthetic one is kept beside it
         assert e.source["dataset"] == "ContactPose" and e.n_samples == 1874
-        synth = Eigengrasps.load(os.path.join(ROOT, "policies", "eigengrasps", "shadow_synthetic.json"))
-        assert "SYNTHETIC" in synth.source["description"] and synth.actuators == robot.actuator_names
+        synth = Eigengrasps.load(os.path.join(ROOT, "robots", "eigengrasps", "shadow_synthetic.json"))
+        assert "SYNTHETIC" in synth.source["description"] and list(synth.actuators) == robot.actuator_names
 
 
 def _contactpose_tree(root):

@@ -14,7 +14,7 @@ from retargeting.robot_hand import RobotHand
 from retargeting.sh_eigen import SH_EIGEN_NAMES, SHADOW_COLUMNS, ShadowColumnMap, read_sh_eigen
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-EG = os.path.join(ROOT, "policies", "eigengrasps")
+EG = os.path.join(ROOT, "robots", "eigengrasps")
 DATA = "/work/shared/data/contactpose_shadow"
 
 
@@ -215,7 +215,7 @@ def test_shipped_shadow_file_is_the_real_one():
     assert "ContactPose" in src["description"] and "amacati/sh_eigen" in src["description"]
     assert src["kept"] == 1874 and src["rejected"] == {"unverified": 37} and src["n_input"] == 1911
     assert "SYNTHETIC" not in src["description"]
-    assert e.actuators == shadow().actuator_names
+    assert list(e.actuators) == shadow().actuator_names
     lic = open(os.path.join(EG, "LICENSE-contactpose-sh_eigen"), encoding="utf-8").read()
     assert "MIT License" in lic and "Martin Schuck" in lic
     synth = Eigengrasps.load(os.path.join(EG, "shadow_synthetic.json"))
@@ -229,7 +229,7 @@ def test_default_shadow_eigengrasp_file_is_the_real_one():
     path = ge.default_eigengrasp_file("shadow")
     assert os.path.samefile(path, os.path.join(EG, "shadow.json"))
     e = load_eigengrasps(path, hand="shadow", n_eigengrasps=7)
-    assert e.extra["n_samples"] == 1874 and e.extra["source"]["dataset"] == "ContactPose"
+    assert e.n_samples == 1874 and e.source["dataset"] == "ContactPose"
 
 
 @pytest.mark.skipif(not os.path.isdir(DATA), reason="the sh_eigen data is not on this machine")

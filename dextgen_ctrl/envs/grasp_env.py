@@ -56,6 +56,7 @@ from gymnasium import spaces
 
 from .. import rotations
 from ..controller import MIN_PALM_HEIGHT, ControllerParams, PalmPoseController
+from ..hand_maps import default_eigengrasp_file, hand_actuator_map
 from ..scene import ARM_JOINTS, HAND_PREFIX, hand_info, load_scene, object_info
 from . import layout as L
 from . import step_kernel as K
@@ -93,12 +94,12 @@ class GraspEnv(gym.Env):
             (``None``): on every grasp task and on Reach Orient tasks; ``False`` holds the
             palm facing down (its home orientation) with no orientation part in the action
             (the fixed-palm ablation).
-        eigengrasps: path of an eigengrasp file (``policies/eigengrasps/<hand>.json`` format);
-            with it the hand action is ``n_eigengrasps`` weights (``-1..1``, scaled by the
-            file's ``scale``). ``None``: one entry per hand actuator (``-1`` = the lower,
-            ``+1`` = the upper ctrl limit), unless ``n_eigengrasps`` is given: then the
-            default file ``policies/eigengrasps/<hand>.json`` is used (the paper's ShadowHand
-            setting; the parallel jaw and Barrett have files too).
+        eigengrasps: path of an eigengrasp file (``robots/eigengrasps/<hand>.json`` format,
+            :mod:`dextgen_ctrl.hand_maps`); with it the hand action is ``n_eigengrasps``
+            weights (``-1..1``, scaled by the file's ``scale``). ``None``: one entry per hand
+            actuator (``-1`` = the lower, ``+1`` = the upper ctrl limit), unless
+            ``n_eigengrasps`` is given: then the default file ``robots/eigengrasps/<hand>.json``
+            is used (the paper's ShadowHand setting; the parallel jaw and Barrett have files too).
         n_eigengrasps: how many eigengrasps of the file (default: all of them).
         render_mode: ``None`` or ``"rgb_array"`` (offscreen, camera ``camera``).
         width, height, camera: of the rendered images.
@@ -123,10 +124,9 @@ class GraspEnv(gym.Env):
         self._renderer = None
         hand_joints = self._index_model()
         # Hand command: normalised per-actuator commands or eigengrasp weights -> ctrl.
-        self._hand_map = None if self.reach else _make_hand_map(self.model, hand, self.hand_actuators, eigengrasps,
-                                                                n_eigengrasps)
+        self._hand_map = None if self.reach else hand_actuator_map(self.model, hand, eigengrasps, n_eigengrasps)
         n_hand = 0 if self._hand_map is None else self._hand_map.n_inputs
-        self.n_eigengrasps = None if self._hand_map is None or not self._hand_map.eigengrasps else n_hand
+        self.n_eigengrasps = None if self._hand_map is None or self._hand_map.eigengrasps is None else n_hand
         self._make_spaces(len(hand_joints), n_hand)
         self._action_bounds()
         self._allocate()
@@ -227,13 +227,9 @@ class GraspEnv(gym.Env):
         m, d, hm = self.model, self.data, self._hand_map
         rot = self.action_layout.get("orientation")
         rot_len = 0 if rot is None else rot.stop - rot.start
-        if hm is None:
-            hs, mean, basis, low, half = -1, np.zeros(0), np.zeros((0, 0)), np.zeros(0), np.zeros(0)
-        else:
-            hs, mean, basis, low, half = self._a_hand.start, hm.mean, hm.basis, hm.low, hm.half
+        hs = -1 if hm is None else self._a_hand.start
         self._ai, self._af, self._hm = K.action_params(L.ACTION_SCALE, self._ws_lo, self._ws_hi, self._rot_start,
-                                                       rot_len, hs, mean, basis, low, half,
-                                                       self._hand_act if hm is not None else [])
+                                                       rot_len, hs, hm, self._hand_act if hm is not None else [])
         self._oi = K.observe_params(m.body_rootid, self._palm, int(m.site_bodyid[self._palm]),
                                     -1 if self.reach else self._obj_body, self.orient, m.jnt_qposadr[hand_joints])
         self._obs_src = (d.site_xpos, d.site_xmat, d.xpos, d.xmat, d.qpos, d.cvel, d.subtree_com)
@@ -537,52 +533,3 @@ def _positive(name: str, value: float, what: str) -> float:
     if not value > 0.0:
         raise ValueError(f"{name} must be a positive {what}, got {value}")
     return value
-
-
-class _HandMap:
-    """Normalised hand action (per-actuator commands or eigengrasp weights) -> hand ctrl:
-    ``ctrl = low + (clip(mean + w @ basis, -1, 1) + 1) half``.
-
-    Built from :class:`~dextgen_ctrl.hand_maps.HandCommandMap` and
-    :func:`~dextgen_ctrl.hand_maps.load_eigengrasps` (validation, the eigengrasp projection
-    ``clip(mean + sum_i w_i scale_i component_i, -1, 1)``; per-actuator commands: ``mean = 0``,
-    ``basis = I``, exact); the step evaluates it in :func:`.step_kernel.apply_action`
-    (``tests/test_envs.py`` checks what a step writes against hand_maps).
-    """
-
-    def __init__(self, mean: np.ndarray, basis: np.ndarray, low: np.ndarray, half: np.ndarray,
-                 eigengrasps: bool) -> None:
-        self.mean, self.basis, self.low, self.half = mean, basis, low, half
-        self.n_inputs, self.eigengrasps = basis.shape[0], eigengrasps
-
-
-def default_eigengrasp_file(hand: str) -> Path:
-    """``policies/eigengrasps/<hand>.json`` (located without importing ``policies``)."""
-    import importlib.util
-
-    spec = importlib.util.find_spec("policies")
-    roots = list(spec.submodule_search_locations or []) if spec is not None else []
-    roots.append(str(Path(__file__).resolve().parents[2] / "policies"))
-    for root in roots:
-        path = Path(root) / "eigengrasps" / f"{hand}.json"
-        if path.is_file():
-            return path
-    raise FileNotFoundError(f"no default eigengrasp file for hand {hand!r} (policies/eigengrasps/{hand}.json)")
-
-
-def _make_hand_map(model: mujoco.MjModel, hand: str, actuators: tuple[str, ...],
-                   eigengrasps: str | Path | None, n_eigengrasps: int | None) -> _HandMap:
-    from ..hand_maps import HandCommandMap, load_eigengrasps
-
-    cmd_map = HandCommandMap(model)
-    if cmd_map.names != actuators:
-        raise ValueError(f"hand actuators {cmd_map.names} differ from the env's {actuators}")
-    low = cmd_map.low.copy()
-    half = 0.5 * (cmd_map.high - cmd_map.low)
-    if eigengrasps is None and n_eigengrasps is not None:
-        eigengrasps = default_eigengrasp_file(hand)
-    if eigengrasps is None:
-        return _HandMap(np.zeros(cmd_map.n), np.eye(cmd_map.n), low, half, False)
-    eg = load_eigengrasps(eigengrasps, hand=hand, actuators=actuators, n_eigengrasps=n_eigengrasps)
-    basis = eg.scale[:, None] * eg.components  # (k, n): w @ basis = sum_i w_i scale_i component_i
-    return _HandMap(eg.mean.astype(np.float64), np.ascontiguousarray(basis, dtype=np.float64), low, half, True)

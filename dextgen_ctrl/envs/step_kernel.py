@@ -8,7 +8,8 @@ the reference implementations in ``tests/test_envs.py``):
 
 * :func:`apply_action` — translation (``x ACTION_SCALE``, relative to the current palm target,
   clipped to the workspace box), orientation (6D by Gram–Schmidt, or Euler ``x pi``) as a
-  quaternion, hand command (``low + (clip(mean + w basis, -1, 1) + 1) half`` into ``ctrl``);
+  quaternion, hand command (:class:`~dextgen_ctrl.hand_maps.ActuatorMap`,
+  ``low + (clip(mean + w basis, -1, 1) + 1) half``, into ``ctrl``);
 * :func:`blend_orientation` — the commanded orientation a step: the measured palm turned a
   fraction toward the action's orientation (the authors' mocap update);
 * :func:`observe` — the observation vector, the achieved goal and the sparse reward.
@@ -22,6 +23,7 @@ import numpy as np
 from numba import njit
 
 from .. import rotations
+from ..hand_maps import ActuatorMap
 from ..ik_kernel import mat2quat
 
 __all__ = ["ACTION_OK", "ACTION_DEGENERATE_6D", "ACTION_NOT_FINITE", "action_params", "apply_action",
@@ -44,19 +46,18 @@ AF_SIZE = 7
 
 
 def action_params(scale: float, ws_lo: np.ndarray, ws_hi: np.ndarray, rot_start: int, rot_len: int,
-                  hand_start: int, mean: np.ndarray, basis: np.ndarray, low: np.ndarray, half: np.ndarray,
+                  hand_start: int, hand: ActuatorMap | None,
                   hand_act: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The packed parameters ``(ai, af, hm)`` of :func:`apply_action` (few arguments: each one
-    costs a conversion at the numba boundary): ``rot_len`` 0 (no orientation part), 6 (6D) or 3 (Euler); ``hand_start``
-    < 0: no hand part; else ``basis`` (k, n) maps the k hand entries to the n actuators
-    ``hand_act`` (indices into ``ctrl``): ``ctrl = low + (clip(mean + w basis, -1, 1) + 1) half``."""
-    basis = np.asarray(basis, dtype=np.float64)
+    costs a conversion at the numba boundary): ``rot_len`` 0 (no orientation part), 6 (6D) or 3
+    (Euler); ``hand_start`` < 0 (and ``hand`` ``None``): no hand part; else the k hand entries
+    from ``hand_start`` drive the actuators ``hand_act`` (indices into ``ctrl``) through
+    ``hand``, the hand command's one map (``hm`` is its :meth:`~dextgen_ctrl.hand_maps.ActuatorMap.packed`)."""
     ai = np.concatenate([[rot_start, rot_len, hand_start], np.asarray(hand_act)]).astype(np.int64)
     af = np.zeros(AF_SIZE)
     af[AF_SCALE], af[AF_LO_AT:AF_LO_AT + 3], af[AF_HI_AT:AF_HI_AT + 3] = scale, ws_lo, ws_hi
-    hm = np.vstack([basis, np.asarray(mean, float)[None], np.asarray(low, float)[None],
-                    np.asarray(half, float)[None]])
-    return ai, af, np.ascontiguousarray(hm)
+    hm = np.zeros((3, 0)) if hand is None else hand.packed()
+    return ai, af, hm
 
 
 @njit(cache=True)
@@ -238,10 +239,9 @@ def warm_up() -> None:
     global _warm
     if _warm:
         return
-    for n_hand in (0, 1):  # (Reach: no hand part)
-        ai, af, hm = action_params(0.05, -np.ones(3), np.ones(3), 3, 6, 9 if n_hand else -1, np.zeros(n_hand),
-                                   np.zeros((n_hand, n_hand)), np.zeros(n_hand), np.ones(n_hand),
-                                   np.zeros(n_hand, np.int64))
+    for hand in (None, ActuatorMap.per_actuator(-np.ones(1), np.ones(1))):  # (Reach: no hand part)
+        ai, af, hm = action_params(0.05, -np.ones(3), np.ones(3), 3, 6, -1 if hand is None else 9, hand,
+                                   np.zeros(0 if hand is None else 1, np.int64))
         for dtype in (np.float32, np.float64):
             apply_action(np.zeros(13, dtype), ai, af, hm, np.zeros(3), np.eye(3), np.zeros(4), np.zeros(1))
     blend_orientation(np.eye(3).reshape(9), np.array([1.0, 0.0, 0.0, 0.0]), 0.05)

@@ -4,7 +4,7 @@ against the synthetic ones: figures and numbers for docs/results/README.md.
     MUJOCO_GL=egl .venv/bin/python docs/results/shadow_eigengrasps.py \
         --data /work/shared/data/contactpose_shadow --episodes 50 --seed 0
 
-Reads the shipped ``policies/eigengrasps/shadow.json`` (real) and ``shadow_synthetic.json``,
+Reads the shipped ``robots/eigengrasps/shadow.json`` (real) and ``shadow_synthetic.json``,
 the sh_eigen folder (mapped as ``dextgen-retarget joints --format sh_eigen`` does), and writes
 into ``docs/results/``: ``shadow_real_covariance.png``, ``shadow_real_variance.png``,
 ``shadow_real_eigengrasps.png`` (first 7, mean -+ scale * component),
@@ -25,7 +25,7 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
-EG = os.path.join(ROOT, "policies", "eigengrasps")
+EG = os.path.join(ROOT, "robots", "eigengrasps")
 
 
 def subspace_angles_deg(a, b, k: int) -> list[float]:
@@ -136,7 +136,7 @@ def load_real(data_dir: str) -> RealGrasps:
     hold = {n: 0.0 for n in WRIST_COLUMNS}  # as the shipped file (dextgen-retarget joints --wrist hold)
     mapped = cmap.map(data.angles, hold=hold)
     if not np.allclose(real.mean, mapped.commands.mean(axis=0), atol=1e-9):
-        raise SystemExit("policies/eigengrasps/shadow.json is not the PCA of this data: regenerate it")
+        raise SystemExit("robots/eigengrasps/shadow.json is not the PCA of this data: regenerate it")
     return RealGrasps(real, synth, robot, cmap, data, hold, mapped)
 
 
