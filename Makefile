@@ -40,7 +40,7 @@ test: setup
 
 demo: setup
 	$(VENV)/bin/dextgen scene --hand parallel_jaw --object cube --image $(DEMO_DIR)/scene_parallel_jaw.png
-	$(VENV)/bin/dextgen train --env DextGen/ParallelJawReach-v1 --config configs/reach_small.yaml --seed 0 --out $(DEMO_DIR)/reach
+	$(VENV)/bin/dextgen train --env DextGen/ParallelJawReach-v2 --config configs/reach_small.yaml --seed 0 --out $(DEMO_DIR)/reach
 	$(VENV)/bin/dextgen plot $(DEMO_DIR)/reach --out $(DEMO_DIR)/reach_success.png
 	$(VENV)/bin/dextgen eval --policy $(DEMO_DIR)/reach --episodes 40 --json
 	$(VENV)/bin/dextgen render --checkpoint $(DEMO_DIR)/reach --episodes 2 --out $(DEMO_DIR)/reach_policy.mp4

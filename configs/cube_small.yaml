@@ -1,6 +1,6 @@
 # Cube grasping, 30 epochs on 2 workers (a success curve, not a solved task, at this size).
 name: cube_small
-env_id: DextGen/ParallelJawCube-v1
+env_id: DextGen/ParallelJawCube-v2
 epochs: 30
 cycles: 20
 rollouts_per_worker: 2

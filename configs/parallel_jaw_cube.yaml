@@ -10,7 +10,7 @@
 #
 #   dextgen train --workers 2 --config configs/parallel_jaw_cube.yaml --seed 0 --out runs/parallel_jaw_cube_s0
 name: parallel_jaw_cube
-env_id: DextGen/ParallelJawCube-v1
+env_id: DextGen/ParallelJawCube-v2
 epochs: 50                  # 80k env steps each; the paper reaches 0.75 in about 20 (1.6M)
 cycles: 50
 rollouts_per_worker: 16

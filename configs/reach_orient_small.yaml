@@ -1,7 +1,7 @@
 # Orientation reaching with the 6D head and the angle curriculum, sized for 2 workers here.
 # For the Euler comparison add: --env-kwargs '{"orientation_repr": "euler"}'
 name: reach_orient_small
-env_id: DextGen/ParallelJawReachOrient-v1
+env_id: DextGen/ParallelJawReachOrient-v2
 epochs: 30
 cycles: 20
 rollouts_per_worker: 2

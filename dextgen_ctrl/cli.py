@@ -142,7 +142,7 @@ def _parser() -> argparse.ArgumentParser:
                                    "and step only (50 steps, actions in [-1, 1], reading the observation), "
                                    "as a policy would: proves the task is solvable within its episode. "
                                    "With --hand/--object: on the controller directly (--max-steps periods).")
-    s.add_argument("--env", default=None, help="Gymnasium id, e.g. DextGen/ParallelJawCube-v1")
+    s.add_argument("--env", default=None, help="Gymnasium id, e.g. DextGen/ParallelJawCube-v2")
     s.add_argument("--env-kwargs", default="{}", help="with --env: JSON dict for gymnasium.make")
     s.add_argument("--hand", choices=list(HANDS), help="without --env: the hand")
     s.add_argument("--object", choices=list(OBJECTS), help="without --env: the object")
@@ -160,7 +160,7 @@ def _parser() -> argparse.ArgumentParser:
         sub.add_parser(name, help=help_, add_help=False)
 
     s = sub.add_parser("render", help="record a video of an environment (scripted or a trained policy)")
-    s.add_argument("--env", default=None, help="Gymnasium id, e.g. DextGen/ParallelJawCube-v1 "
+    s.add_argument("--env", default=None, help="Gymnasium id, e.g. DextGen/ParallelJawCube-v2 "
                                                "(default: the checkpoint's env)")
     g = s.add_mutually_exclusive_group(required=True)
     g.add_argument("--scripted", action="store_true", help="drive the env with the scripted policy")

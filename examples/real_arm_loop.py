@@ -2,7 +2,7 @@
 
     python examples/real_arm_loop.py --policy docs/results/parallel_jaw_reach_s0 --episodes 100 --json
 
-The deployment path end to end, for ``DextGen/ParallelJawReach-v1``: each 0.04 s period the
+The deployment path end to end, for ``DextGen/ParallelJawReach-v2``: each 0.04 s period the
 policy sees the palm (forward kinematics of the measured joints on the Pinocchio model) and the
 goal, its action becomes a palm pose (the env's rule: the measured palm plus ``0.05 m * a``,
 clipped to the workspace, palm facing down), :class:`~dextgen_ctrl.pink_controller.PinkPalmPoseController`
@@ -56,7 +56,7 @@ class FakeArm:
 
 
 class ReachTask:
-    """``ParallelJawReach-v1``'s observation, action rule, start and goal boxes and success test
+    """``ParallelJawReach-v2``'s observation, action rule, start and goal boxes and success test
     (:mod:`dextgen_ctrl.envs.layout`), on the Pinocchio model instead of the simulation."""
 
     def __init__(self, controller: PinkPalmPoseController) -> None:
@@ -129,8 +129,8 @@ def evaluate(policy_dir: Path = DEFAULT_POLICY, episodes: int = 100, seed: int =
     from policies.evaluate import load_policy
 
     policy = load_policy(policy_dir)
-    if policy.env_id != "DextGen/ParallelJawReach-v1":
-        raise ValueError(f"{policy_dir}: a policy of {policy.env_id}; this loop runs DextGen/ParallelJawReach-v1")
+    if policy.env_id != "DextGen/ParallelJawReach-v2":
+        raise ValueError(f"{policy_dir}: a policy of {policy.env_id}; this loop runs DextGen/ParallelJawReach-v2")
     arm = FakeArm(np.zeros(7))
     # the env's controller tuning (its posture cost); no servo feed-forward: the arm has no lag
     controller = make_controller("parallel_jaw", "pink", params=ControllerParams(posture_cost=L.POSTURE_COST),

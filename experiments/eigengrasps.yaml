@@ -2,16 +2,16 @@
 # after long plateaus near 0.5. The eigengrasps are the real human ones
 # (robots/eigengrasps/shadow.json, from ContactPose grasps).
 name: eigengrasps
-title: "Eigengrasps: DextGen/ShadowSphere-v1, 7 eigengrasps against 20 joints"
+title: "Eigengrasps: DextGen/ShadowSphere-v2, 7 eigengrasps against 20 joints"
 claim: "7 eigengrasps reach 0.9, full joint control 0.8, after plateaus near 0.5"
 arms:
   - name: eigengrasps_7
     config: configs/parallel_jaw_cube.yaml
-    env_id: DextGen/ShadowSphere-v1
+    env_id: DextGen/ShadowSphere-v2
     env_kwargs: {n_eigengrasps: 7}
   - name: full_joints
     config: configs/parallel_jaw_cube.yaml
-    env_id: DextGen/ShadowSphere-v1
+    env_id: DextGen/ShadowSphere-v2
 scales:
   reduced:
     workers: 2

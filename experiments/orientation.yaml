@@ -3,17 +3,17 @@
 # 0.2 rad). The paper: the 6D head reaches 0.95 in 53-90 epochs (80k env steps each), Euler angles
 # need 108-161.
 name: orientation
-title: "6D against Euler orientation: DextGen/ParallelJawCubeOrient-v1"
+title: "6D against Euler orientation: DextGen/ParallelJawCubeOrient-v2"
 claim: "6D reaches 0.95 in 53-90 paper epochs (4.2M-7.2M env steps), Euler in 108-161 (8.6M-12.9M)"
 figure: {threshold: true}
 arms:
   - name: 6d
     config: configs/parallel_jaw_cube.yaml        # the paper's hyper-parameters
-    env_id: DextGen/ParallelJawCubeOrient-v1
+    env_id: DextGen/ParallelJawCubeOrient-v2
     env_kwargs: {orientation_repr: 6d}
   - name: euler
     config: configs/parallel_jaw_cube.yaml
-    env_id: DextGen/ParallelJawCubeOrient-v1
+    env_id: DextGen/ParallelJawCubeOrient-v2
     env_kwargs: {orientation_repr: euler}
 scales:
   reduced:              # this 2-core machine: about 25 min per 1M env steps and arm

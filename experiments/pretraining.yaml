@@ -3,19 +3,19 @@
 # cylinder. The pre-trained arm starts from the sphere run of the same seed (--init-from: its
 # networks and normalisers).
 name: pretraining
-title: "Pre-training: DextGen/BarrettSphere-v1 to DextGen/BarrettCylinder-v1"
+title: "Pre-training: DextGen/BarrettSphere-v2 to DextGen/BarrettCylinder-v2"
 claim: "pre-trained starts near 0.7 and reaches 0.95 in 160-277 paper epochs; scratch in 407-688"
 arms:
   - name: sphere
     config: configs/parallel_jaw_cube.yaml
-    env_id: DextGen/BarrettSphere-v1
+    env_id: DextGen/BarrettSphere-v2
   - name: pretrained
     config: configs/parallel_jaw_cube.yaml
-    env_id: DextGen/BarrettCylinder-v1
+    env_id: DextGen/BarrettCylinder-v2
     init_from: sphere
   - name: scratch
     config: configs/parallel_jaw_cube.yaml
-    env_id: DextGen/BarrettCylinder-v1
+    env_id: DextGen/BarrettCylinder-v2
 scales:
   reduced:
     workers: 2

@@ -1,13 +1,13 @@
 # Paper claim 4: the combination. ShadowHand with 7 eigengrasps carries a complex shape to a goal
 # pose (position and orientation, with the curriculum): 0.95 after about 900 paper epochs.
 name: shadow_mesh
-title: "The combination: DextGen/ShadowMeshOrient-v1, 7 eigengrasps"
+title: "The combination: DextGen/ShadowMeshOrient-v2, 7 eigengrasps"
 claim: "0.95 after about 900 paper epochs (72M env steps)"
 figure: {threshold: true}
 arms:
   - name: eigengrasps_7
     config: configs/parallel_jaw_cube.yaml
-    env_id: DextGen/ShadowMeshOrient-v1
+    env_id: DextGen/ShadowMeshOrient-v2
     env_kwargs: {n_eigengrasps: 7}
 scales:
   reduced:

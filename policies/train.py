@@ -2,7 +2,7 @@
 
 Usage::
 
-    python -m policies.train --env DextGen/ParallelJawReach-v1 --config configs/reach_small.yaml --out runs/reach
+    python -m policies.train --env DextGen/ParallelJawReach-v2 --config configs/reach_small.yaml --out runs/reach
     torchrun --nproc-per-node 2 -m policies.train --env ... --out runs/reach2   # 2 workers
     python -m policies.train --resume runs/reach                                  # continue a killed run
 
@@ -129,7 +129,7 @@ class TrainConfig:
     """Every hyper-parameter of a run (paper defaults). YAML files and CLI flags override."""
 
     name: str = "ddpg_her"
-    env_id: str = "DextGen/ParallelJawReach-v1"
+    env_id: str = "DextGen/ParallelJawReach-v2"
     env_kwargs: dict = field(default_factory=dict)
     seed: int = 0
     device: str = "cpu"  # "cpu", "cuda", "cuda:N" or "auto"
@@ -370,7 +370,7 @@ def make_env(env_id: str, env_kwargs: dict | None = None, **kwargs) -> gym.Env:
     An unknown id or bad keyword arguments raise a ``ValueError`` that names them (and, for a
     namespaced id, lists the namespace's registered ids)."""
     if not isinstance(env_id, str) or not env_id:
-        raise ValueError(f"env id: expected a Gymnasium id such as 'DextGen/ParallelJawReach-v1', got {env_id!r}")
+        raise ValueError(f"env id: expected a Gymnasium id such as 'DextGen/ParallelJawReach-v2', got {env_id!r}")
     kw = {**(env_kwargs or {}), **kwargs}
     _ensure_registered(env_id)
     try:

@@ -14,22 +14,22 @@ from dextgen_ctrl.envs import ENV_IDS, check_env_request
 
 @pytest.mark.parametrize("argv, pattern", [
     (["scripted", "--env", "DextGen/Nope-v1", "--episodes", "1"],
-     r"dextgen scripted: error: unknown env id 'DextGen/Nope-v1'.*The DextGen ids are: DextGen/ParallelJawCube-v1"),
-    (["scripted", "--env", "DextGen/ParallelJawCube-v0", "--episodes", "1"], r"Did you mean DextGen/ParallelJawCube-v1"),
-    (["scripted", "--env", "DextGen/ParallelJawCube-v1", "--env-kwargs", '{"bogus": 1}', "--episodes", "1"],
+     r"dextgen scripted: error: unknown env id 'DextGen/Nope-v1'.*The DextGen ids are: DextGen/ParallelJawCube-v2"),
+    (["scripted", "--env", "DextGen/ParallelJawCube-v0", "--episodes", "1"], r"Did you mean DextGen/ParallelJawCube-v2"),
+    (["scripted", "--env", "DextGen/ParallelJawCube-v2", "--env-kwargs", '{"bogus": 1}', "--episodes", "1"],
      r"unknown keyword argument\(s\) \['bogus'\]; expected some of \['orientation_repr'"),
-    (["scripted", "--env", "DextGen/ParallelJawCube-v1", "--env-kwargs", "{bad", "--episodes", "1"],
+    (["scripted", "--env", "DextGen/ParallelJawCube-v2", "--env-kwargs", "{bad", "--episodes", "1"],
      r"--env-kwargs: not valid JSON"),
-    (["scripted", "--env", "DextGen/ParallelJawCube-v1", "--env-kwargs", "[1]", "--episodes", "1"],
+    (["scripted", "--env", "DextGen/ParallelJawCube-v2", "--env-kwargs", "[1]", "--episodes", "1"],
      r"--env-kwargs: expected a JSON object"),
-    (["scripted", "--env", "DextGen/BarrettCube-v1", "--env-kwargs", '{"orientation_repr": "quat"}', "--episodes", "1"],
+    (["scripted", "--env", "DextGen/BarrettCube-v2", "--env-kwargs", '{"orientation_repr": "quat"}', "--episodes", "1"],
      r"orientation_repr: expected '6d' or 'euler', got 'quat'"),
-    (["scripted", "--env", "DextGen/ShadowReach-v1", "--env-kwargs", '{"n_eigengrasps": 2}', "--episodes", "1"],
-     r"ShadowReach-v1: a Reach task has no hand command: n_eigengrasps"),
-    (["scripted", "--env", "DextGen/BarrettCube-v1", "--env-kwargs", '{"eigengrasps": "/nonexistent.json"}',
+    (["scripted", "--env", "DextGen/ShadowReach-v2", "--env-kwargs", '{"n_eigengrasps": 2}', "--episodes", "1"],
+     r"ShadowReach-v2: a Reach task has no hand command: n_eigengrasps"),
+    (["scripted", "--env", "DextGen/BarrettCube-v2", "--env-kwargs", '{"eigengrasps": "/nonexistent.json"}',
       "--episodes", "1"], r"/nonexistent.json: no such eigengrasp file"),
     (["render", "--env", "DextGen/Nope-v1", "--scripted", "--out", "x.mp4"], r"dextgen render: error: unknown env id"),
-    (["render", "--env", "DextGen/ParallelJawCube-v1", "--scripted", "--out", "x.mp4", "--env-kwargs", "{bad"],
+    (["render", "--env", "DextGen/ParallelJawCube-v2", "--scripted", "--out", "x.mp4", "--env-kwargs", "{bad"],
      r"dextgen render: error: --env-kwargs: not valid JSON"),
     (["bench", "env", "--env", "Nope-v0", "--steps", "10"], r"dextgen bench: error: unknown env id 'Nope-v0'"),
     (["scripted", "--hand", "barrett", "--episodes", "1"], r"give --env ID, or both --hand and --object"),
@@ -52,8 +52,8 @@ def test_check_env_request() -> None:
 @pytest.mark.parametrize("kwargs", [{"n_eigengrasps": 2}, {"eigengrasps": "robots/eigengrasps/barrett.json"},
                                     {"eigengrasps": "robots/eigengrasps/barrett.json", "n_eigengrasps": 2}])
 def test_reach_envs_refuse_eigengrasps(kwargs: dict) -> None:
-    with pytest.raises(ValueError, match=r"BarrettReach-v1: a Reach task has no hand command"):
-        gym.make("DextGen/BarrettReach-v1", **kwargs)
+    with pytest.raises(ValueError, match=r"BarrettReach-v2: a Reach task has no hand command"):
+        gym.make("DextGen/BarrettReach-v2", **kwargs)
 
 
 def test_measuring_commands_print_json_without_nan(monkeypatch, capsys) -> None:

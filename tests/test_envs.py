@@ -48,7 +48,7 @@ def _make(env_id: str, **kwargs) -> gym.Env:
 
 def test_every_id_registered_and_idempotent() -> None:
     hands, objects = ("ParallelJaw", "Barrett", "Shadow"), ("Cube", "Sphere", "Cylinder", "Mesh", "Reach")
-    expected = {f"DextGen/{h}{o}{s}-v1" for h in hands for o in objects for s in ("", "Orient")}
+    expected = {f"DextGen/{h}{o}{s}-v2" for h in hands for o in objects for s in ("", "Orient")}
     assert set(ENV_IDS) == expected and len(ENV_IDS) == 30
     register_envs()
     register_envs()
@@ -83,15 +83,15 @@ def _tiles(layout: dict[str, slice], n: int) -> bool:
 
 
 @pytest.mark.parametrize("env_id,kwargs,expected", [
-    ("DextGen/ParallelJawReach-v1", {}, {"translation": 3}),
-    ("DextGen/ParallelJawReachOrient-v1", {}, {"translation": 3, "orientation": 6}),
-    ("DextGen/ParallelJawReachOrient-v1", {"orientation_repr": "euler"}, {"translation": 3, "orientation": 3}),
-    ("DextGen/ParallelJawCube-v1", {}, {"translation": 3, "orientation": 6, "hand": 1}),
-    ("DextGen/ParallelJawCubeOrient-v1", {}, {"translation": 3, "orientation": 6, "hand": 1}),
-    ("DextGen/ParallelJawCube-v1", {"orientation_control": False}, {"translation": 3, "hand": 1}),
-    ("DextGen/ShadowSphere-v1", {}, {"translation": 3, "orientation": 6, "hand": 20}),
-    ("DextGen/ShadowSphere-v1", {"orientation_control": False}, {"translation": 3, "hand": 20}),
-    ("DextGen/BarrettCylinderOrient-v1", {"orientation_repr": "euler"},
+    ("DextGen/ParallelJawReach-v2", {}, {"translation": 3}),
+    ("DextGen/ParallelJawReachOrient-v2", {}, {"translation": 3, "orientation": 6}),
+    ("DextGen/ParallelJawReachOrient-v2", {"orientation_repr": "euler"}, {"translation": 3, "orientation": 3}),
+    ("DextGen/ParallelJawCube-v2", {}, {"translation": 3, "orientation": 6, "hand": 1}),
+    ("DextGen/ParallelJawCubeOrient-v2", {}, {"translation": 3, "orientation": 6, "hand": 1}),
+    ("DextGen/ParallelJawCube-v2", {"orientation_control": False}, {"translation": 3, "hand": 1}),
+    ("DextGen/ShadowSphere-v2", {}, {"translation": 3, "orientation": 6, "hand": 20}),
+    ("DextGen/ShadowSphere-v2", {"orientation_control": False}, {"translation": 3, "hand": 20}),
+    ("DextGen/BarrettCylinderOrient-v2", {"orientation_repr": "euler"},
      {"translation": 3, "orientation": 3, "hand": 4}),
 ])
 def test_action_layout(env_id: str, kwargs: dict, expected: dict) -> None:
@@ -105,8 +105,8 @@ def test_action_layout(env_id: str, kwargs: dict, expected: dict) -> None:
     assert np.all(env.action_space.low == -1) and np.all(env.action_space.high == 1)
 
 
-@pytest.mark.parametrize("env_id", ["DextGen/ParallelJawCubeOrient-v1", "DextGen/ShadowReachOrient-v1",
-                                    "DextGen/BarrettMesh-v1"])
+@pytest.mark.parametrize("env_id", ["DextGen/ParallelJawCubeOrient-v2", "DextGen/ShadowReachOrient-v2",
+                                    "DextGen/BarrettMesh-v2"])
 def test_observation_layout_and_values(env_id: str) -> None:
     env = _make(env_id)
     u = env.unwrapped
@@ -159,8 +159,8 @@ def test_observation_layout_and_values(env_id: str) -> None:
 # ----------------------------------------------------------------------------- rewards
 
 
-@pytest.mark.parametrize("env_id", ["DextGen/ParallelJawReach-v1", "DextGen/ParallelJawReachOrient-v1",
-                                    "DextGen/ParallelJawCubeOrient-v1"])
+@pytest.mark.parametrize("env_id", ["DextGen/ParallelJawReach-v2", "DextGen/ParallelJawReachOrient-v2",
+                                    "DextGen/ParallelJawCubeOrient-v2"])
 def test_compute_reward_batch_equals_step_rewards(env_id: str) -> None:
     env = _make(env_id)
     u = env.unwrapped
@@ -193,7 +193,7 @@ def test_compute_reward_batch_equals_step_rewards(env_id: str) -> None:
 
 
 def test_success_labels_distance() -> None:
-    env = _make("DextGen/ParallelJawCube-v1")
+    env = _make("DextGen/ParallelJawCube-v2")
     u = env.unwrapped
     obs, info = env.reset(seed=0)
     ag = obs["achieved_goal"]
@@ -210,7 +210,7 @@ def test_success_labels_distance() -> None:
 
 def test_angle_threshold_orient() -> None:
     assert ge.GraspEnv("parallel_jaw", "cube", True).angle_threshold == math.pi  # the default
-    env = _make("DextGen/ParallelJawCubeOrient-v1")
+    env = _make("DextGen/ParallelJawCubeOrient-v2")
     u = env.unwrapped
     u.angle_threshold = math.pi
     obs, _ = env.reset(seed=0)
@@ -235,7 +235,7 @@ def test_angle_threshold_orient() -> None:
     assert u.angle_threshold == math.pi and u.distance_threshold == 0.05
 
 
-@pytest.mark.parametrize("env_id", ["DextGen/ParallelJawReachOrient-v1", "DextGen/ShadowCubeOrient-v1"])
+@pytest.mark.parametrize("env_id", ["DextGen/ParallelJawReachOrient-v2", "DextGen/ShadowCubeOrient-v2"])
 def test_orient_goals_distribution(env_id: str) -> None:
     env = _make(env_id)
     u = env.unwrapped
@@ -252,7 +252,7 @@ def test_orient_goals_distribution(env_id: str) -> None:
 
 
 def test_object_goal_heights() -> None:
-    env = _make("DextGen/ParallelJawSphere-v1")
+    env = _make("DextGen/ParallelJawSphere-v2")
     rest = env.unwrapped._obj_rest_z
     zs = np.array([env.reset(seed=s)[0]["desired_goal"][2] for s in range(40)])
     on_table = np.isclose(zs, rest)
@@ -266,7 +266,7 @@ def test_object_goal_heights() -> None:
                                atol=1e-3)
 
 
-@pytest.mark.parametrize("env_id", ["DextGen/ParallelJawCube-v1", "DextGen/BarrettSphere-v1", "DextGen/ShadowSphere-v1"])
+@pytest.mark.parametrize("env_id", ["DextGen/ParallelJawCube-v2", "DextGen/BarrettSphere-v2", "DextGen/ShadowSphere-v2"])
 def test_start_and_goal_regions(env_id: str) -> None:
     """The authors' regions: palm around the table centre at the hand's height, object and goal
     in their boxes, at least 0.10 m apart (xy)."""
@@ -286,13 +286,13 @@ def test_start_and_goal_regions(env_id: str) -> None:
 
 
 def test_reach_start_box() -> None:
-    env = _make("DextGen/ParallelJawReach-v1")
+    env = _make("DextGen/ParallelJawReach-v2")
     for seed in range(10):
         palm = env.reset(seed=seed)[0]["observation"][:3]
         assert np.all(palm >= L.PALM_START[:, 0] - 1e-3) and np.all(palm <= L.PALM_START[:, 1] + 1e-3)
 
 
-@pytest.mark.parametrize("env_id", ["DextGen/ParallelJawCube-v1", "DextGen/ParallelJawReach-v1"])
+@pytest.mark.parametrize("env_id", ["DextGen/ParallelJawCube-v2", "DextGen/ParallelJawReach-v2"])
 def test_command_is_anchored_to_the_measured_palm(env_id: str) -> None:
     """Markov: after any history, a step commands the measured palm plus 0.05 m * a (no target
     that ran ahead of the hand), and the palm then moves toward that command."""
@@ -328,7 +328,7 @@ def test_command_is_anchored_to_the_measured_palm(env_id: str) -> None:
         assert np.linalg.norm(new - want) < 0.85 * np.linalg.norm(palm - want)
 
 
-@pytest.mark.parametrize("env_id", ["DextGen/ParallelJawCube-v1", "DextGen/BarrettSphere-v1", "DextGen/ShadowSphere-v1"])
+@pytest.mark.parametrize("env_id", ["DextGen/ParallelJawCube-v2", "DextGen/BarrettSphere-v2", "DextGen/ShadowSphere-v2"])
 def test_palm_stops_when_the_command_stops(env_id: str) -> None:
     """No hidden joint targets: after one full-speed step and then zero translation, the palm
     stops within two steps (the joint targets restart at the measured arm every step; kept, a
@@ -354,10 +354,10 @@ def test_palm_stops_when_the_command_stops(env_id: str) -> None:
 
 
 @pytest.mark.parametrize("env_id,kwargs,n_hand", [
-    ("DextGen/ShadowCube-v1", {"n_eigengrasps": 5}, 5),
-    ("DextGen/ShadowMeshOrient-v1", {"n_eigengrasps": 3}, 3),
-    ("DextGen/BarrettSphere-v1", {"eigengrasps": str(ge.default_eigengrasp_file("barrett")), "n_eigengrasps": 2}, 2),
-    ("DextGen/BarrettSphere-v1", {"eigengrasps": str(ge.default_eigengrasp_file("barrett"))}, 4),
+    ("DextGen/ShadowCube-v2", {"n_eigengrasps": 5}, 5),
+    ("DextGen/ShadowMeshOrient-v2", {"n_eigengrasps": 3}, 3),
+    ("DextGen/BarrettSphere-v2", {"eigengrasps": str(ge.default_eigengrasp_file("barrett")), "n_eigengrasps": 2}, 2),
+    ("DextGen/BarrettSphere-v2", {"eigengrasps": str(ge.default_eigengrasp_file("barrett"))}, 4),
 ])
 def test_eigengrasp_action_size_and_map(env_id: str, kwargs: dict, n_hand: int) -> None:
     from dextgen_ctrl.hand_maps import HandCommandMap, load_eigengrasps
@@ -387,7 +387,7 @@ def test_eigengrasp_action_size_and_map(env_id: str, kwargs: dict, n_hand: int) 
 def test_per_actuator_hand_map() -> None:
     from dextgen_ctrl.hand_maps import HandCommandMap
 
-    for env_id in ("DextGen/ParallelJawCube-v1", "DextGen/ShadowSphere-v1"):
+    for env_id in ("DextGen/ParallelJawCube-v2", "DextGen/ShadowSphere-v2"):
         u = _make(env_id).unwrapped
         cmd = HandCommandMap(u.model)
         assert u.n_eigengrasps is None and u.action_layout["hand"].stop - u.action_layout["hand"].start == cmd.n
@@ -415,8 +415,8 @@ def test_bad_eigengrasp_arguments(tmp_path) -> None:
 # ----------------------------------------------------------------------------- seeding
 
 
-@pytest.mark.parametrize("env_id", ["DextGen/ParallelJawCubeOrient-v1", "DextGen/ShadowReach-v1",
-                                    "DextGen/ShadowCubeOrient-v1"])
+@pytest.mark.parametrize("env_id", ["DextGen/ParallelJawCubeOrient-v2", "DextGen/ShadowReach-v2",
+                                    "DextGen/ShadowCubeOrient-v2"])
 def test_seeding_same_actions_same_observations(env_id: str) -> None:
     """The same seed and actions give bit-identical observations, whatever ran before in the
     same env (no state of an earlier episode, e.g. the controller's QP warm start, leaks in)."""
@@ -441,7 +441,7 @@ def test_seeding_same_actions_same_observations(env_id: str) -> None:
 
 
 def test_bad_actions() -> None:
-    env = _make("DextGen/ParallelJawCubeOrient-v1")
+    env = _make("DextGen/ParallelJawCubeOrient-v2")
     env.reset(seed=0)
     a = np.zeros(env.action_space.shape, np.float32)
     bad = a.copy()
@@ -517,7 +517,7 @@ def test_step_kernel_action_matches_reference() -> None:
 
 
 def test_physics_blow_up_truncates() -> None:
-    env = _make("DextGen/ParallelJawCube-v1")
+    env = _make("DextGen/ParallelJawCube-v2")
     u = env.unwrapped
     obs0, _ = env.reset(seed=0)
     obs1, *_ = env.step(np.zeros(env.action_space.shape, np.float32))
@@ -535,7 +535,7 @@ def test_physics_blow_up_truncates() -> None:
 
 
 def test_controller_failure_truncates(monkeypatch) -> None:
-    env = _make("DextGen/ParallelJawReach-v1")
+    env = _make("DextGen/ParallelJawReach-v2")
     env.reset(seed=0)
 
     def boom():
@@ -552,7 +552,7 @@ def test_controller_failure_truncates(monkeypatch) -> None:
 
 
 def test_render_rgb_array() -> None:
-    env = gym.make("DextGen/ParallelJawReach-v1", render_mode="rgb_array", width=64, height=48,
+    env = gym.make("DextGen/ParallelJawReach-v2", render_mode="rgb_array", width=64, height=48,
                    disable_env_checker=True)
     try:
         env.reset(seed=0)
@@ -563,7 +563,7 @@ def test_render_rgb_array() -> None:
         assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8 and frame.std() > 0
     finally:
         env.close()
-    assert _make("DextGen/ParallelJawReach-v1").unwrapped.render() is None
+    assert _make("DextGen/ParallelJawReach-v2").unwrapped.render() is None
 
 
 def test_bench_env_fields(monkeypatch) -> None:
@@ -581,7 +581,7 @@ def test_bench_env_fields(monkeypatch) -> None:
         return real_step(self, action)
 
     monkeypatch.setattr(ge.GraspEnv, "step", step_with_a_stall)
-    out = bench_env("DextGen/ParallelJawReach-v1", steps=60, seed=0)
+    out = bench_env("DextGen/ParallelJawReach-v2", steps=60, seed=0)
     for k in ("steps_per_s", "env_step_us", "physics_us", "overhead_ratio", "controller_us", "reset_us",
               "env_physics_us", "overhead_ratio_raw"):
         assert np.isfinite(out[k]) and out[k] > 0, k
@@ -605,7 +605,7 @@ def test_render_episodes_writes_mp4(tmp_path) -> None:
         return np.zeros(3, np.float32)
 
     try:
-        out = render_episodes("DextGen/ParallelJawReach-v1", tmp_path / "v.mp4", policy=policy, episodes=2,
+        out = render_episodes("DextGen/ParallelJawReach-v2", tmp_path / "v.mp4", policy=policy, episodes=2,
                               env_kwargs={"width": 64, "height": 48}, max_steps=2)
     except Exception as e:  # noqa: BLE001
         if "render" in str(e).lower() or "EGL" in str(e):
@@ -613,13 +613,13 @@ def test_render_episodes_writes_mp4(tmp_path) -> None:
         raise
     assert out.is_file() and out.stat().st_size > 0 and len(calls) == 4
     with pytest.raises(ValueError, match="exactly one"):
-        render_episodes("DextGen/ParallelJawReach-v1", tmp_path / "w.mp4")
+        render_episodes("DextGen/ParallelJawReach-v2", tmp_path / "w.mp4")
 
 
 def test_scripted_pick_policy_succeeds() -> None:
     from dextgen_ctrl.render import EnvPickPolicy, _scripted_policy
 
-    env = _make("DextGen/ParallelJawCube-v1")
+    env = _make("DextGen/ParallelJawCube-v2")
     policy = _scripted_policy(env)
     assert isinstance(policy, EnvPickPolicy)
     obs, _ = env.reset(seed=0)
@@ -627,4 +627,4 @@ def test_scripted_pick_policy_succeeds() -> None:
     for _ in range(50):
         obs, r, term, trunc, info = env.step(policy(obs))
     assert info["is_success"] == 1.0 and r == 0.0
-    assert not isinstance(_scripted_policy(_make("DextGen/ParallelJawReach-v1")), EnvPickPolicy)
+    assert not isinstance(_scripted_policy(_make("DextGen/ParallelJawReach-v2")), EnvPickPolicy)

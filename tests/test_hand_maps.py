@@ -185,7 +185,7 @@ def test_env_refuses_zero_components(tmp_path: Path) -> None:
     d["components"] = [[0.0] * 4, [0.0] * 4]
     path = write(tmp_path, d)
     with pytest.raises(EigengraspFileError, match=r"'components': component 0 is zero") as err:
-        gym.make("DextGen/BarrettSphere-v1", eigengrasps=str(path), n_eigengrasps=2)
+        gym.make("DextGen/BarrettSphere-v2", eigengrasps=str(path), n_eigengrasps=2)
     assert str(path) in str(err.value)
 
 

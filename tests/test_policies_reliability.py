@@ -355,7 +355,7 @@ def test_lock_refuses_a_second_run_and_a_stale_lock_is_taken_over(tmp_path, caps
 def test_unknown_env_id_lists_the_namespace_ids(tmp_path, capsys):
     out = tmp_path / "run"
     with pytest.raises(ValueError, match=r"'DextGen/NoSuchTask-v1': not a registered Gymnasium id.*"
-                                         r"registered DextGen ids: .*DextGen/ParallelJawReach-v1"):
+                                         r"registered DextGen ids: .*DextGen/ParallelJawReach-v2"):
         train(_tiny(env_id="DextGen/NoSuchTask-v1"), out)
     assert not out.exists()
     args = _tiny_args(out)

@@ -56,8 +56,8 @@ def test_video(tmp_path: Path) -> None:
     assert r["video"] == str(out)
 
 
-@pytest.mark.parametrize("env_id, seed", [("DextGen/ParallelJawCube-v1", 0), ("DextGen/BarrettSphere-v1", 0),
-                                          ("DextGen/ShadowSphere-v1", 3)])
+@pytest.mark.parametrize("env_id, seed", [("DextGen/ParallelJawCube-v2", 0), ("DextGen/BarrettSphere-v2", 0),
+                                          ("DextGen/ShadowSphere-v2", 3)])
 def test_env_scripted_pick_succeeds(env_id: str, seed: int) -> None:
     """The scripted pick-and-place through the env (50 steps, observation only) succeeds in a
     few seeded episodes per hand (``dextgen scripted --env ID --episodes 100 --seed 0``: parallel

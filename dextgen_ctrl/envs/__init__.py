@@ -2,13 +2,13 @@
 
 Registered ids (``max_episode_steps=50``)::
 
-    DextGen/<Hand><Object>[Orient]-v1   Hand: ParallelJaw, Barrett, Shadow
-    DextGen/<Hand>Reach[Orient]-v1      Object: Cube, Sphere, Cylinder, Mesh
+    DextGen/<Hand><Object>[Orient]-v2   Hand: ParallelJaw, Barrett, Shadow
+    DextGen/<Hand>Reach[Orient]-v2      Object: Cube, Sphere, Cylinder, Mesh
 
 Keyword arguments of ``gymnasium.make``: ``orientation_repr`` (``"6d"`` / ``"euler"``),
 ``orientation_control``, ``eigengrasps``, ``n_eigengrasps``, ``render_mode``, ``width``,
 ``height``, ``camera``. Registration is cheap (no model is built) and idempotent; importing
-:mod:`dextgen_ctrl` does it. Without that import, ``gymnasium.make("dextgen_ctrl:DextGen/ParallelJawCube-v1")``
+:mod:`dextgen_ctrl` does it. Without that import, ``gymnasium.make("dextgen_ctrl:DextGen/ParallelJawCube-v2")``
 imports it first (Gymnasium >= 1.0 no longer loads the ``gymnasium.envs`` entry point that
 ``pyproject.toml`` declares; it is kept for older versions).
 """

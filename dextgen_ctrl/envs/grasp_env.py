@@ -13,7 +13,7 @@ each step, and every sampling box), the
 differential IK, the hand command goes to the hand actuators, and the physics runs 20 steps of
 0.002 s holding both. There is no mocap: the real arm moves the hand.
 
-Tasks (``DextGen/<Hand><Object>[Orient]-v1`` and ``DextGen/<Hand>Reach[Orient]-v1``):
+Tasks (``DextGen/<Hand><Object>[Orient]-v2`` and ``DextGen/<Hand>Reach[Orient]-v2``):
 
 * grasp: bring the object to the goal position (Orient: and orientation); the action commands
   the palm orientation on every grasp task, as in the paper;

@@ -45,7 +45,7 @@ Observation (world frame, SI units; rotations as 6D = first two columns of the m
 Goal: ``position`` (3) and, on Orient tasks, ``rot6d`` (6) — of the object, or of the palm on
 Reach tasks; ``achieved_goal`` is the same quantity measured now.
 
-Markov (``-v1``): every step starts the palm command from the *measured* palm pose — the
+Markov (``-v1``, ``-v2``): every step starts the palm command from the *measured* palm pose — the
 translation target is the palm plus ``0.05 m * a`` and the controller's rate-limited tracked
 pose restarts at the palm — as the authors' code re-anchors its mocap to the hand each step.
 In ``-v0`` the action moved a commanded target that the observation did not hold: under
@@ -56,11 +56,10 @@ The arm's joint targets restart at the measured joints too
 (``PalmPoseController.anchor_to_palm``): kept from the last period, they were a hidden state of
 their own, and after one full-speed step a moving arm ran on toward them for about 1.5 cm over
 the next six steps; restarted, the palm stops within two steps, as the authors' mocap-held
-gripper does (``tests/test_envs.py::test_palm_stops_when_the_command_stops``). This came
-after the first ``-v1`` cube run; it completes ``-v1``'s promise (the observation holds the
-state) rather than making a new task, so the ids stay ``-v1``.
+gripper does (``tests/test_envs.py::test_palm_stops_when_the_command_stops``). That is
+``-v2``: the dynamics changed, so the ids got the next version (``-v1`` kept the joint targets).
 
-Start and goal regions (``-v1``, the authors' ``FlatBase``, around :data:`TABLE_CENTER`):
+Start and goal regions (since ``-v1``, the authors' ``FlatBase``, around :data:`TABLE_CENTER`):
 the palm starts facing down at ``TABLE_CENTER + U(+-PALM_START_RANGE)`` at the hand's
 :data:`PALM_START_HEIGHT`; the object at ``TABLE_CENTER + U(+-OBJECT_RANGE)``, at least
 :data:`MIN_OBJECT_PALM_DISTANCE` (xy) from the palm, random yaw; the goal at
@@ -122,7 +121,7 @@ DISTANCE_THRESHOLD = 0.05  #: success radius (m)
 #: hand to the controller's ``MIN_PALM_HEIGHT`` (parallel jaw 0.012 m: its palm site is between
 #: the finger pads; Barrett, Shadow 0.03 m: their palm site is on the palm surface).
 WORKSPACE = np.array([[0.25, 0.80], [-0.40, 0.40], [0.0, 0.55]])
-VERSION = 1  #: the ``-vN`` of every registered id (1: Markov palm command, the authors' regions)
+VERSION = 2  #: the ``-vN`` of every registered id (1: Markov palm command, the authors' regions; 2: the joint targets anchored too)
 #: Reach tasks: palm start box at reset (facing down): rows x, y, z.
 PALM_START = np.array([[0.35, 0.60], [-0.15, 0.15], [0.15, 0.35]])
 #: The centre of the task area on the table (x, y), the authors' table centre.

@@ -23,7 +23,7 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("runs", nargs="+", type=Path)
     p.add_argument("--out", type=Path, required=True)
-    p.add_argument("--title", default="DextGen/ParallelJawCube-v1, 2 workers")
+    p.add_argument("--title", default="DextGen/ParallelJawCube-v2, 2 workers")
     args = p.parse_args()
     import matplotlib
 

@@ -15,7 +15,7 @@ scaling() {  # env steps per second of the same training epochs on 1 and on 2 wo
   local threads=$1 reduce=${2:-collective}
   for w in 1 2; do
     rm -rf "/tmp/dextgen_scale_$w"
-    $B train --workers $w --threads "$threads" --grad-reduce "$reduce" --env DextGen/ParallelJawReach-v1 \
+    $B train --workers $w --threads "$threads" --grad-reduce "$reduce" --env DextGen/ParallelJawReach-v2 \
       --config configs/reach_small.yaml --epochs 3 --cycles 10 --test-episodes 20 --seed 0 \
       --out "/tmp/dextgen_scale_$w" --no-progress --no-tensorboard --json 2>/dev/null | tail -n 1 > "/tmp/dextgen_scale_$w.json"
   done
@@ -51,8 +51,8 @@ for s in $sections; do
                     $B scripted --env DextGen/$e-v1 --episodes 100 --seed 0 --json >> "$out"
                   done ;;
     train) # a real 2-worker training run, the fast path and fp32 in turn (issue baseline: ddpg_her.yaml)
-           $B bench train --env DextGen/ParallelJawCube-v1 --workers 2 --config configs/ddpg_her.yaml --seconds 45 --json >> "$out"
-           $B bench train --env DextGen/ParallelJawCube-v1 --workers 2 --config configs/parallel_jaw_cube.yaml \
+           $B bench train --env DextGen/ParallelJawCube-v2 --workers 2 --config configs/ddpg_her.yaml --seconds 45 --json >> "$out"
+           $B bench train --env DextGen/ParallelJawCube-v2 --workers 2 --config configs/parallel_jaw_cube.yaml \
              --set cycles=10 --set test_episodes=32 --seconds 45 --json >> "$out" ;;
     retarget) .venv/bin/dextgen-retarget bench --json >> "$out" ;;
     scaling) for reduce in collective shm; do scaling 1 $reduce >> "$out"; scaling 0 $reduce >> "$out"; done ;;

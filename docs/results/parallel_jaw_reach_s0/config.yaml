@@ -1,5 +1,5 @@
 name: reach_small
-env_id: DextGen/ParallelJawReach-v1
+env_id: DextGen/ParallelJawReach-v2
 env_kwargs: {}
 seed: 0
 device: cpu
