@@ -7,7 +7,7 @@ joint targets for the arm's position servos, once per control period (0.04 s):
 2. the *tracked* pose moves toward it by at most ``max_translation`` (m) and
    ``max_rotation`` (rad) per period (rate limits), and stops advancing while it is more than
    ``target_leash`` away from what the IK has reached (no wind-up on unreachable targets);
-3. one differential-IK QP (or ``iterations``) on a kinematic copy of the scene
+3. one differential-IK QP on a kinematic copy of the scene
    (:func:`build_ik_model`): a :class:`mink.FrameTask` on site ``palm``, a
    :class:`mink.PostureTask` toward a neutral arm posture, :class:`mink.ConfigurationLimit`,
    :class:`mink.VelocityLimit` (the Panda's joint velocity limits) and a
@@ -100,7 +100,6 @@ class ControllerParams:
     posture_cost: float = 1e-2  #: PostureTask cost (per rad): resolves the redundancy
     lm_damping: float = 1e-2  #: FrameTask Levenberg-Marquardt damping (unreachable targets)
     damping: float = 1e-6  #: global QP damping
-    iterations: int = 1  #: QP solves per period (each with dt = period / iterations)
     limit_margin: float = 0.01  #: rad kept free from each joint limit by the IK
     max_lead: float = 0.25  #: max |q_des - q_measured| (rad) per joint
     #: Torque-limited arm servos: joint targets are pulled back so that each joint can stop this
@@ -454,7 +453,7 @@ class PalmPoseController:
                                          orientation_cost=p.orientation_cost, lm_damping=p.lm_damping)
         self.posture_task = mink.PostureTask(ik, cost=p.posture_cost)
         self.posture_task.set_target(np.asarray(p.neutral_posture, float))
-        if self.posture_task._v_ids is not None:  # pragma: no cover - the IK model has hinges only
+        if np.any(ik.jnt_type != int(mujoco.mjtJoint.mjJNT_HINGE)):  # pragma: no cover - built so
             raise NotImplementedError("the IK model must have hinge joints only")
         self.tasks = [self.frame_task, self.posture_task]
         self.limits: list[mink.Limit] = [
@@ -646,26 +645,20 @@ class PalmPoseController:
         position servo behind a ramp), clipped to the ctrl range.
         """
         p = self.params
-        if p.qp != "mink" and p.iterations == 1:
+        if p.qp != "mink":
             return self._fast_step()
         self._prepare()
         ikd, ik_qpos, q, q_start = self._ikd, self._ik_qpos, self._q, self._q0
-        mujoco.mj_kinematics(self.ik_model, ikd)  # (mj_comPos: only for the mink path)
+        mujoco.mj_kinematics(self.ik_model, ikd)
+        mujoco.mj_comPos(self.ik_model, ikd)  # (mink's Jacobians need it)
         ctrl = self._ctrl_view
-        fast = p.qp != "mink"
         _k.advance_target(self._tracked7, self._target_pos, self._target_quat, self._site_xpos,
                           self._site_xmat, p.max_translation, p.max_rotation, *p.target_leash)
         self.frame_task.transform_target_to_world.wxyz_xyz[:] = self._tracked7
-        dt = CONTROL_PERIOD / p.iterations
-        if not fast:
-            mujoco.mj_comPos(self.ik_model, ikd)  # (mink's Jacobians need it)
-        for it in range(p.iterations):
-            if it:
-                self.configuration.update(q)
-            dq = self._solve_dq(dt) if fast else self.solve(dt)
-            if dq is not None and not fast:
-                dq *= dt
-            _k.integrate(q, self._no_dq if dq is None else dq, self._lo, self._hi)
+        dq = self.solve(CONTROL_PERIOD)
+        if dq is not None:
+            dq *= CONTROL_PERIOD
+        _k.integrate(q, self._no_dq if dq is None else dq, self._lo, self._hi)
         _k.servo_command(q, q_start, self._ff_per_period, p.velocity_feedforward, self._ctrl_lo,
                          self._ctrl_hi, ctrl)
         ik_qpos[:] = q  # FK of the new q runs at the next step
@@ -677,7 +670,7 @@ class PalmPoseController:
         return ctrl.copy()
 
     def _fast_step(self) -> np.ndarray:
-        """:meth:`step` with ``qp="bounds"`` and one iteration: two compiled calls around the IK
+        """:meth:`step` with ``qp="bounds"``: two compiled calls around the IK
         model's kinematics (:func:`.ik_kernel.sync_prepare`, :func:`.ik_kernel.control_period`),
         and daqp only when a constraint is active."""
         self._prepare()

@@ -184,7 +184,7 @@ class PinkPalmPoseController:
     Args:
         hand: ``parallel_jaw``, ``barrett`` or ``shadow``.
         params: tuning, the MuJoCo controller's :class:`~dextgen_ctrl.controller.ControllerParams`
-            (``qp``, ``solver``, ``iterations`` and ``brake_margin`` do not apply).
+            (``qp``, ``solver`` and ``brake_margin`` do not apply).
         arm: where ``step()`` reads the measured joints and sends the targets (optional).
         servo_lag: ``kv/kp`` (s) per arm joint of position servos, for the velocity
             feed-forward; ``None``: the targets are ``q_des``.
@@ -199,8 +199,6 @@ class PinkPalmPoseController:
         _k.warm_up()
         self.hand, self.arm = hand, arm
         self.params = p = params or ControllerParams()
-        if p.iterations != 1:
-            raise ValueError("PinkPalmPoseController runs one QP per period (params.iterations = 1)")
         self.min_palm_height = MIN_PALM_HEIGHT[hand] if p.min_palm_height is None else p.min_palm_height
         self.robot = robot = build_pin_robot(hand)
         self.model = model = robot.model
