@@ -214,10 +214,10 @@ def test_phase_timer_splits_and_samples():
     timer.take()
     for _ in range(8):  # 2 of 8 split (with syncs), 6 timed whole and shared out
         timer.mark()
-        for p, dt in zip(UPDATE_PHASES, (0.003, 0.001, 0.0, 0.0)):
+        for p, dt in zip(UPDATE_PHASES, (0.02, 0.004, 0.0, 0.0)):  # (a loaded machine oversleeps by ms)
             time.sleep(dt)
             timer.lap(p)
     sec = timer.take()
     assert len(syncs) == 2 * (1 + len(UPDATE_PHASES))
     upd = sum(sec[p] for p in UPDATE_PHASES)
-    assert upd >= 8 * 0.004 and sec["update_forward"] > 2 * sec["update_backward"]
+    assert upd >= 8 * 0.024 and sec["update_forward"] > 2 * sec["update_backward"]
