@@ -34,7 +34,7 @@ from . import ik_kernel as _k
 from .assets import panda_urdf_path
 from .scene import ARM_JOINTS, HAND_PREFIX, hand_info, hand_spec, hand_xml, load_scene
 
-__all__ = ["PinRobot", "TableGeometry", "build_pin_robot", "mujoco_qpos_addresses"]
+__all__ = ["PinRobot", "TableGeometry", "build_pin_robot", "mj_pose", "model_from_mjcf", "mujoco_qpos_addresses"]
 
 _FINGER_JOINTS = ("panda_finger_joint1", "panda_finger_joint2")
 
@@ -69,7 +69,8 @@ class PinRobot:
     table: TableGeometry
 
 
-def _mj_pose(m: mujoco.MjModel, d: mujoco.MjData, kind: str, name: str) -> pin.SE3 | None:
+def mj_pose(m: mujoco.MjModel, d: mujoco.MjData, kind: str, name: str) -> pin.SE3 | None:
+    """World pose of MuJoCo body or site (``kind``) ``name`` in ``d``; ``None`` if there is none."""
     obj = mujoco.mjtObj.mjOBJ_BODY if kind == "body" else mujoco.mjtObj.mjOBJ_SITE
     i = mujoco.mj_name2id(m, obj, name)
     if i < 0:
@@ -79,40 +80,52 @@ def _mj_pose(m: mujoco.MjModel, d: mujoco.MjData, kind: str, name: str) -> pin.S
     return pin.SE3(d.site_xmat[i].reshape(3, 3).copy(), d.site_xpos[i].copy())
 
 
-def _hand_from_mjcf(hand: str) -> pin.Model:
-    """The hand alone from its MJCF text, with MuJoCo's root pose and frame placements at q = 0."""
-    xml = hand_xml(hand)
-    fd, path = tempfile.mkstemp(suffix=".xml", prefix="dextgen_pink_")
+def model_from_mjcf(xml: str, m: mujoco.MjModel | None = None, d: mujoco.MjData | None = None) -> pin.Model:
+    """Pinocchio's model of MJCF text, with MuJoCo's kinematics at q = 0.
+
+    Pinocchio 4.1's MJCF parser drops the pose of the fixed root body: each joint hanging from
+    the universe gets the correction ``T_mujoco * T_pinocchio^-1`` of its body frame, and then
+    every body and site frame its placement on its joint from MuJoCo (which also repairs sites
+    whose position comes from a default class, which the parser misses). ``m``, ``d``: the
+    MuJoCo model of the same text (built when not given; ``d.qpos`` is set to 0)."""
+    fd, path = tempfile.mkstemp(suffix=".xml", prefix="dextgen_pin_")
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(xml)
         model = pin.buildModelFromMJCF(path)
     finally:
         os.unlink(path)
-    m = mujoco.MjModel.from_xml_string(xml)
-    d = mujoco.MjData(m)
-    mujoco.mj_kinematics(m, d)  # qpos = 0 (hinge and slide joints only)
+    if m is None:
+        m = mujoco.MjModel.from_xml_string(xml)
+        d = mujoco.MjData(m)
+    d.qpos[:] = 0.0
+    mujoco.mj_kinematics(m, d)  # (hinge and slide joints only: qpos 0 is the zero configuration)
     data = model.createData()
     q0 = np.zeros(model.nq)
     pin.framesForwardKinematics(model, data, q0)
-    # the trap: the fixed root body's pose is dropped; correct each root joint's placement
     for jid in range(1, model.njoints):
         if model.parents[jid] != 0:
             continue
         for fid, frame in enumerate(model.frames):
             if frame.parentJoint == jid and frame.type == pin.FrameType.BODY:
-                target = _mj_pose(m, d, "body", frame.name)
+                target = mj_pose(m, d, "body", frame.name)
                 if target is not None:
                     model.jointPlacements[jid] = target * data.oMf[fid].inverse() * model.jointPlacements[jid]
                     break
     pin.forwardKinematics(model, data, q0)
-    for fid, frame in enumerate(model.frames):  # every body and site frame from MuJoCo
+    for fid, frame in enumerate(model.frames):
         if frame.type not in (pin.FrameType.BODY, pin.FrameType.OP_FRAME):
             continue
-        target = _mj_pose(m, d, "body" if frame.type == pin.FrameType.BODY else "site", frame.name)
+        target = mj_pose(m, d, "body" if frame.type == pin.FrameType.BODY else "site", frame.name)
         if target is not None:
             frame.placement = data.oMi[frame.parentJoint].inverse() * target
             model.frames[fid] = frame
+    return model
+
+
+def _hand_from_mjcf(hand: str) -> pin.Model:
+    """The hand alone (:func:`model_from_mjcf`), its sites renamed where a joint has the name."""
+    model = model_from_mjcf(hand_xml(hand))
     # a site named as a joint (the Barrett's f1_prox) makes the name ambiguous for appendModel
     joint_names = set(model.names)
     for fid, frame in enumerate(model.frames):

@@ -19,7 +19,6 @@ analytic frame Jacobians for the IK. The class takes care of three things:
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import dataclass
 
 import mujoco
@@ -27,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from dextgen_ctrl.hand_maps import ActuatorMap
+from dextgen_ctrl.pin_model import mj_pose, model_from_mjcf
 from retargeting.hand_source import hand_mjcf
 
 
@@ -102,58 +102,10 @@ class RobotHand:
         return cls(hand_mjcf(hand), name=hand)
 
     def _build_pinocchio(self, mjcf: str) -> pin.Model:
-        fd, path = tempfile.mkstemp(suffix=".xml", prefix="dextgen_hand_")
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as f:
-                f.write(mjcf)
-            model = pin.buildModelFromMJCF(path)
-        finally:
-            os.unlink(path)
-        self._fix_root(model)
-        return model
+        return model_from_mjcf(mjcf, self.mj_model, self.mj_data)
 
     def _mj_pose(self, kind: str, name: str) -> pin.SE3 | None:
-        m, d = self.mj_model, self.mj_data
-        obj = mujoco.mjtObj.mjOBJ_BODY if kind == "body" else mujoco.mjtObj.mjOBJ_SITE
-        i = mujoco.mj_name2id(m, obj, name)
-        if i < 0:
-            return None
-        if kind == "body":
-            return pin.SE3(d.xmat[i].reshape(3, 3).copy(), d.xpos[i].copy())
-        return pin.SE3(d.site_xmat[i].reshape(3, 3).copy(), d.site_xpos[i].copy())
-
-    def _fix_root(self, model: pin.Model) -> None:
-        """Give every joint hanging from the universe (and every fixed frame) MuJoCo's pose.
-
-        Pinocchio 4.1's MJCF parser drops the pose of the fixed root body. The correction
-        ``C = T_mujoco * T_pinocchio^-1`` of a body frame on a root joint, at the zero
-        configuration, is premultiplied into that joint's placement.
-        """
-        m, d = self.mj_model, self.mj_data
-        d.qpos[:] = 0.0
-        mujoco.mj_kinematics(m, d)
-        data = model.createData()
-        pin.framesForwardKinematics(model, data, pin.neutral(model) * 0.0)
-        for jid in range(1, model.njoints):
-            if model.parents[jid] != 0:
-                continue
-            for fid, frame in enumerate(model.frames):
-                if frame.parentJoint == jid and frame.type == pin.FrameType.BODY:
-                    target = self._mj_pose("body", frame.name)
-                    if target is not None:
-                        corr = target * data.oMf[fid].inverse()
-                        model.jointPlacements[jid] = corr * model.jointPlacements[jid]
-                        break
-        # every body / site frame: its placement on its joint from MuJoCo (this also repairs
-        # sites whose position comes from a default class, which the parser misses)
-        pin.forwardKinematics(model, data, pin.neutral(model) * 0.0)
-        for fid, frame in enumerate(model.frames):
-            if frame.type not in (pin.FrameType.BODY, pin.FrameType.OP_FRAME):
-                continue
-            target = self._mj_pose("body" if frame.type == pin.FrameType.BODY else "site", frame.name)
-            if target is not None:
-                frame.placement = data.oMi[frame.parentJoint].inverse() * target
-                model.frames[fid] = frame
+        return mj_pose(self.mj_model, self.mj_data, kind, name)
 
     def _read_couplings(self) -> list[Coupling]:
         m = self.mj_model
