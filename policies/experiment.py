@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import io
 import math
 import shlex
@@ -234,20 +235,12 @@ def _train(args: Sequence[str]) -> int:
 def check(exp: Experiment, scale: str, tmp: Path) -> list[dict]:
     """For each arm of ``scale``: its config loads, its env builds and one cycle (and one test
     episode) runs, with 1 worker and the scale's per-worker numbers, into ``tmp``."""
-    rows, done = [], {}
+    rows = []
+    smoke = {"cycles": 1, "test_episodes": 1, "buffer_size": 20000}
     for r in plan(exp, scale, tmp, seeds=[exp.scales[scale].seeds[0]]):
-        out = tmp / r.arm.name
-        args = ["--config", r.arm.config, "--env", r.arm.env_id, "--seed", str(r.seed), "--out", str(out),
-                "--epochs", "1", "--no-progress", "--no-tensorboard"]
-        if r.arm.env_kwargs:
-            args += ["--env-kwargs", dumps(r.arm.env_kwargs)]
-        if r.arm.init_from:
-            args += ["--init-from", str(done[r.arm.init_from])]
-        for k, v in {**r.overrides, "cycles": 1, "test_episodes": 1, "buffer_size": 20000}.items():
-            args += ["--set", f"{k}={dumps(v)}"]
-        code = _train(args)
-        rows.append({"arm": r.arm.name, "ok": code == 0 and (out / "policy.pt").is_file(), "out": str(out)})
-        done[r.arm.name] = out
+        r = dataclasses.replace(r, epochs=1, overrides={**r.overrides, **smoke})
+        code = _train([*r.train_args(resume=False), "--no-progress", "--no-tensorboard"])
+        rows.append({"arm": r.arm.name, "ok": code == 0 and (r.out / "policy.pt").is_file(), "out": str(r.out)})
     return rows
 
 

@@ -105,16 +105,20 @@ def _kinematic_pair(hand, params=None):
     return m, d, mink_ctrl, pink_ctrl
 
 
+def _start_both(m, d, mink_ctrl, pink_ctrl, pos, rot) -> None:
+    """The scene at its home keyframe, both controllers reset there and given (pos, rot)."""
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    mujoco.mj_forward(m, d)
+    for c in (mink_ctrl, pink_ctrl):
+        c.reset(ARM_HOME)
+        c.set_target(pos, rot)
+
+
 def _track_both(m, d, mink_ctrl, pink_ctrl, pos, rot, periods):
     """Both controllers from ARM_HOME toward (pos, rot), each on a kinematic arm that reaches its
     own targets every period; returns the worst |q_des difference| and the periods with table rows."""
     arm = [m.joint(j).qposadr[0] for j in ARM_JOINTS]
-    mujoco.mj_resetDataKeyframe(m, d, 0)
-    mujoco.mj_forward(m, d)
-    mink_ctrl.reset(ARM_HOME)
-    pink_ctrl.reset(ARM_HOME)
-    mink_ctrl.set_target(pos, rot)
-    pink_ctrl.set_target(pos, rot)
+    _start_both(m, d, mink_ctrl, pink_ctrl, pos, rot)
     worst, table = 0.0, 0
     for _ in range(periods):
         mink_ctrl.step()
@@ -171,12 +175,7 @@ def test_feedforward_targets_match_without_brake():
     rng = np.random.default_rng(4)
     for _ in range(10):
         pos, rot = sample_palm_target(rng, mink_ctrl)
-        mujoco.mj_resetDataKeyframe(m, d, 0)
-        mujoco.mj_forward(m, d)
-        mink_ctrl.reset(ARM_HOME)
-        pink_ctrl.reset(ARM_HOME)
-        mink_ctrl.set_target(pos, rot)
-        pink_ctrl.set_target(pos, rot)
+        _start_both(m, d, mink_ctrl, pink_ctrl, pos, rot)
         for _ in range(10):
             u_mink, u_pink = mink_ctrl.step(), pink_ctrl.step()
             np.testing.assert_allclose(u_pink, u_mink, atol=1e-6)
