@@ -54,6 +54,7 @@ __all__ = ["BACKENDS", "ArmInterface", "PinkPalmPoseController", "TableClearance
 BACKENDS = ("mink", "pink")  #: names :func:`make_controller` accepts
 _LOW = -1e30  #: daqp's "no lower bound"
 _MINK_CONFIG_GAIN = 0.95  #: mink.ConfigurationLimit's default gain, which the MuJoCo path uses
+_LAST_ARM_JOINT = 7  #: Pinocchio's index of panda_joint7 (0 is the universe)
 
 
 @runtime_checkable
@@ -88,7 +89,13 @@ class TableClearanceLimit(Limit):
         # per frame: the farthest a geom's bounding sphere reaches from the frame origin
         self._reach = np.array([max(np.linalg.norm(g.pos[k]) + g.rbound[k] for k in np.flatnonzero(g.frame == f))
                                 for f in self._frames])
-        self._frame_reach = [(int(f), float(r)) for f, r in zip(self._frames, self._reach)]
+        # (row of _fpose, frame, reach) of all frames with geoms, and of those before joint 7
+        self._frame_reach = [(row, int(f), float(r)) for row, (f, r) in enumerate(zip(self._frames, self._reach))]
+        parent = np.array([robot.model.frames[int(f)].parentJoint for f in self._frames])
+        self._arm_frame_reach = [fr for fr, j in zip(self._frame_reach, parent) if j < _LAST_ARM_JOINT]
+        self._hand_rows = np.flatnonzero(parent >= _LAST_ARM_JOINT)
+        self._hand_frame_reach = [self._frame_reach[i][1:] for i in self._hand_rows]
+        self._hand_reach: float | None = None  # of the hand group from joint 7's origin; None: to measure
         self._fpose = np.zeros((len(self._frames), 12))  # per frame with geoms: rotation (row-major), origin
         self._geom_row = np.searchsorted(self._frames, g.frame).astype(np.int64)
         self._sel = np.zeros(len(g.frame), dtype=np.int64)
@@ -98,13 +105,25 @@ class TableClearanceLimit(Limit):
         self._G, self._h = np.zeros((n, 7)), np.zeros(n)
         self._arm_joints = np.arange(1, 8)
 
+    def hand_posture_changed(self) -> None:
+        """Measure the hand group's reach again at the next call (the hand's joints moved)."""
+        self._hand_reach = None
+
+    def _hand_group_reach(self, data: pin.Data) -> float:
+        if self._hand_reach is None:
+            anchor = data.oMi[_LAST_ARM_JOINT]
+            self._hand_reach = max(float(np.linalg.norm(anchor.actInv(data.oMf[f].translation))) + r
+                                   for f, r in self._hand_frame_reach)
+        return self._hand_reach
+
     def arm_rows(self, configuration: pink.Configuration) -> tuple[np.ndarray, np.ndarray] | None:
         """``(G (k, 7), h (k,))`` over the arm joints, or ``None`` when no geom is near the table."""
         data = configuration.data
         limit = self._top + self.table[_k.T_DETECT]
         oMf, fpose = data.oMf, self._fpose
+        hand_near = data.oMi[_LAST_ARM_JOINT].translation[2] < limit + self._hand_group_reach(data)
         near = False
-        for row, (f, r) in enumerate(self._frame_reach):
+        for row, f, r in self._frame_reach if hand_near else self._arm_frame_reach:
             T = oMf[f]
             p = T.translation
             if p[2] < limit + r:
@@ -115,6 +134,8 @@ class TableClearanceLimit(Limit):
                 fpose[row, 0] = math.nan
         if not near:
             return None
+        if not hand_near:
+            fpose[self._hand_rows, 0] = math.nan
         g, xpos, xmat = self.geometry, self._xpos, self._xmat
         n = _near_geoms(fpose, self._geom_row, g.pos, g.rot, g.rbound, limit, xpos, xmat, self._sel)
         if n == 0:
@@ -225,6 +246,8 @@ class PinkPalmPoseController:
         self.frame_task = FrameTask("palm", position_cost=p.position_cost, orientation_cost=p.orientation_cost,
                                     lm_damping=p.lm_damping)
         self.posture_task = PostureTask(cost=p.posture_cost)
+        if model.nq != model.nv:
+            raise ValueError("the Pink controller's closed-form rows need a model of 1-dof joints (nq == nv)")
         shrunk = pin.Model(model)
         lo, hi = shrunk.lowerPositionLimit.copy(), shrunk.upperPositionLimit.copy()
         lo[:7] += p.limit_margin
@@ -247,6 +270,12 @@ class PinkPalmPoseController:
             rows = np.flatnonzero(np.any(G[:, :7] != 0.0, axis=1))
             self._box_rows.append(rows)
             blocks.append(G[rows, :7])
+        # ConfigurationLimit's h in closed form (revolute arm joints: q_max - q and q - q_min,
+        # times its gain): per arm row, its joint, its side (+1: upper) and its bound
+        G0 = blocks[0]
+        self._cfg_joint = np.abs(G0).argmax(axis=1).astype(np.int64)
+        self._cfg_side = np.sign(G0[np.arange(len(G0)), self._cfg_joint])
+        self._cfg_bound = np.where(self._cfg_side > 0, hi[self._cfg_joint], lo[self._cfg_joint])
         n_box = sum(len(r) for r in self._box_rows)
         n_table = 0 if self.table_limit is None else len(self.robot.table.frame)
         self._A = np.zeros((n_box + n_table, 7))
@@ -289,6 +318,8 @@ class PinkPalmPoseController:
         if q_hand.shape != (self.model.nq - 7,) or not np.all(np.isfinite(q_hand)):
             raise ValueError(f"q_hand must be {self.model.nq - 7} finite joint positions, got {q_hand!r}")
         self._q_full[7:] = q_hand
+        if self.table_limit is not None:
+            self.table_limit.hand_posture_changed()
 
     def palm_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """The palm pose at the measured joints (forward kinematics of the Pinocchio model)."""
@@ -380,14 +411,14 @@ class PinkPalmPoseController:
         (as :func:`pink.solve_ik`); constraints: the limits' rows over the arm columns."""
         cfg = self.configuration
         H, c = self._damping_eye.copy(), np.zeros(7)
-        _arm_objective(self.frame_task, cfg, H, c)
-        _arm_objective(self.posture_task, cfg, H, c)
+        self._frame_objective(H, c)
+        pt = self.posture_task
+        _add_posture_objective(cfg.q, pt.target_q, _weights(pt.cost, cfg.model.nv), float(pt.gain), float(pt.lm_damping), H, c)
         A, bu = self._A, self._bupper
-        config_rows, velocity_rows = self._box_rows
-        n1, n = len(config_rows), self._n_box
-        bu[:n1] = self.limits[0].compute_qp_inequalities(cfg, dt)[1][config_rows]
+        n1, n = len(self._cfg_joint), self._n_box
+        _config_h(cfg.q, self._cfg_joint, self._cfg_side, self._cfg_bound, float(self.limits[0].config_limit_gain), bu)
         if self._velocity_h is None or self._velocity_h[0] != dt:  # (constant for a given dt)
-            self._velocity_h = (dt, self.limits[1].compute_qp_inequalities(cfg, dt)[1][velocity_rows])
+            self._velocity_h = (dt, self.limits[1].compute_qp_inequalities(cfg, dt)[1][self._box_rows[1]])
         bu[n1:n] = self._velocity_h[1]
         if self.table_limit is not None:
             table = self.table_limit.arm_rows(cfg)
@@ -396,11 +427,21 @@ class PinkPalmPoseController:
                 A[n:n + k], bu[n:n + k] = table
                 n += k
         x, _, flag, _ = daqp.solve(H, c, A[:n], bu[:n], self._blower[:n], self._sense[:n])
-        if flag <= 0 or not np.all(np.isfinite(x)):
+        if flag <= 0 or not _all_finite(x):
             return None
         return x
 
     # ------------------------------------------------------------------ internals
+
+    def _frame_objective(self, H: np.ndarray, c: np.ndarray) -> None:
+        """Add the frame task's objective over the arm columns: Pink's error ``log(T_tb)`` and
+        Jacobian ``-Jlog6(T_bt) J_b`` (:class:`pink.tasks.FrameTask`), from one frame pose."""
+        ft, data, palm = self.frame_task, self.configuration.data, self.robot.palm_frame
+        target_in_frame = data.oMf[palm].actInv(ft.transform_target_to_world)
+        e = pin.log6(target_in_frame).vector
+        jlog = pin.Jlog6(target_in_frame.inverse())
+        J = pin.getFrameJacobian(self.model, data, palm, pin.ReferenceFrame.LOCAL)
+        _add_frame_objective(jlog, J, e, _weights(ft.cost, 6), float(ft.gain), float(ft.lm_damping), H, c)
 
     def _update(self, q_arm: np.ndarray) -> None:
         self._q_full[:7] = q_arm
@@ -414,14 +455,59 @@ class PinkPalmPoseController:
         return pin.updateFramePlacement(self.model, d, self.robot.palm_frame)
 
 
-def _arm_objective(task, configuration: pink.Configuration, H: np.ndarray, c: np.ndarray) -> None:
-    """Add ``task.compute_qp_objective`` over the arm's 7 columns to ``H``, ``c``, from the
-    task's own error and Jacobian (Pink's formula, :func:`_add_objective`)."""
-    cost = task.cost
-    w = cost if isinstance(cost, np.ndarray) else None
-    e = task.compute_error(configuration)
-    _add_objective(task.compute_jacobian(configuration), e, np.full(e.shape[0], float(cost)) if w is None else w,
-                   float(task.gain), float(task.lm_damping), H, c)
+def _weights(cost, n: int) -> np.ndarray:
+    """A task's cost as ``n`` per-row weights (Pink allows a scalar or a vector)."""
+    return cost if isinstance(cost, np.ndarray) else np.full(n, float(cost))
+
+
+@njit(cache=True)
+def _add_frame_objective(jlog: np.ndarray, J: np.ndarray, e: np.ndarray, w: np.ndarray, gain: float,
+                         lm_damping: float, H: np.ndarray, c: np.ndarray) -> None:
+    """:func:`_add_objective` with the frame task's Jacobian ``-jlog @ J`` over the arm columns."""
+    n = H.shape[0]
+    Ja = np.zeros((6, n))
+    for r in range(6):
+        for i in range(n):
+            acc = 0.0
+            for k in range(6):
+                acc -= jlog[r, k] * J[k, i]
+            Ja[r, i] = acc
+    _add_objective(Ja, e, w, gain, lm_damping, H, c)
+
+
+@njit(cache=True)
+def _add_posture_objective(q: np.ndarray, target: np.ndarray, w: np.ndarray, gain: float, lm_damping: float,
+                           H: np.ndarray, c: np.ndarray) -> None:
+    """:class:`pink.tasks.PostureTask`'s objective over the arm columns: error ``q - q*`` (all
+    joints revolute: Pinocchio's difference is a subtraction), Jacobian the identity."""
+    n = H.shape[0]
+    mu = 0.0
+    for r in range(q.shape[0]):
+        we = -gain * w[r] * (q[r] - target[r])
+        mu += we * we
+        if r < n:
+            c[r] -= we * w[r]
+            H[r, r] += w[r] * w[r]
+    for i in range(n):
+        H[i, i] += lm_damping * mu
+
+
+@njit(cache=True)
+def _config_h(q: np.ndarray, joint: np.ndarray, side: np.ndarray, bound: np.ndarray, gain: float,
+              h: np.ndarray) -> None:
+    """:class:`pink.limits.ConfigurationLimit`'s ``h`` on the given rows (revolute joints):
+    ``gain (q_max - q)`` on an upper row, ``gain (q - q_min)`` on a lower one."""
+    for r in range(joint.shape[0]):
+        j = joint[r]
+        h[r] = gain * (bound[r] - q[j]) if side[r] > 0 else gain * (q[j] - bound[r])
+
+
+@njit(cache=True)
+def _all_finite(x: np.ndarray) -> bool:
+    for v in x:
+        if not math.isfinite(v):
+            return False
+    return True
 
 
 @njit(cache=True)

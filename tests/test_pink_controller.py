@@ -15,7 +15,7 @@ import pytest
 from dextgen_ctrl.controller import PalmPoseController, build_ik_model
 from dextgen_ctrl.ik_bench import sample_palm_target
 from dextgen_ctrl.pin_model import build_pin_robot, mujoco_qpos_addresses
-from dextgen_ctrl.pink_controller import PinkPalmPoseController, make_controller
+from dextgen_ctrl.pink_controller import PinkPalmPoseController, _add_posture_objective, _config_h, _weights, make_controller
 from dextgen_ctrl.scene import ARM_HOME, ARM_JOINTS, HANDS, hand_xml, load_scene
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -233,3 +233,58 @@ def _refuse(name):
     def f(*args, **kwargs):
         raise AssertionError(f"mujoco.{name} called in the loop")
     return f
+
+
+@pytest.mark.parametrize("hand", ["parallel_jaw", "shadow"])
+def test_qp_rows_equal_pinks_own(hand):
+    """The QP the step builds (its closed-form rows and fused objectives) is Pink's: at random
+    configurations and targets, ``H``, ``c`` equal the tasks' ``compute_qp_objective`` over the
+    arm columns, and the configuration rows' ``h`` equals ``ConfigurationLimit``'s."""
+    ctrl = PinkPalmPoseController(hand)
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        q = _random_q(ctrl.robot, rng)
+        ctrl.configuration.update(q)
+        ctrl.frame_task.set_target(pin.SE3(pin.exp3(rng.normal(size=3)), rng.uniform(-0.5, 0.5, 3)))
+        ctrl.posture_task.set_target(_random_q(ctrl.robot, rng))
+        H, c = np.zeros((7, 7)), np.zeros(7)
+        ctrl._frame_objective(H, c)
+        pt = ctrl.posture_task
+        _add_posture_objective(q, pt.target_q, _weights(pt.cost, q.size), pt.gain, pt.lm_damping, H, c)
+        H_ref, c_ref = np.zeros((7, 7)), np.zeros(7)
+        for task in (ctrl.frame_task, pt):
+            Ht, ct = task.compute_qp_objective(ctrl.configuration)
+            H_ref += Ht[:7, :7]
+            c_ref += ct[:7]
+        np.testing.assert_allclose(H, H_ref, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(c, c_ref, rtol=1e-10, atol=1e-12)
+        h = np.zeros(len(ctrl._cfg_joint))
+        _config_h(q, ctrl._cfg_joint, ctrl._cfg_side, ctrl._cfg_bound, ctrl.limits[0].config_limit_gain, h)
+        G_ref, h_ref = ctrl.limits[0].compute_qp_inequalities(ctrl.configuration, 0.04)
+        np.testing.assert_allclose(h, h_ref[ctrl._box_rows[0]], rtol=1e-12, atol=1e-12)
+
+
+def test_table_cull_keeps_every_near_row():
+    """Culling the hand's frames as one group (rigid to joint 7 for a hand posture) drops no
+    table row: with random arm and hand postures near the table the rows equal those found
+    frame by frame, also after the hand posture changes."""
+    ctrl = PinkPalmPoseController("shadow")
+    lim, rng = ctrl.table_limit, np.random.default_rng(2)
+    rows_seen = 0
+    for i in range(300):
+        q = _random_q(ctrl.robot, rng)
+        if i % 10 == 0:
+            ctrl.set_hand_configuration(q[7:])
+        q[7:] = ctrl.hand_configuration
+        ctrl.configuration.update(q)
+        culled = lim.arm_rows(ctrl.configuration)
+        reach = lim._hand_reach
+        lim._hand_reach = np.inf  # every frame checked one by one
+        full = lim.arm_rows(ctrl.configuration)
+        lim._hand_reach = reach
+        assert (culled is None) == (full is None)
+        if full is not None:
+            np.testing.assert_array_equal(culled[0], full[0])
+            np.testing.assert_array_equal(culled[1], full[1])
+            rows_seen += len(full[1])
+    assert rows_seen > 50
