@@ -13,7 +13,10 @@ clearance) and the same period:
    :class:`pink.tasks.FrameTask` on frame ``palm``, :class:`pink.tasks.PostureTask`,
    :class:`pink.limits.ConfigurationLimit` (on the range less ``limit_margin``, gain 0.95 as
    mink's), :class:`pink.limits.VelocityLimit` (the Panda's joint velocity limits) and
-   :class:`TableClearanceLimit`, solved with daqp;
+   :class:`TableClearanceLimit`, solved with daqp. The tasks' objectives and the configuration
+   limit's rows are Pink's formulas evaluated in compiled code from one frame pose (the model's
+   joints are all revolute), which ``tests/test_pink_controller.py`` checks against Pink's own
+   ``compute_qp_objective`` and ``compute_qp_inequalities``;
 4. ``q_des = q + dq`` within the range; the returned joint targets are ``q_des`` plus, when
    the servo's lag ``kv/kp`` is given (``servo_lag``) and ``velocity_feedforward`` is on, that
    lag times the IK joint velocity (a position servo's lag behind a ramp), as the MuJoCo path.
