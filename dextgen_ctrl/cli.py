@@ -2,8 +2,10 @@
 
 Subcommands: ``scene``, ``scripted``, ``train``, ``eval``, ``render``, ``plot``, ``bench``.
 Every command that measures prints one JSON object with ``--json``. ``train``, ``eval``,
-``plot``, ``bench update`` and ``bench allreduce`` are the trainer's (package ``policies``) and
-get the rest of the command line as it is: ``dextgen train --help`` shows their options.
+``plot`` and ``experiment`` are the trainer's (package ``policies``) and get the rest of the
+command line as it is: ``dextgen train --help`` shows their options. ``bench`` runs the
+:mod:`benchmarks` package (apart from the library); ``bench update``, ``bench allreduce`` and
+``bench train`` get the rest of the command line as ``train`` does.
 """
 
 from __future__ import annotations
@@ -11,17 +13,15 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 from typing import Any, Sequence
 
 from policies.jsonout import dumps as finite_json  # (no NaN in printed JSON)
 
-__all__ = ["main", "scene_summary", "bench_physics"]
+__all__ = ["main", "scene_summary"]
 
 _FORWARDED = {"train": "train_main", "eval": "eval_main", "plot": "plot_main", "experiment": "experiment_main"}
-_FORWARDED_BENCH = {"update": "bench_update_main", "allreduce": "bench_allreduce_main",
-                    "train": "bench_train_main"}  # dextgen bench <name>
+_FORWARDED_BENCH = ("update", "allreduce", "train")  # dextgen bench <name>: they parse their own options
 
 
 def _print(result: dict[str, Any], as_json: bool) -> None:
@@ -91,30 +91,6 @@ def render_scene_image(hand: str, obj: str | None, out: Path, camera: str = "fro
     write_image(out, renderer.render())
     renderer.close()
     return out
-
-
-def bench_physics(hand: str, obj: str | None, steps: int = 20000, seed: int = 0) -> dict[str, Any]:
-    """Raw ``mj_step`` rate of a scene from its home keyframe, hand commands held."""
-    import mujoco
-    import numpy as np
-
-    from . import scene
-
-    model = scene.load_scene(hand, obj)
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
-    rng = np.random.default_rng(seed)
-    for _ in range(200):  # settle
-        mujoco.mj_step(model, data)
-    best = 0.0
-    for _ in range(3):
-        data.qvel += rng.normal(scale=1e-3, size=model.nv)
-        t0 = time.perf_counter()
-        for _ in range(steps // 3):
-            mujoco.mj_step(model, data)
-        best = max(best, (steps // 3) / (time.perf_counter() - t0))
-    return {"hand": hand, "object": obj, "steps_per_s": round(best, 1), "steps": steps,
-            "warnings": int(data.warning.number.sum()), "nq": int(model.nq), "ncon_final": int(data.ncon)}
 
 
 # --------------------------------------------------------------------------- parser
@@ -201,9 +177,9 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    forwarded = (_FORWARDED.get(argv[0]), argv[1:]) if argv else (None, argv)
     if len(argv) >= 2 and argv[0] == "bench" and argv[1] in _FORWARDED_BENCH:
-        forwarded = (_FORWARDED_BENCH[argv[1]], argv[2:])
+        return int(_forwarded_bench(argv[1])(argv[2:]) or 0)
+    forwarded = (_FORWARDED.get(argv[0]), argv[1:]) if argv else (None, argv)
     if forwarded[0] is not None:
         from policies import cli as pcli
 
@@ -217,6 +193,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         # (TypeError, gymnasium's errors: what gymnasium.make raises for a bad id or keyword)
         print(f"dextgen {args.command}: error: {e}", file=sys.stderr)
         return 2
+
+
+def _forwarded_bench(name: str):
+    """The ``main(argv)`` of ``dextgen bench <name>`` for a benchmark that parses its own options."""
+    if name == "update":
+        from benchmarks.update import main
+    elif name == "allreduce":
+        from benchmarks.allreduce import main
+    elif name == "train":
+        from benchmarks.train import main
+    else:
+        raise AssertionError(name)
+    return main
 
 
 def _json_dict(text: str, flag: str) -> dict:
@@ -286,14 +275,16 @@ def _dispatch(args: argparse.Namespace) -> int:
         return 0
     if args.command == "bench":
         if args.bench == "physics":
+            from benchmarks.physics import bench_physics
+
             _print(bench_physics(args.hand, args.object, args.steps), args.json)
         elif args.bench == "ik":
-            from .ik_bench import bench_ik
+            from benchmarks.ik import bench_ik
 
             _print(bench_ik(args.hand, n_targets=args.targets, seed=args.seed, backend=args.backend), args.json)
         elif args.bench == "env":
             from .envs import check_env_request
-            from .envs.bench import bench_env
+            from benchmarks.env import bench_env
 
             check_env_request(args.env)
             _print(bench_env(args.env, steps=args.steps, seed=args.seed), args.json)

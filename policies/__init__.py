@@ -21,7 +21,7 @@ Modules (one concept each):
 * :mod:`policies.jsonout` — ``--json`` output without NaN (``null`` instead)
 * :mod:`policies.train` — the training loop and ``python -m policies.train``
 * :mod:`policies.evaluate` — :func:`load_policy` and greedy evaluation
-* :mod:`policies.plot`, :mod:`policies.bench`, :mod:`policies.train_bench`, :mod:`policies.cli`
+* :mod:`policies.plot`, :mod:`policies.cli` (the benchmarks: package :mod:`benchmarks`)
 * :mod:`policies.toy_env` — tiny goal envs (``policies.toy_env:PointGoal-v0``) for tests
 """
 

@@ -1,4 +1,4 @@
-"""Entry points that the ``dextgen`` CLI forwards to (``dextgen train|eval|plot|experiment|bench update|bench train``).
+"""Entry points that the ``dextgen`` CLI forwards to (``dextgen train|eval|plot|experiment``).
 
 Each takes the remaining ``argv`` (a list of strings) and returns an exit status.
 ``train_main`` accepts ``--workers N``: with ``N > 1`` (and not already inside torchrun)
@@ -15,8 +15,7 @@ from typing import Sequence
 
 from .launch import launch_workers, split_workers
 
-__all__ = ["train_main", "launch_workers", "eval_main", "plot_main", "bench_update_main", "bench_allreduce_main",
-           "bench_train_main", "split_workers", "experiment_main"]
+__all__ = ["train_main", "launch_workers", "eval_main", "plot_main", "split_workers", "experiment_main"]
 
 
 def train_main(argv: Sequence[str]) -> int:
@@ -50,26 +49,5 @@ def experiment_main(argv: Sequence[str]) -> int:
 def plot_main(argv: Sequence[str]) -> int:
     """``dextgen plot RUN... --out fig.png``."""
     from .plot import main
-
-    return main(list(argv))
-
-
-def bench_update_main(argv: Sequence[str]) -> int:
-    """``dextgen bench update [--json]``."""
-    from .bench import main
-
-    return main(list(argv))
-
-
-def bench_allreduce_main(argv: Sequence[str]) -> int:
-    """``dextgen bench allreduce [--json]``."""
-    from .comm_bench import main
-
-    return main(list(argv))
-
-
-def bench_train_main(argv: Sequence[str]) -> int:
-    """``dextgen bench train --env ID [--workers N] [--seconds S] [--json]``."""
-    from .train_bench import main
 
     return main(list(argv))

@@ -302,7 +302,7 @@ def _cmd_designed(args) -> dict[str, Any]:
 
 
 def _cmd_bench(args) -> dict[str, Any]:
-    from retargeting.bench import run_bench
+    from benchmarks.retarget import run_bench
 
     return run_bench(args.hand, n=args.n, seed=args.seed)
 

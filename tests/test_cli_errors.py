@@ -60,12 +60,12 @@ def test_measuring_commands_print_json_without_nan(monkeypatch, capsys) -> None:
     """A benchmark whose figure is NaN (here: physics timed as NaN) prints ``null``, valid JSON."""
     import json
 
-    import dextgen_ctrl.cli as cli
+    import benchmarks.physics
 
     def nan_bench(hand, obj, steps=20000, seed=0):
         return {"hand": hand, "steps_per_s": float("nan"), "mean_us": float("inf")}
 
-    monkeypatch.setattr(cli, "bench_physics", nan_bench)
+    monkeypatch.setattr(benchmarks.physics, "bench_physics", nan_bench)
     assert main(["bench", "physics", "--hand", "parallel_jaw", "--json"]) == 0
     out = capsys.readouterr().out
     assert json.loads(out, parse_constant=lambda c: pytest.fail(f"{c} in JSON")) == {

@@ -11,9 +11,9 @@ import mujoco
 import numpy as np
 import pytest
 
+from benchmarks.ik import sample_palm_target, track
 from dextgen_ctrl.controller import (CONTROL_PERIOD, MIN_PALM_HEIGHT, PANDA_VELOCITY_LIMITS, ControllerParams,
                                      PalmPoseController)
-from dextgen_ctrl.ik_bench import sample_palm_target, track
 from dextgen_ctrl.rotations import geodesic_angle, random_rotation, rotation_about
 from dextgen_ctrl.scene import ARM_JOINTS, load_scene
 

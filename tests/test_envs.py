@@ -569,7 +569,7 @@ def test_render_rgb_array() -> None:
 def test_bench_env_fields(monkeypatch) -> None:
     import time
 
-    from dextgen_ctrl.envs.bench import bench_env
+    from benchmarks.env import bench_env
 
     calls = [0]
     real_step = ge.GraspEnv.step

@@ -12,8 +12,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from benchmarks.ik import sample_palm_target
 from dextgen_ctrl.controller import PalmPoseController, build_ik_model
-from dextgen_ctrl.ik_bench import sample_palm_target
 from dextgen_ctrl.pin_model import build_pin_robot, mujoco_qpos_addresses
 from dextgen_ctrl.pink_controller import PinkPalmPoseController, _add_posture_objective, _config_h, _weights, make_controller
 from dextgen_ctrl.scene import ARM_HOME, ARM_JOINTS, HANDS, hand_xml, load_scene
@@ -134,7 +134,7 @@ def _track_both(m, d, mink_ctrl, pink_ctrl, pos, rot, periods):
 
 
 def test_pink_matches_mink_on_500_targets():
-    """(a) 500 random reachable palm targets (ik_bench's sampler), 25 periods each from the home
+    """(a) 500 random reachable palm targets (benchmarks.ik's sampler), 25 periods each from the home
     posture, same weights and limits: the Pink and mink joint targets agree every period within
     1e-3 rad (each controller closed on its own kinematic arm)."""
     m, d, mink_ctrl, pink_ctrl = _kinematic_pair("parallel_jaw")

@@ -1,4 +1,4 @@
-"""policies.bench: the update benchmark runs, and its matmul floor counts the update's products."""
+"""benchmarks.update, .allreduce, .train: the trainer's benchmarks run, and the update's matmul floor counts its products."""
 
 import json
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import torch
 
-from policies import cli
-from policies.bench import bench_update, matmul_shapes
+from benchmarks.update import bench_update, matmul_shapes
+from dextgen_ctrl import cli
 from policies.ddpg import AgentConfig, DDPGAgent
 from policies.networks import parse_action_layout
 
@@ -31,7 +31,7 @@ def test_floor_has_the_updates_matrix_products():
 def test_bench_update_json(capsys):
     res = bench_update(hidden=[32, 32], batch=32, iters=3, warmup=1)
     assert {"update_ms", "matmul_floor_ms", "ratio"} <= set(res) and res["ratio"] > 0
-    assert cli.bench_update_main(["--hidden", "16", "--batch-size", "16", "--iters", "2", "--json"]) == 0
+    assert cli.main(["bench", "update", "--hidden", "16", "--batch-size", "16", "--iters", "2", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["threads"] == 1 and out["update_ms"] > 0
     assert out["fp32_update_ms"] > 0 and out["fast_update_ms"] > 0 and out["adam_ms"] > 0 and out["adam_fast_ms"] > 0
@@ -40,7 +40,7 @@ def test_bench_update_json(capsys):
 
 
 def test_allreduce_bench_counts_the_agents_gradients():
-    from policies.comm_bench import gradient_numel
+    from benchmarks.allreduce import gradient_numel
 
     layout = {"translation": slice(0, 3), "orientation": slice(3, 9), "hand": slice(9, 10)}
     for hidden in ([256] * 4, [16, 32]):
@@ -56,7 +56,7 @@ def test_bench_train_json(capsys):
 
     argv = ["--env", "policies.toy_env:PointGoal-v0", "--config", "configs/toy_point.yaml", "--seconds", "1",
             "--set", "threads=1", "--set", "test_episodes=4", "--set", "cycles=3", "--json"]
-    assert cli.bench_train_main(argv) == 0
+    assert cli.main(["bench", "train", *argv]) == 0
 
     def no_nan(name):
         raise AssertionError(f"{name} in the JSON")
@@ -70,6 +70,6 @@ def test_bench_train_json(capsys):
         assert sum(run["phase_s"].values()) == pytest.approx(run["loop_s"], rel=0.01)
     assert out["fp32"]["precision"] == "fp32" and out["precision"] in ("fp32", "bf16")
     assert out["speedup"] == pytest.approx(out["env_steps_per_s"] / out["fp32"]["env_steps_per_s"], rel=0.01)
-    assert cli.bench_train_main(argv[:-1] + ["--precision", "fp32", "--json"]) == 0
+    assert cli.main(["bench", "train", *argv[:-1], "--precision", "fp32", "--json"]) == 0
     one = json.loads(capsys.readouterr().out)
     assert one["precision"] == "fp32" and "fp32" not in one and "speedup" not in one

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from retargeting.bench import self_consistency
+from benchmarks.retarget import self_consistency
 from retargeting.correspondence import correspondence
 from retargeting.human_hand import synthetic_grasps
 from retargeting.ik import IKOptions, Retargeter

@@ -1,7 +1,7 @@
 """Benchmark of a real training run: env steps per second and where the time goes.
 
 ``dextgen bench train --env ID --workers N --seconds S --json`` (or ``python -m
-policies.train_bench ...``) runs the trainer itself (``dextgen train``, through the
+benchmarks.train ...``) runs the trainer itself (``dextgen train``, through the
 multi-worker launcher for ``N > 1``) into a temporary run directory, with
 ``time_limit_s = S`` (the epoch in which ``S`` seconds pass still runs its test episodes
 and writes its files), no early stop and as many epochs as the time allows. It prints one
@@ -34,9 +34,9 @@ import time
 from pathlib import Path
 from typing import Sequence
 
-from .fast_update import PRECISIONS
-from .jsonout import dumps
-from .timing import PHASES
+from policies.fast_update import PRECISIONS
+from policies.jsonout import dumps
+from policies.timing import PHASES
 
 __all__ = ["run_once", "bench_train", "main"]
 

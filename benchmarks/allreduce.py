@@ -23,9 +23,10 @@ import torch
 import torch.distributed as dist
 import torch.multiprocessing as mp
 
-from .bench import _layers, _median_ms
-from .jsonout import dumps
-from .networks import mlp
+from policies.jsonout import dumps
+from policies.networks import mlp
+
+from .update import _layers, _median_ms
 
 __all__ = ["bench_allreduce", "gradient_numel", "main"]
 

@@ -24,6 +24,7 @@ whole process's heap rather than with the env, does not land inside a timed step
 
 from __future__ import annotations
 
+import dextgen_ctrl  # noqa: F401  (first: sets MUJOCO_GL before mujoco is imported)
 import gc
 import platform
 import time
@@ -34,8 +35,8 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from . import grasp_env
-from .grasp_env import N_SUBSTEPS
+from dextgen_ctrl.envs import grasp_env
+from dextgen_ctrl.envs.grasp_env import N_SUBSTEPS
 
 __all__ = ["STALL_FACTOR", "bench_env"]
 
@@ -53,8 +54,6 @@ def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | 
     than in the replay), ``overhead_ratio``; ``env_physics_us`` (the env's own 20 ``mj_step``,
     timed in place) and ``overhead_ratio_in_env_physics`` = ``env_step_us / env_physics_us``
     (the share of IK, observation and Python alone, without that cache effect)."""
-    import dextgen_ctrl  # noqa: F401  (registers the ids)
-
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
     env = gym.make(env_id, disable_env_checker=True, **(env_kwargs or {}))

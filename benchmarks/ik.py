@@ -17,14 +17,15 @@ scene servos' ``kv/kp`` as its feed-forward lag; the physics and the errors are 
 
 from __future__ import annotations
 
+import dextgen_ctrl  # noqa: F401  (first: sets MUJOCO_GL before mujoco is imported)
 import time
 
 import mujoco
 import numpy as np
 
-from .controller import PalmPoseController
-from .rotations import geodesic_angle
-from .scene import ARM_ACTUATORS, ARM_JOINTS, load_scene
+from dextgen_ctrl.controller import PalmPoseController
+from dextgen_ctrl.rotations import geodesic_angle
+from dextgen_ctrl.scene import ARM_ACTUATORS, ARM_JOINTS, load_scene
 
 __all__ = ["SimArm", "bench_ik", "sample_palm_target", "track"]
 
@@ -121,7 +122,7 @@ def bench_ik(hand: str, n_targets: int = 200, seed: int = 0, backend: str = "min
     controller = sampler = PalmPoseController(model, data, hand)  # (its IK model samples the targets)
     sim = None
     if backend == "pink":
-        from .pink_controller import PinkPalmPoseController
+        from dextgen_ctrl.pink_controller import PinkPalmPoseController
 
         arm = SimArm(model, data)
         controller, sim = PinkPalmPoseController(hand, arm=arm, servo_lag=arm.servo_lag), (model, data)

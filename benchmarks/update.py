@@ -30,10 +30,10 @@ from typing import Sequence
 import numpy as np
 import torch
 
-from .ddpg import AgentConfig, DDPGAgent
-from .fast_update import PRECISIONS, FusedAdamStep
-from .jsonout import dumps
-from .networks import parse_action_layout
+from policies.ddpg import AgentConfig, DDPGAgent
+from policies.fast_update import PRECISIONS, FusedAdamStep
+from policies.jsonout import dumps
+from policies.networks import parse_action_layout
 
 __all__ = ["matmul_shapes", "bench_update", "main"]
 
