@@ -23,12 +23,16 @@ import torch
 import torch.distributed as dist
 import torch.multiprocessing as mp
 
-from policies.jsonout import dumps
 from policies.networks import mlp
 
-from .update import _layers, _median_ms
+from .common import median_ms, run_cli
+from .update import _layers
 
 __all__ = ["bench_allreduce", "gradient_numel", "main"]
+
+#: the result without ``--json``
+_TEXT = ("all_reduce of {megabytes} MB over {workers} gloo workers: {allreduce_ms} ms (latency {latency_ms} ms); "
+         "hidden behind a {backward_ms} ms backward: {overlap_hidden_ms} ms")
 
 
 def gradient_numel(obs: int = 40, goal: int = 3, act: int = 10, hidden: Sequence[int] = (256,) * 4) -> int:
@@ -48,7 +52,7 @@ def _worker(rank: int, world: int, tmp: str, numel: int, iters: int, out: str) -
         for _ in range(10):  # warm-up, then both workers start timing together
             fn()
         dist.barrier()
-        return _median_ms(fn, iters, warmup=0)
+        return median_ms(fn, iters, warmup=0)
 
     def backward() -> None:
         net(x).square().mean().backward()
@@ -91,20 +95,12 @@ def build_parser(prog: str = "dextgen bench allreduce") -> argparse.ArgumentPars
     p.add_argument("--numel", type=int, help="values all-reduced (default: the DDPG gradients, %(default)s)")
     p.add_argument("--workers", type=int, default=2, help="processes (default %(default)s)")
     p.add_argument("--iters", type=int, default=200, help="timed calls (default %(default)s)")
-    p.add_argument("--json", action="store_true", help="print one JSON line")
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    res = bench_allreduce(args.numel, args.workers, args.iters)
-    if args.json:
-        print(dumps(res))
-    else:
-        print(f"all_reduce of {res['megabytes']} MB over {res['workers']} gloo workers: {res['allreduce_ms']} ms "
-              f"(latency {res['latency_ms']} ms); hidden behind a {res['backward_ms']} ms backward: "
-              f"{res['overlap_hidden_ms']} ms")
-    return 0
+    return run_cli(build_parser(), argv, lambda args: bench_allreduce(args.numel, args.workers, args.iters),
+                   _TEXT.format_map)
 
 
 if __name__ == "__main__":

@@ -35,8 +35,9 @@ from pathlib import Path
 from typing import Sequence
 
 from policies.fast_update import PRECISIONS
-from policies.jsonout import dumps
 from policies.timing import PHASES
+
+from .common import run_cli
 
 __all__ = ["run_once", "bench_train", "main"]
 
@@ -110,27 +111,25 @@ def build_parser(prog: str = "dextgen bench train") -> argparse.ArgumentParser:
     p.add_argument("--config", help="YAML config of the runs")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="config override; repeatable")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--json", action="store_true")
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        res = bench_train(args.env, args.workers, args.seconds, args.precision, args.config, args.set, args.seed)
-    except (ValueError, RuntimeError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    if args.json:
-        print(dumps(res))
-    else:
-        runs = [res] + ([res["fp32"]] if "fp32" in res else [])
-        for r in runs:
-            top = ", ".join(f"{k} {v:.0%}" for k, v in sorted(r["shares"].items(), key=lambda kv: -kv[1])[:5])
-            print(f"{r['precision']}: {r['env_steps_per_s']:.1f} env steps/s over {r['loop_s']:.1f} s ({top})")
-        if "speedup" in res:
-            print(f"speedup over fp32: x{res['speedup']:.2f}")
-    return 0
+    return run_cli(build_parser(), argv, _run, _text)
+
+
+def _run(args: argparse.Namespace) -> dict:
+    return bench_train(args.env, args.workers, args.seconds, args.precision, args.config, args.set, args.seed)
+
+
+def _text(res: dict) -> str:
+    lines = []
+    for r in [res] + ([res["fp32"]] if "fp32" in res else []):
+        top = ", ".join(f"{k} {v:.0%}" for k, v in sorted(r["shares"].items(), key=lambda kv: -kv[1])[:5])
+        lines.append(f"{r['precision']}: {r['env_steps_per_s']:.1f} env steps/s over {r['loop_s']:.1f} s ({top})")
+    if "speedup" in res:
+        lines.append(f"speedup over fp32: x{res['speedup']:.2f}")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

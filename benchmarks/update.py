@@ -22,7 +22,6 @@ orientation + hand 1).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from typing import Sequence
@@ -32,10 +31,15 @@ import torch
 
 from policies.ddpg import AgentConfig, DDPGAgent
 from policies.fast_update import PRECISIONS, FusedAdamStep
-from policies.jsonout import dumps
 from policies.networks import parse_action_layout
 
+from .common import median_ms, run_cli
+
 __all__ = ["matmul_shapes", "bench_update", "main"]
+
+#: the result without ``--json``
+_TEXT = ("update {update_ms:.2f} ms (fp32), {fast_update_ms:.2f} ms ({fast_precision}, x{fast_vs_fp32:.2f}), "
+         "matmul floor {matmul_floor_ms:.2f} ms, ratio {ratio:.2f} ({threads} thread(s))")
 
 
 def _layers(in_dim: int, hidden: Sequence[int], out_dim: int) -> list[tuple[int, int]]:
@@ -57,18 +61,6 @@ def matmul_shapes(obs: int, goal: int, act: int, hidden: Sequence[int], batch: i
     shapes += fwd(actor) + fwd(critic) + dgrad(critic, first=True)  # actor through the critic
     shapes += wgrad(actor) + dgrad(actor, first=False)  # actor backward
     return shapes
-
-
-def _median_ms(fn, iters: int, warmup: int) -> float:
-    """Median wall time of ``fn()`` in milliseconds."""
-    for _ in range(warmup):
-        fn()
-    times = []
-    for _ in range(iters):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return 1000.0 * float(np.median(times))
 
 
 _BLOCK = 10  # consecutive updates per block in the fp32 / fast comparison
@@ -159,10 +151,10 @@ def bench_update(obs: int = 40, goal: int = 3, act_layout: dict | None = None, h
     step = lambda: (agent.update(tb), sync())  # noqa: E731
     update_ms, floor_ms = _interleaved_ms(step, floor, iters, warmup)
     fp32_ms, fast_ms = _blocks_ms(step, lambda: (fast.update(tb), sync()), iters)
-    floor_hot_ms = _median_ms(floor, iters, warmup)  # back to back: caches hot, optimistic
-    adam_ms = _median_ms(lambda: (agent.opt.step(), sync()), iters, warmup)
+    floor_hot_ms = median_ms(floor, iters, warmup)  # back to back: caches hot, optimistic
+    adam_ms = median_ms(lambda: (agent.opt.step(), sync()), iters, warmup)
     fast_adam = FusedAdamStep(agent.opt)
-    adam_fast_ms = _median_ms(lambda: (fast_adam.step(), sync()), iters, warmup)
+    adam_fast_ms = median_ms(lambda: (fast_adam.step(), sync()), iters, warmup)
     if old_threads is not None:
         torch.set_num_threads(old_threads)
     return {
@@ -187,21 +179,16 @@ def build_parser(prog: str = "dextgen bench update") -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, default=1, help="torch threads (0 = torch's default)")
     p.add_argument("--device", default="cpu")
     p.add_argument("--precision", choices=PRECISIONS, default="auto", help="precision of the fast update")
-    p.add_argument("--json", action="store_true")
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    res = bench_update(args.obs, args.goal, None, args.hidden, args.batch_size, args.iters,
-                       threads=args.threads or None, device=args.device, precision=args.precision)
-    if args.json:
-        print(dumps(res))
-    else:
-        print(f"update {res['update_ms']:.2f} ms (fp32), {res['fast_update_ms']:.2f} ms ({res['fast_precision']}, "
-              f"x{res['fast_vs_fp32']:.2f}), matmul floor {res['matmul_floor_ms']:.2f} ms, "
-              f"ratio {res['ratio']:.2f} ({res['threads']} thread(s))")
-    return 0
+    return run_cli(build_parser(), argv, _run, _TEXT.format_map)
+
+
+def _run(args: argparse.Namespace) -> dict:
+    return bench_update(args.obs, args.goal, None, args.hidden, args.batch_size, args.iters,
+                        threads=args.threads or None, device=args.device, precision=args.precision)
 
 
 if __name__ == "__main__":
