@@ -70,29 +70,29 @@ class Column:
     note: str = ""
 
 
-#: Data column -> our ShadowHand joint (the numbering shift J_spec = J_ours + 1; signs above).
-SHADOW_COLUMNS: tuple[Column, ...] = (
-    Column("wr2", "WRJ1", 1.0, "radial/ulnar deviation"),
-    Column("wr1", "WRJ0", 1.0, "flexion/extension (data range [-0.785, 0.524], ours [-0.698, 0.489])"),
-    Column("th5", "THJ4", -1.0, "thumb rotation: axis reversed along the thumb in our model"),
-    Column("th4", "THJ3", 1.0, "thumb abduction"),
-    Column("th3", "THJ2", 1.0),
-    Column("th2", "THJ1", 1.0),
-    Column("th1", "THJ0", 1.0, "thumb distal: data range [0, 1.571] is outside ours [-1.571, 0] except 0"),
-    Column("ff4", "FFJ3", 1.0, "abduction, + toward the thumb"),
-    Column("ff3", "FFJ2", 1.0),
-    Column("ff2", "FFJ1", 1.0, "coupled pair: FFJ0 follows (tendon T_FFJ1c)"),
-    Column("mf4", "MFJ3", 1.0),
-    Column("mf3", "MFJ2", 1.0),
-    Column("mf2", "MFJ1", 1.0, "coupled pair: MFJ0 follows"),
-    Column("rf4", "RFJ3", 1.0),
-    Column("rf3", "RFJ2", 1.0),
-    Column("rf2", "RFJ1", 1.0, "coupled pair: RFJ0 follows"),
-    Column("lf5", "LFJ4", 1.0, "little-finger metacarpal"),
-    Column("lf4", "LFJ3", 1.0),
-    Column("lf3", "LFJ2", 1.0),
-    Column("lf2", "LFJ1", 1.0, "coupled pair: LFJ0 follows"),
-)
+def _column(name: str, sign: float = 1.0, note: str = "") -> Column:
+    """Data column ``name`` (spec numbering) -> our joint of the same finger, one number lower
+    (``ff3`` -> ``FFJ2``)."""
+    return Column(name, f"{name[:2].upper()}J{int(name[2:]) - 1}", sign, note)
+
+
+#: Notes of the columns that need one (signs, ranges, couplings).
+_NOTES: dict[str, str] = {
+    "wr2": "radial/ulnar deviation",
+    "wr1": "flexion/extension (data range [-0.785, 0.524], ours [-0.698, 0.489])",
+    "th5": "thumb rotation: axis reversed along the thumb in our model",
+    "th4": "thumb abduction",
+    "th1": "thumb distal: data range [0, 1.571] is outside ours [-1.571, 0] except 0",
+    "ff4": "abduction, + toward the thumb",
+    "ff2": "coupled pair: FFJ0 follows (tendon T_FFJ1c)",
+    **{f"{f}f2": f"coupled pair: {f.upper()}FJ0 follows" for f in "mrl"},
+    "lf5": "little-finger metacarpal",
+}
+
+#: Data column -> our ShadowHand joint, in the file's order (the numbering shift
+#: J_spec = J_ours + 1; signs above: only ``th5`` is reversed).
+SHADOW_COLUMNS: tuple[Column, ...] = tuple(
+    _column(name, -1.0 if name == "th5" else 1.0, _NOTES.get(name, "")) for name in SH_EIGEN_NAMES)
 
 
 # --------------------------------------------------------------------------- reading
