@@ -1,13 +1,8 @@
-"""Benchmark of the gradient all_reduce that a multi-worker run does after every backward pass.
+"""The gradient all_reduce that a multi-worker run does after every backward pass, timed.
 
-``dextgen bench allreduce --json`` starts ``--workers`` processes (gloo, on this machine) and
-prints the median time of one ``all_reduce`` of the DDPG gradients (``numel``: the actor and
-critic parameters of the 4×256 networks of ``dextgen bench update``, float32), of a tiny
-tensor (the latency floor), and the same gradient all_reduce while each worker runs an
-autograd backward pass (``overlap_backward_*``: launched asynchronously, then the backward of
-the critic network, then ``wait``): how much of it a DistributedDataParallel-style overlap
-could hide. With ``update_ms`` from ``dextgen bench update`` this bounds the speedup of a
-2-worker run: ``2 * update_ms / (update_ms + allreduce_ms)`` when nothing overlaps.
+With ``update_ms`` of :mod:`benchmarks.update` it bounds the speedup of a 2-worker run:
+``2 * update_ms / (update_ms + allreduce_ms)`` when nothing overlaps
+(``dextgen bench allreduce``; :func:`bench_allreduce` describes each field).
 """
 
 from __future__ import annotations
@@ -73,7 +68,15 @@ def _worker(rank: int, world: int, tmp: str, numel: int, iters: int, out: str) -
 
 
 def bench_allreduce(numel: int | None = None, workers: int = 2, iters: int = 200) -> dict:
-    """Time the all_reduce in ``workers`` gloo processes (see the module doc)."""
+    """Time the all_reduce in ``workers`` gloo processes on this machine.
+
+    ``allreduce_ms``: median time of one ``all_reduce`` of ``numel`` float32 values (default
+    :func:`gradient_numel`: the actor and critic parameters of the 4×256 networks of
+    :mod:`benchmarks.update`); ``latency_ms``: the same for a tiny tensor (the latency floor);
+    ``overlap_backward_ms``: the gradient all_reduce launched asynchronously, then each worker's
+    autograd backward of the critic network (``backward_ms`` alone), then ``wait``;
+    ``overlap_hidden_ms``: how much of the all_reduce that overlap hides, what a
+    DistributedDataParallel-style overlap could gain."""
     numel = gradient_numel() if numel is None else int(numel)
     if workers < 2:
         raise ValueError(f"workers must be >= 2, got {workers}")

@@ -1,25 +1,8 @@
 """How fast an env steps, and how much of that is the physics.
 
-``bench_env(env_id)`` runs ``steps`` env steps with uniformly random actions (resetting at the
-end of each episode), timing every ``step`` call; after each one it replays exactly that step's
-20 ``mj_step`` calls, timed, on the env's own ``MjData`` from the state before the step and with
-the ``ctrl`` the step held (the pure physics cost of the same motion, under the same machine
-load). MuJoCo is deterministic, so the replay ends in the very state the env step left (checked:
-``replay_mismatches`` counts the steps where it did not), and the env goes on from there.
-``overhead_ratio = env_step_us / physics_us``: what the IK, the observation and Python add on top
-of the physics (target <= 1.25).
-
-Replaying on the env's own data matters: a replay on a second ``MjData`` puts that data
-through the caches between any two env steps, which no user's loop does, and slows each step.
-
-The means leave out the steps this VM stalled in (``stalled_steps``: an env step or its replay
-slower than :data:`STALL_FACTOR` times its median; both are dropped): a single pause of a VM
-is many steps long, so a few of them move a mean and the ratio of raw means
-(``overhead_ratio_raw``, also reported) swings between runs of the same code.
-The objects made during set-up are moved out of the garbage collector's reach
-(:func:`gc.freeze`, as the trainer does), so that a collector pause, which scales with the
-whole process's heap rather than with the env, does not land inside a timed step.
-``dextgen bench env --env ID --steps 5000 --json`` prints the dict.
+Each env step is timed against a replay of its own physics, so that the ratio shows what the
+IK, the observation and Python add on top (``dextgen bench env``; :func:`bench_env` describes
+the method and each field).
 """
 
 from __future__ import annotations
@@ -44,7 +27,27 @@ STALL_FACTOR = 10.0  #: a step or replay this many times its median is a VM stal
 
 
 def bench_env(env_id: str, steps: int = 5000, seed: int = 0, env_kwargs: dict | None = None) -> dict[str, Any]:
-    """Benchmark ``env_id`` (see the module doc). Returns a JSON-serialisable dict with
+    """Benchmark ``env_id``: ``steps`` env steps with uniformly random actions (resetting at the
+    end of each episode), every ``step`` call timed; after each one, exactly that step's 20
+    ``mj_step`` calls are replayed, timed, on the env's own ``MjData`` from the state before the
+    step and with the ``ctrl`` the step held (the pure physics cost of the same motion, under the
+    same machine load). MuJoCo is deterministic, so the replay ends in the very state the env
+    step left (checked: ``replay_mismatches`` counts the steps where it did not), and the env
+    goes on from there. ``overhead_ratio = env_step_us / physics_us``: what the IK, the
+    observation and Python add on top of the physics (target <= 1.25).
+
+    Replaying on the env's own data matters: a replay on a second ``MjData`` puts that data
+    through the caches between any two env steps, which no user's loop does, and slows each step.
+
+    The means leave out the steps this VM stalled in (``stalled_steps``: an env step or its replay
+    slower than :data:`STALL_FACTOR` times its median; both are dropped): a single pause of a VM
+    is many steps long, so a few of them move a mean and the ratio of raw means
+    (``overhead_ratio_raw``, also reported) swings between runs of the same code. The objects
+    made during set-up are moved out of the garbage collector's reach (:func:`gc.freeze`, as the
+    trainer does), so that a collector pause, which scales with the whole process's heap rather
+    than with the env, does not land inside a timed step.
+
+    Returns a JSON-serialisable dict with
     ``steps_per_s`` (steps per second of env time: step and reset calls, stalls included),
     ``env_step_us`` (mean ``step`` call; the means leave out the ``stalled_steps``, see
     :data:`STALL_FACTOR`; ``*_raw``: over all steps), ``reset_us``, ``physics_us`` (20

@@ -1,18 +1,8 @@
-"""Benchmark of :class:`~dextgen_ctrl.controller.PalmPoseController`, with physics.
+"""The palm-pose controller with physics: its step time, and how well it tracks reachable targets.
 
-For each of ``n_targets`` random reachable palm poses (:func:`sample_palm_target`: the palm
-of a random arm configuration, over the table, palm within 90 degrees of facing down), the scene is reset to its ``home``
-keyframe and the controller tracks the target for up to 25 control periods, each period one
-``controller.step()`` followed by 20 physics steps. Errors are those of the *simulated* palm
-site after the last period; a target counts as reached at the first period after which the
-palm is within 5 mm and 0.05 rad.
-
-``backend="pink"`` times :class:`~dextgen_ctrl.pink_controller.PinkPalmPoseController` on the
-same targets (same seed): it reads the simulated arm joints and writes the arm ctrl through an
-:class:`~dextgen_ctrl.pink_controller.ArmInterface` on the scene (:class:`SimArm`), with the
-scene servos' ``kv/kp`` as its feed-forward lag; the physics and the errors are as above.
-
-``dextgen bench ik --hand H [--backend pink] --json`` prints :func:`bench_ik`'s dictionary.
+The controller runs every control period, so its step must stay far below the period; the
+tracking errors are those of the simulated palm, not of the IK model (``dextgen bench ik``;
+:func:`bench_ik`). The target sampler and tracker serve the controller tests too.
 """
 
 from __future__ import annotations
@@ -116,7 +106,19 @@ class SimArm:
 
 def bench_ik(hand: str, n_targets: int = 200, seed: int = 0, backend: str = "mink") -> dict:
     """Time the controller's ``step`` (``backend``: ``"mink"`` or ``"pink"``) and measure
-    tracking with physics (see module doc)."""
+    tracking with physics.
+
+    For each of ``n_targets`` random reachable palm poses (:func:`sample_palm_target`), the scene
+    is reset to its ``home`` keyframe and the controller tracks the target for up to
+    :data:`N_PERIODS` control periods, each one ``controller.step()`` followed by
+    :data:`PHYSICS_STEPS` physics steps (:func:`track`). Errors are those of the *simulated* palm
+    site after the last period; a target counts as reached at the first period after which the
+    palm is within :data:`POS_TOL` and :data:`ROT_TOL`.
+
+    ``backend="pink"`` times :class:`~dextgen_ctrl.pink_controller.PinkPalmPoseController` on
+    the same targets (same seed): it reads the simulated arm joints and writes the arm ctrl
+    through an :class:`~dextgen_ctrl.pink_controller.ArmInterface` on the scene
+    (:class:`SimArm`), with the scene servos' ``kv/kp`` as its feed-forward lag."""
     model = load_scene(hand)
     data = mujoco.MjData(model)
     controller = sampler = PalmPoseController(model, data, hand)  # (its IK model samples the targets)

@@ -1,9 +1,5 @@
-"""IK speed and accuracy, the numbers ``dextgen-retarget bench --json`` prints.
-
-* synthetic human grasps (one process, warm start from the previous grasp): milliseconds per
-  grasp for target making + IK, median / p95 keypoint and fingertip residuals after scaling;
-* self-consistency: keypoints from the robot's own forward kinematics at random joint
-  configurations (couplings respected), retargeted back: median keypoint and joint errors.
+"""Retargeting IK speed and accuracy (``dextgen-retarget bench``): what a grasp costs and how
+close the IK gets, on synthetic grasps and on the robot's own keypoints.
 """
 
 from __future__ import annotations
@@ -37,6 +33,15 @@ def self_consistency(robot: RobotHand, maker: TargetMaker, n: int = 100, seed: i
 
 
 def run_bench(hand: str, n: int = 200, seed: int = 0) -> dict[str, Any]:
+    """The numbers ``dextgen-retarget bench --json`` prints.
+
+    * ``n`` synthetic human grasps (one process, warm start from the previous grasp):
+      milliseconds per grasp for target making + IK, median / p95 keypoint and fingertip
+      residuals after scaling;
+    * self-consistency (:func:`self_consistency`): keypoints from the robot's own forward
+      kinematics at random joint configurations (couplings respected), retargeted back:
+      median keypoint and joint errors.
+    """
     robot = RobotHand.from_hand(hand)
     table = correspondence(hand)
     maker = TargetMaker(robot, table)

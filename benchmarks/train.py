@@ -1,25 +1,8 @@
-"""Benchmark of a real training run: env steps per second and where the time goes.
+"""A real training run timed: env steps per second and where the time goes.
 
-``dextgen bench train --env ID --workers N --seconds S --json`` (or ``python -m
-benchmarks.train ...``) runs the trainer itself (``dextgen train``, through the
-multi-worker launcher for ``N > 1``) into a temporary run directory, with
-``time_limit_s = S`` (the epoch in which ``S`` seconds pass still runs its test episodes
-and writes its files), no early stop and as many epochs as the time allows. It prints one
-JSON object:
-
-``env_steps_per_s``
-    training env steps of all workers per second of the training loop (rank 0's loop
-    time, from the end of the set-up to the end of the last epoch's files).
-``shares``
-    the share of that time in each phase of :data:`policies.timing.PHASES` (rank 0's;
-    they add up to 1), ``phase_s`` the seconds.
-``precision``
-    what the run's ``precision`` resolved to.
-
-By default the run is made twice, at ``--precision auto`` (the fast path) and at
-``fp32``; the top-level fields are the fast run's, ``fp32`` holds the baseline's, and
-``speedup`` is ``env_steps_per_s / fp32.env_steps_per_s``. ``--precision P`` makes one
-run at ``P``. ``--config FILE`` and ``--set KEY=VALUE`` are the trainer's.
+It runs the trainer itself, so it measures what a user's run gets, the fast path against
+fp32 (``dextgen bench train`` or ``python -m benchmarks.train``; :func:`bench_train`
+describes the fields).
 """
 
 from __future__ import annotations
@@ -50,7 +33,7 @@ def _finite(x: float) -> float:
 
 def run_once(env_id: str, workers: int, seconds: float, precision: str, config: str | None = None,
              sets: Sequence[str] = (), seed: int = 0) -> dict:
-    """One timed training run in a fresh process (see the module doc); returns its fields."""
+    """One timed training run in a fresh process; returns its fields (see :func:`bench_train`)."""
     with tempfile.TemporaryDirectory(prefix="dextgen-bench-train-") as tmp:
         cmd = [sys.executable, "-c", _LAUNCH, "--workers", str(workers), "--env", env_id, "--seed", str(seed),
                "--out", str(Path(tmp) / "run"), "--no-progress", "--json"]
@@ -87,7 +70,18 @@ def run_once(env_id: str, workers: int, seconds: float, precision: str, config: 
 
 def bench_train(env_id: str, workers: int = 1, seconds: float = 60.0, precision: str | None = None,
                 config: str | None = None, sets: Sequence[str] = (), seed: int = 0) -> dict:
-    """The fast run (``precision`` or ``auto``) and, unless ``precision`` is given, the fp32 one."""
+    """The fast run (``precision`` or ``auto``) and, unless ``precision`` is given, the fp32 one.
+
+    Each run is ``dextgen train`` (through the multi-worker launcher for ``workers > 1``) into a
+    temporary run directory, with ``time_limit_s = seconds`` (the epoch in which that time passes
+    still runs its test episodes and writes its files), no early stop and as many epochs as the
+    time allows; ``config`` and ``sets`` (``KEY=VALUE``) are the trainer's. Fields of a run:
+    ``env_steps_per_s`` (training env steps of all workers per second of rank 0's training loop,
+    from the end of the set-up to the end of the last epoch's files), ``shares`` (the share of
+    that time in each phase of :data:`policies.timing.PHASES`, rank 0's, adding up to 1),
+    ``phase_s`` (the seconds), ``precision`` (what the run's ``precision`` resolved to). The
+    top-level fields are the fast run's; ``fp32`` holds the baseline's and ``speedup`` is
+    ``env_steps_per_s / fp32.env_steps_per_s``."""
     if precision is not None and precision not in PRECISIONS:
         raise ValueError(f"--precision: expected one of {', '.join(PRECISIONS)}, got {precision!r}")
     if workers < 1 or seconds <= 0:

@@ -1,22 +1,7 @@
-"""Benchmark of one DDPG optimisation step: fp32, the fast path, and the matrix-multiply floor.
+"""One DDPG optimisation step timed: fp32, the fast path, and the matrix-multiply floor.
 
-``dextgen bench update --json`` prints ``update_ms`` (median wall time of one fp32
-:meth:`policies.ddpg.DDPGAgent.update` at batch 256 with the 4×256 networks: target
-actor and critic forward, critic forward + backward + Adam, actor forward through the
-critic + backward + Adam), ``matmul_floor_ms`` (the fp32 update's matrix products alone,
-one ``torch.mm`` each, on preallocated tensors: forward, data-gradient and
-weight-gradient products exactly as autograd needs them) and ``ratio``;
-timed interleaved (update, floor, update, ...) so that both see the same machine load and
-cache state; ``matmul_floor_hot_ms`` / ``ratio_hot`` time the floor back to back (hot
-caches, an optimistic floor). ``fast_update_ms`` is the same update at ``--precision``
-(default ``auto``: the bf16 path where the CPU has bf16 products; ``fast_precision`` says
-what it resolved to), timed against ``fp32_update_ms`` in alternating blocks of 10
-consecutive updates, as the trainer runs them (so with warmer caches than ``update_ms``);
-``fast_vs_fp32`` is their ratio. ``adam_ms`` is ``torch.optim.Adam(fused=True).step()`` over both
-networks alone and ``adam_fast_ms`` the fast path's call of the same kernel
-(:class:`policies.fast_update.FusedAdamStep`). Default: one thread
-(``torch.set_num_threads(1)``), obs 40, goal 3, action 10 (translation 3 + 6D
-orientation + hand 1).
+How close the update comes to the time its matrix products alone take, and what the fast
+path gains over fp32 (``dextgen bench update``; :func:`bench_update` describes each field).
 """
 
 from __future__ import annotations
@@ -127,7 +112,23 @@ def bench_update(obs: int = 40, goal: int = 3, act_layout: dict | None = None, h
                  batch: int = 256, iters: int = 50, warmup: int = 10, threads: int | None = 1,
                  device: str = "cpu", seed: int = 0, precision: str = "auto") -> dict:
     """Time one fp32 update, the fast update at ``precision``, their matrix-multiply floor and
-    Adam alone (see the module doc for each field of the result)."""
+    Adam alone.
+
+    ``update_ms``: median wall time of one fp32 :meth:`policies.ddpg.DDPGAgent.update` (target
+    actor and critic forward, critic forward + backward + Adam, actor forward through the
+    critic + backward + Adam); ``matmul_floor_ms``: the fp32 update's matrix products alone, one
+    ``torch.mm`` each, on preallocated tensors (forward, data-gradient and weight-gradient
+    products exactly as autograd needs them), and ``ratio``; the two are timed interleaved
+    (update, floor, update, ...) so that both see the same machine load and cache state.
+    ``matmul_floor_hot_ms`` / ``ratio_hot`` time the floor back to back (hot caches, an
+    optimistic floor). ``fast_update_ms``: the same update at ``precision`` (``auto``: the bf16
+    path where the CPU has bf16 products; ``fast_precision`` says what it resolved to), timed
+    against ``fp32_update_ms`` in alternating blocks of 10 consecutive updates, as the trainer
+    runs them (so with warmer caches than ``update_ms``); ``fast_vs_fp32`` is their ratio.
+    ``adam_ms``: ``torch.optim.Adam(fused=True).step()`` over both networks alone,
+    ``adam_fast_ms`` the fast path's call of the same kernel
+    (:class:`policies.fast_update.FusedAdamStep`). Defaults: one thread, obs 40, goal 3,
+    action 10 (translation 3 + 6D orientation + hand 1), batch 256, 4×256 networks."""
     old_threads = None
     if threads:
         old_threads = torch.get_num_threads()
