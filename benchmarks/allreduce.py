@@ -1,13 +1,8 @@
-"""Benchmark of the gradient all_reduce that a multi-worker run does after every backward pass.
+"""The gradient all_reduce that a multi-worker run does after every backward pass, timed.
 
-``dextgen bench allreduce --json`` starts ``--workers`` processes (gloo, on this machine) and
-prints the median time of one ``all_reduce`` of the DDPG gradients (``numel``: the actor and
-critic parameters of the 4×256 networks of ``dextgen bench update``, float32), of a tiny
-tensor (the latency floor), and the same gradient all_reduce while each worker runs an
-autograd backward pass (``overlap_backward_*``: launched asynchronously, then the backward of
-the critic network, then ``wait``): how much of it a DistributedDataParallel-style overlap
-could hide. With ``update_ms`` from ``dextgen bench update`` this bounds the speedup of a
-2-worker run: ``2 * update_ms / (update_ms + allreduce_ms)`` when nothing overlaps.
+With ``update_ms`` of :mod:`benchmarks.update` it bounds the speedup of a 2-worker run:
+``2 * update_ms / (update_ms + allreduce_ms)`` when nothing overlaps
+(``dextgen bench allreduce``; :func:`bench_allreduce` describes each field).
 """
 
 from __future__ import annotations
@@ -23,11 +18,16 @@ import torch
 import torch.distributed as dist
 import torch.multiprocessing as mp
 
-from .bench import _layers, _median_ms
-from .jsonout import dumps
-from .networks import mlp
+from policies.networks import mlp
+
+from .common import median_ms, run_cli
+from .update import _layers
 
 __all__ = ["bench_allreduce", "gradient_numel", "main"]
+
+#: the result without ``--json``
+_TEXT = ("all_reduce of {megabytes} MB over {workers} gloo workers: {allreduce_ms} ms (latency {latency_ms} ms); "
+         "hidden behind a {backward_ms} ms backward: {overlap_hidden_ms} ms")
 
 
 def gradient_numel(obs: int = 40, goal: int = 3, act: int = 10, hidden: Sequence[int] = (256,) * 4) -> int:
@@ -47,7 +47,7 @@ def _worker(rank: int, world: int, tmp: str, numel: int, iters: int, out: str) -
         for _ in range(10):  # warm-up, then both workers start timing together
             fn()
         dist.barrier()
-        return _median_ms(fn, iters, warmup=0)
+        return median_ms(fn, iters, warmup=0)
 
     def backward() -> None:
         net(x).square().mean().backward()
@@ -68,7 +68,15 @@ def _worker(rank: int, world: int, tmp: str, numel: int, iters: int, out: str) -
 
 
 def bench_allreduce(numel: int | None = None, workers: int = 2, iters: int = 200) -> dict:
-    """Time the all_reduce in ``workers`` gloo processes (see the module doc)."""
+    """Time the all_reduce in ``workers`` gloo processes on this machine.
+
+    ``allreduce_ms``: median time of one ``all_reduce`` of ``numel`` float32 values (default
+    :func:`gradient_numel`: the actor and critic parameters of the 4×256 networks of
+    :mod:`benchmarks.update`); ``latency_ms``: the same for a tiny tensor (the latency floor);
+    ``overlap_backward_ms``: the gradient all_reduce launched asynchronously, then each worker's
+    autograd backward of the critic network (``backward_ms`` alone), then ``wait``;
+    ``overlap_hidden_ms``: how much of the all_reduce that overlap hides, what a
+    DistributedDataParallel-style overlap could gain."""
     numel = gradient_numel() if numel is None else int(numel)
     if workers < 2:
         raise ValueError(f"workers must be >= 2, got {workers}")
@@ -90,20 +98,12 @@ def build_parser(prog: str = "dextgen bench allreduce") -> argparse.ArgumentPars
     p.add_argument("--numel", type=int, help="values all-reduced (default: the DDPG gradients, %(default)s)")
     p.add_argument("--workers", type=int, default=2, help="processes (default %(default)s)")
     p.add_argument("--iters", type=int, default=200, help="timed calls (default %(default)s)")
-    p.add_argument("--json", action="store_true", help="print one JSON line")
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    res = bench_allreduce(args.numel, args.workers, args.iters)
-    if args.json:
-        print(dumps(res))
-    else:
-        print(f"all_reduce of {res['megabytes']} MB over {res['workers']} gloo workers: {res['allreduce_ms']} ms "
-              f"(latency {res['latency_ms']} ms); hidden behind a {res['backward_ms']} ms backward: "
-              f"{res['overlap_hidden_ms']} ms")
-    return 0
+    return run_cli(build_parser(), argv, lambda args: bench_allreduce(args.numel, args.workers, args.iters),
+                   _TEXT.format_map)
 
 
 if __name__ == "__main__":

@@ -1,28 +1,12 @@
-"""Benchmark of one DDPG optimisation step: fp32, the fast path, and the matrix-multiply floor.
+"""One DDPG optimisation step timed: fp32, the fast path, and the matrix-multiply floor.
 
-``dextgen bench update --json`` prints ``update_ms`` (median wall time of one fp32
-:meth:`policies.ddpg.DDPGAgent.update` at batch 256 with the 4×256 networks: target
-actor and critic forward, critic forward + backward + Adam, actor forward through the
-critic + backward + Adam), ``matmul_floor_ms`` (the fp32 update's matrix products alone,
-one ``torch.mm`` each, on preallocated tensors: forward, data-gradient and
-weight-gradient products exactly as autograd needs them) and ``ratio``;
-timed interleaved (update, floor, update, ...) so that both see the same machine load and
-cache state; ``matmul_floor_hot_ms`` / ``ratio_hot`` time the floor back to back (hot
-caches, an optimistic floor). ``fast_update_ms`` is the same update at ``--precision``
-(default ``auto``: the bf16 path where the CPU has bf16 products; ``fast_precision`` says
-what it resolved to), timed against ``fp32_update_ms`` in alternating blocks of 10
-consecutive updates, as the trainer runs them (so with warmer caches than ``update_ms``);
-``fast_vs_fp32`` is their ratio. ``adam_ms`` is ``torch.optim.Adam(fused=True).step()`` over both
-networks alone and ``adam_fast_ms`` the fast path's call of the same kernel
-(:class:`policies.fast_update.FusedAdamStep`). Default: one thread
-(``torch.set_num_threads(1)``), obs 40, goal 3, action 10 (translation 3 + 6D
-orientation + hand 1).
+How close the update comes to the time its matrix products alone take, and what the fast
+path gains over fp32 (``dextgen bench update``; :func:`bench_update` describes each field).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from typing import Sequence
@@ -30,12 +14,17 @@ from typing import Sequence
 import numpy as np
 import torch
 
-from .ddpg import AgentConfig, DDPGAgent
-from .fast_update import PRECISIONS, FusedAdamStep
-from .jsonout import dumps
-from .networks import parse_action_layout
+from policies.ddpg import AgentConfig, DDPGAgent
+from policies.fast_update import PRECISIONS, FusedAdamStep
+from policies.networks import parse_action_layout
+
+from .common import median_ms, run_cli
 
 __all__ = ["matmul_shapes", "bench_update", "main"]
+
+#: the result without ``--json``
+_TEXT = ("update {update_ms:.2f} ms (fp32), {fast_update_ms:.2f} ms ({fast_precision}, x{fast_vs_fp32:.2f}), "
+         "matmul floor {matmul_floor_ms:.2f} ms, ratio {ratio:.2f} ({threads} thread(s))")
 
 
 def _layers(in_dim: int, hidden: Sequence[int], out_dim: int) -> list[tuple[int, int]]:
@@ -57,18 +46,6 @@ def matmul_shapes(obs: int, goal: int, act: int, hidden: Sequence[int], batch: i
     shapes += fwd(actor) + fwd(critic) + dgrad(critic, first=True)  # actor through the critic
     shapes += wgrad(actor) + dgrad(actor, first=False)  # actor backward
     return shapes
-
-
-def _median_ms(fn, iters: int, warmup: int) -> float:
-    """Median wall time of ``fn()`` in milliseconds."""
-    for _ in range(warmup):
-        fn()
-    times = []
-    for _ in range(iters):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return 1000.0 * float(np.median(times))
 
 
 _BLOCK = 10  # consecutive updates per block in the fp32 / fast comparison
@@ -135,7 +112,23 @@ def bench_update(obs: int = 40, goal: int = 3, act_layout: dict | None = None, h
                  batch: int = 256, iters: int = 50, warmup: int = 10, threads: int | None = 1,
                  device: str = "cpu", seed: int = 0, precision: str = "auto") -> dict:
     """Time one fp32 update, the fast update at ``precision``, their matrix-multiply floor and
-    Adam alone (see the module doc for each field of the result)."""
+    Adam alone.
+
+    ``update_ms``: median wall time of one fp32 :meth:`policies.ddpg.DDPGAgent.update` (target
+    actor and critic forward, critic forward + backward + Adam, actor forward through the
+    critic + backward + Adam); ``matmul_floor_ms``: the fp32 update's matrix products alone, one
+    ``torch.mm`` each, on preallocated tensors (forward, data-gradient and weight-gradient
+    products exactly as autograd needs them), and ``ratio``; the two are timed interleaved
+    (update, floor, update, ...) so that both see the same machine load and cache state.
+    ``matmul_floor_hot_ms`` / ``ratio_hot`` time the floor back to back (hot caches, an
+    optimistic floor). ``fast_update_ms``: the same update at ``precision`` (``auto``: the bf16
+    path where the CPU has bf16 products; ``fast_precision`` says what it resolved to), timed
+    against ``fp32_update_ms`` in alternating blocks of 10 consecutive updates, as the trainer
+    runs them (so with warmer caches than ``update_ms``); ``fast_vs_fp32`` is their ratio.
+    ``adam_ms``: ``torch.optim.Adam(fused=True).step()`` over both networks alone,
+    ``adam_fast_ms`` the fast path's call of the same kernel
+    (:class:`policies.fast_update.FusedAdamStep`). Defaults: one thread, obs 40, goal 3,
+    action 10 (translation 3 + 6D orientation + hand 1), batch 256, 4×256 networks."""
     old_threads = None
     if threads:
         old_threads = torch.get_num_threads()
@@ -159,10 +152,10 @@ def bench_update(obs: int = 40, goal: int = 3, act_layout: dict | None = None, h
     step = lambda: (agent.update(tb), sync())  # noqa: E731
     update_ms, floor_ms = _interleaved_ms(step, floor, iters, warmup)
     fp32_ms, fast_ms = _blocks_ms(step, lambda: (fast.update(tb), sync()), iters)
-    floor_hot_ms = _median_ms(floor, iters, warmup)  # back to back: caches hot, optimistic
-    adam_ms = _median_ms(lambda: (agent.opt.step(), sync()), iters, warmup)
+    floor_hot_ms = median_ms(floor, iters, warmup)  # back to back: caches hot, optimistic
+    adam_ms = median_ms(lambda: (agent.opt.step(), sync()), iters, warmup)
     fast_adam = FusedAdamStep(agent.opt)
-    adam_fast_ms = _median_ms(lambda: (fast_adam.step(), sync()), iters, warmup)
+    adam_fast_ms = median_ms(lambda: (fast_adam.step(), sync()), iters, warmup)
     if old_threads is not None:
         torch.set_num_threads(old_threads)
     return {
@@ -187,21 +180,16 @@ def build_parser(prog: str = "dextgen bench update") -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, default=1, help="torch threads (0 = torch's default)")
     p.add_argument("--device", default="cpu")
     p.add_argument("--precision", choices=PRECISIONS, default="auto", help="precision of the fast update")
-    p.add_argument("--json", action="store_true")
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    res = bench_update(args.obs, args.goal, None, args.hidden, args.batch_size, args.iters,
-                       threads=args.threads or None, device=args.device, precision=args.precision)
-    if args.json:
-        print(dumps(res))
-    else:
-        print(f"update {res['update_ms']:.2f} ms (fp32), {res['fast_update_ms']:.2f} ms ({res['fast_precision']}, "
-              f"x{res['fast_vs_fp32']:.2f}), matmul floor {res['matmul_floor_ms']:.2f} ms, "
-              f"ratio {res['ratio']:.2f} ({res['threads']} thread(s))")
-    return 0
+    return run_cli(build_parser(), argv, _run, _TEXT.format_map)
+
+
+def _run(args: argparse.Namespace) -> dict:
+    return bench_update(args.obs, args.goal, None, args.hidden, args.batch_size, args.iters,
+                        threads=args.threads or None, device=args.device, precision=args.precision)
 
 
 if __name__ == "__main__":
