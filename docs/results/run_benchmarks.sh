@@ -39,7 +39,7 @@ for s in $sections; do
              done ;;
     ik) for h in $HANDS; do $B bench ik --hand $h --json >> "$out"; done ;;
     env|env_repeat) for h in ParallelJaw Barrett Shadow; do for o in Reach Cube Sphere Cylinder Mesh; do for v in "" Orient; do
-           $B bench env --env DextGen/$h$o$v-v1 --steps 5000 --json >> "$out"
+           $B bench env --env DextGen/$h$o$v-v2 --steps 5000 --json >> "$out"
          done; done; done ;;
     update) $B bench update --json >> "$out" ;;
     allreduce) $B bench allreduce --json >> "$out" ;;
@@ -48,7 +48,7 @@ for s in $sections; do
                 $B scripted --hand $1 --object $2 --episodes 100 --seed 0 --json >> "$out"
               done ;;
     scripted_env) for e in ParallelJawCube BarrettSphere ShadowSphere; do
-                    $B scripted --env DextGen/$e-v1 --episodes 100 --seed 0 --json >> "$out"
+                    $B scripted --env DextGen/$e-v2 --episodes 100 --seed 0 --json >> "$out"
                   done ;;
     train) # a real 2-worker training run, the fast path and fp32 in turn (issue baseline: ddpg_her.yaml)
            $B bench train --env DextGen/ParallelJawCube-v2 --workers 2 --config configs/ddpg_her.yaml --seconds 45 --json >> "$out"
