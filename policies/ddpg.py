@@ -46,6 +46,7 @@ from . import distributed as D
 from .fast_update import BF16Update, resolve_precision
 from .networks import Actor, Critic, HeadSpec
 from .normalizer import Normalizer
+from .update_step import no_lap, reduce_and_step
 
 __all__ = ["AgentConfig", "DDPGAgent"]
 
@@ -83,10 +84,6 @@ class AgentConfig:
             return (-1.0 / (1.0 - self.gamma), 0.0)
         lo, hi = tc
         return (float(lo), float(hi))
-
-
-def _no_lap(name: str) -> None:
-    return None
 
 
 def _make_adam(groups: list[dict]) -> torch.optim.Optimizer:
@@ -199,7 +196,7 @@ class DDPGAgent:
         ``timer`` (a :class:`policies.timing.PhaseTimer`, optional) gets the step's phases:
         ``update_forward``, ``update_backward``, ``grad_average``, ``optimizer``.
         """
-        lap = _no_lap
+        lap = no_lap
         if timer is not None:
             timer.mark()
             lap = timer.lap
@@ -226,11 +223,7 @@ class DDPGAgent:
         grads = torch.autograd.grad(critic_loss + actor_loss, self._params)
         for p, gr in zip(self._params, grads):
             p.grad = gr
-        lap("update_backward")
-        D.all_reduce_grads(self._params)  # one collective for both networks
-        lap("grad_average")
-        self.opt.step()
-        lap("optimizer")
+        reduce_and_step(self._params, D.all_reduce_grads, self.opt.step, lap)
         return torch.stack((critic_loss.detach(), actor_loss.detach(), q.detach().mean(), reg.detach())).float()
 
     def actor_loss(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

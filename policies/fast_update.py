@@ -36,17 +36,17 @@ the step is written out by hand instead:
 from __future__ import annotations
 
 import functools
-from typing import TYPE_CHECKING, Callable
+from typing import Callable, Protocol, Sequence
 
 import torch
 
 from . import distributed as D
+from .networks import Actor, Critic, HeadSpec
+from .normalizer import Normalizer
 from .rotations import _EPS, _gs_backward, _gs_forward
+from .update_step import Lap, no_lap, reduce_and_step
 
-if TYPE_CHECKING:
-    from .ddpg import DDPGAgent
-
-__all__ = ["PRECISIONS", "cpu_has_fast_bf16", "resolve_precision", "FusedAdamStep", "BF16Update"]
+__all__ = ["PRECISIONS", "cpu_has_fast_bf16", "resolve_precision", "FusedAdamStep", "BF16Update", "UpdatedAgent"]
 
 PRECISIONS = ("fp32", "bf16", "auto")
 _BF16 = torch.bfloat16
@@ -88,10 +88,6 @@ def resolve_precision(precision: str, device: torch.device | str) -> str:
     if dev.type == "cuda":
         return "bf16" if torch.cuda.is_bf16_supported() else "fp32"
     return "bf16" if dev.type == "cpu" and cpu_has_fast_bf16() else "fp32"
-
-
-def _no_lap(name: str) -> None:
-    return None
 
 
 def _addmm_relu(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -219,14 +215,45 @@ class _Net:
         torch._foreach_copy_(self.w16, [p.detach() for p in self.params])
 
 
+class LossConfig(Protocol):
+    """The hyper-parameters the update reads (:class:`policies.ddpg.AgentConfig` has them)."""
+
+    gamma: float
+    action_l2: float
+    preact_reg: float
+
+
+class UpdatedAgent(Protocol):
+    """What :class:`BF16Update` reads of the agent it updates (:class:`policies.ddpg.DDPGAgent`
+    is one): its networks, optimiser, normalisers and the step's constants. A protocol, so this
+    module does not import the agent's (which imports this one)."""
+
+    device: torch.device
+    obs_dim: int
+    goal_dim: int
+    act_dim: int
+    heads: Sequence[HeadSpec]
+    cfg: LossConfig
+    actor: Actor
+    critic: Critic
+    actor_target: Actor
+    critic_target: Critic
+    opt: torch.optim.Optimizer
+    o_norm: Normalizer
+    g_norm: Normalizer
+    _params: list[torch.Tensor]  # the actor's then the critic's parameters (the optimiser's order)
+    _tlo: float  # the bounds of the TD target y
+    _thi: float
+
+
 class BF16Update:
-    """The bf16 update of one :class:`~policies.ddpg.DDPGAgent` (see the module doc).
+    """The bf16 update of one agent (see the module doc and :class:`UpdatedAgent`).
 
     :meth:`mark_targets_stale` must follow every change of the target networks' weights
     (the agent calls it after its Polyak update and after loading).
     """
 
-    def __init__(self, agent: "DDPGAgent"):
+    def __init__(self, agent: UpdatedAgent):
         self.agent = agent
         dev = agent.device
         n = sum(p.numel() for p in agent._params)
@@ -332,7 +359,7 @@ class BF16Update:
             parts.append(t[:, pos:])
         return torch.cat(parts, dim=-1), t, saved
 
-    def __call__(self, batch: dict[str, torch.Tensor], lap: Callable[[str], None] = _no_lap) -> torch.Tensor:
+    def __call__(self, batch: dict[str, torch.Tensor], lap: Lap = no_lap) -> torch.Tensor:
         flush = torch.set_flush_denormal(True)  # subnormals as zero in this thread, during the update only
         try:
             return self._update(batch, lap)
@@ -341,7 +368,7 @@ class BF16Update:
                 torch.set_flush_denormal(False)
 
     @torch.no_grad()
-    def _update(self, batch: dict[str, torch.Tensor], lap: Callable[[str], None]) -> torch.Tensor:
+    def _update(self, batch: dict[str, torch.Tensor], lap: Lap) -> torch.Tensor:
         ag, cfg = self.agent, self.agent.cfg
         A, C = self.actor, self.critic
         obs = batch["obs"]
@@ -427,10 +454,5 @@ class BF16Update:
             self._g32[net.bf16_grads].copy_(self._g16[net.bf16_grads])
         for p, g in zip(ag._params, A.g32 + C.g32):
             p.grad = g
-        lap("update_backward")
-
-        D.all_reduce_grads(ag._params)  # one collective for both networks
-        lap("grad_average")
-        self._adam.step()
-        lap("optimizer")
+        reduce_and_step(ag._params, D.all_reduce_grads, self._adam.step, lap)
         return torch.stack((critic_loss, actor_loss, q_a.mean(), reg))
