@@ -11,8 +11,9 @@ One optimisation step (:meth:`DDPGAgent.update`), on a HER batch:
    orientation head's pre-activations (keeps ``tanh`` out of saturation, paper
    appendix C). As in HER baselines both losses use the same networks; the actor's
    path through the critic treats the critic's weights as constants.
-4. One backward pass, gradients averaged over workers (one all_reduce), one Adam step
-   (two parameter groups: ``lr_actor``, ``lr_critic``).
+4. One backward pass, gradients averaged over workers (one call of the agent's gradient
+   reducer, ``grad_reducer``: the trainer's :class:`policies.distributed.GradReducer`), one
+   Adam step (two parameter groups: ``lr_actor``, ``lr_critic``).
 
 ``precision`` picks how the step is computed: ``"fp32"`` (autograd in fp32), ``"bf16"``
 (on a CPU: :mod:`policies.fast_update`, the same step hand-written with bf16 products and
@@ -46,7 +47,7 @@ from . import distributed as D
 from .fast_update import BF16Update, resolve_precision
 from .networks import Actor, Critic, HeadSpec
 from .normalizer import Normalizer
-from .update_step import no_lap, reduce_and_step
+from .update_step import GradReduce, no_lap, reduce_and_step
 
 __all__ = ["AgentConfig", "DDPGAgent"]
 
@@ -107,8 +108,12 @@ class DDPGAgent:
         obs_raw_indices: Sequence[int] | np.ndarray | None = None,
         goal_raw_indices: Sequence[int] | np.ndarray | None = None,
         device: str | torch.device = "cpu",
+        grad_reducer: GradReduce | None = None,
     ):
         self.cfg = config or AgentConfig()
+        #: Averages the gradients over the workers, once per update (the trainer's
+        #: :class:`policies.distributed.GradReducer`; by default the process group's all_reduce).
+        self.reduce_grads: GradReduce = grad_reducer or D.all_reduce_grads
         self.device = torch.device(device)
         self.obs_dim, self.goal_dim = int(obs_dim), int(goal_dim)
         self.heads = list(heads)
@@ -223,7 +228,7 @@ class DDPGAgent:
         grads = torch.autograd.grad(critic_loss + actor_loss, self._params)
         for p, gr in zip(self._params, grads):
             p.grad = gr
-        reduce_and_step(self._params, D.all_reduce_grads, self.opt.step, lap)
+        reduce_and_step(self._params, self.reduce_grads, self.opt.step, lap)
         return torch.stack((critic_loss.detach(), actor_loss.detach(), q.detach().mean(), reg.detach())).float()
 
     def actor_loss(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

@@ -6,15 +6,20 @@ variables (``RANK``, ``WORLD_SIZE``, ``LOCAL_RANK``, ``MASTER_ADDR``, ``MASTER_P
 and initialises a process group: gloo on CPU, nccl on CUDA.
 
 The trainer uses: :func:`broadcast_module` (rank 0's initial weights to every worker),
-:func:`all_reduce_grads` (average gradients after each backward pass) and
-:func:`all_reduce_sum` (normaliser sums, success counts, statistics).
+a :class:`GradReducer` (handed to the agent: it averages the gradients after each backward
+pass) and :func:`all_reduce_sum` (normaliser sums, success counts, statistics).
 
-:func:`set_grad_reduce` picks how :func:`all_reduce_grads` averages: ``"collective"``
+The reducer's mode picks how it averages: ``"collective"``
 (``dist.all_reduce`` of the process group, gloo or nccl), ``"shm"`` (workers on one machine,
 CPU: :class:`~policies.shm_reduce.SharedMemoryAllReduce`, ~10x cheaper than gloo here) or
 ``"auto"`` (the trainer's default): ``"shm"`` when every worker runs on this machine (torchrun's
 ``LOCAL_WORLD_SIZE == WORLD_SIZE``) on an x86-64 CPU, else ``"collective"``. Gradients on a
-GPU always use the collective (nccl).
+GPU always use the collective (nccl). The reducer is an object, not module state: each run
+(each agent) holds its own, and so its own shared-memory mapping.
+
+The one piece of module state is the watchdog (:func:`start_watchdog`): it belongs to the
+process, not to a run (it ends the process with its launcher, and its peers' pids are the
+process group's), so it is started once per process and stopped by :func:`cleanup`.
 
 Collectives time out after :data:`COLLECTIVE_TIMEOUT_S` (10 min, not torch's 30); each worker
 runs :func:`start_watchdog` (:mod:`policies.liveness`): it ends with its launcher, and a worker
@@ -26,7 +31,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from datetime import timedelta
-from typing import Iterable
+from typing import TYPE_CHECKING, Iterable
 
 import numpy as np
 import torch
@@ -34,6 +39,9 @@ import torch.distributed as dist
 from torch import nn
 
 from .flat import flat as _flat, unflat_into as _unflat_into
+
+if TYPE_CHECKING:
+    from .shm_reduce import SharedMemoryAllReduce
 
 __all__ = [
     "DistInfo",
@@ -46,7 +54,9 @@ __all__ = [
     "broadcast_object",
     "all_reduce_grads",
     "all_reduce_sum",
-    "set_grad_reduce",
+    "GRAD_REDUCE_MODES",
+    "resolve_grad_reduce",
+    "GradReducer",
     "start_watchdog",
     "barrier",
     "cleanup",
@@ -145,14 +155,11 @@ def broadcast_object(obj, src: int = 0):
 
 
 GRAD_REDUCE_MODES = ("auto", "collective", "shm")
-_grad_reduce = "collective"
-_shm_reducer = None
 
 
-def set_grad_reduce(mode: str) -> str:
-    """How :func:`all_reduce_grads` averages: ``"auto"``, ``"collective"`` or ``"shm"`` (see the
-    module doc). Every worker must choose the same. Returns the mode in use (``auto`` resolved)."""
-    global _grad_reduce
+def resolve_grad_reduce(mode: str) -> str:
+    """``"collective"`` or ``"shm"`` for a configured ``mode`` (``"auto"``: see the module doc).
+    Raises a ``ValueError`` for an unknown mode, or ``"shm"`` on a machine that cannot run it."""
     if mode not in GRAD_REDUCE_MODES:
         raise ValueError(f"grad_reduce must be one of {GRAD_REDUCE_MODES}, got {mode!r}")
     from .shm_reduce import supported
@@ -160,34 +167,64 @@ def set_grad_reduce(mode: str) -> str:
     if mode == "auto":
         world = os.environ.get("WORLD_SIZE", "1")
         one_machine = os.environ.get("LOCAL_WORLD_SIZE", world) == world
-        mode = "shm" if supported() and one_machine else "collective"
-    elif mode == "shm" and not supported():
+        return "shm" if supported() and one_machine else "collective"
+    if mode == "shm" and not supported():
         raise ValueError("grad_reduce 'shm' needs an x86-64 machine; use 'collective'")
-    _grad_reduce = mode
     return mode
 
 
 @torch.no_grad()
 def all_reduce_grads(params: Iterable[torch.Tensor]) -> None:
-    """Average the gradients of ``params`` over workers, in one flattened all_reduce."""
-    global _shm_reducer
-    if not is_initialized() or get_world_size() == 1:
-        return
-    grads = [p.grad for p in params if p.grad is not None]
-    if not grads:
-        return
-    if _grad_reduce == "shm" and all(g.device.type == "cpu" and g.dtype == torch.float32 for g in grads):
-        n = sum(g.numel() for g in grads)
-        if _shm_reducer is None or _shm_reducer.numel != n:
-            from .shm_reduce import SharedMemoryAllReduce
+    """Average the gradients of ``params`` over workers, in one flattened all_reduce of the
+    process group (gloo or nccl). The agent's reducer when the trainer gives it none."""
+    grads = _grads_to_average(params)
+    if grads:
+        _all_reduce_mean(grads)
 
-            _shm_reducer = SharedMemoryAllReduce(n)  # collective: the same call on every worker
-        _shm_reducer.average_unchecked_(grads)  # (checked just above)
-        return
+
+def _grads_to_average(params: Iterable[torch.Tensor]) -> list[torch.Tensor]:
+    """The gradients of ``params`` (none in a single process: nothing to average)."""
+    if not is_initialized() or get_world_size() == 1:
+        return []
+    return [p.grad for p in params if p.grad is not None]
+
+
+def _all_reduce_mean(grads: list[torch.Tensor]) -> None:
     flat = _flat(grads)
     dist.all_reduce(flat, op=dist.ReduceOp.SUM)
     flat /= get_world_size()
     _unflat_into(flat, grads)
+
+
+class GradReducer:
+    """Averages gradients over the workers as ``mode`` says (``"auto"``, ``"collective"`` or
+    ``"shm"``, see the module doc); every worker must choose the same.
+
+    The trainer makes one per run and hands it to the agent, which calls it once per update
+    with both networks' parameters. In ``"shm"`` mode it owns the
+    :class:`~policies.shm_reduce.SharedMemoryAllReduce` of that size, made at the first call
+    (a collective: every worker makes the same call); gradients that are not CPU float32 take
+    the collective. A no-op in a single process.
+    """
+
+    def __init__(self, mode: str = "collective") -> None:
+        self.mode = resolve_grad_reduce(mode)
+        self.shm: SharedMemoryAllReduce | None = None  # made at the first call in "shm" mode
+
+    @torch.no_grad()
+    def __call__(self, params: Iterable[torch.Tensor]) -> None:
+        grads = _grads_to_average(params)
+        if not grads:
+            return
+        if self.mode == "shm" and all(g.device.type == "cpu" and g.dtype == torch.float32 for g in grads):
+            n = sum(g.numel() for g in grads)
+            if self.shm is None or self.shm.numel != n:
+                from .shm_reduce import SharedMemoryAllReduce
+
+                self.shm = SharedMemoryAllReduce(n)  # collective: the same call on every worker
+            self.shm.average_unchecked_(grads)  # (checked just above)
+            return
+        _all_reduce_mean(grads)
 
 
 def all_reduce_sum(x: np.ndarray | float) -> np.ndarray:
@@ -208,9 +245,8 @@ def barrier() -> None:
 
 
 def cleanup() -> None:
-    """Destroy the process group if one was created (and the shared-memory reducer)."""
-    global _shm_reducer, _watchdog
-    _shm_reducer = None
+    """Stop the watchdog and destroy the process group, if they were started."""
+    global _watchdog
     if _watchdog is not None:
         _watchdog.stop()
         _watchdog = None

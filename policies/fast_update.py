@@ -40,11 +40,10 @@ from typing import Callable, Protocol, Sequence
 
 import torch
 
-from . import distributed as D
 from .networks import Actor, Critic, HeadSpec
 from .normalizer import Normalizer
 from .rotations import _EPS, _gs_backward, _gs_forward
-from .update_step import Lap, no_lap, reduce_and_step
+from .update_step import GradReduce, Lap, no_lap, reduce_and_step
 
 __all__ = ["PRECISIONS", "cpu_has_fast_bf16", "resolve_precision", "FusedAdamStep", "BF16Update", "UpdatedAgent"]
 
@@ -241,6 +240,7 @@ class UpdatedAgent(Protocol):
     opt: torch.optim.Optimizer
     o_norm: Normalizer
     g_norm: Normalizer
+    reduce_grads: GradReduce  # averages gradients over the workers
     _params: list[torch.Tensor]  # the actor's then the critic's parameters (the optimiser's order)
     _tlo: float  # the bounds of the TD target y
     _thi: float
@@ -454,5 +454,5 @@ class BF16Update:
             self._g32[net.bf16_grads].copy_(self._g16[net.bf16_grads])
         for p, g in zip(ag._params, A.g32 + C.g32):
             p.grad = g
-        reduce_and_step(ag._params, D.all_reduce_grads, self._adam.step, lap)
+        reduce_and_step(ag._params, ag.reduce_grads, self._adam.step, lap)
         return torch.stack((critic_loss, actor_loss, q_a.mean(), reg))

@@ -550,17 +550,28 @@ def _resolve_device(device: str, local_rank: int) -> torch.device:
 # ---------------------------------------------------------------------------------------
 # Set-up
 # ---------------------------------------------------------------------------------------
-def _start_worker(cfg: TrainConfig) -> tuple[int, int, torch.device]:
-    """Join the workers' process group (none for one worker), pick the device and the torch
-    threads. Returns ``(rank, world_size, device)``."""
+@dataclass(frozen=True)
+class _Worker:
+    """This process's place in the run: its rank, the number of workers, its device and the
+    gradient reducer its agent averages with."""
+
+    rank: int
+    world: int
+    device: torch.device
+    reducer: D.GradReducer
+
+
+def _start_worker(cfg: TrainConfig) -> _Worker:
+    """Join the workers' process group (none for one worker), pick the device, the torch
+    threads and how gradients are averaged (``grad_reduce``)."""
     want_cuda = cfg.device.startswith("cuda") or (cfg.device == "auto" and torch.cuda.is_available())
     dinfo = D.init_from_env("cuda" if want_cuda else "cpu")  # nccl on CUDA, gloo on CPU
     D.start_watchdog()  # workers end with their launcher, and when a peer stays stopped
-    D.set_grad_reduce(cfg.grad_reduce)
+    reducer = D.GradReducer(cfg.grad_reduce)
     device = _resolve_device(cfg.device, dinfo.local_rank)
     if cfg.threads > 0:
         torch.set_num_threads(cfg.threads)
-    return dinfo.rank, dinfo.world_size, device
+    return _Worker(dinfo.rank, dinfo.world_size, device, reducer)
 
 
 def _refuse_on_problem(problem: str | None) -> None:
@@ -798,7 +809,8 @@ def train(
 def _train(cfg: TrainConfig, out, resume, init_from, stop_after_epochs, lock: RunLock | None,
            envs: list) -> dict:
     """Set-up (workers, envs, run folder, agent, replay buffer, resume), then the epoch loop."""
-    rank, world, device = _start_worker(cfg)
+    worker = _start_worker(cfg)
+    rank, world, device = worker.rank, worker.world, worker.device
     is_main, out_dir = rank == 0, (Path(out) if out is not None else None)
     _refuse_on_problem(folder_problem(out_dir, resume) if is_main else None)
     torch.manual_seed(cfg.seed)  # same seed, same result in one process
@@ -808,7 +820,7 @@ def _train(cfg: TrainConfig, out, resume, init_from, stop_after_epochs, lock: Ru
     all_envs, reward_fn = train_envs + test_envs, train_envs[0].unwrapped.compute_reward
     _refuse_on_problem(_claim_folder(out_dir, resume, lock) if is_main else None)
     agent = DDPGAgent(spec.obs_dim, spec.goal_dim, spec.heads, spec.action_low, spec.action_high,
-                      cfg.agent_config(), spec.obs_raw, spec.goal_raw, device)
+                      cfg.agent_config(), spec.obs_raw, spec.goal_raw, device, worker.reducer)
     buffer = HERReplayBuffer(spec.obs_dim, spec.goal_dim, spec.act_dim, spec.T, cfg.buffer_size,
                              future_p_from_k(cfg.replay_k), buffer_rng)
     progress = _start_progress(cfg, spec, resume, init_from, agent, buffer, explore_rng, all_envs, rank, world)

@@ -142,3 +142,15 @@ def test_incompatible_state_names_tensors():
         b.load_state_dict(a.state_dict(), networks_only=True)
     assert "actor.net.4.weight" in str(e.value) and "(11, 32)" in str(e.value)
     assert "critic.net.0.weight" in str(e.value)
+
+
+def test_the_gradient_reducer_is_the_agents():
+    """The trainer's reducer is passed in; without one the agent uses the process group's all_reduce."""
+    from policies import distributed as D
+
+    heads = parse_action_layout(None, 2)
+    calls = []
+    agent = DDPGAgent(3, 2, heads, -np.ones(2), np.ones(2), AgentConfig(hidden=[8], precision="fp32"),
+                      grad_reducer=calls.append)
+    assert agent.reduce_grads == calls.append
+    assert DDPGAgent(3, 2, heads, -np.ones(2), np.ones(2), AgentConfig(hidden=[8])).reduce_grads is D.all_reduce_grads

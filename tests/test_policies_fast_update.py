@@ -175,11 +175,13 @@ def test_fused_adam_step_is_adams_step():
     assert all(float(s["step"]) == 12 for s in o3.state.values())
 
 
-def test_bf16_update_with_two_workers_averages_once(monkeypatch):
-    """The bf16 update hands both networks' gradients to one all_reduce_grads call."""
+@pytest.mark.parametrize("precision", ["bf16", "fp32"])
+def test_update_averages_once_with_the_agents_reducer(precision):
+    """Each update hands both networks' gradients to one call of the agent's gradient reducer."""
     calls = []
-    monkeypatch.setattr(D, "all_reduce_grads", lambda params: calls.append(list(params)))
-    agent = _agent("bf16")
+    agent = _agent(precision)
+    assert agent.reduce_grads is D.all_reduce_grads  # the default: the process group's all_reduce
+    agent.reduce_grads = lambda params: calls.append(list(params))
     agent.update(_batch(agent, 16))
     assert len(calls) == 1 and calls[0] == agent._params
     assert all(p.grad is not None and p.grad.dtype == torch.float32 for p in agent._params)

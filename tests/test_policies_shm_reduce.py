@@ -24,7 +24,7 @@ def _worker(rank: int, world: int, out_dir: str) -> None:
         shapes = [(7, 5), (5,), (3, 7, 2), (1,)]
         rng = np.random.default_rng(rank)
         got, ref = [], []
-        D.set_grad_reduce("shm")
+        reduce = D.GradReducer("shm")
         for _ in range(30):  # many calls: the barrier generations must stay in step
             ts = [torch.as_tensor(rng.normal(size=s), dtype=torch.float32) for s in shapes]
             flat = torch.cat([t.reshape(-1) for t in ts])
@@ -33,14 +33,13 @@ def _worker(rank: int, world: int, out_dir: str) -> None:
             params = [torch.nn.Parameter(torch.zeros(s)) for s in shapes]
             for p, t in zip(params, ts):
                 p.grad = t.clone()
-            D.all_reduce_grads(params)
+            reduce(params)
             got.append(torch.cat([p.grad.reshape(-1) for p in params]).numpy().copy())
         with pytest.raises(ValueError, match="float32"):
-            D._shm_reducer.average_([torch.zeros(3)])
+            reduce.shm.average_([torch.zeros(3)])
         np.savez(os.path.join(out_dir, f"r{rank}.npz"), got=np.array(got), ref=np.array(ref))
         dist.barrier()  # both done before either tears gloo down
     finally:
-        D.set_grad_reduce("collective")
         dist.destroy_process_group()
 
 
@@ -60,18 +59,15 @@ def test_grad_reduce_mode_is_checked():
     from policies import distributed as D
 
     with pytest.raises(ValueError, match="grad_reduce"):
-        D.set_grad_reduce("mpi")
+        D.GradReducer("mpi")
 
 
 def test_auto_picks_shm_only_when_every_worker_is_on_this_machine(monkeypatch):
     from policies import distributed as D
 
-    try:
-        monkeypatch.setenv("WORLD_SIZE", "2")
-        monkeypatch.setenv("LOCAL_WORLD_SIZE", "2")
-        assert D.set_grad_reduce("auto") == "shm"
-        monkeypatch.setenv("LOCAL_WORLD_SIZE", "1")  # two machines, one worker each
-        assert D.set_grad_reduce("auto") == "collective"
-        assert D.set_grad_reduce("shm") == "shm"
-    finally:
-        D.set_grad_reduce("collective")
+    monkeypatch.setenv("WORLD_SIZE", "2")
+    monkeypatch.setenv("LOCAL_WORLD_SIZE", "2")
+    assert D.resolve_grad_reduce("auto") == "shm" and D.GradReducer("auto").mode == "shm"
+    monkeypatch.setenv("LOCAL_WORLD_SIZE", "1")  # two machines, one worker each
+    assert D.resolve_grad_reduce("auto") == "collective"
+    assert D.resolve_grad_reduce("shm") == "shm"
