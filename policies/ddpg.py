@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import copy
 from contextlib import nullcontext
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
@@ -54,20 +54,21 @@ __all__ = ["AgentConfig", "DDPGAgent"]
 
 @dataclass
 class AgentConfig:
-    """Hyper-parameters of the agent (the trainer's config holds the same keys)."""
+    """Hyper-parameters of the agent (paper defaults); the trainer's config holds one as
+    ``TrainConfig.agent``, whose flat YAML keys are these fields' names."""
 
-    hidden: Sequence[int] = (256, 256, 256, 256)
+    hidden: Sequence[int] = field(default_factory=lambda: [256, 256, 256, 256])
     lr_actor: float = 1e-3
     lr_critic: float = 1e-3
     gamma: float = 0.98
     polyak_tau: float = 0.05
     target_clip: Sequence[float] | str | None = "auto"  # "auto" = [-1/(1-gamma), 0]
-    #: L2 on the actor's actions (normalised units). 0 as in the authors' code (dextgen): a
-    #: penalty on every output pulls an absolute gripper command toward half-closed.
     action_l2: float = 0.0
-    #: L2 on the orientation head's pre-activations, the authors' ``action_norm`` (1.0): keeps
-    #: tanh out of saturation and the two 6D columns from turning parallel.
+    """L2 on the actor's actions (normalised units). 0 as in the authors' code (dextgen): a
+    penalty on every output pulls an absolute gripper command toward half-closed."""
     preact_reg: float = 1.0
+    """L2 on the orientation head's pre-activations, the authors' ``action_norm`` (1.0): keeps
+    tanh out of saturation and the two 6D columns from turning parallel."""
     noise_eps: float = 0.2
     random_eps: float = 0.3
     clip_obs: float = 5.0

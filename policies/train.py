@@ -126,7 +126,15 @@ METRIC_FIELDS = (
 # ---------------------------------------------------------------------------------------
 @dataclass
 class TrainConfig:
-    """Every hyper-parameter of a run (paper defaults). YAML files and CLI flags override."""
+    """Every hyper-parameter of a run (paper defaults). YAML files and CLI flags override.
+
+    The agent's hyper-parameters nest in ``agent`` (an :class:`~policies.ddpg.AgentConfig`),
+    but the config is flat on the outside: YAML files, ``--set``, a checkpoint's config and a
+    run's ``config.yaml`` name every field at top level (``batch_size``, ``lr_actor``,
+    ``precision``, ...), so the files of earlier runs load unchanged and tools that read
+    ``config.yaml`` see the same keys. :meth:`to_dict` writes that flat mapping (in the order
+    of the fields, the agent's in ``agent``'s place) and :meth:`from_dict` reads it.
+    """
 
     name: str = "ddpg_her"
     env_id: str = "DextGen/ParallelJawReach-v2"
@@ -149,20 +157,8 @@ class TrainConfig:
     # replay
     buffer_size: int = 1_000_000
     replay_k: float = 4.0
-    # agent (defaults are AgentConfig's: one source of truth)
-    hidden: list = field(default_factory=lambda: list(AgentConfig.hidden))
-    lr_actor: float = AgentConfig.lr_actor
-    lr_critic: float = AgentConfig.lr_critic
-    gamma: float = AgentConfig.gamma
-    polyak_tau: float = AgentConfig.polyak_tau
-    target_clip: Any = AgentConfig.target_clip  # "auto" = [-1/(1-gamma), 0]; [-200, 200] as in the paper; null
-    action_l2: float = AgentConfig.action_l2
-    preact_reg: float = AgentConfig.preact_reg
-    noise_eps: float = AgentConfig.noise_eps
-    random_eps: float = AgentConfig.random_eps
-    clip_obs: float = AgentConfig.clip_obs
-    norm_eps: float = AgentConfig.norm_eps
-    precision: str = AgentConfig.precision  # "fp32", "bf16" or "auto" (bf16 where the device multiplies it natively)
+    # agent: its own config; on the outside (YAML, --set, config.yaml) its fields are top-level keys
+    agent: AgentConfig = field(default_factory=AgentConfig)
     # orientation curriculum (only for envs with an ``angle_threshold`` attribute)
     curriculum_start: float = math.pi
     curriculum_factor: float = 1.25
@@ -173,25 +169,32 @@ class TrainConfig:
     tensorboard: bool = True
     progress: bool = True
 
-    def agent_config(self) -> AgentConfig:
-        names = {f.name for f in dataclasses.fields(AgentConfig)}
-        return AgentConfig(**{k: v for k, v in dataclasses.asdict(self).items() if k in names})
-
     def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        """The flat mapping of every field (the agent's fields at top level; a deep copy)."""
+        nested = dataclasses.asdict(self)
+        return {k: v for name, value in nested.items()
+                for k, v in (value.items() if name == "agent" else [(name, value)])}
+
+    @classmethod
+    def from_dict(cls, flat: dict) -> TrainConfig:
+        """The config of a flat mapping (:meth:`to_dict`'s); missing fields take their defaults."""
+        run = {k: v for k, v in flat.items() if k not in _AGENT_FIELDS}
+        return cls(**run, agent=AgentConfig(**{k: v for k, v in flat.items() if k in _AGENT_FIELDS}))
 
 
-_FIELD_TYPES = {f.name: f for f in dataclasses.fields(TrainConfig)}
+_AGENT_FIELDS = frozenset(f.name for f in dataclasses.fields(AgentConfig))
+_DEFAULTS = TrainConfig().to_dict()  # every flat field, with its default value
 
 def _range_problems(cfg: TrainConfig) -> list[tuple[str, str]]:
     """What is out of range in ``cfg``: ``(field, "field 'x' expected ..., got ...")`` per field."""
     out: list[tuple[str, str]] = []
+    values = cfg.to_dict()
 
     def bad(name: str, expected: str) -> None:
-        out.append((name, f"field {name!r} expected {expected}, got {getattr(cfg, name)!r}"))
+        out.append((name, f"field {name!r} expected {expected}, got {values[name]!r}"))
 
     def num(name: str) -> float | None:
-        v = getattr(cfg, name)
+        v = values[name]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             return None
         return float(v)
@@ -223,23 +226,24 @@ def _range_problems(cfg: TrainConfig) -> list[tuple[str, str]]:
         v = num(name)
         if v is None or not 0 <= v <= 1:
             bad(name, "a probability in [0, 1]")
-    if cfg.early_stop_success is not None:
+    if values["early_stop_success"] is not None:
         v = num("early_stop_success")
         if v is None or not 0 <= v <= 1:
             bad("early_stop_success", "a probability in [0, 1] or null")
     v = num("curriculum_factor")
     if v is None or v < 1:
         bad("curriculum_factor", "a finite number >= 1")
-    if cfg.precision not in PRECISIONS:
+    if values["precision"] not in PRECISIONS:
         bad("precision", "one of " + ", ".join(PRECISIONS))
-    if (not isinstance(cfg.hidden, (list, tuple)) or not cfg.hidden
-            or any(isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in cfg.hidden)):
+    hidden = values["hidden"]
+    if (not isinstance(hidden, (list, tuple)) or not hidden
+            or any(isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in hidden)):
         bad("hidden", "a non-empty list of layer widths >= 1")
-    if not isinstance(cfg.env_id, str) or not cfg.env_id:
+    if not isinstance(values["env_id"], str) or not values["env_id"]:
         bad("env_id", "a Gymnasium id")
-    if not isinstance(cfg.env_kwargs, dict):
+    if not isinstance(values["env_kwargs"], dict):
         bad("env_kwargs", "a mapping of keyword arguments")
-    tc = cfg.target_clip
+    tc = values["target_clip"]
     if tc is not None and not (isinstance(tc, str) and tc.lower() in ("auto", "none")):
         ok = isinstance(tc, (list, tuple)) and len(tc) == 2
         if ok:
@@ -266,10 +270,10 @@ def validate_config(cfg: TrainConfig, source: str | dict = "config") -> TrainCon
 
 
 def _coerce(key: str, value: Any, source: str) -> Any:
-    if key not in _FIELD_TYPES:
-        known = ", ".join(sorted(_FIELD_TYPES))
+    if key not in _DEFAULTS:
+        known = ", ".join(sorted(_DEFAULTS))
         raise ValueError(f"{source}: unknown field {key!r} (known fields: {known})")
-    default = getattr(TrainConfig(), key)
+    default = _DEFAULTS[key]
     if value is None or key == "target_clip":
         if value is None and key not in ("early_stop_success", "target_clip"):
             raise ValueError(f"{source}: field {key!r} must not be null")
@@ -309,7 +313,9 @@ def _coerce(key: str, value: Any, source: str) -> Any:
 
 def load_config(path: str | os.PathLike | None = None, overrides: dict | None = None,
                 base: TrainConfig | dict | None = None) -> TrainConfig:
-    """``base`` (defaults), then the YAML file ``path``, then ``overrides``; fields validated."""
+    """``base`` (defaults), then the YAML file ``path``, then ``overrides``; fields validated.
+
+    Every source is flat (the agent's fields at top level, see :class:`TrainConfig`)."""
     import yaml
 
     cfg = dict(base.to_dict() if isinstance(base, TrainConfig) else (base or TrainConfig().to_dict()))
@@ -331,9 +337,9 @@ def load_config(path: str | os.PathLike | None = None, overrides: dict | None = 
         cfg[k] = _coerce(k, v, "command line")
         origin[k] = "command line"
     for k in list(cfg):
-        if k not in _FIELD_TYPES:
+        if k not in _DEFAULTS:
             raise ValueError(f"config: unknown field {k!r}")
-    return validate_config(TrainConfig(**cfg), origin)
+    return validate_config(TrainConfig.from_dict(cfg), origin)
 
 
 # ---------------------------------------------------------------------------------------
@@ -517,7 +523,7 @@ def policy_payload(agent: DDPGAgent, spec: EnvSpec, cfg: TrainConfig, threshold:
         "o_norm": agent.o_norm.state_dict(),
         "g_norm": agent.g_norm.state_dict(),
         "heads": [h.to_list() for h in spec.heads],
-        "hidden": list(cfg.hidden),
+        "hidden": list(cfg.agent.hidden),
         "obs_dim": spec.obs_dim,
         "goal_dim": spec.goal_dim,
         "act_dim": spec.act_dim,
@@ -820,7 +826,7 @@ def _train(cfg: TrainConfig, out, resume, init_from, stop_after_epochs, lock: Ru
     all_envs, reward_fn = train_envs + test_envs, train_envs[0].unwrapped.compute_reward
     _refuse_on_problem(_claim_folder(out_dir, resume, lock) if is_main else None)
     agent = DDPGAgent(spec.obs_dim, spec.goal_dim, spec.heads, spec.action_low, spec.action_high,
-                      cfg.agent_config(), spec.obs_raw, spec.goal_raw, device, worker.reducer)
+                      cfg.agent, spec.obs_raw, spec.goal_raw, device, worker.reducer)
     buffer = HERReplayBuffer(spec.obs_dim, spec.goal_dim, spec.act_dim, spec.T, cfg.buffer_size,
                              future_p_from_k(cfg.replay_k), buffer_rng)
     progress = _start_progress(cfg, spec, resume, init_from, agent, buffer, explore_rng, all_envs, rank, world)

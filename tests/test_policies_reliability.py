@@ -32,7 +32,7 @@ def _tiny(**kw) -> TrainConfig:
                 batch_size=16, test_episodes=2, buffer_size=2000, hidden=[8], progress=False,
                 tensorboard=False, threads=1, early_stop_success=None)
     base.update(kw)
-    return TrainConfig(**base)
+    return TrainConfig.from_dict(base)
 
 
 def _strict_json(text: str):

@@ -26,7 +26,7 @@ def _tiny(**kw) -> TrainConfig:
                 batch_size=32, test_episodes=4, buffer_size=2000, hidden=[16, 16], progress=False,
                 tensorboard=False, threads=1, early_stop_success=None)
     base.update(kw)
-    return TrainConfig(**base)
+    return TrainConfig.from_dict(base)
 
 
 def _untimed(row: dict) -> dict:
@@ -172,15 +172,31 @@ def test_two_workers_with_torchrun(tmp_path):
 @pytest.mark.parametrize("path", sorted(str(p) for p in Path(__file__).parents[1].glob("configs/*.yaml")))
 def test_shipped_configs_load(path):
     cfg = load_config(path)
-    assert cfg.epochs >= 1 and cfg.agent_config().target_bounds()[0] < 0
+    assert cfg.epochs >= 1 and cfg.agent.target_bounds()[0] < 0
 
 
 def test_paper_defaults():
     cfg = load_config(Path(__file__).parents[1] / "configs" / "ddpg_her.yaml")
     assert cfg == TrainConfig()  # the YAML mirrors the dataclass defaults
     assert (cfg.cycles, cfg.rollouts_per_worker, cfg.n_batches, cfg.batch_size) == (50, 2, 40, 256)
-    assert (cfg.gamma, cfg.polyak_tau, cfg.lr_actor, cfg.lr_critic) == (0.98, 0.05, 1e-3, 1e-3)
-    assert (cfg.noise_eps, cfg.random_eps, cfg.replay_k, cfg.buffer_size) == (0.2, 0.3, 4.0, 1_000_000)
+    a = cfg.agent
+    assert (a.gamma, a.polyak_tau, a.lr_actor, a.lr_critic) == (0.98, 0.05, 1e-3, 1e-3)
+    assert (a.noise_eps, a.random_eps, cfg.replay_k, cfg.buffer_size) == (0.2, 0.3, 4.0, 1_000_000)
+
+
+@pytest.mark.parametrize("path", sorted(str(p) for p in Path(__file__).parents[1].glob("docs/results/*/config.yaml")))
+def test_saved_run_configs_load_and_stay_flat(path):
+    """A run's flat config.yaml loads into the nested config, and writes back the same flat keys."""
+    import yaml
+
+    flat = yaml.safe_load(Path(path).read_text())
+    cfg = load_config(path)
+    assert (cfg.agent.hidden, cfg.agent.precision, cfg.batch_size) == (flat["hidden"], flat["precision"],
+                                                                       flat["batch_size"])
+    out = cfg.to_dict()
+    assert list(out) == list(TrainConfig().to_dict())  # flat, in the fields' order
+    assert {k: out[k] for k in flat} == flat
+    assert TrainConfig.from_dict(out) == cfg
 
 
 def test_policies_never_imports_dextgen_ctrl():
