@@ -36,7 +36,7 @@ the step is written out by hand instead:
 from __future__ import annotations
 
 import functools
-from typing import Callable, Protocol, Sequence
+from typing import Callable, NamedTuple, Protocol, Sequence
 
 import torch
 
@@ -246,6 +246,16 @@ class UpdatedAgent(Protocol):
     _thi: float
 
 
+class _ActorPass(NamedTuple):
+    """What the actor's forward pass keeps for its backward pass (the actor's rows only)."""
+
+    hs: list[torch.Tensor]  # the hidden layers' outputs (bf16)
+    pre: torch.Tensor  # the heads' pre-activations
+    pi: torch.Tensor  # the actions
+    t: torch.Tensor  # tanh(pre)
+    saved: list  # Gram–Schmidt's saved tensors, one tuple per 6D part
+
+
 class BF16Update:
     """The bf16 update of one agent (see the module doc and :class:`UpdatedAgent`).
 
@@ -369,90 +379,120 @@ class BF16Update:
 
     @torch.no_grad()
     def _update(self, batch: dict[str, torch.Tensor], lap: Lap) -> torch.Tensor:
-        ag, cfg = self.agent, self.agent.cfg
-        A, C = self.actor, self.critic
-        obs = batch["obs"]
-        B, in_dim, od = obs.shape[0], ag.obs_dim + ag.goal_dim, ag.obs_dim
+        """The step in its passes: forward (actors, target, critic, losses), backward (critic,
+        then actor), the gradient average and Adam; the statistics of
+        :meth:`policies.ddpg.DDPGAgent.update`."""
+        B = batch["obs"].shape[0]
         b = self._buffers(B)
-        A.refresh()
-        C.refresh()
+        self._refresh()
+        self._normalise(batch, b["xin"])
+        act = self._actor_forward(batch["actions"], b, B)
+        hs_c, q_a, q_pi, y = self._critic_forward(batch["rewards"], b, B)
+        critic_loss, actor_loss, reg = self._losses(q_a, q_pi, y, act)
+        lap("update_forward")
+        d_pi = self._critic_backward(q_a, y, hs_c, b, B)
+        self._actor_backward(act, d_pi, b, B)
+        self._set_grads()
+        reduce_and_step(self.agent._params, self.agent.reduce_grads, self._adam.step, lap)
+        return torch.stack((critic_loss, actor_loss, q_a.mean(), reg))
+
+    def _refresh(self) -> None:
+        """The bf16 copies of the weights (of the targets only after they changed)."""
+        self.actor.refresh()
+        self.critic.refresh()
         if self._targets_stale:
             self._actor_t.refresh()
             self._critic_t.refresh()
             self._targets_stale = False
 
-        # inputs: normalised [obs, g] (rows 0) and [obs_next, g] (rows 1), as the fp32 update
+    def _normalise(self, batch: dict[str, torch.Tensor], xin: torch.Tensor) -> None:
+        """Normalised ``[obs, g]`` (``xin[0]``) and ``[obs_next, g]`` (``xin[1]``), as the fp32 update."""
+        od = self.agent.obs_dim
         mean, std, lo, hi = self._norm_stats()
-        xin = b["xin"]
-        xin[0, :, :od].copy_(obs)
+        xin[0, :, :od].copy_(batch["obs"])
         xin[1, :, :od].copy_(batch["obs_next"])
         xin[:, :, od:].copy_(batch["g"])
         torch.clamp(xin.sub_(mean).div_(std), lo, hi, out=xin)
 
-        # target actor on x2 (rows :B of the heads) and actor on x (rows B:)
-        xt, xc, pre2 = b["xt"], b["xc"], b["pre"]
+    def _actor_forward(self, actions: torch.Tensor, b: dict, B: int) -> _ActorPass:
+        """The target actor on ``x2`` (rows ``:B`` of the heads) and the actor on ``x`` (rows
+        ``B:``); fills the critics' inputs ``xt = [x2, pi'(x2)]`` and ``xc = [x, a], [x, pi]``."""
+        A, in_dim = self.actor, self.agent.obs_dim + self.agent.goal_dim
+        xin, xt, xc, pre2, top_a = b["xin"], b["xt"], b["xc"], b["pre"], b["atop"]
         xt[:, :in_dim].copy_(xin[1])
         xc.view(2, B, -1)[:, :, :in_dim].copy_(xin[0])
-        xc[:B, in_dim:].copy_(batch["actions"])
-        top_a = b["atop"]
+        xc[:B, in_dim:].copy_(actions)
         self._hidden_forward(self._actor_t.w16, xt[:, :in_dim], top_a)
-        last = ag.actor_target.net[-1]
+        last = self.agent.actor_target.net[-1]
         torch.addmm(last.bias, top_a, last.weight.t(), out=pre2[:B])
         hs_a = self._hidden_forward(A.w16, xc[:B, :in_dim], top_a)
         torch.addmm(A.params[-1], top_a, A.params[-2].t(), out=pre2[B:])
         pi2, t, saved = self._heads(pre2)
-        pre, pi, t = pre2[B:], pi2[B:], t[B:]
-        saved = [tuple(x[B:] for x in s) for s in saved]
+        act = _ActorPass(hs_a, pre2[B:], pi2[B:], t[B:], [tuple(x[B:] for x in s) for s in saved])
         xt[:, in_dim:].copy_(pi2[:B])
-        xc[B:, in_dim:].copy_(pi)
+        xc[B:, in_dim:].copy_(act.pi)
+        return act
 
-        # target y = r + gamma Q'(x2, pi'(x2)), clipped
+    def _critic_forward(self, rewards: torch.Tensor, b: dict,
+                        B: int) -> tuple[list[torch.Tensor], torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The target ``y = r + gamma Q'(x2, pi'(x2))``, clipped, and the critic on ``[x, a]``
+        (rows ``:B``) and ``[x, pi]`` (rows ``B:``) at once: ``(hidden outputs, q_a, q_pi, y)``."""
+        ag, C = self.agent, self.critic
         top = b["ctop"][:B]
-        self._hidden_forward(self._critic_t.w16, xt, top)
+        self._hidden_forward(self._critic_t.w16, b["xt"], top)
         last = ag.critic_target.net[-1]
         q2 = torch.addmm(last.bias, top, last.weight.t()).squeeze_(-1)
-        y = (batch["rewards"] + cfg.gamma * q2).clamp_(ag._tlo, ag._thi)
-
-        # the critic on [x, a] (rows :B) and [x, pi] (rows B:) at once
+        y = (rewards + ag.cfg.gamma * q2).clamp_(ag._tlo, ag._thi)
         top_c = b["ctop"]
-        hs_c = self._hidden_forward(C.w16, xc, top_c)
+        hs_c = self._hidden_forward(C.w16, b["xc"], top_c)
         q = torch.addmm(C.params[-1], top_c, C.params[-2].t())
-        q_a, q_pi = q[:B, 0], q[B:, 0]
-        critic_loss = (q_a - y).square().mean()
-        reg = cfg.action_l2 * pi.square().mean()
-        o = self._orient
-        if o is not None and cfg.preact_reg:
-            reg = reg + cfg.preact_reg * pre[:, o.start : o.stop].square().mean()
-        actor_loss = -q_pi.mean() + reg
-        lap("update_forward")
+        return hs_c, q[:B, 0], q[B:, 0], y
 
-        # critic backward: d/dq of the critic loss (rows :B) and of -mean(q_pi) (rows B:)
-        dq = b["dq"]
+    def _losses(self, q_a: torch.Tensor, q_pi: torch.Tensor, y: torch.Tensor,
+                act: _ActorPass) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """``(critic_loss, actor_loss, regulariser)``, as :meth:`policies.ddpg.DDPGAgent.actor_loss` defines them."""
+        cfg, o = self.agent.cfg, self._orient
+        critic_loss = (q_a - y).square().mean()
+        reg = cfg.action_l2 * act.pi.square().mean()
+        if o is not None and cfg.preact_reg:
+            reg = reg + cfg.preact_reg * act.pre[:, o.start : o.stop].square().mean()
+        return critic_loss, -q_pi.mean() + reg, reg
+
+    def _critic_backward(self, q_a: torch.Tensor, y: torch.Tensor, hs_c: list[torch.Tensor], b: dict,
+                         B: int) -> torch.Tensor:
+        """Back through the critic from d/dq of the critic loss (rows ``:B``) and of
+        ``-mean(q_pi)`` (rows ``B:``); returns the actor loss's gradient in ``pi`` (fp32)."""
+        C, in_dim = self.critic, self.agent.obs_dim + self.agent.goal_dim
+        dq, top_c = b["dq"], b["ctop"]
         torch.mul(q_a - y, 2.0 / B, out=dq[:B, 0])
         dq[B:].fill_(-1.0 / B)
         torch.mm(dq[:B].t(), top_c[:B], out=C.g32[-2])
         torch.sum(dq[:B], 0, out=C.g32[-1])
         d_top = torch.mm(dq, C.params[-2])
-        d_first = self._hidden_backward(C, xc, hs_c, top_c, d_top, b, "c", B)
-        d_pi = torch.mm(d_first[B:], C.w16[0][:, in_dim:]).float()
+        d_first = self._hidden_backward(C, b["xc"], hs_c, top_c, d_top, b, "c", B)
+        return torch.mm(d_first[B:], C.w16[0][:, in_dim:]).float()
 
-        # actor backward: through the heads in fp32, then the trunk
+    def _actor_backward(self, act: _ActorPass, d_pi: torch.Tensor, b: dict, B: int) -> None:
+        """Back through the heads in fp32 (the regulariser, Gram–Schmidt, tanh), then the trunk."""
+        cfg, A, o = self.agent.cfg, self.actor, self._orient
+        in_dim, pi, pre, top_a = self.agent.obs_dim + self.agent.goal_dim, act.pi, act.pre, b["atop"]
         if cfg.action_l2:
             d_pi += (2.0 * cfg.action_l2 / pi.numel()) * pi
         d_t = d_pi
-        if saved:
+        if act.saved:
             d_t = d_pi.clone()
-            for sl, s in zip(self._rot6d, saved):
+            for sl, s in zip(self._rot6d, act.saved):
                 d_t[:, sl] = _gs_backward(d_pi[:, sl], *s)
-        d_pre = d_t * (1.0 - t * t)
+        d_pre = d_t * (1.0 - act.t * act.t)
         if o is not None and cfg.preact_reg:
             d_pre[:, o.start : o.stop] += (2.0 * cfg.preact_reg / (B * (o.stop - o.start))) * pre[:, o.start : o.stop]
         torch.mm(d_pre.t(), top_a, out=A.g32[-2])
         torch.sum(d_pre, 0, out=A.g32[-1])
-        self._hidden_backward(A, xc[:B, :in_dim], hs_a, top_a, torch.mm(d_pre, A.params[-2]), b, "a", B)
-        for net in (A, C):
+        self._hidden_backward(A, b["xc"][:B, :in_dim], act.hs, top_a, torch.mm(d_pre, A.params[-2]), b, "a", B)
+
+    def _set_grads(self) -> None:
+        """The fp32 gradients (the bf16 ones widened) as the parameters' ``.grad``."""
+        for net in (self.actor, self.critic):
             self._g32[net.bf16_grads].copy_(self._g16[net.bf16_grads])
-        for p, g in zip(ag._params, A.g32 + C.g32):
+        for p, g in zip(self.agent._params, self.actor.g32 + self.critic.g32):
             p.grad = g
-        reduce_and_step(ag._params, ag.reduce_grads, self._adam.step, lap)
-        return torch.stack((critic_loss, actor_loss, q_a.mean(), reg))
