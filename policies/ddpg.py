@@ -11,8 +11,9 @@ One optimisation step (:meth:`DDPGAgent.update`), on a HER batch:
    orientation head's pre-activations (keeps ``tanh`` out of saturation, paper
    appendix C). As in HER baselines both losses use the same networks; the actor's
    path through the critic treats the critic's weights as constants.
-4. One backward pass, gradients averaged over workers (one all_reduce), one Adam step
-   (two parameter groups: ``lr_actor``, ``lr_critic``).
+4. One backward pass, gradients averaged over workers (one call of the agent's gradient
+   reducer, ``grad_reducer``: the trainer's :class:`policies.distributed.GradReducer`), one
+   Adam step (two parameter groups: ``lr_actor``, ``lr_critic``).
 
 ``precision`` picks how the step is computed: ``"fp32"`` (autograd in fp32), ``"bf16"``
 (on a CPU: :mod:`policies.fast_update`, the same step hand-written with bf16 products and
@@ -36,7 +37,7 @@ from __future__ import annotations
 
 import copy
 from contextlib import nullcontext
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
@@ -46,26 +47,28 @@ from . import distributed as D
 from .fast_update import BF16Update, resolve_precision
 from .networks import Actor, Critic, HeadSpec
 from .normalizer import Normalizer
+from .update_step import GradReduce, no_lap, reduce_and_step
 
 __all__ = ["AgentConfig", "DDPGAgent"]
 
 
 @dataclass
 class AgentConfig:
-    """Hyper-parameters of the agent (the trainer's config holds the same keys)."""
+    """Hyper-parameters of the agent (paper defaults); the trainer's config holds one as
+    ``TrainConfig.agent``, whose flat YAML keys are these fields' names."""
 
-    hidden: Sequence[int] = (256, 256, 256, 256)
+    hidden: Sequence[int] = field(default_factory=lambda: [256, 256, 256, 256])
     lr_actor: float = 1e-3
     lr_critic: float = 1e-3
     gamma: float = 0.98
     polyak_tau: float = 0.05
     target_clip: Sequence[float] | str | None = "auto"  # "auto" = [-1/(1-gamma), 0]
-    #: L2 on the actor's actions (normalised units). 0 as in the authors' code (dextgen): a
-    #: penalty on every output pulls an absolute gripper command toward half-closed.
     action_l2: float = 0.0
-    #: L2 on the orientation head's pre-activations, the authors' ``action_norm`` (1.0): keeps
-    #: tanh out of saturation and the two 6D columns from turning parallel.
+    """L2 on the actor's actions (normalised units). 0 as in the authors' code (dextgen): a
+    penalty on every output pulls an absolute gripper command toward half-closed."""
     preact_reg: float = 1.0
+    """L2 on the orientation head's pre-activations, the authors' ``action_norm`` (1.0): keeps
+    tanh out of saturation and the two 6D columns from turning parallel."""
     noise_eps: float = 0.2
     random_eps: float = 0.3
     clip_obs: float = 5.0
@@ -83,10 +86,6 @@ class AgentConfig:
             return (-1.0 / (1.0 - self.gamma), 0.0)
         lo, hi = tc
         return (float(lo), float(hi))
-
-
-def _no_lap(name: str) -> None:
-    return None
 
 
 def _make_adam(groups: list[dict]) -> torch.optim.Optimizer:
@@ -110,8 +109,12 @@ class DDPGAgent:
         obs_raw_indices: Sequence[int] | np.ndarray | None = None,
         goal_raw_indices: Sequence[int] | np.ndarray | None = None,
         device: str | torch.device = "cpu",
+        grad_reducer: GradReduce | None = None,
     ):
         self.cfg = config or AgentConfig()
+        #: Averages the gradients over the workers, once per update (the trainer's
+        #: :class:`policies.distributed.GradReducer`; by default the process group's all_reduce).
+        self.reduce_grads: GradReduce = grad_reducer or D.all_reduce_grads
         self.device = torch.device(device)
         self.obs_dim, self.goal_dim = int(obs_dim), int(goal_dim)
         self.heads = list(heads)
@@ -199,7 +202,7 @@ class DDPGAgent:
         ``timer`` (a :class:`policies.timing.PhaseTimer`, optional) gets the step's phases:
         ``update_forward``, ``update_backward``, ``grad_average``, ``optimizer``.
         """
-        lap = _no_lap
+        lap = no_lap
         if timer is not None:
             timer.mark()
             lap = timer.lap
@@ -226,11 +229,7 @@ class DDPGAgent:
         grads = torch.autograd.grad(critic_loss + actor_loss, self._params)
         for p, gr in zip(self._params, grads):
             p.grad = gr
-        lap("update_backward")
-        D.all_reduce_grads(self._params)  # one collective for both networks
-        lap("grad_average")
-        self.opt.step()
-        lap("optimizer")
+        reduce_and_step(self._params, self.reduce_grads, self.opt.step, lap)
         return torch.stack((critic_loss.detach(), actor_loss.detach(), q.detach().mean(), reg.detach())).float()
 
     def actor_loss(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
