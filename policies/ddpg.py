@@ -45,6 +45,7 @@ import torch
 
 from . import distributed as D
 from .fast_update import BF16Update, resolve_precision
+from .host_actor import HostActor
 from .networks import Actor, Critic, HeadSpec
 from .normalizer import Normalizer
 from .update_step import GradReduce, no_lap, reduce_and_step
@@ -137,6 +138,7 @@ class DDPGAgent:
         )
         self.o_norm = Normalizer(obs_dim, self.cfg.norm_eps, self.cfg.clip_obs, obs_raw_indices, self.device)
         self.g_norm = Normalizer(goal_dim, self.cfg.norm_eps, self.cfg.clip_obs, goal_raw_indices, self.device)
+        self._host = HostActor(self.actor, self.o_norm, self.g_norm) if self.device.type == "cpu" else None
         self._set_action_bounds(action_low, action_high)
         self._tlo, self._thi = self.cfg.target_bounds()
         self.precision = resolve_precision(self.cfg.precision, self.device)
@@ -173,13 +175,19 @@ class DDPGAgent:
         explore: bool = False,
         rng: np.random.Generator | None = None,
     ) -> np.ndarray:
-        """Actions in normalised units for a batch ``obs (n, obs_dim)``, ``goal (n, goal_dim)``."""
+        """Actions in normalised units for a batch ``obs (n, obs_dim)``, ``goal (n, goal_dim)``.
+
+        On the CPU in numpy (:class:`~policies.host_actor.HostActor`: the same arithmetic
+        without torch's per-operation overhead, which dominates a rollout's small batches)."""
+        if explore and rng is None:
+            raise ValueError("act(explore=True) needs an rng")
+        if self._host is not None:
+            a = self._host(obs, goal)
+            return self._host.explore(a, self.cfg.noise_eps, self.cfg.random_eps, rng) if explore else a
         o = torch.as_tensor(np.asarray(obs, np.float32), device=self.device)
         g = torch.as_tensor(np.asarray(goal, np.float32), device=self.device)
         a = self.actor(self._input(o, g))
         if explore:
-            if rng is None:
-                raise ValueError("act(explore=True) needs an rng")
             n = a.shape[0]
             noise = torch.as_tensor(
                 self.cfg.noise_eps * rng.standard_normal((n, self.act_dim)), dtype=a.dtype, device=a.device

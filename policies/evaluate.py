@@ -23,6 +23,7 @@ import numpy as np
 import torch
 
 from .checkpoint import POLICY_NAME, load_file, resolve_run_file
+from .host_actor import HostActor
 from .jsonout import dumps
 from .networks import Actor, HeadSpec
 from .normalizer import Normalizer
@@ -42,6 +43,7 @@ class Policy:
         self.actor.eval()
         self.o_norm = Normalizer.from_state_dict(payload["o_norm"], self.device)
         self.g_norm = Normalizer.from_state_dict(payload["g_norm"], self.device)
+        self._host = HostActor(self.actor, self.o_norm, self.g_norm) if self.device.type == "cpu" else None
         low = np.asarray(payload["action_low"], np.float64)
         high = np.asarray(payload["action_high"], np.float64)
         finite = np.isfinite(low) & np.isfinite(high)
@@ -90,10 +92,13 @@ class Policy:
                              f"env it was trained on?")
         single = o.ndim == 1
         o, g = o.reshape(-1, self.obs_dim), g.reshape(-1, self.goal_dim)
-        x = torch.cat(
-            (self.o_norm.normalize_torch(torch.as_tensor(o, device=self.device)),
-             self.g_norm.normalize_torch(torch.as_tensor(g, device=self.device))), dim=-1)
-        a = self.actor(x).cpu().numpy() * self.action_scale + self.action_offset
+        if self._host is not None:
+            a = self._host(o, g) * self.action_scale + self.action_offset
+        else:
+            x = torch.cat(
+                (self.o_norm.normalize_torch(torch.as_tensor(o, device=self.device)),
+                 self.g_norm.normalize_torch(torch.as_tensor(g, device=self.device))), dim=-1)
+            a = self.actor(x).cpu().numpy() * self.action_scale + self.action_offset
         return a[0] if single else a
 
     __call__ = act

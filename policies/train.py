@@ -60,7 +60,7 @@ A row is complete before ``checkpoint.pt``, which holds it, is written: ``t_chec
 holds the epoch's worker files and ``policy.pt`` and the previous epoch's
 ``checkpoint.pt``, ``metrics.csv`` and TensorBoard writes. ``time_limit_s`` ends a run
 early (the cycle in which it passes finishes its epoch: tests, row, files), for
-benchmarks (``policies.train_bench``).
+benchmarks (``benchmarks.train``).
 """
 
 from __future__ import annotations
