@@ -172,14 +172,11 @@ class TableCollisionLimit(mink.CollisionAvoidanceLimit):
         nums = np.array([model.mesh_vertnum[i] if i >= 0 else 0 for i in mesh], dtype=np.int64)
         self._vert_num = nums
         self._vert_adr = np.concatenate([[0], np.cumsum(nums)[:-1]]).astype(np.int64)
-        self._table = t = np.zeros(_k.T_SIZE)
         pos, size = model.geom_pos[table_id], model.geom_size[table_id]
-        t[_k.T_TOP] = self._table_top
-        t[_k.T_XMIN], t[_k.T_XMAX] = pos[0] - size[0], pos[0] + size[0]
-        t[_k.T_YMIN], t[_k.T_YMAX] = pos[1] - size[1], pos[1] + size[1]
-        t[_k.T_THICKNESS] = 2.0 * size[2]
-        t[_k.T_DETECT], t[_k.T_MIN_DIST], t[_k.T_GAIN] = (collision_detection_distance,
-                                                           minimum_distance_from_collisions, gain)
+        self._table = _k.TL.fill(np.zeros(_k.TL.SIZE), complete=True, TOP=self._table_top,
+                                 XMIN=pos[0] - size[0], XMAX=pos[0] + size[0], YMIN=pos[1] - size[1],
+                                 YMAX=pos[1] + size[1], THICKNESS=2.0 * size[2], DETECT=collision_detection_distance,
+                                 MIN_DIST=minimum_distance_from_collisions, GAIN=gain)
         # closed form only for a box table in the world body, axis-aligned
         self._closed_form = (int(model.geom_type[table_id]) == int(mujoco.mjtGeom.mjGEOM_BOX)
                              and int(model.geom_bodyid[table_id]) == 0
@@ -382,12 +379,12 @@ def _brake_table(model: mujoco.MjModel, jnt: np.ndarray, act: np.ndarray,
     limited = (model.actuator_forcelimited[act] == 1) | (
         (model.actuator_forcelimited[act] == 2) & (model.actuator_forcerange[act, 1] > 0))
     tau = np.where(limited, np.minimum(-model.actuator_forcerange[act, 0], model.actuator_forcerange[act, 1]), np.inf)
-    B = np.zeros((7, _k.B_SIZE))
-    B[:, _k.B_KP], B[:, _k.B_KV], B[:, _k.B_TAU] = kp, kv, tau
-    B[:, _k.B_DT], B[:, _k.B_NSUB] = model.opt.timestep, round(CONTROL_PERIOD / model.opt.timestep)
+    B = np.zeros((7, _k.BL.SIZE))
+    B[:, _k.BL.KP], B[:, _k.BL.KV], B[:, _k.BL.TAU] = kp, kv, tau
+    B[:, _k.BL.DT], B[:, _k.BL.NSUB] = model.opt.timestep, round(CONTROL_PERIOD / model.opt.timestep)
     rng = model.jnt_range[jnt]
-    B[:, _k.B_LO], B[:, _k.B_HI] = rng[:, 0] + margin, rng[:, 1] - margin
-    B[:, _k.B_MIN_INERTIA] = np.maximum(model.dof_armature[dof], 1e-3)
+    B[:, _k.BL.LO], B[:, _k.BL.HI] = rng[:, 0] + margin, rng[:, 1] - margin
+    B[:, _k.BL.MIN_INERTIA] = np.maximum(model.dof_armature[dof], 1e-3)
     return B, bool(np.any(np.isfinite(tau)))
 
 
@@ -476,12 +473,12 @@ class PalmPoseController:
         """The commanded and the tracked palm pose as views into the packed scalars ``P`` of
         the compiled period (:func:`.ik_kernel.control_period`), both at the identity rotation
         until :meth:`reset`; ``S`` holds the packed parameters (:meth:`_pack`)."""
-        self._P = P = np.zeros(_k.P_SIZE)
-        self._S = np.zeros(_k.S_SIZE)
-        self._target_pos = P[_k.P_TARGET_POS]
-        self._target_quat = P[_k.P_TARGET_QUAT]
+        self._P = P = np.zeros(_k.PL.SIZE)
+        self._S = np.zeros(_k.SL.SIZE)
+        self._target_pos = P[_k.PL.TARGET_POS]
+        self._target_quat = P[_k.PL.TARGET_QUAT]
         self._target_quat[0] = 1.0
-        self._tracked7 = P[_k.P_TRACKED]  # wxyz_xyz, as mink's SE3
+        self._tracked7 = P[_k.PL.TRACKED]  # wxyz_xyz, as mink's SE3
         self._tracked7[0] = 1.0
         self._tracked_quat, self._tracked_pos = self._tracked7[:4], self._tracked7[4:]
         self._quat_now = np.zeros(4)
@@ -493,21 +490,21 @@ class PalmPoseController:
         ``q0``, and the QP's vectors; plus the cache of ``vmax dt`` (:meth:`_check_step_max`)
         and of what :meth:`_pack` copied."""
         p, model, ik = self.params, self.model, self.ik_model
-        self._V = V = np.zeros((_k.V_ROWS, 7))
+        self._V = V = np.zeros((_k.VL.SIZE, 7))
         # Servo velocity feed-forward: a position servo (kp, kv) lags a ramp by kv/kp * velocity.
         kp, kv = _servo_gains(model, self._act)
         self._ff = np.where(kp > 0, kv / np.maximum(kp, 1e-12), 0.0)
-        V[_k.V_RANGE_LO], V[_k.V_RANGE_HI] = ik.jnt_range[:, 0], ik.jnt_range[:, 1]
-        V[_k.V_LO], V[_k.V_HI] = ik.jnt_range[:, 0] + p.limit_margin, ik.jnt_range[:, 1] - p.limit_margin
-        V[_k.V_FF] = self._ff / CONTROL_PERIOD
-        V[_k.V_CTRL_LO], V[_k.V_CTRL_HI] = model.actuator_ctrlrange[self._act].T
-        self._rlo, self._rhi = V[_k.V_RANGE_LO], V[_k.V_RANGE_HI]
-        self._lo, self._hi, self._ff_per_period = V[_k.V_LO], V[_k.V_HI], V[_k.V_FF]
-        self._ctrl_lo, self._ctrl_hi = V[_k.V_CTRL_LO], V[_k.V_CTRL_HI]
-        self._q, self._q0 = V[_k.V_Q], V[_k.V_Q0]
-        self._H, self._c = np.zeros((7, 7)), V[_k.V_C]
-        self._ub, self._lb, self._x = V[_k.V_UB], V[_k.V_LB], V[_k.V_X]
-        self._step_dt, self._step_vlim, self._step_max = None, None, V[_k.V_STEP_MAX]
+        V[_k.VL.RANGE_LO], V[_k.VL.RANGE_HI] = ik.jnt_range[:, 0], ik.jnt_range[:, 1]
+        V[_k.VL.LO], V[_k.VL.HI] = ik.jnt_range[:, 0] + p.limit_margin, ik.jnt_range[:, 1] - p.limit_margin
+        V[_k.VL.FF] = self._ff / CONTROL_PERIOD
+        V[_k.VL.CTRL_LO], V[_k.VL.CTRL_HI] = model.actuator_ctrlrange[self._act].T
+        self._rlo, self._rhi = V[_k.VL.RANGE_LO], V[_k.VL.RANGE_HI]
+        self._lo, self._hi, self._ff_per_period = V[_k.VL.LO], V[_k.VL.HI], V[_k.VL.FF]
+        self._ctrl_lo, self._ctrl_hi = V[_k.VL.CTRL_LO], V[_k.VL.CTRL_HI]
+        self._q, self._q0 = V[_k.VL.Q], V[_k.VL.Q0]
+        self._H, self._c = np.zeros((7, 7)), V[_k.VL.C]
+        self._ub, self._lb, self._x = V[_k.VL.UB], V[_k.VL.LB], V[_k.VL.X]
+        self._step_dt, self._step_vlim, self._step_max = None, None, V[_k.VL.STEP_MAX]
         self._packed: tuple = ()  # what _pack() last copied (identity of mink's arrays, scalars)
 
     def _view_buffers(self) -> None:
@@ -522,7 +519,7 @@ class PalmPoseController:
         self._site_xpos = ikd.site_xpos[self._palm_ik]
         self._xanchor, self._xaxis = ikd.xanchor, ikd.xaxis  # (njnt = 7)
         self._no_dq = np.zeros(0)
-        self._ws, self._iws = np.zeros(_k.WS_SIZE), np.zeros(21, dtype=np.int64)  # kernel scratch
+        self._ws, self._iws = np.zeros(_k.WSL.SIZE), np.zeros(_k.IWSL.SIZE, dtype=np.int64)  # kernel scratch
         self._no_geoms = np.zeros(0, dtype=np.int64)
 
     def _view_measured(self) -> None:
@@ -722,13 +719,16 @@ class PalmPoseController:
         key = (ft.cost, pt.cost, pt.target_q, p, cl, vl, vl.limit, ft.gain, ft.lm_damping, pt.gain, pt.lm_damping)
         self._check_step_max(CONTROL_PERIOD)
         V, P, S = self._V, self._P, self._S
-        P[_k.P_FRAME_COST] = ft.cost
-        V[_k.V_POSTURE_COST], V[_k.V_POSTURE_TARGET] = pt.cost, pt.target_q
-        V[_k.V_LOWER], V[_k.V_UPPER] = cl.lower, cl.upper
+        P[_k.PL.FRAME_COST] = ft.cost
+        V[_k.VL.POSTURE_COST], V[_k.VL.POSTURE_TARGET] = pt.cost, pt.target_q
+        V[_k.VL.LOWER], V[_k.VL.UPPER] = cl.lower, cl.upper
         tl = self._table_limit
-        S[:] = (p.max_translation, p.max_rotation, p.target_leash[0], p.target_leash[1], ft.gain, ft.lm_damping,
-                pt.gain, pt.lm_damping, p.damping, cl.gain, -math.inf if tl is None else tl._table_top,
-                float(p.velocity_feedforward), p.max_lead, FINGER_SYNC_HEIGHT, p.collision_detection_distance)
+        _k.SL.fill(S, complete=True, MAX_TRANSLATION=p.max_translation, MAX_ROTATION=p.max_rotation,
+                   LEASH_POS=p.target_leash[0], LEASH_ROT=p.target_leash[1], FRAME_GAIN=ft.gain,
+                   FRAME_LM=ft.lm_damping, POSTURE_GAIN=pt.gain, POSTURE_LM=pt.lm_damping, DAMPING=p.damping,
+                   LIMIT_GAIN=cl.gain, TABLE_TOP=-math.inf if tl is None else tl._table_top,
+                   FEEDFORWARD=float(p.velocity_feedforward), MAX_LEAD=p.max_lead, FINGER_SYNC=FINGER_SYNC_HEIGHT,
+                   DETECT=p.collision_detection_distance)
         self._packed = key
 
     def _check_step_max(self, dt: float) -> None:

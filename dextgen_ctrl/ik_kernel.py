@@ -40,7 +40,9 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["WS_SIZE", "PERIOD_BOX", "PERIOD_DONE", "PERIOD_TABLE", "PERIOD_TABLE_INTERIOR", "advance_target", "box_qp", "control_period", "integrate", "lowest", "mat2quat", "normal_row", "pose_hinge_bodies", "prepare_q",
+from .kernel_layout import layout
+
+__all__ = ["BL", "IWSL", "PL", "SL", "TL", "VL", "WSL", "PERIOD_BOX", "PERIOD_DONE", "PERIOD_TABLE", "PERIOD_TABLE_INTERIOR", "advance_target", "box_qp", "control_period", "integrate", "lowest", "mat2quat", "normal_row", "pose_hinge_bodies", "prepare_q",
            "qp_problem", "relative_poses", "servo_command", "sync_hand", "sync_prepare", "table_rows"]
 
 _EPS = 1e-10  #: mink's epsilon for float64 (``mink.lie.utils.get_epsilon``)
@@ -172,10 +174,16 @@ def advance_target(tracked: np.ndarray, target_pos: np.ndarray, target_quat: np.
             tracked[i] = new[i]
 
 
-#: Size of the float64 scratch array of :func:`qp_problem` and :func:`box_qp` (no allocation
-#: in the compiled period: a heap allocation costs ~40 ns, and more between physics steps).
-WS_SIZE = 512
-_WS_QP, _WS_BOX = 0, 224  # offsets of the functions' scratch
+_N = 7  #: the IK's joints (the arm's): the length of the joint-space vectors below
+#: The float64 scratch array ``ws`` of :func:`qp_problem` and :func:`box_qp`, one run each, sized
+#: for ``_N`` joints (no allocation in the compiled period: a heap allocation is slow, the more so
+#: between physics steps). QP: 4 quaternions' worth (12), ``R_t^T`` (9), ``p_tb`` (3), ``xi``
+#: (6), ``jlog`` (36), ``J`` and ``W_f`` (6 n each), ``e_f`` (6), ``e_p`` (n), Cholesky (n^2);
+#: BOX: :func:`box_qp`'s ``2 n^2 + 4 n``.
+WSL = layout("WS", [("QP", 72 + 13 * _N + _N * _N), ("BOX", 2 * _N * _N + 4 * _N)])
+#: The int64 scratch ``iws`` of :func:`box_qp`: free flags, active indices, and the active set
+#: the last call ended with (kept between calls: the warm start).
+IWSL = layout("IWS", [("FREE", _N), ("INDEX", _N), ("ACTIVE", _N)])
 
 
 @njit(cache=True)
@@ -315,14 +323,14 @@ def qp_problem(q: np.ndarray, site_xpos: np.ndarray, site_xmat: np.ndarray, xanc
     ``W_p = diag(cost_p)``, ``e_p = cost_p gain_p (q - q*)``; ``H = W^T W + (damping + mu) I``,
     ``c = W^T e``, ``mu`` the tasks' Levenberg-Marquardt terms ``lm |e|^2``. Box:
     ``ub = min(step_max, gain (upper - q))``, ``lb = min(max(-step_max, gain (lower - q)), ub)``.
-    ``ws``: scratch, :data:`WS_SIZE` values (7 joints).
+    ``ws``: scratch, :data:`WSL` (its ``QP`` run; 7 joints).
 
     Returns whether the unconstrained minimiser ``x = -H^-1 c`` (written to ``x``, by Cholesky)
     lies strictly inside the box: then it is the QP's solution (``H`` is positive definite, the
     minimiser unique), as long as no other constraint applies.
     """
     n = q.shape[0]
-    o = _WS_QP
+    o = WSL.QP.start
     qf, qtc, qtb = ws[o:o + 4], ws[o + 4:o + 8], ws[o + 8:o + 12]
     Rt = ws[o + 12:o + 21].reshape((3, 3))
     ptb, xi = ws[o + 21:o + 24], ws[o + 24:o + 30]
@@ -444,7 +452,8 @@ def box_qp(H: np.ndarray, c: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.n
     Consecutive control periods have nearly the same QP, so the last active set is usually the
     final one: one or two iterations instead of one per change of the active set. Returns
     False if it did not terminate within ``max_iter`` iterations or ``H`` is not positive
-    definite. ``ws`` (float64, >= 2 n^2 + 4 n values) and ``iws`` (int64, >= 3 n) are scratch
+    definite. ``ws`` (float64, >= 2 n^2 + 4 n values: :data:`WSL`'s ``BOX``) and ``iws`` (int64,
+    >= 3 n: :data:`IWSL`) are scratch
     (``iws[2n:3n]``: the active set, kept between calls)."""
     n = c.shape[0]
     free, idx, last = iws[:n], iws[n:2 * n], iws[2 * n:3 * n]
@@ -596,11 +605,10 @@ def servo_command(q: np.ndarray, q_start: np.ndarray, ff_per_period: np.ndarray,
         ctrl[i] = min(max(u, ctrl_lo[i]), ctrl_hi[i])
 
 
-#: Columns of the (7, B_SIZE) servo-model array of :func:`brake`: stiffness, damping, torque
-#: limit, physics time step, physics steps per period, lower and upper stop (rad), the least
-#: inertia to assume (the joint's armature, kg m^2).
-B_KP, B_KV, B_TAU, B_DT, B_NSUB, B_LO, B_HI, B_MIN_INERTIA = range(8)
-B_SIZE = 8
+#: Columns of the (7, BL.SIZE) servo-model array ``B`` of :func:`brake`: stiffness, damping,
+#: torque limit, physics time step, physics steps per period, lower and upper stop (rad), the
+#: least inertia to assume (the joint's armature, kg m^2).
+BL = layout("B", ["KP", "KV", "TAU", "DT", "NSUB", "LO", "HI", "MIN_INERTIA"])
 #: :func:`brake`: the deceleration the torque limit gives is trusted to this fraction (the
 #: other joints' motion couples into a joint: its own inertia alone under-predicts the stop).
 BRAKE_SAFETY = 0.4
@@ -635,7 +643,7 @@ def brake(ctrl: np.ndarray, q_meas: np.ndarray, v_meas: np.ndarray, M: np.ndarra
     under its servo held at ``ctrl[i]`` for one period and full braking after it
     (:func:`_servo_reach`: the deceleration ``BRAKE_SAFETY tau / M_ii``, ``M_ii`` the diagonal of
     the joint-space inertia ``M`` (MuJoCo's ``data.M``) at ``madr[i]``, armature included), stays below its upper
-    (above its lower) stop ``B[i, B_HI]`` (``B[i, B_LO]``). A joint that can reach neither stop
+    (above its lower) stop ``B[i, BL.HI]`` (``B[i, BL.LO]``). A joint that can reach neither stop
     within that horizon even at full torque is not touched (one test per joint), so targets
     away from the limits are exactly the IK's. Joints with an infinite ``tau`` are skipped.
 
@@ -646,11 +654,11 @@ def brake(ctrl: np.ndarray, q_meas: np.ndarray, v_meas: np.ndarray, M: np.ndarra
     Returns the number of targets changed."""
     changed = 0
     for i in range(ctrl.shape[0]):
-        kp, kv, tau, dt = B[i, B_KP], B[i, B_KV], B[i, B_TAU], B[i, B_DT]
+        kp, kv, tau, dt = B[i, BL.KP], B[i, BL.KV], B[i, BL.TAU], B[i, BL.DT]
         if not (tau < math.inf):
             continue
-        nsub = int(B[i, B_NSUB])
-        m = max(M[madr[i]], B[i, B_MIN_INERTIA])  # (M is zero before the first mj_forward)
+        nsub = int(B[i, BL.NSUB])
+        m = max(M[madr[i]], B[i, BL.MIN_INERTIA])  # (M is zero before the first mj_forward)
         inv_m = 1.0 / m
         dist_all = m * qacc[i] - frc_act[i] - frc_con[i]
         if not math.isfinite(dist_all):
@@ -659,7 +667,7 @@ def brake(ctrl: np.ndarray, q_meas: np.ndarray, v_meas: np.ndarray, M: np.ndarra
         t = nsub * dt
         for side in range(2):
             up = side == 0
-            stop = B[i, B_HI] if up else B[i, B_LO]
+            stop = B[i, BL.HI] if up else B[i, BL.LO]
             dist = min(max(dist_all, 0.0), tau) if up else max(min(dist_all, 0.0), -tau)
             a_full = (tau + abs(dist)) * inv_m
             a_brake = BRAKE_SAFETY * tau * inv_m
@@ -700,21 +708,23 @@ PERIOD_TABLE = 2  #: the hand is near the table: add the table rows, solve, then
 PERIOD_TABLE_INTERIOR = 3  #: as PERIOD_TABLE, and ``x`` (the unconstrained minimiser) is inside the box
 
 
-#: Rows of the packed (V_ROWS, 7) array of :func:`control_period` (joint-space vectors).
-V_Q, V_Q0, V_LO, V_HI, V_FF, V_CTRL_LO, V_CTRL_HI, V_LOWER, V_UPPER, V_STEP_MAX = range(10)
-V_POSTURE_COST, V_POSTURE_TARGET, V_X, V_UB, V_LB, V_C, V_RANGE_LO, V_RANGE_HI = range(10, 18)
-V_ROWS = 18
-#: Slices of the packed pose vector P: commanded position, commanded quaternion, tracked target
+#: Rows of the packed (VL.SIZE, 7) joint-space array ``V`` of :func:`control_period`: the
+#: configuration and its start, the joint range less the margin, the servo feed-forward per
+#: period, the ctrl range, the ConfigurationLimit's range, ``vmax dt``, the posture task's cost
+#: and target, the QP's minimiser, box and linear term, the joint range itself.
+VL = layout("V", ["Q", "Q0", "LO", "HI", "FF", "CTRL_LO", "CTRL_HI", "LOWER", "UPPER", "STEP_MAX",
+                  "POSTURE_COST", "POSTURE_TARGET", "X", "UB", "LB", "C", "RANGE_LO", "RANGE_HI"])
+#: The packed pose vector ``P``: commanded position, commanded quaternion, tracked target
 #: (wxyz_xyz), frame-task cost (position, orientation).
-P_TARGET_POS, P_TARGET_QUAT, P_TRACKED, P_FRAME_COST = slice(0, 3), slice(3, 7), slice(7, 14), slice(14, 20)
-P_SIZE = 20
-#: Entries of the packed scalars S: rate limits (max translation, max rotation, leash position,
-#: leash rotation), frame-task gain and LM damping, posture gain and LM damping, QP damping,
+PL = layout("P", [("TARGET_POS", 3), ("TARGET_QUAT", 4), ("TRACKED", 7), ("FRAME_COST", 6)])
+#: The packed scalars ``S``: rate limits (max translation, max rotation, leash position, leash
+#: rotation), frame-task gain and LM damping, posture gain and LM damping, QP damping,
 #: configuration-limit gain, table top height, velocity feed-forward (0 / 1), max lead of
-#: ``q_des`` over the measured joints, finger-sync height above the table.
-(S_MAX_TRANSLATION, S_MAX_ROTATION, S_LEASH_POS, S_LEASH_ROT, S_FRAME_GAIN, S_FRAME_LM, S_POSTURE_GAIN,
- S_POSTURE_LM, S_DAMPING, S_LIMIT_GAIN, S_TABLE_TOP, S_FEEDFORWARD, S_MAX_LEAD, S_FINGER_SYNC, S_DETECT) = range(15)
-S_SIZE = 15
+#: ``q_des`` over the measured joints, finger-sync height above the table, the table limit's
+#: detection distance.
+SL = layout("S", ["MAX_TRANSLATION", "MAX_ROTATION", "LEASH_POS", "LEASH_ROT", "FRAME_GAIN", "FRAME_LM",
+                  "POSTURE_GAIN", "POSTURE_LM", "DAMPING", "LIMIT_GAIN", "TABLE_TOP", "FEEDFORWARD", "MAX_LEAD",
+                  "FINGER_SYNC", "DETECT"])
 
 
 @njit(cache=True)
@@ -727,7 +737,7 @@ def control_period(V: np.ndarray, P: np.ndarray, S: np.ndarray, site_xpos: np.nd
     ``site_xmat`` of the palm, ``xanchor``, ``xaxis`` of the arm hinges, ``geom_xpos``).
 
     The controller's state is packed (each numba argument costs a conversion at the call): ``V``
-    (``V_ROWS`` x 7: ``V_*`` rows), ``P`` (``P_*`` slices), ``S`` (``S_*`` scalars). Advances
+    (``VL.SIZE`` x 7: the rows of :data:`VL`), ``P`` (:data:`PL`), ``S`` (:data:`SL`). Advances
     the tracked target (:func:`advance_target`; the result also goes to ``task_target``, the
     frame task's own target), builds the QP (:func:`qp_problem`) and, when only the box applies
     (no hand geom ``hand_geoms`` within ``geom_lowest`` of the table top; none given: no table
@@ -736,31 +746,31 @@ def control_period(V: np.ndarray, P: np.ndarray, S: np.ndarray, site_xpos: np.nd
     command into ``ctrl`` (:func:`servo_command`), and the new ``q`` into ``ik_qpos`` (the IK
     model's, for the next period's kinematics). Returns ``PERIOD_DONE``, or what the caller
     still has to do: ``PERIOD_BOX`` (box_qp did not terminate), ``PERIOD_TABLE`` or
-    ``PERIOD_TABLE_INTERIOR`` (``H``, ``V[V_C]``, ``V[V_UB]``, ``V[V_LB]`` hold the QP,
-    ``V[V_X]`` the unconstrained minimiser). ``ws`` (:data:`WS_SIZE` float64) and ``iws``
-    (21 int64; its last 7 keep the box QP's active set between periods) are scratch. The arm
+    ``PERIOD_TABLE_INTERIOR`` (``H``, ``V[VL.C]``, ``V[VL.UB]``, ``V[VL.LB]`` hold the QP,
+    ``V[VL.X]`` the unconstrained minimiser). ``ws`` (:data:`WSL`) and ``iws``
+    (:data:`IWSL`; its ``ACTIVE`` run keeps the box QP's active set between periods) are scratch. The arm
     links of the table limit (``arm_i`` (m, 4): geom, type, first vertex, vertex count;
     ``arm_f`` (m, 4): bounding radius, size; ``mesh_vert``; ``geom_xmat``) take the table path
-    only when one's exact lowest point is within ``S[S_DETECT]`` of the table
+    only when one's exact lowest point is within ``S[SL.DETECT]`` of the table
     (:func:`geoms_near`: their bounding spheres are large)."""
-    tracked = P[P_TRACKED]
-    advance_target(tracked, P[P_TARGET_POS], P[P_TARGET_QUAT], site_xpos, site_xmat, S[S_MAX_TRANSLATION],
-                   S[S_MAX_ROTATION], S[S_LEASH_POS], S[S_LEASH_ROT])
+    tracked = P[PL.TRACKED]
+    advance_target(tracked, P[PL.TARGET_POS], P[PL.TARGET_QUAT], site_xpos, site_xmat, S[SL.MAX_TRANSLATION],
+                   S[SL.MAX_ROTATION], S[SL.LEASH_POS], S[SL.LEASH_ROT])
     for i in range(7):
         task_target[i] = tracked[i]
-    q, x, ub, lb, c = V[V_Q], V[V_X], V[V_UB], V[V_LB], V[V_C]
-    interior = qp_problem(q, site_xpos, site_xmat, xanchor, xaxis, task_target, P[P_FRAME_COST], S[S_FRAME_GAIN],
-                          S[S_FRAME_LM], V[V_POSTURE_COST], S[S_POSTURE_GAIN], S[S_POSTURE_LM],
-                          V[V_POSTURE_TARGET], S[S_DAMPING], V[V_LOWER], V[V_UPPER], S[S_LIMIT_GAIN],
-                          V[V_STEP_MAX], H, c, ub, lb, x, ws)
-    if hand_geoms.shape[0] and (lowest(geom_xpos, hand_geoms, geom_lowest) < S[S_TABLE_TOP] or (
+    q, x, ub, lb, c = V[VL.Q], V[VL.X], V[VL.UB], V[VL.LB], V[VL.C]
+    interior = qp_problem(q, site_xpos, site_xmat, xanchor, xaxis, task_target, P[PL.FRAME_COST], S[SL.FRAME_GAIN],
+                          S[SL.FRAME_LM], V[VL.POSTURE_COST], S[SL.POSTURE_GAIN], S[SL.POSTURE_LM],
+                          V[VL.POSTURE_TARGET], S[SL.DAMPING], V[VL.LOWER], V[VL.UPPER], S[SL.LIMIT_GAIN],
+                          V[VL.STEP_MAX], H, c, ub, lb, x, ws)
+    if hand_geoms.shape[0] and (lowest(geom_xpos, hand_geoms, geom_lowest) < S[SL.TABLE_TOP] or (
             arm_i.shape[0] and geoms_near(geom_xpos, geom_xmat, arm_i[:, 0], arm_f[:, 0], arm_i[:, 1], arm_f[:, 1:4],
-                                          arm_i[:, 2], arm_i[:, 3], mesh_vert, S[S_TABLE_TOP], S[S_DETECT]))):
+                                          arm_i[:, 2], arm_i[:, 3], mesh_vert, S[SL.TABLE_TOP], S[SL.DETECT]))):
         return PERIOD_TABLE_INTERIOR if interior else PERIOD_TABLE
-    if not interior and not box_qp(H, c, lb, ub, x, ws[_WS_BOX:], iws):
+    if not interior and not box_qp(H, c, lb, ub, x, ws[WSL.BOX], iws):
         return PERIOD_BOX
-    integrate(q, x, V[V_LO], V[V_HI])
-    servo_command(q, V[V_Q0], V[V_FF], S[S_FEEDFORWARD] != 0.0, V[V_CTRL_LO], V[V_CTRL_HI], ctrl)
+    integrate(q, x, V[VL.LO], V[VL.HI])
+    servo_command(q, V[VL.Q0], V[VL.FF], S[SL.FEEDFORWARD] != 0.0, V[VL.CTRL_LO], V[VL.CTRL_HI], ctrl)
     for i in range(q.shape[0]):
         ik_qpos[i] = q[i]
     return PERIOD_DONE
@@ -829,13 +839,13 @@ def sync_hand(S: np.ndarray, sim_ctrl: np.ndarray, sim_xpos: np.ndarray, sim_xqu
     ``chain_ids`` (n, 2): actuator, IK body) at its actuators' targets ``sim_ctrl``
     (:func:`pose_hinge_bodies`); the fingers (``fingers`` (m, 3): simulation body, its parent,
     IK body) as measured (``sim_xpos``, ``sim_xquat``; :func:`relative_poses`) while a hand geom
-    ``hand_geoms`` (bounding radii ``rbound``) is within ``S[S_FINGER_SYNC]`` of the table top in
+    ``hand_geoms`` (bounding radii ``rbound``) is within ``S[SL.FINGER_SYNC]`` of the table top in
     the last kinematics ``ik_geom_xpos``, or when ``force``."""
     if chain.shape[0]:
         pose_hinge_bodies(chain[:, 0:3], chain[:, 3:6], chain[:, 6:9], chain[:, 9:13], sim_ctrl, chain_ids[:, 0],
                           chain_ids[:, 1], ik_body_pos, ik_body_quat)
     if fingers.shape[0] and (force or (hand_geoms.shape[0] > 0 and lowest(ik_geom_xpos, hand_geoms, rbound)
-                                       < S[S_TABLE_TOP] + S[S_FINGER_SYNC])):
+                                       < S[SL.TABLE_TOP] + S[SL.FINGER_SYNC])):
         relative_poses(sim_xpos, sim_xquat, fingers[:, 0], fingers[:, 1], fingers[:, 2], ik_body_pos, ik_body_quat)
 
 
@@ -846,10 +856,10 @@ def sync_prepare(V: np.ndarray, S: np.ndarray, q_meas: np.ndarray, sim_ctrl: np.
                  ik_geom_xpos: np.ndarray, hand_geoms: np.ndarray, rbound: np.ndarray) -> None:
     """What a control period does before the IK model's forward kinematics, in one call:
     :func:`sync_hand` (not forced), then :func:`prepare_q` from the measured arm joints
-    ``q_meas`` into ``V[V_Q]``, ``V[V_Q0]`` and ``ik_qpos``."""
+    ``q_meas`` into ``V[VL.Q]``, ``V[VL.Q0]`` and ``ik_qpos``."""
     sync_hand(S, sim_ctrl, sim_xpos, sim_xquat, chain, chain_ids, fingers, ik_body_pos, ik_body_quat,
               ik_geom_xpos, hand_geoms, rbound, False)
-    prepare_q(ik_qpos, q_meas, S[S_MAX_LEAD], V[V_RANGE_LO], V[V_RANGE_HI], V[V_Q], V[V_Q0])
+    prepare_q(ik_qpos, q_meas, S[SL.MAX_LEAD], V[VL.RANGE_LO], V[VL.RANGE_HI], V[VL.Q], V[VL.Q0])
 
 
 @njit(cache=True)
@@ -891,9 +901,9 @@ def normal_row(fromto: np.ndarray, moving_first: bool, xanchor: np.ndarray, xaxi
 
 #: MuJoCo geom types (``mjtGeom``) :func:`table_rows` knows the lowest point of.
 _SPHERE, _CAPSULE, _CYLINDER, _BOX, _MESH = 2, 3, 5, 6, 7
-#: Entries of the ``table`` parameters of :func:`table_rows`.
-T_TOP, T_XMIN, T_XMAX, T_YMIN, T_YMAX, T_THICKNESS, T_DETECT, T_MIN_DIST, T_GAIN = range(9)
-T_SIZE = 9
+#: The ``table`` parameters of :func:`table_rows`: top height, the top face's x and y extent,
+#: thickness, detection distance, minimum distance, gain.
+TL = layout("T", ["TOP", "XMIN", "XMAX", "YMIN", "YMAX", "THICKNESS", "DETECT", "MIN_DIST", "GAIN"])
 
 
 @njit(cache=True)
@@ -949,8 +959,8 @@ def table_rows(geom_xpos: np.ndarray, geom_xmat: np.ndarray, geoms: np.ndarray, 
                G: np.ndarray, h: np.ndarray) -> int:
     """The table-clearance rows ``G dq <= h`` of :class:`~dextgen_ctrl.controller.TableCollisionLimit`
     in closed form, for the hand geoms ``geoms`` against an axis-aligned table box (``table``:
-    ``T_*`` entries: top height, the top face's x and y extent, thickness, detection
-    distance, minimum distance, gain).
+    :data:`TL`: top height, the top face's x and y extent, thickness, detection distance,
+    minimum distance, gain).
 
     A geom's distance to the table is the height of its lowest point (:func:`lowest_point`)
     above the top, which holds while that point lies over the top face (and not below the
@@ -965,18 +975,18 @@ def table_rows(geom_xpos: np.ndarray, geom_xmat: np.ndarray, geoms: np.ndarray, 
     not over the top face (the caller then measures with ``mj_geomDistance``)."""
     p = np.empty(3)
     n = 0
-    top = table[T_TOP]
+    top = table[TL.TOP]
     for k in range(geoms.shape[0]):
         g = geoms[k]
         a, nv = vert_adr[k], vert_num[k]
         if not lowest_point(gtype[k], gsize[k], geom_xpos[g], geom_xmat[g], mesh_vert[a:a + nv], p):
             return -1
         d = p[2] - top
-        if d >= table[T_DETECT]:
+        if d >= table[TL.DETECT]:
             continue
-        if not (table[T_XMIN] < p[0] < table[T_XMAX] and table[T_YMIN] < p[1] < table[T_YMAX]):
+        if not (table[TL.XMIN] < p[0] < table[TL.XMAX] and table[TL.YMIN] < p[1] < table[TL.YMAX]):
             return -1  # not over the top face
-        if d < -table[T_THICKNESS]:
+        if d < -table[TL.THICKNESS]:
             return -1  # below the table's bottom face
         for j in range(xaxis.shape[0]):
             if not ancestor[k, j]:
@@ -984,7 +994,7 @@ def table_rows(geom_xpos: np.ndarray, geom_xmat: np.ndarray, geoms: np.ndarray, 
                 continue
             # z velocity of p per unit rate of hinge j: (axis x (p - anchor))_z
             G[n, j] = -(xaxis[j, 0] * (p[1] - xanchor[j, 1]) - xaxis[j, 1] * (p[0] - xanchor[j, 0]))
-        h[n] = table[T_GAIN] * max(d - table[T_MIN_DIST], 0.0)
+        h[n] = table[TL.GAIN] * max(d - table[TL.MIN_DIST], 0.0)
         n += 1
     return n
 
@@ -1027,44 +1037,44 @@ def warm_up() -> None:
     advance_target(target.copy(), z3, quat, z3, z9, 0.05, 0.3, 0.1, 0.6)
     qp_problem(z7, z3, z9, np.zeros((7, 3)), np.ones((7, 3)), target, np.ones(6), 1.0, 0.0, z7 + 1,
                1.0, 0.0, z7, 1e-6, z7 - 1, z7 + 1, 0.95, z7 + 0.1, np.zeros((7, 7)), np.zeros(7),
-               np.zeros(7), np.zeros(7), np.zeros(7), np.zeros(WS_SIZE))
+               np.zeros(7), np.zeros(7), np.zeros(7), np.zeros(WSL.SIZE))
     integrate(np.zeros(7), z7, z7 - 1, z7 + 1)
     integrate(np.zeros(7), np.zeros(0), z7 - 1, z7 + 1)
     servo_command(z7, z7, z7, True, z7 - 1, z7 + 1, np.zeros(7))
-    Bw = np.zeros((7, B_SIZE))
-    Bw[:, B_KP], Bw[:, B_KV], Bw[:, B_TAU], Bw[:, B_DT], Bw[:, B_NSUB] = 100.0, 10.0, 1.0, 0.002, 20.0
-    Bw[:, B_LO], Bw[:, B_HI], Bw[:, B_MIN_INERTIA] = -0.01, 0.01, 0.1
+    Bw = np.zeros((7, BL.SIZE))
+    Bw[:, BL.KP], Bw[:, BL.KV], Bw[:, BL.TAU], Bw[:, BL.DT], Bw[:, BL.NSUB] = 100.0, 10.0, 1.0, 0.002, 20.0
+    Bw[:, BL.LO], Bw[:, BL.HI], Bw[:, BL.MIN_INERTIA] = -0.01, 0.01, 0.1
     brake(np.zeros(7), z7, z7 + 1.0, np.ones(7), np.arange(7), z7, z7, z7, Bw)
-    V = np.zeros((V_ROWS, 7))
-    V[V_HI] = 1.0
-    V[V_CTRL_HI] = 1.0
-    V[V_UPPER] = 1.0
-    V[V_STEP_MAX] = 0.1
-    P = np.zeros(P_SIZE)
-    P[P_TRACKED] = target
-    P[P_TARGET_QUAT] = quat
-    control_period(V, P, np.ones(S_SIZE), z3, z9, np.zeros((7, 3)), np.ones((7, 3)), np.zeros((2, 3)),
+    V = np.zeros((VL.SIZE, 7))
+    V[VL.HI] = 1.0
+    V[VL.CTRL_HI] = 1.0
+    V[VL.UPPER] = 1.0
+    V[VL.STEP_MAX] = 0.1
+    P = np.zeros(PL.SIZE)
+    P[PL.TRACKED] = target
+    P[PL.TARGET_QUAT] = quat
+    control_period(V, P, np.ones(SL.SIZE), z3, z9, np.zeros((7, 3)), np.ones((7, 3)), np.zeros((2, 3)),
                    np.zeros(1, np.int64), np.zeros(1), np.zeros((7, 7)), np.zeros(7), target.copy(),
-                   np.zeros(WS_SIZE), np.zeros(21, np.int64), np.zeros(7), np.eye(3).reshape(1, 9).repeat(2, 0),
+                   np.zeros(WSL.SIZE), np.zeros(IWSL.SIZE, np.int64), np.zeros(7), np.eye(3).reshape(1, 9).repeat(2, 0),
                    np.zeros((0, 4), np.int64), np.zeros((0, 4)), np.zeros((0, 3)))
-    box_qp(np.eye(7), z7 + 1, z7 - 0.5, z7 + 0.5, np.zeros(7), np.zeros(WS_SIZE), np.zeros(21, np.int64))
+    box_qp(np.eye(7), z7 + 1, z7 - 0.5, z7 + 0.5, np.zeros(7), np.zeros(WSL.SIZE), np.zeros(IWSL.SIZE, np.int64))
     ids = np.zeros(1, np.int64)
     pose_hinge_bodies(np.ones((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)), np.ones((1, 4)), np.zeros(1), ids, ids,
                       np.zeros((2, 3)), np.zeros((2, 4)))
     relative_poses(np.zeros((2, 3)), np.ones((2, 4)), ids, ids, ids, np.zeros((2, 3)), np.zeros((2, 4)))
-    V[V_RANGE_LO], V[V_RANGE_HI] = -1.0, 1.0
+    V[VL.RANGE_LO], V[VL.RANGE_HI] = -1.0, 1.0
     chain, chain_ids, fingers = np.zeros((0, 13)), np.zeros((0, 2), np.int64), np.zeros((1, 3), np.int64)
-    sync_hand(np.ones(S_SIZE), np.zeros(2), np.zeros((2, 3)), np.ones((2, 4)), chain, chain_ids, fingers,
+    sync_hand(np.ones(SL.SIZE), np.zeros(2), np.zeros((2, 3)), np.ones((2, 4)), chain, chain_ids, fingers,
               np.zeros((2, 3)), np.ones((2, 4)), np.zeros((2, 3)), ids, np.zeros(1), True)
-    sync_prepare(V, np.ones(S_SIZE), z7, np.zeros(2), np.zeros((2, 3)), np.ones((2, 4)), chain, chain_ids, fingers,
+    sync_prepare(V, np.ones(SL.SIZE), z7, np.zeros(2), np.zeros((2, 3)), np.ones((2, 4)), chain, chain_ids, fingers,
                  np.zeros((2, 3)), np.ones((2, 4)), np.zeros(7), np.zeros((2, 3)), ids, np.zeros(1))
     lowest(np.zeros((2, 3)), ids, np.zeros(1))
     normal_row(np.arange(6.0), True, np.zeros((7, 3)), np.ones((7, 3)), np.ones(7, np.bool_), np.zeros(7))
-    table = np.zeros(T_SIZE)
+    table = np.zeros(TL.SIZE)
     geoms_near(np.zeros((2, 3)), np.eye(3).reshape(1, 9).repeat(2, 0), np.zeros(1, np.int64), np.zeros(1),
                np.full(1, _BOX, np.int64), np.ones((1, 3)), np.zeros(1, np.int64), np.zeros(1, np.int64),
                np.ones((1, 3)), 0.0, 0.03)
-    table[T_XMIN], table[T_XMAX], table[T_YMIN], table[T_YMAX], table[T_DETECT] = -1.0, 1.0, -1.0, 1.0, 1.0
+    table[TL.XMIN], table[TL.XMAX], table[TL.YMIN], table[TL.YMAX], table[TL.DETECT] = -1.0, 1.0, -1.0, 1.0, 1.0
     table_rows(np.zeros((2, 3)), np.eye(3).reshape(1, 9).repeat(2, 0), ids, np.full(1, _BOX, np.int64),
                np.ones((1, 3)), ids, ids, np.ones((1, 3)), table, np.zeros((7, 3)), np.ones((7, 3)),
                np.ones((1, 7), np.bool_), np.zeros((1, 7)), np.zeros(1))

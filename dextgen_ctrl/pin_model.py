@@ -53,7 +53,7 @@ class TableGeometry:
     vert_num: np.ndarray  #: (n,) its vertex count (0: not a mesh)
     verts: np.ndarray  #: (m, 3) mesh vertices in their geom frames
     ancestor: np.ndarray  #: (n, 7) bool: arm joint j moves geom k
-    table: np.ndarray  #: (T_SIZE,) the table top (:data:`.ik_kernel.T_TOP` ...); gain etc. set by the limit
+    table: np.ndarray  #: (TL.SIZE,) the table top and extent (:data:`.ik_kernel.TL`); gain etc. set by the limit
     mj_geoms: tuple[int, ...]  #: the geoms' ids in :func:`.controller.build_ik_model` (for tests)
 
 
@@ -203,12 +203,12 @@ def _table_geometry(model: pin.Model, hand: str) -> TableGeometry:
     if not (int(ik.geom_type[t]) == int(mujoco.mjtGeom.mjGEOM_BOX) and int(ik.geom_bodyid[t]) == 0
             and np.allclose(ik.geom_quat[t], [1, 0, 0, 0])):
         raise NotImplementedError("the table limit needs an axis-aligned box table in the world body")
-    table = np.zeros(_k.T_SIZE)
+    table = np.zeros(_k.TL.SIZE)
     pos, size = ik.geom_pos[t], ik.geom_size[t]
-    table[_k.T_TOP] = pos[2] + size[2]
-    table[_k.T_XMIN], table[_k.T_XMAX] = pos[0] - size[0], pos[0] + size[0]
-    table[_k.T_YMIN], table[_k.T_YMAX] = pos[1] - size[1], pos[1] + size[1]
-    table[_k.T_THICKNESS] = 2.0 * size[2]
+    table[_k.TL.TOP] = pos[2] + size[2]
+    table[_k.TL.XMIN], table[_k.TL.XMAX] = pos[0] - size[0], pos[0] + size[0]
+    table[_k.TL.YMIN], table[_k.TL.YMAX] = pos[1] - size[1], pos[1] + size[1]
+    table[_k.TL.THICKNESS] = 2.0 * size[2]
     return TableGeometry(
         frame=frames, pos=ik.geom_pos[geoms].copy(), rot=rot.reshape(-1, 3, 3), gtype=gtype,
         size=ik.geom_size[geoms].copy(), rbound=ik.geom_rbound[geoms].copy(),

@@ -85,9 +85,9 @@ class TableClearanceLimit(Limit):
         g = robot.table
         self.geometry = g
         self.table = g.table.copy()
-        self.table[_k.T_DETECT], self.table[_k.T_MIN_DIST], self.table[_k.T_GAIN] = (
+        self.table[_k.TL.DETECT], self.table[_k.TL.MIN_DIST], self.table[_k.TL.GAIN] = (
             detection_distance, minimum_distance, gain)
-        self._top = float(g.table[_k.T_TOP])
+        self._top = float(g.table[_k.TL.TOP])
         self._frames = np.unique(g.frame)
         # per frame: the farthest a geom's bounding sphere reaches from the frame origin
         self._reach = np.array([max(np.linalg.norm(g.pos[k]) + g.rbound[k] for k in np.flatnonzero(g.frame == f))
@@ -122,7 +122,7 @@ class TableClearanceLimit(Limit):
     def arm_rows(self, configuration: pink.Configuration) -> tuple[np.ndarray, np.ndarray] | None:
         """``(G (k, 7), h (k,))`` over the arm joints, or ``None`` when no geom is near the table."""
         data = configuration.data
-        limit = self._top + self.table[_k.T_DETECT]
+        limit = self._top + self.table[_k.TL.DETECT]
         oMf, fpose = data.oMf, self._fpose
         hand_near = data.oMi[_LAST_ARM_JOINT].translation[2] < limit + self._hand_group_reach(data)
         near = False

@@ -466,9 +466,9 @@ def test_box_qp_equals_daqp_and_satisfies_kkt() -> None:
         iws = np.zeros(21, np.int64)
         if t % 4:
             iws[14:] = rng.integers(0, 4, 7)
-        assert ik_kernel.box_qp(H, c, lb, ub, x, np.zeros(ik_kernel.WS_SIZE), iws)
+        assert ik_kernel.box_qp(H, c, lb, ub, x, np.zeros(ik_kernel.WSL.SIZE), iws)
         x2 = x + rng.normal(size=7) * 0.01  # again, from the active set just found: the same answer
-        assert ik_kernel.box_qp(H, c, lb, ub, x2, np.zeros(ik_kernel.WS_SIZE), iws)
+        assert ik_kernel.box_qp(H, c, lb, ub, x2, np.zeros(ik_kernel.WSL.SIZE), iws)
         np.testing.assert_allclose(x2, x, atol=1e-12)
         ref, _, flag, _ = daqp.solve(H, c, np.zeros((0, 7)), ub, lb, np.zeros(7, dtype=ctypes.c_int))
         assert flag > 0

@@ -162,15 +162,15 @@ class GraspEnv(gym.Env):
     def _make_spaces(self, n_hand_joints: int, n_hand: int) -> None:
         """The action, observation and goal layouts (:mod:`.layout`) and the Gymnasium spaces of
         their sizes; the goal and its thresholds packed for the compiled observation
-        (``step_kernel.GP_*``)."""
+        (:data:`.step_kernel.GPL`)."""
         self.action_layout = L.action_layout(self.orientation_control, self.orientation_repr, n_hand)
         self.observation_layout = L.observation_layout(n_hand_joints, not self.reach)
         self.goal_layout = L.goal_layout(self.orient)
         self.orientation_obs_indices = L.slices_to_indices(
             self.observation_layout, ("palm_rot6d", "object_rot6d", "object_rel_rot6d"))
         self.goal_orientation_indices = L.slices_to_indices(self.goal_layout, ("rot6d",))
-        self._gp = np.zeros(K.GP_SIZE)
-        self._gp[K.GP_DISTANCE], self._gp[K.GP_ANGLE] = L.DISTANCE_THRESHOLD, np.pi
+        self._gp = np.zeros(K.GPL.SIZE)
+        K.GPL.fill(self._gp, DISTANCE=L.DISTANCE_THRESHOLD, ANGLE=np.pi)
         n_goal = _size(self.goal_layout)
         self.action_space = spaces.Box(-1.0, 1.0, (_size(self.action_layout),), np.float32)
         box = lambda n: spaces.Box(-np.inf, np.inf, (n,), np.float64)  # noqa: E731
@@ -197,8 +197,8 @@ class GraspEnv(gym.Env):
         self._obs, self._obs_new = np.zeros(n_obs), np.zeros(n_obs)
         self._ag, self._ag_new = np.zeros(n_goal), np.zeros(n_goal)
         self._last_reward = -1.0
-        self._goal = self._gp[:n_goal]
-        self._goal_mat = self._gp[K.GP_GOAL_MAT].reshape(3, 3)
+        self._goal = self._gp[K.GPL.GOAL][:n_goal]
+        self._goal_mat = self._gp[K.GPL.GOAL_MAT].reshape(3, 3)
         self._goal_mat[:] = np.eye(3)
         self._target_rot = np.eye(3)
         self._act_shape = (_size(self.action_layout),)
@@ -380,21 +380,21 @@ class GraspEnv(gym.Env):
     def angle_threshold(self) -> float:
         """Orient tasks: the largest geodesic angle (rad) between the achieved and the desired
         orientation that counts as reached (default ``pi``: any); settable (the curriculum)."""
-        return float(self._gp[K.GP_ANGLE])
+        return float(self._gp[K.GPL.ANGLE])
 
     @angle_threshold.setter
     def angle_threshold(self, value: float) -> None:
-        self._gp[K.GP_ANGLE] = _positive("angle_threshold", value, "angle (rad)")
+        self._gp[K.GPL.ANGLE] = _positive("angle_threshold", value, "angle (rad)")
 
     @property
     def distance_threshold(self) -> float:
         """The largest distance (m) between the achieved and the desired position that counts as
         reached (default ``layout.DISTANCE_THRESHOLD``); settable."""
-        return float(self._gp[K.GP_DISTANCE])
+        return float(self._gp[K.GPL.DISTANCE])
 
     @distance_threshold.setter
     def distance_threshold(self, value: float) -> None:
-        self._gp[K.GP_DISTANCE] = _positive("distance_threshold", value, "distance (m)")
+        self._gp[K.GPL.DISTANCE] = _positive("distance_threshold", value, "distance (m)")
 
     @property
     def palm_target(self) -> np.ndarray:

@@ -25,8 +25,9 @@ from numba import njit
 from .. import rotations
 from ..hand_maps import ActuatorMap
 from ..ik_kernel import mat2quat
+from ..kernel_layout import layout
 
-__all__ = ["ACTION_OK", "ACTION_DEGENERATE_6D", "ACTION_NOT_FINITE", "action_params", "apply_action",
+__all__ = ["AFL", "AIL", "GPL", "OIL", "ACTION_OK", "ACTION_DEGENERATE_6D", "ACTION_NOT_FINITE", "action_params", "apply_action",
            "blend_orientation", "observe",
            "observe_params", "warm_up"]
 
@@ -36,13 +37,12 @@ ACTION_DEGENERATE_6D = 2  #: the 6D vectors are zero or parallel: the caller app
 _EPS = rotations.EPS
 
 
-#: Entries of the integer parameters of :func:`apply_action` (then the actuator indices).
-AI_ROT_START, AI_ROT_LEN, AI_HAND_START = range(3)
-AI_SIZE = 3
-#: Entries of the float parameters of :func:`apply_action`: translation scale, workspace box
-#: (lower corner from ``AF_LO_AT``, upper from ``AF_HI_AT``).
-AF_SCALE, AF_LO_AT, AF_HI_AT = 0, 1, 4
-AF_SIZE = 7
+#: The head of the integer parameters ``ai`` of :func:`apply_action`: where the orientation part
+#: of the action starts, its length, where the hand part starts; the hand's actuator indices follow.
+AIL = layout("AI", ["ROT_START", "ROT_LEN", "HAND_START"])
+#: The float parameters ``af`` of :func:`apply_action`: translation scale, workspace box (lower
+#: and upper corner).
+AFL = layout("AF", ["SCALE", ("LO", 3), ("HI", 3)])
 
 
 def action_params(scale: float, ws_lo: np.ndarray, ws_hi: np.ndarray, rot_start: int, rot_len: int,
@@ -53,9 +53,10 @@ def action_params(scale: float, ws_lo: np.ndarray, ws_hi: np.ndarray, rot_start:
     (Euler); ``hand_start`` < 0 (and ``hand`` ``None``): no hand part; else the k hand entries
     from ``hand_start`` drive the actuators ``hand_act`` (indices into ``ctrl``) through
     ``hand``, the hand command's one map (``hm`` is its :meth:`~dextgen_ctrl.hand_maps.ActuatorMap.packed`)."""
-    ai = np.concatenate([[rot_start, rot_len, hand_start], np.asarray(hand_act)]).astype(np.int64)
-    af = np.zeros(AF_SIZE)
-    af[AF_SCALE], af[AF_LO_AT:AF_LO_AT + 3], af[AF_HI_AT:AF_HI_AT + 3] = scale, ws_lo, ws_hi
+    head = AIL.fill(np.zeros(AIL.SIZE, np.int64), complete=True, ROT_START=rot_start, ROT_LEN=rot_len,
+                    HAND_START=hand_start)
+    ai = np.concatenate([head, np.asarray(hand_act)]).astype(np.int64)
+    af = AFL.fill(np.zeros(AFL.SIZE), complete=True, SCALE=scale, LO=ws_lo, HI=ws_hi)
     hm = np.zeros((3, 0)) if hand is None else hand.packed()
     return ai, af, hm
 
@@ -66,8 +67,8 @@ def apply_action(a: np.ndarray, ai: np.ndarray, af: np.ndarray, hm: np.ndarray, 
     """Apply the action ``a`` (float32 or float64) with the parameters of
     :func:`action_params`: the palm target ``target_pos`` (moved), ``target_rot`` and
     ``target_quat`` (set), the hand actuators' ``ctrl``. Returns one of ``ACTION_*``."""
-    rot_start, rot_len, hand_start = ai[AI_ROT_START], ai[AI_ROT_LEN], ai[AI_HAND_START]
-    scale = af[AF_SCALE]
+    rot_start, rot_len, hand_start = ai[AIL.ROT_START], ai[AIL.ROT_LEN], ai[AIL.HAND_START]
+    scale = af[AFL.SCALE]
     n = a.shape[0]
     for i in range(n):
         if not math.isfinite(a[i]):
@@ -76,7 +77,7 @@ def apply_action(a: np.ndarray, ai: np.ndarray, af: np.ndarray, hm: np.ndarray, 
     for i in range(n):
         x[i] = min(max(float(a[i]), -1.0), 1.0)
     for i in range(3):
-        target_pos[i] = min(max(target_pos[i] + scale * x[i], af[AF_LO_AT + i]), af[AF_HI_AT + i])
+        target_pos[i] = min(max(target_pos[i] + scale * x[i], af[AFL.LO.start + i]), af[AFL.HI.start + i])
     status = ACTION_OK
     r = target_rot
     if rot_len == 6:
@@ -115,7 +116,7 @@ def apply_action(a: np.ndarray, ai: np.ndarray, af: np.ndarray, hm: np.ndarray, 
             for i in range(k):
                 c += x[hand_start + i] * hm[i, j]
             c = min(max(c, -1.0), 1.0)
-            ctrl[ai[AI_SIZE + j]] = hm[k + 1, j] + (c + 1.0) * hm[k + 2, j]
+            ctrl[ai[AIL.SIZE + j]] = hm[k + 1, j] + (c + 1.0) * hm[k + 2, j]
     return status
 
 
@@ -160,22 +161,21 @@ def _velocity(cvel: np.ndarray, subtree_com: np.ndarray, root: int, body: int, p
     out[ang_at], out[ang_at + 1], out[ang_at + 2] = wx, wy, wz
 
 
-#: Entries of the integer parameters of :func:`observe` (then the hand joints' qpos addresses).
-OI_PALM, OI_PALM_BODY, OI_PALM_ROOT, OI_OBJ, OI_OBJ_ROOT, OI_ORIENT = range(6)
-OI_SIZE = 6
-#: Layout of the goal parameters of :func:`observe`: the desired goal first (3 or 9 values,
-#: padded to 9), its orientation as a row-major matrix from ``GP_MAT_AT`` (``GP_GOAL_MAT``), the
-#: distance and angle thresholds.
-GP_MAT_AT, GP_DISTANCE, GP_ANGLE = 9, 18, 19
-GP_GOAL_MAT = slice(GP_MAT_AT, GP_MAT_AT + 9)
-GP_SIZE = 20
+#: The head of the integer parameters ``oi`` of :func:`observe`: the palm site, its body and
+#: that body's root, the object body (< 0: Reach) and its root, whether the goal has an
+#: orientation (0 / 1); the hand joints' qpos addresses follow.
+OIL = layout("OI", ["PALM", "PALM_BODY", "PALM_ROOT", "OBJ", "OBJ_ROOT", "ORIENT"])
+#: The goal parameters ``gp`` of :func:`observe`: the desired goal (3 or 9 values, padded to 9),
+#: its orientation as a row-major matrix, the distance and angle thresholds.
+GPL = layout("GP", [("GOAL", 9), ("GOAL_MAT", 9), "DISTANCE", "ANGLE"])
 
 
 def observe_params(body_rootid: np.ndarray, palm: int, palm_body: int, obj: int, orient: bool,
                    hand_qadr: np.ndarray) -> np.ndarray:
     """The packed integer parameters ``oi`` of :func:`observe` (``obj`` < 0: Reach)."""
-    head = [palm, palm_body, int(body_rootid[palm_body]), obj, int(body_rootid[obj]) if obj >= 0 else -1,
-            int(orient)]
+    head = OIL.fill(np.zeros(OIL.SIZE, np.int64), complete=True, PALM=palm, PALM_BODY=palm_body,
+                    PALM_ROOT=int(body_rootid[palm_body]), OBJ=obj,
+                    OBJ_ROOT=int(body_rootid[obj]) if obj >= 0 else -1, ORIENT=int(orient))
     return np.concatenate([head, np.asarray(hand_qadr)]).astype(np.int64)
 
 
@@ -184,18 +184,18 @@ def observe(site_xpos: np.ndarray, site_xmat: np.ndarray, xpos: np.ndarray, xmat
             qpos: np.ndarray, cvel: np.ndarray, subtree_com: np.ndarray, oi: np.ndarray, gp: np.ndarray,
             obs: np.ndarray, ag: np.ndarray) -> float:
     """Fill ``obs`` and ``ag`` (layout of :func:`.layout.observation_layout`) from the data
-    arrays, with the parameters ``oi`` (:func:`observe_params`) and ``gp`` (``GP_*``: the goal
+    arrays, with the parameters ``oi`` (:func:`observe_params`) and ``gp`` (:data:`GPL`: the goal
     and the thresholds), and return the reward (0 or -1); NaN when the observation is not finite."""
-    palm, palm_body, obj, orient = oi[OI_PALM], oi[OI_PALM_BODY], oi[OI_OBJ], oi[OI_ORIENT] != 0
+    palm, palm_body, obj, orient = oi[OIL.PALM], oi[OIL.PALM_BODY], oi[OIL.OBJ], oi[OIL.ORIENT] != 0
     pp = site_xpos[palm]
     pm = site_xmat[palm]
     obs[0], obs[1], obs[2] = pp[0], pp[1], pp[2]
     _rot6d(pm, obs, 3)
-    nh = oi.shape[0] - OI_SIZE
+    nh = oi.shape[0] - OIL.SIZE
     for i in range(nh):
-        obs[9 + i] = qpos[oi[OI_SIZE + i]]
+        obs[9 + i] = qpos[oi[OIL.SIZE + i]]
     at = 9 + nh
-    _velocity(cvel, subtree_com, oi[OI_PALM_ROOT], palm_body, pp, obs, at, at + 3)
+    _velocity(cvel, subtree_com, oi[OIL.PALM_ROOT], palm_body, pp, obs, at, at + 3)
     at += 6
     if obj < 0:
         ag[0], ag[1], ag[2] = pp[0], pp[1], pp[2]
@@ -212,7 +212,7 @@ def observe(site_xpos: np.ndarray, site_xmat: np.ndarray, xpos: np.ndarray, xmat
         for col in range(2):
             for i in range(3):
                 obs[at + 12 + 3 * col + i] = pm[i] * om[col] + pm[3 + i] * om[3 + col] + pm[6 + i] * om[6 + col]
-        _velocity(cvel, subtree_com, oi[OI_OBJ_ROOT], obj, op, obs, at + 18, at + 21)
+        _velocity(cvel, subtree_com, oi[OIL.OBJ_ROOT], obj, op, obs, at + 18, at + 21)
         ag[0], ag[1], ag[2] = op[0], op[1], op[2]
         rot = om
     if orient:
@@ -220,13 +220,14 @@ def observe(site_xpos: np.ndarray, site_xmat: np.ndarray, xpos: np.ndarray, xmat
     for i in range(obs.shape[0]):
         if not math.isfinite(obs[i]):
             return math.nan
-    dx, dy, dz = ag[0] - gp[0], ag[1] - gp[1], ag[2] - gp[2]
-    ok = math.sqrt(dx * dx + dy * dy + dz * dz) < gp[GP_DISTANCE]
+    g = GPL.GOAL.start
+    dx, dy, dz = ag[0] - gp[g], ag[1] - gp[g + 1], ag[2] - gp[g + 2]
+    ok = math.sqrt(dx * dx + dy * dy + dz * dz) < gp[GPL.DISTANCE]
     if ok and orient:
         tr = 0.0
         for i in range(9):
-            tr += rot[i] * gp[GP_MAT_AT + i]
-        ok = math.acos(min(1.0, max(-1.0, (tr - 1.0) / 2.0))) < gp[GP_ANGLE]
+            tr += rot[i] * gp[GPL.GOAL_MAT.start + i]
+        ok = math.acos(min(1.0, max(-1.0, (tr - 1.0) / 2.0))) < gp[GPL.ANGLE]
     return 0.0 if ok else -1.0
 
 
@@ -248,5 +249,5 @@ def warm_up() -> None:
     mats = np.tile(np.eye(3).reshape(1, 9), (2, 1))
     oi = observe_params(np.zeros(2, np.int32), 0, 0, 1, True, np.zeros(1, np.int64))
     observe(np.zeros((2, 3)), mats, np.zeros((2, 3)), mats, np.zeros(3), np.zeros((2, 6)), np.zeros((2, 3)),
-            oi, np.zeros(GP_SIZE), np.zeros(40), np.zeros(9))
+            oi, np.zeros(GPL.SIZE), np.zeros(40), np.zeros(9))
     _warm = True
