@@ -224,10 +224,11 @@ def default_eigengrasp_file(hand: str) -> Path:
 class Coupling:
     """A kinematic coupling between hand joints.
 
-    ``kind == "joint"``: MuJoCo joint equality ``q[joints[0]] = polynomial(q[joints[1]])`` with
+    ``kind == "joint"``: MuJoCo joint equality ``q[joints[0]] - q0 = polynomial(q[joints[1]] - q0)``
+    (``q0``: the joints' ``qpos0``; ``joints[1] == ""``: the joint is locked) with
     ``coefficients`` (c0..c4). ``kind == "tendon"``: a fixed tendon
     ``sum_i coefficients[i] * q[joints[i]]`` held in ``range`` (the ShadowHand's J1/J0 links).
-    Joint names are without the ``hand/`` prefix.
+    Joint names are without the reader's ``prefix``.
     """
 
     name: str
@@ -237,22 +238,31 @@ class Coupling:
     range: tuple[float, float] | None = None
 
 
-def hand_couplings(model: mujoco.MjModel) -> list[Coupling]:
-    """The hand's joint equalities and coupling tendons (limited fixed tendons over >= 2 joints
-    whose range is narrower than 0.01)."""
+#: A limited fixed tendon is a coupling (not a limit) when its length range is narrower than
+#: this fraction of the length span of its joint with the smallest span (the ShadowHand's
+#: ``T_*J1c``: 0.002 of about 0.011; its ``T_*J1u``/``d`` range limits: 0.037).
+TENDON_COUPLING_SPAN = 0.25
+
+
+def hand_couplings(model: mujoco.MjModel, prefix: str = HAND_PREFIX) -> list[Coupling]:
+    """The hand's kinematic couplings in ``model``, the one reader of them: its active joint
+    equalities and its coupling tendons (limited fixed tendons over >= 2 joints whose range is
+    narrower than :data:`TENDON_COUPLING_SPAN` of a joint's span), on the joints named with
+    ``prefix`` (the scene's ``hand/``; ``""``: a model of the hand alone, as the retargeter's)."""
 
     def short(name: str) -> str:
-        return name[len(HAND_PREFIX):] if name.startswith(HAND_PREFIX) else name
+        return name[len(prefix):]
+
+    def ours(j: int) -> bool:
+        return model.joint(j).name.startswith(prefix)
 
     out: list[Coupling] = []
     for e in range(model.neq):
-        if model.eq_type[e] != mujoco.mjtEq.mjEQ_JOINT:
+        j1, j2 = int(model.eq_obj1id[e]), int(model.eq_obj2id[e])
+        if model.eq_type[e] != mujoco.mjtEq.mjEQ_JOINT or not model.eq_active0[e] or not ours(j1):
             continue
-        j1 = model.joint(model.eq_obj1id[e]).name
-        if not j1.startswith(HAND_PREFIX):
-            continue
-        j2 = model.joint(model.eq_obj2id[e]).name if model.eq_obj2id[e] >= 0 else ""
-        out.append(Coupling(short(model.eq(e).name), "joint", (short(j1), short(j2)),
+        out.append(Coupling(short(model.eq(e).name) or f"equality {e}", "joint",
+                            (short(model.joint(j1).name), short(model.joint(j2).name) if j2 >= 0 else ""),
                             tuple(float(c) for c in model.eq_data[e, :5])))
     for t in range(model.ntendon):
         adr, num = model.tendon_adr[t], model.tendon_num[t]
@@ -260,12 +270,13 @@ def hand_couplings(model: mujoco.MjModel) -> list[Coupling]:
             continue
         if not np.all(model.wrap_type[adr:adr + num] == mujoco.mjtWrap.mjWRAP_JOINT):
             continue
+        jnt, coef = model.wrap_objid[adr:adr + num], model.wrap_prm[adr:adr + num]
         lo, hi = model.tendon_range[t]
-        if hi - lo > 0.01:
+        span = np.abs(coef) * (model.jnt_range[jnt, 1] - model.jnt_range[jnt, 0])
+        if hi - lo > TENDON_COUPLING_SPAN * span.min() or not all(ours(j) for j in jnt):
             continue
-        joints = tuple(short(model.joint(model.wrap_objid[adr + i]).name) for i in range(num))
-        out.append(Coupling(short(model.tendon(t).name), "tendon", joints,
-                            tuple(float(model.wrap_prm[adr + i]) for i in range(num)), (float(lo), float(hi))))
+        out.append(Coupling(short(model.tendon(t).name), "tendon", tuple(short(model.joint(j).name) for j in jnt),
+                            tuple(float(c) for c in coef), (float(lo), float(hi))))
     return out
 
 

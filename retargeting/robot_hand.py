@@ -6,7 +6,8 @@ analytic frame Jacobians for the IK. The class takes care of three things:
 * the Pinocchio model is built from the same MJCF text with ``pinocchio.buildModelFromMJCF`` and
   its root placement is corrected from MuJoCo (Pinocchio 4.1 ignores the pose of a fixed root
   body), then checked against MuJoCo forward kinematics;
-* joint couplings are read from the compiled ``MjModel`` (joint equality constraints with their
+* joint couplings are read from the compiled ``MjModel`` by
+  :func:`dextgen_ctrl.hand_maps.hand_couplings` (joint equality constraints with their
   ``polycoef``, and two-joint fixed tendons whose length range is nearly a point, e.g. the
   ShadowHand's ``T_FFJ1c``). The IK works over the *independent* coordinates ``z`` and maps them
   to the full configuration with ``q = q_offset + B @ z``;
@@ -25,7 +26,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from dextgen_ctrl.hand_maps import ActuatorMap
+from dextgen_ctrl.hand_maps import ActuatorMap, hand_couplings
 from dextgen_ctrl.pin_model import mj_pose, model_from_mjcf
 from retargeting.hand_source import hand_mjcf
 
@@ -108,41 +109,34 @@ class RobotHand:
         return mj_pose(self.mj_model, self.mj_data, kind, name)
 
     def _read_couplings(self) -> list[Coupling]:
+        """The hand's couplings (:func:`dextgen_ctrl.hand_maps.hand_couplings`, the one reader)
+        in dependent-master form: a joint equality must be linear; a tendon ``ca qa + cb qb``
+        held at the middle of its range makes the joint that is not actuated the dependent."""
         m = self.mj_model
-        names = {i: m.joint(i).name for i in range(m.njnt)}
-        actuated = {names[m.actuator_trnid[a, 0]] for a in range(m.nu) if int(m.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_JOINT)}
+        actuated = {m.joint(m.actuator_trnid[a, 0]).name for a in range(m.nu)
+                    if int(m.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_JOINT)}
         out: list[Coupling] = []
-        for e in range(m.neq):
-            if int(m.eq_type[e]) != int(mujoco.mjtEq.mjEQ_JOINT) or not m.eq_active0[e]:
+        for c in hand_couplings(m, prefix=""):
+            if c.kind == "joint":
+                coef = np.asarray(c.coefficients)
+                if np.any(np.abs(coef[2:]) > 1e-12):
+                    raise ValueError(f"hand {self.name!r}: equality {c.name} is not linear (polycoef {coef.tolist()})")
+                a1 = m.qpos0[m.jnt_qposadr[m.joint(c.joints[0]).id]]
+                if not c.joints[1]:
+                    out.append(Coupling(c.joints[0], None, 0.0, float(a1 + coef[0]), f"equality {c.name}"))
+                    continue
+                a2 = m.qpos0[m.jnt_qposadr[m.joint(c.joints[1]).id]]
+                out.append(Coupling(c.joints[0], c.joints[1], float(coef[1]), float(a1 + coef[0] - coef[1] * a2),
+                                    f"equality {c.name}"))
                 continue
-            j1, j2 = int(m.eq_obj1id[e]), int(m.eq_obj2id[e])
-            c = m.eq_data[e, :5]
-            if np.any(np.abs(c[2:]) > 1e-12):
-                raise ValueError(f"hand {self.name!r}: equality {e} is not linear (polycoef {c.tolist()})")
-            a1 = m.qpos0[m.jnt_qposadr[j1]]
-            if j2 < 0:
-                out.append(Coupling(names[j1], None, 0.0, float(a1 + c[0]), f"equality {e}"))
-            else:
-                a2 = m.qpos0[m.jnt_qposadr[j2]]
-                out.append(Coupling(names[j1], names[j2], float(c[1]), float(a1 + c[0] - c[1] * a2), f"equality {e}"))
-        for t in range(m.ntendon):
-            adr, num = m.tendon_adr[t], m.tendon_num[t]
-            if num != 2 or not m.tendon_limited[t]:
-                continue
-            if any(int(m.wrap_type[adr + k]) != int(mujoco.mjtWrap.mjWRAP_JOINT) for k in range(2)):
-                continue
-            ja, jb = int(m.wrap_objid[adr]), int(m.wrap_objid[adr + 1])
-            ca, cb = float(m.wrap_prm[adr]), float(m.wrap_prm[adr + 1])
-            lo, hi = m.tendon_range[t]
-            span_a = abs(ca) * (m.jnt_range[ja, 1] - m.jnt_range[ja, 0])
-            span_b = abs(cb) * (m.jnt_range[jb, 1] - m.jnt_range[jb, 0])
-            if hi - lo > 0.25 * min(span_a, span_b):
-                continue  # a limit, not a coupling
-            mid = 0.5 * (lo + hi)
+            if len(c.joints) != 2:
+                raise ValueError(f"hand {self.name!r}: tendon {c.name} couples {len(c.joints)} joints (2 supported)")
+            (ja, jb), (ca, cb) = c.joints, c.coefficients
+            mid = 0.5 * (c.range[0] + c.range[1])
             # ca*qa + cb*qb = mid; the actuated joint is the master
-            if names[ja] in actuated and names[jb] not in actuated:
+            if ja in actuated and jb not in actuated:
                 ja, jb, ca, cb = jb, ja, cb, ca
-            out.append(Coupling(names[ja], names[jb], -cb / ca, mid / ca, f"tendon {m.tendon(t).name}"))
+            out.append(Coupling(ja, jb, -cb / ca, mid / ca, f"tendon {c.name}"))
         return out
 
     def _build_coordinate_map(self) -> None:

@@ -59,6 +59,19 @@ def test_couplings() -> None:
     assert len(sh) == 4 and all(c.kind == "tendon" and len(c.joints) == 2 for c in sh)
 
 
+@pytest.mark.parametrize("hand", ["parallel_jaw", "barrett", "shadow"])
+def test_one_coupling_reader_for_the_scene_and_the_hand_alone(hand: str) -> None:
+    """The scene (joints ``hand/...``) and the hand's own MJCF (the retargeter's) give the same
+    couplings (the MJCF text rounds coefficients to 6 digits)."""
+    from dextgen_ctrl.scene import hand_xml
+
+    scene = hand_couplings(model_of(hand))
+    alone = hand_couplings(mujoco.MjModel.from_xml_string(hand_xml(hand)), prefix="")
+    assert [(c.kind, c.joints, c.range) for c in scene] == [(c.kind, c.joints, c.range) for c in alone]
+    for a, b in zip(scene, alone):
+        np.testing.assert_allclose(a.coefficients, b.coefficients, rtol=1e-5)
+
+
 # ----------------------------------------------------------------------------- eigengrasps
 
 ACT = ["spread", "f1_prox", "f2_prox", "f3_prox"]
