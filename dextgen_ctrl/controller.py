@@ -183,6 +183,7 @@ class TableCollisionLimit(mink.CollisionAvoidanceLimit):
                              and np.allclose(model.geom_quat[table_id], [1.0, 0.0, 0.0, 0.0]))
         self._G = np.zeros((len(self._hand), model.nv))
         self._h = np.zeros(len(self._hand))
+        self._witness = np.empty(6)  # mj_geomDistance's fromto (our own: not mink's private buffer)
 
     def near(self, data: mujoco.MjData, height: float) -> bool:
         """Whether a hand geom's bounding sphere is less than ``height`` above the table."""
@@ -215,11 +216,11 @@ class TableCollisionLimit(mink.CollisionAvoidanceLimit):
         for idx in np.flatnonzero(z < top):
             g1, g2 = int(self._g1[idx]), int(self._g2[idx])
             dist = mujoco.mj_geomDistance(self.model, data, g1, g2, self.collision_detection_distance,
-                                          self._fromto)
+                                          self._witness)
             if dist >= self.collision_detection_distance:
                 continue
             row = np.empty(self.model.nv)
-            _k.normal_row(self._fromto, bool(self._hand_first[idx]), data.xanchor, data.xaxis,
+            _k.normal_row(self._witness, bool(self._hand_first[idx]), data.xanchor, data.xaxis,
                           self._ancestor[idx], row)
             rows.append(-row if dist >= 0 else row)
             bounds.append(self.gain * max(dist - self.minimum_distance_from_collisions, 0.0))
@@ -414,7 +415,7 @@ class PalmPoseController:
         if p.qp not in ("bounds", "mink"):
             raise ValueError(f"ControllerParams.qp must be 'bounds' or 'mink', got {p.qp!r}")
         self._allocate_qp()
-        self._chain, self._chain_f, self._chain_i, self._fing_i = _hand_sync_tables(model, self.ik_model)
+        _, self._chain_f, self._chain_i, self._fing_i = _hand_sync_tables(model, self.ik_model)
         self._pack_command_state()
         self._pack_joint_state()
         self._view_buffers()
@@ -520,7 +521,6 @@ class PalmPoseController:
         self._xanchor, self._xaxis = ikd.xanchor, ikd.xaxis  # (njnt = 7)
         self._no_dq = np.zeros(0)
         self._ws, self._iws = np.zeros(_k.WSL.SIZE), np.zeros(_k.IWSL.SIZE, dtype=np.int64)  # kernel scratch
-        self._no_geoms = np.zeros(0, dtype=np.int64)
 
     def _view_measured(self) -> None:
         """Views into the simulation's measured arm state that a period reads: the joint
