@@ -177,7 +177,7 @@ def advance_target(tracked: np.ndarray, target_pos: np.ndarray, target_quat: np.
 _N = 7  #: the IK's joints (the arm's): the length of the joint-space vectors below
 #: The float64 scratch array ``ws`` of :func:`qp_problem` and :func:`box_qp`, one run each, sized
 #: for ``_N`` joints (no allocation in the compiled period: a heap allocation is slow, the more so
-#: between physics steps). QP: 4 quaternions' worth (12), ``R_t^T`` (9), ``p_tb`` (3), ``xi``
+#: between physics steps). QP: three quaternions (12), ``R_t^T`` (9), ``p_tb`` (3), ``xi``
 #: (6), ``jlog`` (36), ``J`` and ``W_f`` (6 n each), ``e_f`` (6), ``e_p`` (n), Cholesky (n^2);
 #: BOX: :func:`box_qp`'s ``2 n^2 + 4 n``.
 WSL = layout("WS", [("QP", 72 + 13 * _N + _N * _N), ("BOX", 2 * _N * _N + 4 * _N)])
@@ -453,8 +453,7 @@ def box_qp(H: np.ndarray, c: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.n
     final one: one or two iterations instead of one per change of the active set. Returns
     False if it did not terminate within ``max_iter`` iterations or ``H`` is not positive
     definite. ``ws`` (float64, >= 2 n^2 + 4 n values: :data:`WSL`'s ``BOX``) and ``iws`` (int64,
-    >= 3 n: :data:`IWSL`) are scratch
-    (``iws[2n:3n]``: the active set, kept between calls)."""
+    >= 3 n: :data:`IWSL`) are scratch (``iws[2n:3n]``: the active set, kept between calls)."""
     n = c.shape[0]
     free, idx, last = iws[:n], iws[n:2 * n], iws[2 * n:3 * n]
     for i in range(n):
