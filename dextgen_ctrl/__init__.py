@@ -1,4 +1,4 @@
-"""DextGen control side: scenes, rotations, palm-pose controller, hand maps, envs, CLI.
+"""DextGen control side: scenes, rotations, palm-pose controller, hand maps, envs.
 
 Importing the package registers the ``DextGen/...`` Gymnasium environments.
 """

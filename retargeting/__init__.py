@@ -4,7 +4,7 @@ Pipeline: keypoints (:mod:`~retargeting.readers`, :mod:`~retargeting.human_hand`
 targets in the robot frame (:mod:`~retargeting.preprocess`, :mod:`~retargeting.correspondence`)
 -> joints by keypoint IK (:mod:`~retargeting.ik` on :class:`~retargeting.robot_hand.RobotHand`)
 -> normalised actuator commands -> PCA (:mod:`~retargeting.pca`) -> ``eigengrasps.json``.
-The CLI is ``dextgen-retarget`` (:mod:`~retargeting.cli`).
+The CLI is ``dextgen-retarget`` (:mod:`dextgen.retarget_cli`, above this package).
 """
 
 import os as _os

@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
+import dextgen_ctrl  # noqa: F401  (as before the move: registers the DextGen/... envs, chooses MUJOCO_GL)
 from policies.jsonout import dumps as finite_json  # (no NaN in printed JSON)
 
 __all__ = ["main", "scene_summary"]
@@ -40,8 +41,8 @@ def scene_summary(hand: str, obj: str | None) -> dict[str, Any]:
     import mujoco
     import numpy as np
 
-    from . import scene
-    from .rotations import matrix_to_quat
+    from dextgen_ctrl import scene
+    from dextgen_ctrl.rotations import matrix_to_quat
 
     model = scene.load_scene(hand, obj)
     data = mujoco.MjData(model)
@@ -79,8 +80,8 @@ def render_scene_image(hand: str, obj: str | None, out: Path, camera: str = "fro
     """One offscreen picture of the scene at its home keyframe."""
     import mujoco
 
-    from . import scene
-    from .video import make_renderer, write_image
+    from dextgen_ctrl import scene
+    from dextgen_ctrl.video import make_renderer, write_image
 
     model = scene.load_scene(hand, obj)
     data = mujoco.MjData(model)
@@ -97,7 +98,7 @@ def render_scene_image(hand: str, obj: str | None, out: Path, camera: str = "fro
 
 
 def _parser() -> argparse.ArgumentParser:
-    from .scene import HANDS, OBJECTS
+    from dextgen_ctrl.scene import HANDS, OBJECTS
 
     p = argparse.ArgumentParser(
         prog="dextgen",
@@ -236,8 +237,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         if args.env is not None:
             if args.hand or args.object or args.video:
                 raise ValueError("--env drives a registered env: leave out --hand, --object and --video")
-            from .envs import check_env_request
-            from .scripted_env import evaluate_env_scripted
+            from dextgen_ctrl.envs import check_env_request
+            from dextgen_ctrl.scripted_env import evaluate_env_scripted
 
             kwargs = _json_dict(args.env_kwargs, "--env-kwargs")
             check_env_request(args.env, kwargs)
@@ -246,15 +247,15 @@ def _dispatch(args: argparse.Namespace) -> int:
             return 0
         if args.hand is None or args.object is None:
             raise ValueError("give --env ID, or both --hand and --object")
-        from .scripted import evaluate_scripted
+        from dextgen_ctrl.scripted import evaluate_scripted
 
         result = evaluate_scripted(args.hand, args.object, args.episodes, args.seed, video=args.video,
                                    max_steps=args.max_steps, progress=not args.json)
         _print(result, args.json)
         return 0
     if args.command == "render":
-        from .envs import check_env_request
-        from .render import render_episodes
+        from dextgen_ctrl.envs import check_env_request
+        from dextgen_ctrl.render import render_episodes
 
         kwargs = _json_dict(args.env_kwargs, "--env-kwargs")
         policy = None
@@ -283,7 +284,7 @@ def _dispatch(args: argparse.Namespace) -> int:
 
             _print(bench_ik(args.hand, n_targets=args.targets, seed=args.seed, backend=args.backend), args.json)
         elif args.bench == "env":
-            from .envs import check_env_request
+            from dextgen_ctrl.envs import check_env_request
             from benchmarks.env import bench_env
 
             check_env_request(args.env)
