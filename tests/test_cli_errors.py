@@ -1,4 +1,4 @@
-"""`dextgen` commands of dextgen_ctrl/cli.py: bad input gives one clear line and exit status 2, no traceback."""
+"""`dextgen` commands of dextgen/cli.py: bad input gives one clear line and exit status 2, no traceback."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import re
 import gymnasium as gym
 import pytest
 
-from dextgen_ctrl.cli import main
+from dextgen.cli import main
 from dextgen_ctrl.envs import ENV_IDS, check_env_request
 
 

@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from benchmarks.update import bench_update, matmul_shapes
-from dextgen_ctrl import cli
+from dextgen import cli
 from policies.ddpg import AgentConfig, DDPGAgent
 from policies.networks import parse_action_layout
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from retargeting.cli import main
+from dextgen.retarget_cli import main
 from retargeting.human_hand import synthetic_grasps
 from retargeting.preprocess import handedness_score, left_hands, mirror_hands, open_hand_keypoints
 

@@ -5,8 +5,8 @@ import os
 
 import numpy as np
 
-from retargeting import cli
-from retargeting.cli import main
+from dextgen import retarget_cli as cli
+from dextgen.retarget_cli import main
 
 
 def _old_folder(tmp_path):

@@ -6,7 +6,7 @@ import os
 import numpy as np
 import pytest
 
-from retargeting.cli import main
+from dextgen.retarget_cli import main
 from dextgen_ctrl.hand_maps import EigengraspFileError, hand_actuator_names
 from retargeting.pca import FORMAT_VERSION, Eigengrasps, fit_pca
 from retargeting.readers import read_contactpose, read_keypoints

@@ -8,7 +8,7 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from retargeting.cli import main
+from dextgen.retarget_cli import main
 from retargeting.pca import Eigengrasps
 from retargeting.robot_hand import RobotHand
 from retargeting.sh_eigen import SH_EIGEN_NAMES, SHADOW_COLUMNS, ShadowColumnMap, read_sh_eigen

@@ -261,7 +261,7 @@ def test_arm_joint_step_settles_within_0p2s(hand: str) -> None:
 @pytest.mark.parametrize("hand", HANDS)
 @pytest.mark.parametrize("obj", scene.OBJECTS)
 def test_scene_summary_every_combination(hand: str, obj: str) -> None:
-    from dextgen_ctrl.cli import scene_summary
+    from dextgen.cli import scene_summary
 
     s = scene_summary(hand, obj)
     model = model_of(hand, obj)
