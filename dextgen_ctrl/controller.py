@@ -115,6 +115,19 @@ class ControllerParams:
     qp: str = "bounds"  #: ``"bounds"``: fast path of :meth:`PalmPoseController.solve`; ``"mink"``: mink.solve_ik
 
 
+class _TableGeoms(NamedTuple):
+    """The compiled period's table broadphase (:func:`.ik_kernel.control_period`): the hand
+    geoms by their bounding spheres (also the finger sync's test), the arm links by their exact
+    lowest points (:func:`.ik_kernel.geoms_near`)."""
+
+    hand_geoms: np.ndarray  #: the table limit's hand geoms
+    hand_rbound: np.ndarray  #: their bounding-sphere radii
+    hand_lowest: np.ndarray  #: radius + detection distance
+    arm_i: np.ndarray  #: per arm geom: id, type, first mesh vertex, vertex count
+    arm_f: np.ndarray  #: per arm geom: bounding radius, size (3)
+    arm_vert: np.ndarray  #: the mesh vertices the arm geoms index
+
+
 class TableCollisionLimit(mink.CollisionAvoidanceLimit):
     """mink's collision avoidance between the hand geoms and the table, made cheap.
 
@@ -184,6 +197,35 @@ class TableCollisionLimit(mink.CollisionAvoidanceLimit):
         self._G = np.zeros((len(self._hand), model.nv))
         self._h = np.zeros(len(self._hand))
         self._witness = np.empty(6)  # mj_geomDistance's fromto (our own: not mink's private buffer)
+
+    @property
+    def table_top(self) -> float:
+        """Height of the table's top face (m)."""
+        return self._table_top
+
+    @property
+    def n_geoms(self) -> int:
+        """How many geoms the limit keeps off the table (hand and arm links): its most rows."""
+        return len(self._hand)
+
+    def rows(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """The first ``n`` rows ``(G, h)`` that :meth:`closed_form_rows` wrote (views)."""
+        return self._G[:n], self._h[:n]
+
+    def kernel_geoms(self) -> _TableGeoms:
+        """The geoms split into the hand's (bodies named ``hand/...``) and the arm links', in the
+        compiled period's form (:func:`.ik_kernel.control_period`)."""
+        ik = self.model
+        is_hand = np.array([ik.body(ik.geom_bodyid[g]).name.startswith(HAND_PREFIX) for g in self._hand], dtype=bool)
+        hand = (np.ascontiguousarray(self._hand[is_hand]), np.ascontiguousarray(self._rbound[is_hand]),
+                np.ascontiguousarray(self._lowest[is_hand]))
+        arm = ~is_hand
+        if not arm.any():
+            return _TableGeoms(*hand, np.zeros((0, 4), np.int64), np.zeros((0, 4)), np.zeros((0, 3)))
+        arm_i = np.stack([self._hand[arm], self._gtype[arm], self._vert_adr[arm], self._vert_num[arm]], axis=1)
+        arm_f = np.column_stack([self._rbound[arm], self._gsize[arm]])
+        return _TableGeoms(*hand, np.ascontiguousarray(arm_i.astype(np.int64)), np.ascontiguousarray(arm_f),
+                           self._mesh_vert)
 
     def near(self, data: mujoco.MjData, height: float) -> bool:
         """Whether a hand geom's bounding sphere is less than ``height`` above the table."""
@@ -334,35 +376,13 @@ def _palm_chain_hinges(model: mujoco.MjModel, chain: list[tuple[int, int, int]])
     return chain_f, chain_i
 
 
-class _TableGeoms(NamedTuple):
-    """The compiled period's table broadphase (:func:`.ik_kernel.control_period`): the hand
-    geoms by their bounding spheres (also the finger sync's test), the arm links by their exact
-    lowest points (:func:`.ik_kernel.geoms_near`)."""
-
-    hand_geoms: np.ndarray  #: the table limit's hand geoms
-    hand_rbound: np.ndarray  #: their bounding-sphere radii
-    hand_lowest: np.ndarray  #: radius + detection distance
-    arm_i: np.ndarray  #: per arm geom: id, type, first mesh vertex, vertex count
-    arm_f: np.ndarray  #: per arm geom: bounding radius, size (3)
-    arm_vert: np.ndarray  #: the mesh vertices the arm geoms index
-
-
-def _table_broadphase(ik: mujoco.MjModel, tl: TableCollisionLimit | None) -> _TableGeoms:
-    """The table limit's geoms split into the hand's and the arm links' (empty without a limit)."""
+def _table_broadphase(tl: TableCollisionLimit | None) -> _TableGeoms:
+    """The table limit's geoms for the compiled period (empty without a limit)."""
     if tl is None:
         no_dq = np.zeros(0)
         return _TableGeoms(np.zeros(0, dtype=np.int64), no_dq, no_dq, np.zeros((0, 4), np.int64),
                            np.zeros((0, 4)), np.zeros((0, 3)))
-    is_hand = np.array([ik.body(ik.geom_bodyid[g]).name.startswith(HAND_PREFIX) for g in tl._hand], dtype=bool)
-    hand = (np.ascontiguousarray(tl._hand[is_hand]), np.ascontiguousarray(tl._rbound[is_hand]),
-            np.ascontiguousarray(tl._lowest[is_hand]))
-    arm = ~is_hand
-    if not arm.any():
-        return _TableGeoms(*hand, np.zeros((0, 4), np.int64), np.zeros((0, 4)), np.zeros((0, 3)))
-    arm_i = np.ascontiguousarray(np.stack([tl._hand[arm], tl._gtype[arm], tl._vert_adr[arm], tl._vert_num[arm]],
-                                          axis=1).astype(np.int64))
-    arm_f = np.ascontiguousarray(np.column_stack([tl._rbound[arm], tl._gsize[arm]]))
-    return _TableGeoms(*hand, arm_i, arm_f, tl._mesh_vert)
+    return tl.kernel_geoms()
 
 
 def _servo_gains(model: mujoco.MjModel, act: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -420,7 +440,7 @@ class PalmPoseController:
         self._pack_joint_state()
         self._view_buffers()
         (self._hand_geoms, self._hand_rbound, self._hand_lowest,
-         self._arm_i, self._arm_f, self._arm_vert) = _table_broadphase(self.ik_model, self._table_limit)
+         self._arm_i, self._arm_f, self._arm_vert) = _table_broadphase(self._table_limit)
         self._view_measured()
         self._B, self._brake_on = _brake_table(model, self._jnt, self._act, p.brake_margin)
         self.reset()
@@ -466,7 +486,7 @@ class PalmPoseController:
         """daqp's buffers for the ``"bounds"`` QP (:meth:`_solve_dq`): the constraint senses
         and bounds of the 7 box rows plus at most one table row per table-limit geom."""
         self._sense_box = np.zeros(7, dtype=ctypes.c_int)
-        n_rows = 0 if self._table_limit is None else len(self._table_limit._hand)
+        n_rows = 0 if self._table_limit is None else self._table_limit.n_geoms
         self._bupper, self._blower = np.zeros(7 + n_rows), np.full(7 + n_rows, -1e30)
         self._sense_rows = np.zeros(7 + n_rows, dtype=ctypes.c_int)
 
@@ -726,7 +746,7 @@ class PalmPoseController:
         _k.SL.fill(S, complete=True, MAX_TRANSLATION=p.max_translation, MAX_ROTATION=p.max_rotation,
                    LEASH_POS=p.target_leash[0], LEASH_ROT=p.target_leash[1], FRAME_GAIN=ft.gain,
                    FRAME_LM=ft.lm_damping, POSTURE_GAIN=pt.gain, POSTURE_LM=pt.lm_damping, DAMPING=p.damping,
-                   LIMIT_GAIN=cl.gain, TABLE_TOP=-math.inf if tl is None else tl._table_top,
+                   LIMIT_GAIN=cl.gain, TABLE_TOP=-math.inf if tl is None else tl.table_top,
                    FEEDFORWARD=float(p.velocity_feedforward), MAX_LEAD=p.max_lead, FINGER_SYNC=FINGER_SYNC_HEIGHT,
                    DETECT=p.collision_detection_distance)
         self._packed = key
@@ -790,7 +810,7 @@ class PalmPoseController:
         if table and tl is not None:
             n = tl.closed_form_rows(self._ikd)  # (0 rows when no geom is within the detection distance)
             if n > 0:
-                G, h = tl._G[:n], tl._h[:n]
+                G, h = tl.rows(n)
             elif n < 0:
                 rows = tl.measured_rows(self._ikd)
                 if not rows.inactive:

@@ -391,7 +391,7 @@ def test_table_rows_are_lowest_point_jacobians(hand: str) -> None:
     for q in _states_near_table(ctrl, rng, 12, clear=False):
         n = lim.closed_form_rows(d)
         G, h = lim._G[:n].copy(), lim._h[:n].copy()
-        z = heights(q) - lim._table_top
+        z = heights(q) - lim.table_top
         rows = np.flatnonzero(z < lim.collision_detection_distance - 1e-7)
         assert len(rows) == n
         jac = np.empty((len(lim._hand), 7))
