@@ -16,10 +16,10 @@ arms:
     env_id: DextGen/ParallelJawCubeOrient-v2
     env_kwargs: {orientation_repr: euler}
 scales:
-  reduced:              # this 2-core machine: about 25 min per 1M env steps and arm
-    workers: 2
-    seeds: [0, 1]
-    budget: 1200000
+  reduced:              # this 2-core machine: about 21 min per 1M env steps and arm, so 2.4M is about
+    workers: 2          # 50 min per arm and seed (3.4 h for the four: more than one session; it resumes).
+    seeds: [0, 1]       # The position task alone (tolerance pi) needs about 1.6-1.9M to 0.75 (the cube
+    budget: 2400000     # runs), so a smaller budget would not reach the curriculum.
   full:                 # the paper's: 16 workers x (2 rollouts, batch 256), its seeds
     workers: 16
     hosts: 2
