@@ -14,10 +14,9 @@ import numpy as np
 
 from .networks import Actor
 from .normalizer import Normalizer
+from .rotations import _EPS
 
 __all__ = ["HostActor", "gram_schmidt_6d_np"]
-
-_EPS = 1e-8  #: as :data:`policies.rotations._EPS`
 
 
 def gram_schmidt_6d_np(x: np.ndarray, eps: float = _EPS) -> np.ndarray:
