@@ -18,6 +18,8 @@ import torch
 import torch.distributed as dist
 import torch.multiprocessing as mp
 
+from policies import shm_reduce
+from policies.distributed import GradReducer
 from policies.networks import mlp
 
 from .common import median_ms, run_cli
@@ -27,7 +29,8 @@ __all__ = ["bench_allreduce", "gradient_numel", "main"]
 
 #: the result without ``--json``
 _TEXT = ("all_reduce of {megabytes} MB over {workers} gloo workers: {allreduce_ms} ms (latency {latency_ms} ms); "
-         "hidden behind a {backward_ms} ms backward: {overlap_hidden_ms} ms")
+         "hidden behind a {backward_ms} ms backward: {overlap_hidden_ms} ms; shared memory: {shm_copy_ms} ms copying, "
+         "{shm_row_ms} ms in the shared row")
 
 
 def gradient_numel(obs: int = 40, goal: int = 3, act: int = 10, hidden: Sequence[int] = (256,) * 4) -> int:
@@ -61,6 +64,25 @@ def _worker(rank: int, world: int, tmp: str, numel: int, iters: int, out: str) -
            "latency_ms": timed(lambda: dist.all_reduce(tiny)),
            "backward_ms": timed(backward),
            "overlap_backward_ms": timed(overlapped)}
+    if shm_reduce.supported():  # the trainer's shared-memory paths, alternated (the host's speed drifts)
+        copying, in_row = GradReducer("shm"), GradReducer("shm")
+        params = [torch.nn.Parameter(torch.zeros(numel // 2)), torch.nn.Parameter(torch.zeros(numel - numel // 2))]
+        row = in_row.flat_buffer(numel, torch.device("cpu"))
+        row_params = [torch.nn.Parameter(torch.zeros(numel // 2)), torch.nn.Parameter(torch.zeros(numel - numel // 2))]
+        row_params[0].grad, row_params[1].grad = row[: numel // 2], row[numel // 2:]
+        row.copy_(grads)
+
+        def copy_path() -> None:
+            params[0].grad, params[1].grad = grads[: numel // 2], grads[numel // 2:]
+            copying(params)
+
+        copy_ms, row_ms = [], []
+        for _ in range(5):
+            copy_ms.append(timed(copy_path))
+            row_ms.append(timed(lambda: in_row(row_params)))
+        res.update(shm_copy_ms=sorted(copy_ms)[2], shm_row_ms=sorted(row_ms)[2])
+    else:
+        res.update(shm_copy_ms=None, shm_row_ms=None)
     if rank == 0:
         with open(out, "w") as f:
             json.dump(res, f)
@@ -76,7 +98,11 @@ def bench_allreduce(numel: int | None = None, workers: int = 2, iters: int = 200
     ``overlap_backward_ms``: the gradient all_reduce launched asynchronously, then each worker's
     autograd backward of the critic network (``backward_ms`` alone), then ``wait``;
     ``overlap_hidden_ms``: how much of the all_reduce that overlap hides, what a
-    DistributedDataParallel-style overlap could gain."""
+    DistributedDataParallel-style overlap could gain. On x86-64 also the trainer's
+    shared-memory averaging (:class:`policies.distributed.GradReducer` ``"shm"``):
+    ``shm_copy_ms`` for gradients in their own tensors (copied into the mapping and back),
+    ``shm_row_ms`` for gradients written into the worker's shared row (the bf16 update's
+    layout, averaged in place); each the median of 5 alternated rounds."""
     numel = gradient_numel() if numel is None else int(numel)
     if workers < 2:
         raise ValueError(f"workers must be >= 2, got {workers}")

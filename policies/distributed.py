@@ -203,18 +203,35 @@ class GradReducer:
     The trainer makes one per run and hands it to the agent, which calls it once per update
     with both networks' parameters. In ``"shm"`` mode it owns the
     :class:`~policies.shm_reduce.SharedMemoryAllReduce` of that size, made at the first call
-    (a collective: every worker makes the same call); gradients that are not CPU float32 take
-    the collective. A no-op in a single process.
+    or by :meth:`flat_buffer` (a collective: every worker makes the same call); gradients that
+    are not CPU float32 take the collective. A no-op in a single process.
     """
 
     def __init__(self, mode: str = "collective") -> None:
         self.mode = resolve_grad_reduce(mode)
         self.shm: SharedMemoryAllReduce | None = None  # made at the first call in "shm" mode
 
+    def flat_buffer(self, numel: int, device: torch.device) -> torch.Tensor:
+        """A zero float32 tensor of ``numel`` values for an update to write all its gradients
+        into, in its parameters' order. In ``"shm"`` mode on the CPU it is this worker's row of
+        the shared mapping, so averaging those gradients copies nothing in or out
+        (:meth:`SharedMemoryAllReduce.average_rows_`); a collective then: every worker asks for
+        it at the same point, with the same ``numel``."""
+        if self.mode == "shm" and torch.device(device).type == "cpu" and is_initialized() and get_world_size() > 1:
+            if self.shm is None or self.shm.numel != numel:
+                from .shm_reduce import SharedMemoryAllReduce
+
+                self.shm = SharedMemoryAllReduce(numel)
+            return self.shm.row
+        return torch.zeros(numel, dtype=torch.float32, device=device)
+
     @torch.no_grad()
     def __call__(self, params: Iterable[torch.Tensor]) -> None:
         grads = _grads_to_average(params)
         if not grads:
+            return
+        if self.shm is not None and self.shm.holds(grads):  # written into the shared row: average in place
+            self.shm.average_rows_()
             return
         if self.mode == "shm" and all(g.device.type == "cpu" and g.dtype == torch.float32 for g in grads):
             n = sum(g.numel() for g in grads)

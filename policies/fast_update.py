@@ -26,6 +26,9 @@ the step is written out by hand instead:
   are zero (inactive ReLU units) decay through the subnormal range, and arithmetic on
   subnormals is many times slower on x86; the values flushed are below 1.2e-38, far under
   anything that moves a weight. (The fp32 update leaves them as they are: bit for bit.)
+* The fp32 gradients of both networks are one flat buffer, in the optimiser's order. The
+  trainer's gradient reducer provides it (``GradReducer.flat_buffer``): with the shared-memory
+  reduction it is this worker's row of the mapping, averaged in place, no copy in or out.
 * Inputs, activations and gradients live in buffers allocated once per batch size; the
   products write into them (``out=``). Every buffer is zero-filled and has a zero row (and,
   for an odd width, a zero column) past its end: oneDNN's bf16 products may read one
@@ -269,7 +272,8 @@ class BF16Update:
         n = sum(p.numel() for p in agent._params)
         self._w16 = torch.zeros(n + _SLACK, dtype=_BF16, device=dev)
         self._g16 = torch.zeros(n + _SLACK, dtype=_BF16, device=dev)
-        self._g32 = torch.zeros(n, dtype=torch.float32, device=dev)
+        flat_buffer = getattr(agent.reduce_grads, "flat_buffer", None)  # (the shared row, where there is one)
+        self._g32 = flat_buffer(n, dev) if flat_buffer is not None else torch.zeros(n, dtype=torch.float32, device=dev)
         self.actor = _Net(agent.actor.net, self._w16, self._g32, self._g16, 0)
         self.critic = _Net(agent.critic.net, self._w16, self._g32, self._g16, self.actor.end)
         assert self.actor.params + self.critic.params == agent._params

@@ -9,6 +9,11 @@ add their gradients in a shared file mapping (``/dev/shm``):
 2. barrier; worker ``r`` sums column block ``r`` over the rows into the shared result;
 3. barrier; every worker copies the result (divided by ``world``) back.
 
+A caller that writes its gradients straight into this worker's row (:attr:`SharedMemoryAllReduce.row`,
+the bf16 update's flat gradient buffer) skips step 1 and step 3's copy: :meth:`~SharedMemoryAllReduce.average_rows_`
+has worker ``r`` write the mean of block ``r`` into block ``r`` of every row, so after the second
+barrier each row holds the whole mean (the other workers touch only their own blocks of it).
+
 The barriers are flags in shared memory (each worker writes its own generation number and
 waits until every other worker's reaches it), so one all-reduce costs two memory copies of the
 gradients and no system call. A worker that waits longer than 50 ms sleeps between looks
@@ -28,6 +33,7 @@ import platform
 import tempfile
 import time
 import uuid
+from typing import Sequence
 
 import torch
 import torch.distributed as dist
@@ -79,6 +85,22 @@ class SharedMemoryAllReduce:
         step = -(-self.numel // self.world)
         self._block = slice(self.rank * step, min(self.numel, (self.rank + 1) * step))
 
+    @property
+    def row(self) -> torch.Tensor:
+        """This worker's row of the mapping (``numel`` float32, zero at first): gradients written
+        here are averaged by :meth:`average_rows_` without a copy in or out."""
+        return self._rows[self.rank]
+
+    def holds(self, tensors: Sequence[torch.Tensor]) -> bool:
+        """Whether ``tensors`` are float32 views that tile :attr:`row` in order (the layout
+        :meth:`average_rows_` averages)."""
+        base, off = self.row.data_ptr(), 0
+        for t in tensors:
+            if t.dtype != torch.float32 or t.data_ptr() != base + 4 * off or not t.is_contiguous():
+                return False
+            off += t.numel()
+        return off == self.numel
+
     def _barrier(self, which: int) -> None:
         flags = self._flags[which * self.world: (which + 1) * self.world]
         gen = float(self._gen)
@@ -125,3 +147,20 @@ class SharedMemoryAllReduce:
         torch.sum(self._rows[:, b], dim=0, out=self._result[b])
         self._barrier(1)
         _unflat_into(self._result, tensors, 1.0 / self.world)
+
+    @torch.no_grad()
+    def average_rows_(self) -> None:
+        """Average the workers' rows in place: afterwards every row, :attr:`row` included, holds
+        their mean (the same numbers on every worker: each block is computed by one worker)."""
+        self._gen = self._gen % 16_000_000 + 1
+        self._barrier(0)
+        blk = self._rows[:, self._block]
+        if self.world == 2:  # (a + b) / 2 as a / 2 + b / 2: the same rounding, two passes in cache
+            blk[0].mul_(0.5).add_(blk[1], alpha=0.5)
+            blk[1].copy_(blk[0])
+        else:
+            mean = self._result[self._block]
+            torch.sum(blk, dim=0, out=mean)
+            mean.mul_(1.0 / self.world)
+            blk.copy_(mean.expand_as(blk))
+        self._barrier(1)
