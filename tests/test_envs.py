@@ -251,6 +251,26 @@ def test_orient_goals_distribution(env_id: str) -> None:
         assert np.all(g[:2] >= box[:2, 0]) and np.all(g[:2] <= box[:2, 1])
 
 
+def test_object_start_yaw_range() -> None:
+    """The object's start yaw about its rest orientation: any yaw by default, within
+    ``object_yaw_range`` when given (the authors' 0.05 rad), measured on the object's body."""
+    def yaws(**kw):
+        env = _make("DextGen/ParallelJawCubeOrient-v2", **kw)
+        u, out = env.unwrapped, []
+        for seed in range(40):
+            env.reset(seed=seed)
+            out.append(rotations.matrix_to_euler(u.data.xmat[u._obj_body].reshape(3, 3))[2])
+        return np.abs(np.array(out))
+
+    wide, narrow = yaws(), yaws(object_yaw_range=0.05)
+    assert wide.max() > 1.5 and np.all(narrow <= 0.05 + 1e-6) and narrow.max() > 0.02
+    for bad in (-0.1, 4.0, "wide"):
+        with pytest.raises(ValueError, match="object_yaw_range"):
+            _make("DextGen/ParallelJawCubeOrient-v2", object_yaw_range=bad)
+    with pytest.raises(ValueError, match="object_yaw_range"):
+        _make("DextGen/ParallelJawReach-v2", object_yaw_range=0.05)
+
+
 def test_object_goal_heights() -> None:
     env = _make("DextGen/ParallelJawSphere-v2")
     rest = env.unwrapped._obj_rest_z

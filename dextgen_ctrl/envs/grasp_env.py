@@ -26,8 +26,9 @@ settable attribute (default ``pi``, i.e. any orientation) for the paper's curric
 reported in ``info["angle_threshold"]`` on Orient tasks and used by :meth:`compute_reward`.
 
 Reset: the arm is placed (by a few damped least-squares IK iterations from the home posture,
-no physics) with the palm facing down; the hand open; the object at rest on the table with a
-random yaw; the goal on the table (probability 0.5) or up to 0.3 m above it. Where: the
+no physics) with the palm facing down; the hand open; the object at rest on the table, turned
+about the vertical by a yaw uniform in ``+-object_yaw_range`` (default ``pi``: any yaw; the
+authors' Orient envs start it within ``+-0.05`` rad); the goal on the table (probability 0.5) or up to 0.3 m above it. Where: the
 authors' regions and minimum distances (:mod:`.layout`; Reach: the ``PALM_START`` and
 ``REACH_GOAL`` boxes). Orient goals:
 the object's rest orientation (Reach: the palm facing down) turned by a random yaw in
@@ -101,6 +102,10 @@ class GraspEnv(gym.Env):
             ``n_eigengrasps`` is given: then the default file ``robots/eigengrasps/<hand>.json``
             is used (the paper's ShadowHand setting; the parallel jaw and Barrett have files too).
         n_eigengrasps: how many eigengrasps of the file (default: all of them).
+        object_yaw_range: the object starts turned about the vertical by a yaw uniform in
+            ``+-this`` (rad, ``0..pi``) from its rest orientation, the one Orient goals turn.
+            Default ``pi`` (any yaw). The authors' Orient envs use ``0.05``: the relabelled
+            goals' orientation then stays near the rest one until the policy turns the object.
         render_mode: ``None`` or ``"rgb_array"`` (offscreen, camera ``camera``).
         width, height, camera: of the rendered images.
     """
@@ -110,9 +115,10 @@ class GraspEnv(gym.Env):
     def __init__(self, hand: str, object: str | None = None, orient: bool = False, *,  # noqa: A002
                  orientation_repr: str = "6d", orientation_control: bool | None = None,
                  eigengrasps: str | Path | None = None, n_eigengrasps: int | None = None,
-                 render_mode: str | None = None, width: int = 640, height: int = 480,
-                 camera: str = "front") -> None:
+                 object_yaw_range: float = np.pi, render_mode: str | None = None, width: int = 640,
+                 height: int = 480, camera: str = "front") -> None:
         _check_arguments(hand, object, bool(orient), orientation_repr, render_mode, eigengrasps, n_eigengrasps)
+        self.object_yaw_range = _yaw_range(object_yaw_range, object is None)
         self.task = L.TaskSpec(hand, object, bool(orient))
         self.hand, self.object_name, self.orient = hand, object, bool(orient)
         self.reach = object is None
@@ -254,7 +260,7 @@ class GraspEnv(gym.Env):
         obj_xy = None
         if not self.reach:
             obj_xy = _sample_away(rng, L.OBJECT_RANGE, palm_pos[:2], L.MIN_OBJECT_PALM_DISTANCE)
-            yaw = rng.uniform(-np.pi, np.pi)
+            yaw = rng.uniform(-self.object_yaw_range, self.object_yaw_range)
             a = self._obj_qadr
             d.qpos[a:a + 3] = (obj_xy[0], obj_xy[1], self._obj_rest_z)
             d.qpos[a + 3:a + 7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
@@ -526,6 +532,19 @@ def _sample_away(rng: np.random.Generator, half_range: np.ndarray, away_from: np
         xy = L.TABLE_CENTER + rng.uniform(-half_range, half_range)
         if float(np.hypot(*(xy - away_from))) >= min_distance:
             return xy
+
+
+def _yaw_range(value, reach: bool) -> float:
+    """``object_yaw_range`` checked: a number in ``[0, pi]``, and only the default on a Reach task."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"object_yaw_range: expected a number of radians in [0, pi], got {value!r}") from None
+    if not 0.0 <= v <= np.pi + 1e-12:
+        raise ValueError(f"object_yaw_range: expected radians in [0, pi], got {v}")
+    if reach and v != np.pi:
+        raise ValueError("object_yaw_range: a Reach task has no object")
+    return min(v, np.pi)
 
 
 def _positive(name: str, value: float, what: str) -> float:
