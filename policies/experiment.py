@@ -203,10 +203,19 @@ def _status(r: ArmRun) -> str:
 
 
 def run_experiment(exp: Experiment, scale: str, root: Path, seeds: Sequence[int] | None = None,
-                   budget: int | None = None, dry_run: bool = False) -> list[dict]:
-    """Train what is not done yet (or, with ``dry_run``, print the commands); returns one row a run."""
+                   budget: int | None = None, dry_run: bool = False,
+                   arms: Sequence[str] | None = None) -> list[dict]:
+    """Train what is not done yet (or, with ``dry_run``, print the commands); returns one row a
+    run. ``arms``: only these arms (names; an unknown one is a ``ValueError``)."""
+    if arms is not None:
+        unknown = [a for a in arms if a not in {x.name for x in exp.arms}]
+        if unknown:
+            raise ValueError(f"experiment {exp.name!r} has no arm {', '.join(map(repr, unknown))}; "
+                             f"its arms: {', '.join(a.name for a in exp.arms)}")
     rows = []
     for r in plan(exp, scale, root, seeds, budget):
+        if arms is not None and r.arm.name not in arms:
+            continue
         status = _status(r)
         cmd = ["dextgen", "train", "--workers", str(r.workers), *r.train_args(resume=status == "resume")]
         rows.append({"arm": r.arm.name, "seed": r.seed, "epochs": r.epochs, "status": status, "out": str(r.out),
@@ -341,6 +350,8 @@ def build_parser(prog: str = "dextgen experiment") -> argparse.ArgumentParser:
     p.add_argument("--root", type=Path, default=Path("runs/experiments"), help="where the runs go (default %(default)s)")
     p.add_argument("--seeds", type=int, nargs="+", help="override the scale's seeds")
     p.add_argument("--budget", type=int, help="override every arm's budget (env steps)")
+    p.add_argument("--arms", nargs="+", metavar="ARM", help="train only these arms (the figure still shows every "
+                   "arm that has runs)")
     p.add_argument("--dry-run", action="store_true", help="print what would run, train nothing")
     p.add_argument("--plot-only", action="store_true", help="only write curves.csv and figure.png from what exists")
     p.add_argument("--check", action="store_true", help="for each arm: the config loads, the env builds and one "
@@ -369,7 +380,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                   "\n".join(f"{r['arm']:>14}  {'ok' if r['ok'] else 'FAILED'}" for r in rows))
             return 0 if all(r["ok"] for r in rows) else 1
         rows = [] if args.plot_only else run_experiment(exp, args.scale, args.root, args.seeds, args.budget,
-                                                         args.dry_run)
+                                                         args.dry_run, args.arms)
         runs = plan(exp, args.scale, args.root, args.seeds, args.budget)
         outputs = {} if args.dry_run else write_outputs(exp, args.scale, runs)
     except (ValueError, OSError, RuntimeError, KeyError) as e:

@@ -87,6 +87,10 @@ def test_runs_resumes_skips_and_draws(tmp_path: Path) -> None:
     more = run_experiment(exp, "reduced", root, seeds=[0], budget=480, dry_run=True)
     assert {r["status"] for r in more} == {"resume"} and all("--resume" in r["command"] for r in more)
 
+    only_b = run_experiment(exp, "reduced", root, seeds=[0], budget=480, dry_run=True, arms=["b"])
+    assert [(r["arm"], r["status"]) for r in only_b] == [("b", "resume")]
+    with pytest.raises(ValueError, match="no arm 'c'.*its arms: a, b"):
+        run_experiment(exp, "reduced", root, dry_run=True, arms=["c"])
     assert main([str(path), "--root", str(root), "--seeds", "0", "--budget", "480"]) == 0
     with (root / "toy" / "reduced" / "a_s0" / "metrics.csv").open() as f:
         assert [int(r["epoch"]) for r in csv.DictReader(f)] == list(range(1, 13))  # resumed, not restarted
