@@ -113,17 +113,22 @@ class HERReplayBuffer:
         ep, t, her, t_future = sample_her_indices(
             self.lengths, self.n_episodes, batch_size, self.future_p, self.rng
         )
-        g = self.g[ep, t].copy()
-        g[her] = self.ag[ep[her], t_future[her]]
-        ag_next = self.ag[ep, t + 1]
+        # rows of the flattened (episode, step) axes: one take per array is cheaper than
+        # indexing with two arrays (the same values)
+        od, gd, ad = self.dims
+        obs, ag = self.obs.reshape(-1, od), self.ag.reshape(-1, gd)
+        row, row_t = ep * (self.T + 1) + t, ep * self.T + t
+        g = np.take(self.g.reshape(-1, gd), row_t, axis=0)
+        g[her] = np.take(ag, (ep * (self.T + 1) + t_future)[her], axis=0)
+        ag_next = np.take(ag, row + 1, axis=0)
         rewards = np.asarray(reward_fn(ag_next, g, {}), np.float32).reshape(batch_size)
         return {
-            "obs": self.obs[ep, t],
-            "obs_next": self.obs[ep, t + 1],
-            "ag": self.ag[ep, t],
+            "obs": np.take(obs, row, axis=0),
+            "obs_next": np.take(obs, row + 1, axis=0),
+            "ag": np.take(ag, row, axis=0),
             "ag_next": ag_next,
             "g": g,
-            "actions": self.actions[ep, t],
+            "actions": np.take(self.actions.reshape(-1, ad), row_t, axis=0),
             "rewards": rewards,
         }
 
