@@ -2,6 +2,9 @@
 # orientation goal and the curriculum (tolerance from pi, /1.25 each time success >= 0.75, down to
 # 0.2 rad). The paper: the 6D head reaches 0.95 in 53-90 epochs (80k env steps each), Euler angles
 # need 108-161.
+# The cube starts within +-0.05 rad of its rest yaw, as in the authors' orientation envs
+# (envs/parallel_jaw/flat_orient*.py); with any start yaw (the env's default) the position stage
+# learned about 4x more slowly than the position-only cube (docs/results/paper.md).
 name: orientation
 title: "6D against Euler orientation: DextGen/ParallelJawCubeOrient-v2"
 claim: "6D reaches 0.95 in 53-90 paper epochs (4.2M-7.2M env steps), Euler in 108-161 (8.6M-12.9M)"
@@ -10,11 +13,11 @@ arms:
   - name: 6d
     config: configs/parallel_jaw_cube.yaml        # the paper's hyper-parameters
     env_id: DextGen/ParallelJawCubeOrient-v2
-    env_kwargs: {orientation_repr: 6d}
+    env_kwargs: {orientation_repr: 6d, object_yaw_range: 0.05}
   - name: euler
     config: configs/parallel_jaw_cube.yaml
     env_id: DextGen/ParallelJawCubeOrient-v2
-    env_kwargs: {orientation_repr: euler}
+    env_kwargs: {orientation_repr: euler, object_yaw_range: 0.05}
 scales:
   reduced:              # this 2-core machine: about 21 min per 1M env steps and arm, so 2.4M is about
     workers: 2          # 50 min per arm and seed (3.4 h for the four: more than one session; it resumes).
