@@ -271,34 +271,6 @@ def test_object_start_yaw_range() -> None:
         _make("DextGen/ParallelJawReach-v2", object_yaw_range=0.05)
 
 
-def test_orientation_goal_at_pi_start() -> None:
-    """``orientation_goal_at_pi="start"``: at tolerance pi the goal orientation is the object's
-    start orientation (0 rad from the achieved one at the reset), below pi it is sampled as by
-    default; goal positions and starts are the default's (the same draws)."""
-    held = _make("DextGen/ParallelJawCubeOrient-v2", orientation_goal_at_pi="start", object_yaw_range=0.05)
-    plain = _make("DextGen/ParallelJawCubeOrient-v2", object_yaw_range=0.05)
-
-    def angle(g, ag):
-        return float(rotations.geodesic_angle(rotations.matrix_from_rot6d(g[3:9]), rotations.matrix_from_rot6d(ag[3:9])))
-
-    for seed in range(8):
-        h, _ = held.reset(seed=seed)
-        p, _ = plain.reset(seed=seed)
-        assert angle(h["desired_goal"], h["achieved_goal"]) < 1e-6
-        np.testing.assert_array_equal(h["desired_goal"][:3], p["desired_goal"][:3])
-        np.testing.assert_array_equal(h["observation"], p["observation"])
-    held.unwrapped.angle_threshold = plain.unwrapped.angle_threshold = 2.5
-    far = []
-    for seed in range(8):
-        h, _ = held.reset(seed=seed)
-        p, _ = plain.reset(seed=seed)
-        np.testing.assert_array_equal(h["desired_goal"], p["desired_goal"])
-        far.append(angle(h["desired_goal"], h["achieved_goal"]))
-    assert max(far) > 0.3
-    with pytest.raises(ValueError, match="orientation_goal_at_pi"):
-        _make("DextGen/ParallelJawCubeOrient-v2", orientation_goal_at_pi="fixed")
-
-
 def test_object_goal_heights() -> None:
     env = _make("DextGen/ParallelJawSphere-v2")
     rest = env.unwrapped._obj_rest_z

@@ -38,7 +38,7 @@ ENV_IDS: tuple[str, ...] = tuple(_IDS)  #: every registered id
 #: The keyword arguments ``gymnasium.make`` accepts for a DextGen id (those of
 #: :class:`~.grasp_env.GraspEnv` that the id does not fix), with Gymnasium's own.
 ENV_KWARGS = ("orientation_repr", "orientation_control", "eigengrasps", "n_eigengrasps", "object_yaw_range",
-              "orientation_goal_at_pi", "render_mode", "width", "height", "camera")
+              "render_mode", "width", "height", "camera")
 _GYM_KWARGS = ("max_episode_steps", "disable_env_checker", "autoreset", "apply_api_compatibility")
 
 

@@ -102,12 +102,6 @@ class GraspEnv(gym.Env):
             ``n_eigengrasps`` is given: then the default file ``robots/eigengrasps/<hand>.json``
             is used (the paper's ShadowHand setting; the parallel jaw and Barrett have files too).
         n_eigengrasps: how many eigengrasps of the file (default: all of them).
-        orientation_goal_at_pi: ``"sampled"`` (default): Orient goals turn the rest orientation
-            at random, whatever ``angle_threshold``. ``"start"``: while ``angle_threshold >= pi``
-            (the curriculum's first stage, where no orientation is scored) the goal's
-            orientation is the object's start orientation (Reach: the palm's), so the goal
-            orientation entries do not vary before they matter; below pi, sampled. The same
-            random draws either way.
         object_yaw_range: the object starts turned about the vertical by a yaw uniform in
             ``+-this`` (rad, ``0..pi``) from its rest orientation, the one Orient goals turn.
             Default ``pi`` (any yaw). The authors' Orient envs use ``0.05``: the relabelled
@@ -121,14 +115,10 @@ class GraspEnv(gym.Env):
     def __init__(self, hand: str, object: str | None = None, orient: bool = False, *,  # noqa: A002
                  orientation_repr: str = "6d", orientation_control: bool | None = None,
                  eigengrasps: str | Path | None = None, n_eigengrasps: int | None = None,
-                 object_yaw_range: float = np.pi, orientation_goal_at_pi: str = "sampled",
-                 render_mode: str | None = None, width: int = 640, height: int = 480,
-                 camera: str = "front") -> None:
+                 object_yaw_range: float = np.pi, render_mode: str | None = None, width: int = 640,
+                 height: int = 480, camera: str = "front") -> None:
         _check_arguments(hand, object, bool(orient), orientation_repr, render_mode, eigengrasps, n_eigengrasps)
         self.object_yaw_range = _yaw_range(object_yaw_range, object is None)
-        if orientation_goal_at_pi not in ("sampled", "start"):
-            raise ValueError(f"orientation_goal_at_pi: expected 'sampled' or 'start', got {orientation_goal_at_pi!r}")
-        self.orientation_goal_at_pi = orientation_goal_at_pi
         self.task = L.TaskSpec(hand, object, bool(orient))
         self.hand, self.object_name, self.orient = hand, object, bool(orient)
         self.reach = object is None
@@ -274,7 +264,7 @@ class GraspEnv(gym.Env):
             a = self._obj_qadr
             d.qpos[a:a + 3] = (obj_xy[0], obj_xy[1], self._obj_rest_z)
             d.qpos[a + 3:a + 7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
-        self._sample_goal(rng, obj_xy, yaw if not self.reach else 0.0)
+        self._sample_goal(rng, obj_xy)
         if options and options.get("goal") is not None:
             self._set_goal(np.asarray(options["goal"], dtype=np.float64))
 
@@ -437,7 +427,7 @@ class GraspEnv(gym.Env):
             self._last_reward = r
         return r
 
-    def _sample_goal(self, rng: np.random.Generator, obj_xy: np.ndarray | None, start_yaw: float = 0.0) -> None:
+    def _sample_goal(self, rng: np.random.Generator, obj_xy: np.ndarray | None) -> None:
         g = self._goal
         if self.reach:
             g[:3] = rng.uniform(L.REACH_GOAL[:, 0], L.REACH_GOAL[:, 1])
@@ -452,8 +442,6 @@ class GraspEnv(gym.Env):
         if self.orient:
             yaw = rng.uniform(-L.ORIENT_GOAL_YAW, L.ORIENT_GOAL_YAW)
             roll, pitch = rng.uniform(-L.ORIENT_GOAL_ROLL_PITCH, L.ORIENT_GOAL_ROLL_PITCH, 2)
-            if self.orientation_goal_at_pi == "start" and self.angle_threshold >= np.pi:
-                roll, pitch, yaw = 0.0, 0.0, start_yaw  # the object's (the palm's) start orientation
             turn = rotations.euler_to_matrix(np.array([roll, pitch, yaw]))
             self._goal_mat[:] = turn @ base
             g[3:9] = rotations.rot6d_from_matrix(self._goal_mat)
