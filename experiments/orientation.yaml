@@ -19,10 +19,10 @@ arms:
     env_id: DextGen/ParallelJawCubeOrient-v2
     env_kwargs: {orientation_repr: euler, object_yaw_range: 0.05}
 scales:
-  reduced:              # this 2-core machine: about 21 min per 1M env steps and arm, so 2.4M is about
-    workers: 2          # 50 min per arm and seed (3.4 h for the four: more than one session; it resumes).
-    seeds: [0, 1]       # The position task alone (tolerance pi) needs about 1.6-1.9M to 0.75 (the cube
-    budget: 2400000     # runs), so a smaller budget would not reach the curriculum.
+  reduced:              # this 2-core machine: about 21 min per 1M env steps and arm, so 4.8M is about
+    workers: 2          # 100 min per arm and seed (6.7 h for the four: several sessions; it resumes).
+    seeds: [0, 1]       # The 6D arm, seed 0, reached 0.75 at tolerance pi after 2.8M and 1.29 rad by
+    budget: 4800000     # 3.6M (docs/results/paper.md), so 2.4M would not reach the curriculum.
   full:                 # the paper's: 16 workers x (2 rollouts, batch 256), its seeds
     workers: 16
     hosts: 2
