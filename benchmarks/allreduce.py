@@ -66,14 +66,14 @@ def _worker(rank: int, world: int, tmp: str, numel: int, iters: int, out: str) -
            "overlap_backward_ms": timed(overlapped)}
     if shm_reduce.supported():  # the trainer's shared-memory paths, alternated (the host's speed drifts)
         copying, in_row = GradReducer("shm"), GradReducer("shm")
-        params = [torch.nn.Parameter(torch.zeros(numel // 2)), torch.nn.Parameter(torch.zeros(numel - numel // 2))]
+        half = numel // 2
+        params, row_params = ([torch.nn.Parameter(torch.zeros(k)) for k in (half, numel - half)] for _ in range(2))
         row = in_row.flat_buffer(numel, torch.device("cpu"))
-        row_params = [torch.nn.Parameter(torch.zeros(numel // 2)), torch.nn.Parameter(torch.zeros(numel - numel // 2))]
-        row_params[0].grad, row_params[1].grad = row[: numel // 2], row[numel // 2:]
         row.copy_(grads)
+        row_params[0].grad, row_params[1].grad = row[:half], row[half:]
 
         def copy_path() -> None:
-            params[0].grad, params[1].grad = grads[: numel // 2], grads[numel // 2:]
+            params[0].grad, params[1].grad = grads[:half], grads[half:]
             copying(params)
 
         copy_ms, row_ms = [], []

@@ -218,12 +218,16 @@ class GradReducer:
         (:meth:`SharedMemoryAllReduce.average_rows_`); a collective then: every worker asks for
         it at the same point, with the same ``numel``."""
         if self.mode == "shm" and torch.device(device).type == "cpu" and is_initialized() and get_world_size() > 1:
-            if self.shm is None or self.shm.numel != numel:
-                from .shm_reduce import SharedMemoryAllReduce
-
-                self.shm = SharedMemoryAllReduce(numel)
-            return self.shm.row
+            return self._shm_of(numel).row
         return torch.zeros(numel, dtype=torch.float32, device=device)
+
+    def _shm_of(self, numel: int) -> SharedMemoryAllReduce:
+        """The shared mapping for ``numel`` values, made (a collective) when there is none of that size."""
+        if self.shm is None or self.shm.numel != numel:
+            from .shm_reduce import SharedMemoryAllReduce
+
+            self.shm = SharedMemoryAllReduce(numel)
+        return self.shm
 
     @torch.no_grad()
     def __call__(self, params: Iterable[torch.Tensor]) -> None:
@@ -234,12 +238,7 @@ class GradReducer:
             self.shm.average_rows_()
             return
         if self.mode == "shm" and all(g.device.type == "cpu" and g.dtype == torch.float32 for g in grads):
-            n = sum(g.numel() for g in grads)
-            if self.shm is None or self.shm.numel != n:
-                from .shm_reduce import SharedMemoryAllReduce
-
-                self.shm = SharedMemoryAllReduce(n)  # collective: the same call on every worker
-            self.shm.average_unchecked_(grads)  # (checked just above)
+            self._shm_of(sum(g.numel() for g in grads)).average_unchecked_(grads)  # (checked just above)
             return
         _all_reduce_mean(grads)
 

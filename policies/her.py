@@ -117,9 +117,10 @@ class HERReplayBuffer:
         # indexing with two arrays (the same values)
         od, gd, ad = self.dims
         obs, ag = self.obs.reshape(-1, od), self.ag.reshape(-1, gd)
-        row, row_t = ep * (self.T + 1) + t, ep * self.T + t
+        first = ep * (self.T + 1)  # the episode's first row in obs and ag
+        row, row_t = first + t, ep * self.T + t
         g = np.take(self.g.reshape(-1, gd), row_t, axis=0)
-        g[her] = np.take(ag, (ep * (self.T + 1) + t_future)[her], axis=0)
+        g[her] = np.take(ag, (first + t_future)[her], axis=0)
         ag_next = np.take(ag, row + 1, axis=0)
         rewards = np.asarray(reward_fn(ag_next, g, {}), np.float32).reshape(batch_size)
         return {
