@@ -154,8 +154,13 @@ class SharedMemoryAllReduce:
         their mean (the same numbers on every worker: each block is computed by one worker)."""
         self._gen = self._gen % 16_000_000 + 1
         self._barrier(0)
-        blk, mean = self._rows[:, self._block], self._result[self._block]
-        torch.sum(blk, dim=0, out=mean)  # the copying path's arithmetic: sum, then times 1 / world
-        mean.mul_(1.0 / self.world)
-        blk.copy_(mean.expand_as(blk))
+        blk = self._rows[:, self._block]
+        if self.world == 2:  # (a + b) / 2 as a / 2 + b / 2: the same rounding, 2x faster here than the general path (bench allreduce)
+            blk[0].mul_(0.5).add_(blk[1], alpha=0.5)
+            blk[1].copy_(blk[0])
+        else:
+            mean = self._result[self._block]
+            torch.sum(blk, dim=0, out=mean)
+            mean.mul_(1.0 / self.world)
+            blk.copy_(mean.expand_as(blk))
         self._barrier(1)
