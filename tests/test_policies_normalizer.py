@@ -7,6 +7,7 @@ import pytest
 import torch
 
 from policies.normalizer import Normalizer
+from spawn_helpers import exit_without_teardown
 
 
 def test_mean_std_clip_and_raw_entries():
@@ -66,8 +67,10 @@ def _worker(rank: int, world: int, out_dir: str) -> None:
         np.savez(os.path.join(out_dir, f"r{rank}.npz"), mean=n.mean, std=n.std, count=n.total_count,
                  w0=w0.numpy(), grad=p.grad.numpy(), total=total)
         dist.barrier()  # both done before either tears gloo down (a teardown race aborted a worker)
-    finally:
+    except BaseException:
         dist.destroy_process_group()
+        raise
+    exit_without_teardown()
 
 
 def test_sync_across_two_gloo_processes(tmp_path):

@@ -9,6 +9,7 @@ import pytest
 import torch
 
 from policies import shm_reduce
+from spawn_helpers import exit_without_teardown
 
 pytestmark = pytest.mark.skipif(not shm_reduce.supported(), reason="shared-memory reduction needs x86-64")
 
@@ -67,8 +68,10 @@ def _worker(rank: int, world: int, out_dir: str) -> None:
         np.savez(os.path.join(out_dir, f"r{rank}.npz"), got=np.array(got), ref=np.array(ref),
                  got_row=np.array(got_row), ref_row=np.array(ref_row))
         dist.barrier()  # both done before either tears gloo down
-    finally:
+    except BaseException:
         dist.destroy_process_group()
+        raise
+    exit_without_teardown()
 
 
 @pytest.mark.parametrize("world", [2, 3])
@@ -135,8 +138,10 @@ def _agent_worker(rank: int, world: int, out_dir: str) -> None:
             weights[mode] = torch.cat([p.detach().reshape(-1) for p in agent._params]).numpy().copy()
         np.savez(os.path.join(out_dir, f"a{rank}.npz"), **weights)
         dist.barrier()
-    finally:
+    except BaseException:
         dist.destroy_process_group()
+        raise
+    exit_without_teardown()
 
 
 def test_bf16_update_on_the_shared_row_matches_the_collective(tmp_path):
