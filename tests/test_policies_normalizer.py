@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from policies.normalizer import Normalizer
-from spawn_helpers import exit_without_teardown
+from spawn_helpers import gloo_worker
 
 
 def test_mean_std_clip_and_raw_entries():
@@ -41,15 +41,12 @@ def test_state_dict_round_trip():
 
 
 def _worker(rank: int, world: int, out_dir: str) -> None:
-    import torch.distributed as dist
-
     from policies import distributed as D
     from policies.ddpg import AgentConfig, DDPGAgent
     from policies.networks import parse_action_layout
 
     torch.set_num_threads(1)
-    dist.init_process_group("gloo", init_method=f"file://{out_dir}/store", rank=rank, world_size=world)
-    try:
+    with gloo_worker(rank, world, out_dir):
         # normaliser: each worker sees different data, stats must equal those of all data
         data = np.random.default_rng(rank).normal(rank * 3.0, 1.0 + rank, size=(100 + 50 * rank, 3))
         n = Normalizer(3)
@@ -66,11 +63,6 @@ def _worker(rank: int, world: int, out_dir: str) -> None:
         total = D.all_reduce_sum(np.array([rank + 1.0]))
         np.savez(os.path.join(out_dir, f"r{rank}.npz"), mean=n.mean, std=n.std, count=n.total_count,
                  w0=w0.numpy(), grad=p.grad.numpy(), total=total)
-        dist.barrier()  # both done before either tears gloo down (a teardown race aborted a worker)
-    except BaseException:
-        dist.destroy_process_group()
-        raise
-    exit_without_teardown()
 
 
 def test_sync_across_two_gloo_processes(tmp_path):

@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from policies import shm_reduce
-from spawn_helpers import exit_without_teardown
+from spawn_helpers import gloo_worker
 
 pytestmark = pytest.mark.skipif(not shm_reduce.supported(), reason="shared-memory reduction needs x86-64")
 
@@ -20,8 +20,7 @@ def _worker(rank: int, world: int, out_dir: str) -> None:
     from policies import distributed as D
 
     torch.set_num_threads(1)
-    dist.init_process_group("gloo", init_method=f"file://{out_dir}/store", rank=rank, world_size=world)
-    try:
+    with gloo_worker(rank, world, out_dir):
         shapes = [(7, 5), (5,), (3, 7, 2), (1,)]
         rng = np.random.default_rng(rank)
         got, ref = [], []
@@ -67,11 +66,6 @@ def _worker(rank: int, world: int, out_dir: str) -> None:
             reduce.shm.average_([torch.zeros(3)])
         np.savez(os.path.join(out_dir, f"r{rank}.npz"), got=np.array(got), ref=np.array(ref),
                  got_row=np.array(got_row), ref_row=np.array(ref_row))
-        dist.barrier()  # both done before either tears gloo down
-    except BaseException:
-        dist.destroy_process_group()
-        raise
-    exit_without_teardown()
 
 
 @pytest.mark.parametrize("world", [2, 3])
@@ -108,15 +102,12 @@ def test_auto_picks_shm_only_when_every_worker_is_on_this_machine(monkeypatch):
 
 def _agent_worker(rank: int, world: int, out_dir: str) -> None:
     """Each worker: the same bf16 agent, its own batches; 5 updates with each reducer mode."""
-    import torch.distributed as dist
-
     from policies import distributed as D
     from policies.ddpg import AgentConfig, DDPGAgent
     from policies.networks import parse_action_layout
 
     torch.set_num_threads(1)
-    dist.init_process_group("gloo", init_method=f"file://{out_dir}/store", rank=rank, world_size=world)
-    try:
+    with gloo_worker(rank, world, out_dir):
         weights = {}
         for mode in ("shm", "collective"):
             torch.manual_seed(0)
@@ -137,11 +128,6 @@ def _agent_worker(rank: int, world: int, out_dir: str) -> None:
                 assert agent.reduce_grads.shm.holds([p.grad for p in agent._params])
             weights[mode] = torch.cat([p.detach().reshape(-1) for p in agent._params]).numpy().copy()
         np.savez(os.path.join(out_dir, f"a{rank}.npz"), **weights)
-        dist.barrier()
-    except BaseException:
-        dist.destroy_process_group()
-        raise
-    exit_without_teardown()
 
 
 def test_bf16_update_on_the_shared_row_matches_the_collective(tmp_path):
