@@ -5,10 +5,13 @@ Files in a run directory (``RUN/``):
 * ``checkpoint.pt`` — everything to resume: agent (networks, targets, optimisers,
   normalisers), curriculum threshold, RNG states, epoch, env steps, metrics rows and the
   resolved config. Written by rank 0.
-* ``worker_<rank>.e<epoch>.pt`` — per-worker state for an exact resume: that worker's replay
-  buffer, numpy / torch RNG states and env RNG states (optional, ``checkpoint_replay``);
-  written before ``checkpoint.pt``, whose ``worker_files`` names the ones it goes with
-  (runs written before that have ``worker_<rank>.pt``).
+* ``worker_<rank>.e<epoch>.pt`` — per-worker state for an exact resume: the episodes that
+  worker stored in that epoch (a delta of its replay buffer), its numpy RNG states and env
+  RNG states (optional, ``checkpoint_replay``); written before ``checkpoint.pt``, whose
+  ``worker_files`` names the ones it goes with. Each names, in ``replay_chain``, the earlier
+  worker files whose episodes are still in the buffer: the buffer is rebuilt by loading them
+  in order (a file saves one epoch's episodes, not the whole buffer, each epoch). Runs
+  written before that have whole buffers in their worker files, or ``worker_<rank>.pt``.
 * ``.lock`` — held by the live training process (:mod:`policies.runlock`).
 * ``policy.pt`` — what evaluation and rendering need: actor weights, normalisers,
   action heads (layout), env id, env kwargs, curriculum threshold.
@@ -205,6 +208,19 @@ def _clean_worker_files(out_dir: Path, rank: int, keep: set[int]) -> None:
                 pass
 
 
+def _prune_chain(chain: Sequence, room: int) -> list:
+    """The tail of ``chain`` ((file, episodes), oldest first) whose episodes may still be in a
+    ring buffer that has ``room`` slots left for them: a file all of whose slots later files
+    overwrote is dropped (consecutive writes of ``capacity`` episodes cover every slot)."""
+    kept, later = [], 0
+    for name, n in reversed(list(chain)):
+        if later >= room:
+            break
+        kept.append((name, int(n)))
+        later += int(n)
+    return kept[::-1]
+
+
 def _env_rng_state(env):
     """The state of ``env.unwrapped.np_random`` (``None`` if the env has none)."""
     try:
@@ -236,6 +252,7 @@ class Progress:
     rows: list = field(default_factory=list)
     threshold: float | None = None
     envs_seeded: bool = False
+    replay_chain: list = field(default_factory=list)  # this worker's (file, episodes) the buffer is built from
 
 
 def read_checkpoint(run: str | os.PathLike) -> dict[str, Any]:
@@ -260,29 +277,52 @@ def restore(run: str | os.PathLike, agent: DDPGAgent, buffer: HERReplayBuffer, e
     # the worker files the checkpoint names (written before it); older runs: worker_<rank>.pt
     named = ck.get("worker_files")
     wname = named[rank] if isinstance(named, list) and len(named) == world else f"worker_{rank}.pt"
-    progress.envs_seeded = _restore_worker(Path(run) / wname, progress.epoch, buffer, explore_rng, envs, rank, world)
+    progress.envs_seeded, progress.replay_chain = _restore_worker(Path(run), wname, progress.epoch, buffer,
+                                                                   explore_rng, envs, rank, world)
     return progress
 
 
-def _restore_worker(wpath: Path, epoch: int, buffer: HERReplayBuffer, explore_rng: np.random.Generator,
-                    envs: Sequence, rank: int, world: int) -> bool:
-    """Load one worker file if it belongs to ``epoch`` and this world size (else warn: the
-    run goes on with an empty replay buffer). Returns whether the envs' RNGs were restored."""
+def _read_worker(run: Path, name: str, world: int, rank: int, epoch: int | None = None) -> tuple[dict | None, str]:
+    """One worker file of this rank and world size (of ``epoch`` if given), or ``None`` and why not."""
+    wpath = run / name
     if not wpath.is_file():
+        return None, f"{wpath}: not found"
+    try:
+        ws = load_file(wpath, "worker", "cpu", weights_only=False)
+    except ValueError as e:
+        return None, str(e)
+    if (epoch is not None and int(ws["epoch"]) != epoch) or int(ws["world_size"]) != world \
+            or int(ws.get("rank", rank)) != rank:
+        return None, f"{wpath}: saved at epoch {ws['epoch']} / {ws['world_size']} workers"
+    return ws, ""
+
+
+def _restore_worker(run: Path, name: str, epoch: int, buffer: HERReplayBuffer, explore_rng: np.random.Generator,
+                    envs: Sequence, rank: int, world: int) -> tuple[bool, list]:
+    """Load one worker file if it belongs to ``epoch`` and this world size, and the replay of
+    the earlier files it names (else warn: the run goes on with an empty replay buffer).
+    Returns whether the envs' RNGs were restored, and the replay chain to continue."""
+    ws, why = _read_worker(run, name, world, rank, epoch)
+    chain = [tuple(c) for c in ws.get("replay_chain", [])] if ws is not None else []
+    earlier = []
+    for cname, _ in chain:
+        if ws is None:
+            break
+        cs, why = _read_worker(run, cname, world, rank)
+        if cs is None:
+            ws = None
+        earlier.append(cs)
+    if ws is None:
         if rank == 0:
-            warnings.warn(f"{wpath}: not found; resuming with an empty replay buffer")
-        return False
-    ws = load_file(wpath, "worker", "cpu", weights_only=False)
-    if int(ws["epoch"]) != epoch or int(ws["world_size"]) != world:
-        if rank == 0:
-            warnings.warn(f"{wpath}: saved at epoch {ws['epoch']} / {ws['world_size']} workers; "
-                          f"resuming epoch {epoch} with an empty replay buffer")
-        return False
+            warnings.warn(f"{why}; resuming epoch {epoch} with an empty replay buffer")
+        return False, []
+    for cs in earlier:  # oldest first: later episodes overwrite the slots of older ones
+        buffer.load_state_dict(cs["replay"])
     buffer.load_state_dict(ws["replay"])
     explore_rng.bit_generator.state = ws["explore_rng"]
     for e, s in zip(envs, ws["env_rng"]):
         _set_env_rng_state(e, s)
-    return bool(ws["envs_seeded"])
+    return bool(ws["envs_seeded"]), chain + [(name, len(ws["replay"]["lengths"]))]
 
 
 def init_networks(run: str | os.PathLike, agent: DDPGAgent, rank: int) -> None:
@@ -301,11 +341,17 @@ class RunFiles:
     """What one worker writes into the run folder each epoch (nothing when ``out_dir`` is
     ``None``). Every worker writes its worker file first (with ``replay``); rank 0 then writes
     ``policy.pt``, and ``checkpoint.pt``, which names the worker files and so commits them (a
-    run killed in between resumes from the previous checkpoint with its own files)."""
+    run killed in between resumes from the previous checkpoint with its own files).
 
-    def __init__(self, out_dir: Path | None, rank: int, world: int, replay: bool):
+    A worker file holds the episodes stored since the previous one (``chain``: the files the
+    buffer is built from so far, as a resume restored them; ``stored``: the buffer's count of
+    stored episodes then)."""
+
+    def __init__(self, out_dir: Path | None, rank: int, world: int, replay: bool, chain: Sequence = (),
+                 stored: int = 0):
         self.out_dir, self.rank, self.world, self.replay = out_dir, rank, world, replay
         self.writes = out_dir is not None and rank == 0  # rank 0's files
+        self._chain, self._stored = [tuple(c) for c in chain], int(stored)
 
     @staticmethod
     def _committed(epoch: int) -> str | None:
@@ -318,19 +364,25 @@ class RunFiles:
         worker has written its file. Returns the names for the checkpoint (``None``: no files)."""
         if self.out_dir is None or not self.replay:
             return None
+        name = _worker_name(self.rank, epoch)
+        new = min(buffer.stored - self._stored, buffer.n_episodes)  # this file's episodes
+        chain = _prune_chain(self._chain, buffer.capacity - new)
         save_file(
             {
                 "epoch": epoch, "world_size": self.world, "rank": self.rank,
-                "replay": buffer.state_dict(),
+                "replay": buffer.state_dict(last=new),
+                "replay_chain": chain,
                 "explore_rng": explore_rng.bit_generator.state,
                 "env_rng": [_env_rng_state(e) for e in envs],
                 "envs_seeded": envs_seeded,
             },
-            self.out_dir / _worker_name(self.rank, epoch), "worker", self._committed(epoch),
+            self.out_dir / name, "worker", self._committed(epoch),
         )
         # the checkpoint of epoch - 1 is committed by now (rank 0 wrote it before this epoch's
-        # collectives): files older than that are no longer named
-        _clean_worker_files(self.out_dir, self.rank, {epoch - 1, epoch})
+        # collectives): files neither it nor this one needs are no longer named
+        keep = {_worker_epoch(Path(n)) for n, _ in self._chain + chain} | {epoch}
+        self._chain, self._stored = chain + [(name, new)], buffer.stored
+        _clean_worker_files(self.out_dir, self.rank, keep)
         D.barrier()  # every worker's file is there before the checkpoint names them
         return [_worker_name(r, epoch) for r in range(self.world)]
 
@@ -375,4 +427,4 @@ class RunFiles:
         files that it no longer names (``last_epoch``: the last epoch written, ``None``: none)."""
         D.barrier()
         if self.out_dir is not None and self.replay and last_epoch is not None:
-            _clean_worker_files(self.out_dir, self.rank, {last_epoch})
+            _clean_worker_files(self.out_dir, self.rank, {_worker_epoch(Path(n)) for n, _ in self._chain} | {last_epoch})

@@ -80,6 +80,7 @@ class HERReplayBuffer:
         self.lengths = np.zeros(c, np.int64)
         self.n_episodes = 0  # filled slots
         self.next_idx = 0  # next slot to write
+        self.stored = 0  # episodes stored since the buffer was made (a checkpoint saves what is new)
         self.rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
 
     def __len__(self) -> int:
@@ -105,6 +106,7 @@ class HERReplayBuffer:
         self.lengths[idx] = lengths
         self.next_idx = int((self.next_idx + n) % self.capacity)
         self.n_episodes = int(min(self.capacity, self.n_episodes + n))
+        self.stored += n
 
     def sample(self, batch_size: int, reward_fn: RewardFn) -> dict[str, np.ndarray]:
         """A HER batch: ``obs, obs_next, g, ag, ag_next, actions, rewards`` (float32 arrays)."""
@@ -134,32 +136,43 @@ class HERReplayBuffer:
         }
 
     # -- persistence (for exact resume) -----------------------------------------------
-    def state_dict(self) -> dict:
-        """The filled part of the buffer plus its write position and RNG state."""
+    def state_dict(self, last: int | None = None) -> dict:
+        """The filled part of the buffer (``last``: only the ``last`` episodes stored most
+        recently, a delta) with the slots they sit in, plus the write position and RNG state.
+        Loading the deltas of a run in order rebuilds the buffer exactly."""
         n = self.n_episodes
+        if last is None:
+            slots = np.arange(n)
+        else:
+            k = min(int(last), n)
+            slots = (self.next_idx - k + np.arange(k)) % self.capacity
         return {
             "T": self.T,
             "capacity": self.capacity,
             "dims": list(self.dims),
-            "obs": self.obs[:n].copy(),
-            "ag": self.ag[:n].copy(),
-            "g": self.g[:n].copy(),
-            "actions": self.actions[:n].copy(),
-            "lengths": self.lengths[:n].copy(),
+            "slots": slots,
+            **{k: np.take(getattr(self, k), slots, axis=0) for k in ("obs", "ag", "g", "actions", "lengths")},
             "n_episodes": n,
             "next_idx": self.next_idx,
+            "stored": self.stored,
             "rng": self.rng.bit_generator.state,
         }
 
     def load_state_dict(self, sd: dict) -> None:
+        """Write the episodes of ``sd`` into their slots and take its write position and RNG
+        state (files without ``slots`` hold slots ``0 .. n - 1``)."""
         if int(sd["T"]) != self.T or list(sd["dims"]) != list(self.dims):
             raise ValueError(
                 f"replay buffer shapes: saved T={sd['T']} dims={list(sd['dims'])}, "
                 f"expected T={self.T} dims={list(self.dims)}"
             )
-        n = min(int(sd["n_episodes"]), self.capacity)
+        if int(sd["capacity"]) != self.capacity:
+            raise ValueError(f"replay buffer capacity: saved {sd['capacity']} episodes, expected {self.capacity} "
+                             f"(buffer_size // T)")
+        slots = np.asarray(sd.get("slots", np.arange(len(sd["lengths"]))), np.int64)
         for k in ("obs", "ag", "g", "actions", "lengths"):
-            getattr(self, k)[:n] = np.asarray(sd[k])[:n]
-        self.n_episodes = n
+            getattr(self, k)[slots] = np.asarray(sd[k])
+        self.n_episodes = min(int(sd["n_episodes"]), self.capacity)
         self.next_idx = int(sd["next_idx"]) % self.capacity
+        self.stored = int(sd.get("stored", self.n_episodes))
         self.rng.bit_generator.state = sd["rng"]

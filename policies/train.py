@@ -38,10 +38,11 @@ collected in lockstep batches of ``envs_per_worker`` env instances; normaliser s
 ``n_batches`` optimisation steps of ``batch_size``; Polyak update), then
 ``test_episodes`` greedy episodes split over the workers. Rank 0 writes, every epoch,
 ``checkpoint.pt``, ``policy.pt``, ``metrics.csv`` and TensorBoard events (``tb/``);
-each worker writes ``worker_<rank>.e<epoch>.pt`` (its replay buffer and RNG states) when
-``checkpoint_replay`` is on, so that ``--resume`` continues exactly. The worker files come
-first and ``checkpoint.pt``, which names them, commits them: a run killed between the two
-resumes from the previous checkpoint with its own worker files (older ones are removed).
+each worker writes ``worker_<rank>.e<epoch>.pt`` (the episodes it stored that epoch and its
+RNG states; the earlier files still in its replay buffer stay) when ``checkpoint_replay`` is
+on, so that ``--resume`` continues exactly. The worker files come first and
+``checkpoint.pt``, which names them, commits them: a run killed between the two resumes from
+the previous checkpoint with its own worker files (files no longer needed are removed).
 Those files and the resume live in :mod:`policies.checkpoint`; the curriculum and the early
 stop in :class:`policies.curriculum.Curriculum`.
 
@@ -833,7 +834,7 @@ def _train(cfg: TrainConfig, out, resume, init_from, stop_after_epochs, lock: Ru
     curriculum = Curriculum.from_config(cfg, progress.threshold)
     curriculum.apply(all_envs)  # before the first seeded reset: goals follow the threshold
     _seed_envs(cfg, all_envs, rank, progress)
-    files = RunFiles(out_dir, rank, world, cfg.checkpoint_replay)
+    files = RunFiles(out_dir, rank, world, cfg.checkpoint_replay, progress.replay_chain, buffer.stored)
     writer = _open_writer(cfg, out_dir, progress.epoch) if is_main and out_dir is not None else None
     bar = _open_bar(cfg, progress.epoch) if is_main else None
     my_tests = cfg.test_episodes // world + int(rank < cfg.test_episodes % world)

@@ -96,3 +96,43 @@ def test_ring_buffer_overwrites_oldest_and_state_round_trip():
         np.testing.assert_array_equal(b1[k], b2[k])
     with pytest.raises(ValueError, match="lengths"):
         buf.store_episodes(*_encoded_episodes(1, T), lengths=np.array([T + 1]))
+
+
+@pytest.mark.parametrize("per_save", [[2, 1, 3, 2, 4], [1, 1, 1, 1, 1, 1, 1], [9, 2]])
+def test_deltas_loaded_in_order_rebuild_a_wrapped_buffer(per_save):
+    """A checkpoint saves only the episodes stored since the last one; the deltas still in
+    the buffer (:func:`_prune_chain`), loaded in order into a fresh buffer, rebuild it exactly,
+    after the ring has wrapped and when one save holds more episodes than the buffer."""
+    from policies.checkpoint import _prune_chain
+
+    T, cap = 3, 5
+    buf = HERReplayBuffer(2, 2, 1, T, size_in_transitions=cap * T, seed=1)
+    chain, saved, offset = [], 0, 0
+    for n in per_save:
+        buf.store_episodes(*_encoded_episodes(n, T, offset), lengths=np.arange(n) % T + 1)
+        offset += n
+        buf.sample(4, lambda a, g, i: np.zeros(len(a), np.float32))  # moves the buffer's RNG
+        new = min(buf.stored - saved, buf.n_episodes)
+        chain = _prune_chain(chain, cap - new) + [(buf.state_dict(last=new), new)]
+        saved = buf.stored
+    assert sum(n for _, n in chain[1:]) < cap  # the oldest kept file still holds a live slot
+    other = HERReplayBuffer(2, 2, 1, T, size_in_transitions=cap * T, seed=99)
+    for sd, _ in chain:
+        other.load_state_dict(sd)
+    for k in ("obs", "ag", "g", "actions", "lengths"):
+        np.testing.assert_array_equal(getattr(other, k)[: buf.n_episodes], getattr(buf, k)[: buf.n_episodes])
+    assert (other.n_episodes, other.next_idx, other.stored) == (buf.n_episodes, buf.next_idx, buf.stored)
+    f = lambda a, g, i: np.zeros(len(a), np.float32)  # noqa: E731
+    b1, b2 = buf.sample(32, f), other.sample(32, f)
+    for k in b1:
+        np.testing.assert_array_equal(b1[k], b2[k])
+    # the newest episodes (offset - 1 back) sit in the rebuilt buffer
+    assert set(other.ag[: other.n_episodes, 0, 0].tolist()) == set(range(offset - buf.n_episodes, offset))
+
+
+def test_load_refuses_another_capacity():
+    T = 2
+    a = HERReplayBuffer(2, 2, 1, T, size_in_transitions=4 * T)
+    a.store_episodes(*_encoded_episodes(3, T))
+    with pytest.raises(ValueError, match="capacity: saved 4 episodes, expected 6"):
+        HERReplayBuffer(2, 2, 1, T, size_in_transitions=6 * T).load_state_dict(a.state_dict())

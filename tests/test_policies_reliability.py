@@ -164,7 +164,77 @@ def test_crash_between_worker_file_and_checkpoint_keeps_the_replay(tmp_path, mon
     a, b = load_policy(full), load_policy(part)
     for x, y in zip(a.actor.parameters(), b.actor.parameters()):
         assert torch.equal(x, y)
-    assert sorted(p.name for p in part.glob("worker_*")) == ["worker_0.e2.pt"]  # old ones cleaned
+    last = load_file(part / "worker_0.e2.pt", "worker", weights_only=False)
+    # what is left: the last worker file and the earlier ones whose episodes it still needs
+    assert sorted(p.name for p in part.glob("worker_*")) == sorted([n for n, _ in last["replay_chain"]] +
+                                                                   ["worker_0.e2.pt"])
+
+
+def _train_files(run: Path) -> list[str]:
+    return sorted(p.name for p in run.glob("worker_*"))
+
+
+def test_worker_files_hold_one_epoch_of_episodes_and_a_resume_rebuilds_the_buffer(tmp_path):
+    """Each worker file saves the episodes stored in its epoch, not the whole buffer; files
+    whose episodes later ones overwrote are removed; a resume from the chain continues
+    exactly as the uninterrupted run (here the ring wraps after two epochs)."""
+    # 2 envs x 2 rollouts = 4 episodes of T = 10 an epoch; 90 transitions: 9 slots
+    cfg = dict(seed=5, epochs=5, buffer_size=90)
+    full, part = tmp_path / "full", tmp_path / "part"
+    train(_tiny(**cfg), full)
+    ws = load_file(full / "worker_0.e5.pt", "worker", weights_only=False)
+    assert len(ws["replay"]["lengths"]) == 4  # one epoch's episodes
+    assert ws["replay_chain"] == [("worker_0.e3.pt", 4), ("worker_0.e4.pt", 4)]  # e1, e2 fully overwritten
+    assert _train_files(full) == ["worker_0.e3.pt", "worker_0.e4.pt", "worker_0.e5.pt"]
+    train(_tiny(**cfg), part, stop_after_epochs=3)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no "resuming with an empty replay buffer"
+        train(_tiny(**cfg), part, resume=part)
+    for x, y in zip(load_policy(full).actor.parameters(), load_policy(part).actor.parameters()):
+        assert torch.equal(x, y)
+    assert _train_files(part) == _train_files(full)
+
+
+def test_resume_from_a_whole_buffer_file_of_an_older_run(tmp_path):
+    """Runs written before the deltas saved the whole buffer, without slots or a chain: they
+    resume exactly, and the next files are deltas on top of that file."""
+    cfg = dict(seed=6, epochs=3, buffer_size=90)
+    full, part = tmp_path / "full", tmp_path / "part"
+    train(_tiny(**cfg), full)
+    train(_tiny(**cfg), part, stop_after_epochs=2)
+    old = load_file(part / "worker_0.e2.pt", "worker", weights_only=False)
+    whole = dict(old["replay"])  # rebuild what the older format held: the filled slots 0 .. n - 1
+    from policies.her import HERReplayBuffer
+
+    buf = HERReplayBuffer(*whole["dims"], whole["T"], whole["capacity"] * whole["T"])
+    buf.load_state_dict(load_file(part / "worker_0.e1.pt", "worker", weights_only=False)["replay"])
+    buf.load_state_dict(whole)
+    legacy = buf.state_dict()
+    for k in ("slots", "stored"):
+        del legacy[k]
+    old["replay"] = legacy
+    del old["replay_chain"]
+    (part / "worker_0.e1.pt").unlink()
+    from policies.checkpoint import atomic_torch_save
+
+    atomic_torch_save({k: v for k, v in old.items() if k not in ("format_version", "kind")},
+                      part / "worker_0.e2.pt", "worker")
+    train(_tiny(**cfg), part, resume=part)
+    for x, y in zip(load_policy(full).actor.parameters(), load_policy(part).actor.parameters()):
+        assert torch.equal(x, y)
+    ws = load_file(part / "worker_0.e3.pt", "worker", weights_only=False)
+    assert len(ws["replay"]["lengths"]) == 4 and [n for n, _ in ws["replay_chain"]] == ["worker_0.e2.pt"]
+
+
+def test_a_missing_earlier_worker_file_warns_and_resumes_with_an_empty_buffer(tmp_path):
+    run = tmp_path / "run"
+    train(_tiny(seed=7, epochs=3, buffer_size=1000), run, stop_after_epochs=2)
+    (run / "worker_0.e1.pt").unlink()
+    with pytest.warns(UserWarning, match=r"worker_0\.e1\.pt: not found; resuming epoch 2 with an empty replay"):
+        train(_tiny(seed=7, epochs=3, buffer_size=1000), run, resume=run)
+    assert load_file(run / "checkpoint.pt", "checkpoint", weights_only=False)["epoch"] == 3
 
 
 @pytest.mark.skipif(not Path("/proc/self/fd").is_dir(), reason="needs /proc")
