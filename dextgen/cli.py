@@ -4,8 +4,8 @@ Subcommands: ``scene``, ``scripted``, ``train``, ``eval``, ``render``, ``plot``,
 Every command that measures prints one JSON object with ``--json``. ``train``, ``eval``,
 ``plot`` and ``experiment`` are the trainer's (package ``policies``) and get the rest of the
 command line as it is: ``dextgen train --help`` shows their options. ``bench`` runs the
-:mod:`benchmarks` package (apart from the library); ``bench update``, ``bench allreduce`` and
-``bench train`` get the rest of the command line as ``train`` does.
+:mod:`benchmarks` package (apart from the library); ``bench update``, ``bench allreduce``,
+``bench checkpoint`` and ``bench train`` get the rest of the command line as ``train`` does.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from policies.jsonout import dumps as finite_json  # (no NaN in printed JSON)
 __all__ = ["main", "scene_summary"]
 
 _FORWARDED = {"train": "train_main", "eval": "eval_main", "plot": "plot_main", "experiment": "experiment_main"}
-_FORWARDED_BENCH = ("update", "allreduce", "train")  # dextgen bench <name>: they parse their own options
+_FORWARDED_BENCH = ("update", "allreduce", "train", "checkpoint")  # dextgen bench <name>: they parse their own options
 
 
 def _print(result: dict[str, Any], as_json: bool) -> None:
@@ -148,7 +148,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--camera", default="front")
     s.add_argument("--env-kwargs", default="{}", help="JSON dict of keyword arguments for gymnasium.make")
 
-    s = sub.add_parser("bench", help="benchmarks: physics, ik, env, update, allreduce, train")
+    s = sub.add_parser("bench", help="benchmarks: physics, ik, env, update, allreduce, checkpoint, train")
     bsub = s.add_subparsers(dest="bench", required=True, metavar="WHAT")
     b = bsub.add_parser("physics", help="mj_step per second of a scene")
     b.add_argument("--hand", required=True, choices=list(HANDS))
@@ -170,6 +170,9 @@ def _parser() -> argparse.ArgumentParser:
     bsub.add_parser("update", help="one DDPG optimisation step (see `dextgen bench update --help`)",
                     add_help=False)
     bsub.add_parser("allreduce", help="the multi-worker gradient all_reduce (see `dextgen bench allreduce --help`)",
+                    add_help=False)
+    bsub.add_parser("checkpoint", help="a worker's checkpoint of a full replay buffer: the epoch's episodes "
+                                       "against the whole buffer (see `dextgen bench checkpoint --help`)",
                     add_help=False)
     bsub.add_parser("train", help="a timed real training run: env steps/s and where the time goes, fast path "
                                   "and fp32 (see `dextgen bench train --help`)", add_help=False)
@@ -204,6 +207,8 @@ def _forwarded_bench(name: str):
         from benchmarks.allreduce import main
     elif name == "train":
         from benchmarks.train import main
+    elif name == "checkpoint":
+        from benchmarks.checkpoint import main
     else:
         raise AssertionError(name)
     return main

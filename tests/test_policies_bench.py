@@ -1,4 +1,4 @@
-"""benchmarks.update, .allreduce, .train: the trainer's benchmarks run, and the update's matmul floor counts its products."""
+"""benchmarks.update, .allreduce, .checkpoint, .train: the trainer's benchmarks run, and the update's matmul floor counts its products."""
 
 import json
 
@@ -73,3 +73,18 @@ def test_bench_train_json(capsys):
     assert cli.main(["bench", "train", *argv[:-1], "--precision", "fp32", "--json"]) == 0
     one = json.loads(capsys.readouterr().out)
     assert one["precision"] == "fp32" and "fp32" not in one and "speedup" not in one
+
+
+def test_bench_checkpoint_saves_an_epoch_not_the_buffer_and_rebuilds_it(tmp_path, capsys):
+    """A full buffer of 200 episodes, 30 new ones an epoch: a worker file holds the 30 (under
+    a fifth of the whole buffer's bytes), and a resume loads ceil(200 / 30) = 7 files back
+    into the same buffer."""
+    cfg = tmp_path / "tiny.yaml"
+    cfg.write_text("env_id: policies.toy_env:PointGoal-v0\ncycles: 1\nrollouts_per_worker: 30\nbuffer_size: 2000\n")
+    assert cli.main(["bench", "checkpoint", "--config", str(cfg), "--repeats", "1", "--dir", str(tmp_path),
+                     "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert (out["T"], out["buffer_episodes"], out["epoch_episodes"]) == (10, 200, 30)
+    assert out["restored_exactly"] and out["chain_files"] == 7
+    assert out["delta_bytes"] < out["whole_bytes"] / 5
+    assert not list(tmp_path.glob("dextgen-bench-ckpt-*"))  # its files are gone
