@@ -186,6 +186,19 @@ def plan(exp: Experiment, scale: str, root: Path, seeds: Sequence[int] | None = 
     return runs
 
 
+def drawn_seeds(exp: Experiment, scale: str, root: Path, seeds: Sequence[int] | None = None) -> list[int]:
+    """The seeds the figure and ``curves.csv`` show: the scale's, ``seeds`` and every seed with a
+    run folder of an arm under ``root`` (a run of ``--seeds 1`` redraws seed 0's curves too)."""
+    found = set(exp.scales[scale].seeds) | set(seeds or ())
+    base = root / exp.name / scale
+    for arm in exp.arms:
+        for d in base.glob(f"{arm.name}_s*"):
+            tag = d.name[len(arm.name) + 2:]
+            if d.is_dir() and tag.isdigit() and (d / "metrics.csv").is_file():
+                found.add(int(tag))
+    return sorted(found)
+
+
 def _last_epoch(out: Path) -> int:
     path = out / "metrics.csv"
     if not path.is_file():
@@ -280,17 +293,19 @@ def read_curves(runs: Sequence[ArmRun]) -> list[dict]:
     return out
 
 
-def _band(rows: list[dict], key: str, grid: np.ndarray) -> np.ndarray:
-    """``(n_seeds, len(grid))``: each seed's ``key`` on the env-step grid (last value carried on)."""
+def _band(rows: list[dict], key: str, grid: np.ndarray, carried: set[int] = frozenset()) -> np.ndarray:
+    """``(n_seeds, len(grid))``: each seed's ``key`` on the env-step grid; past its last epoch the
+    last value is carried on for the seeds in ``carried`` (stopped early: the task was solved),
+    NaN for the others (not run that far yet)."""
     by_seed: dict[int, list[dict]] = {}
     for r in rows:
         by_seed.setdefault(r["seed"], []).append(r)
     curves = []
-    for rs in by_seed.values():
+    for seed, rs in by_seed.items():
         x = np.array([r["env_steps"] for r in rs], float)
         y = np.array([r[key] for r in rs], float)
         c = np.interp(grid, x, y, left=np.nan)
-        c[grid > x.max()] = y[-1]
+        c[grid > x.max()] = y[-1] if seed in carried else np.nan
         curves.append(c)
     return np.array(curves)
 
@@ -316,14 +331,15 @@ def write_outputs(exp: Experiment, scale: str, runs: Sequence[ArmRun]) -> dict:
         if not rs:
             continue
         grid = np.linspace(0, max(r["env_steps"] for r in rs), 200)
-        s = _band(rs, "success_rate", grid)
+        done = {r.seed for r in runs if r.arm.name == arm.name and (r.out / "stopped_early").is_file()}
+        s = _band(rs, "success_rate", grid, done)
         n = s.shape[0]
         with warnings.catch_warnings():  # grid points before a seed's first epoch are NaN
             warnings.simplefilter("ignore", RuntimeWarning)
             (line,) = ax.plot(grid, np.nanmean(s, 0), label=f"{arm.name} (n={n})")
             ax.fill_between(grid, np.nanmin(s, 0), np.nanmax(s, 0), color=line.get_color(), alpha=0.2)
             if ax_t is not None:
-                ax_t.plot(grid, np.nanmean(_band(rs, "threshold", grid), 0), ls="--", color=line.get_color())
+                ax_t.plot(grid, np.nanmean(_band(rs, "threshold", grid, done), 0), ls="--", color=line.get_color())
     ax.set_xlabel("env steps")
     ax.set_ylabel("test success rate (mean, min-max over seeds)")
     ax.set_ylim(-0.02, 1.02)
@@ -381,7 +397,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0 if all(r["ok"] for r in rows) else 1
         rows = [] if args.plot_only else run_experiment(exp, args.scale, args.root, args.seeds, args.budget,
                                                          args.dry_run, args.arms)
-        runs = plan(exp, args.scale, args.root, args.seeds, args.budget)
+        runs = plan(exp, args.scale, args.root, drawn_seeds(exp, args.scale, args.root, args.seeds), args.budget)
         outputs = {} if args.dry_run else write_outputs(exp, args.scale, runs)
     except (ValueError, OSError, RuntimeError, KeyError) as e:
         print(f"dextgen experiment: error: {e}", file=sys.stderr)

@@ -6,10 +6,12 @@ import csv
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
-from policies.experiment import EXPERIMENTS_DIR, check, load_experiment, main, plan, run_experiment, torchrun_command
+from policies.experiment import (EXPERIMENTS_DIR, _band, check, drawn_seeds, load_experiment, main, plan, run_experiment,
+                                torchrun_command)
 
 PAPER = ("orientation", "pretraining", "eigengrasps", "shadow_mesh")
 FULL = os.environ.get("DEXTGEN_FULL_TESTS", "") not in ("", "0")
@@ -96,9 +98,31 @@ def test_runs_resumes_skips_and_draws(tmp_path: Path) -> None:
         assert [int(r["epoch"]) for r in csv.DictReader(f)] == list(range(1, 13))  # resumed, not restarted
     with (root / "toy" / "reduced" / "curves.csv").open() as f:
         curves = list(csv.DictReader(f))
-    assert {(c["arm"], c["seed"]) for c in curves} == {("a", "0"), ("b", "0")}
-    assert max(int(c["env_steps"]) for c in curves) == 480
+    # every run of the scale is drawn, not only the seeds just trained
+    assert {(c["arm"], c["seed"]) for c in curves} == {("a", "0"), ("b", "0"), ("a", "1"), ("b", "1")}
+    assert max(int(c["env_steps"]) for c in curves if c["seed"] == "0") == 480
+    assert max(int(c["env_steps"]) for c in curves if c["seed"] == "1") == 400
     assert (root / "toy" / "reduced" / "figure.png").stat().st_size > 10_000
+
+
+def test_a_band_carries_only_runs_that_stopped_early() -> None:
+    """Past a seed's last epoch its curve is carried on only if it stopped early (solved); a run
+    not yet at the budget leaves a gap, and the mean there is the other seeds'."""
+    rows = [{"seed": s, "env_steps": x, "success_rate": y} for s, x, y in
+            [(0, 100, 0.2), (0, 200, 0.4), (1, 100, 0.0), (1, 200, 0.2), (1, 300, 0.6), (1, 400, 0.8)]]
+    grid = np.array([100.0, 200.0, 300.0, 400.0])
+    np.testing.assert_allclose(_band(rows, "success_rate", grid)[0], [0.2, 0.4, np.nan, np.nan])
+    np.testing.assert_allclose(_band(rows, "success_rate", grid, {0})[0], [0.2, 0.4, 0.4, 0.4])
+
+
+def test_drawn_seeds_are_the_scales_and_those_on_disk(tmp_path: Path) -> None:
+    exp = load_experiment(_write(tmp_path, _toy()))
+    base = tmp_path / "runs" / "toy" / "reduced"
+    for name in ("a_s7", "b_s3", "b_sx", "a_s9"):  # a_s9 has no metrics.csv: no run
+        (base / name).mkdir(parents=True)
+    for name in ("a_s7", "b_s3", "b_sx"):
+        (base / name / "metrics.csv").write_text("epoch\n")
+    assert drawn_seeds(exp, "reduced", tmp_path / "runs", [5]) == [0, 1, 3, 5, 7]
 
 
 def test_unknown_experiment_names_the_known_ones(capsys) -> None:
