@@ -283,14 +283,12 @@ def restore(run: str | os.PathLike, agent: DDPGAgent, buffer: HERReplayBuffer, e
 
 
 def _read_worker(run: Path, name: str, world: int, rank: int, epoch: int | None = None) -> tuple[dict | None, str]:
-    """One worker file of this rank and world size (of ``epoch`` if given), or ``None`` and why not."""
+    """One worker file of this rank and world size (of ``epoch`` if given), or ``None`` and why
+    not; a file that cannot be read is a ``ValueError`` naming it (as :func:`load_file`)."""
     wpath = run / name
     if not wpath.is_file():
         return None, f"{wpath}: not found"
-    try:
-        ws = load_file(wpath, "worker", "cpu", weights_only=False)
-    except ValueError as e:
-        return None, str(e)
+    ws = load_file(wpath, "worker", "cpu", weights_only=False)
     if (epoch is not None and int(ws["epoch"]) != epoch) or int(ws["world_size"]) != world \
             or int(ws.get("rank", rank)) != rank:
         return None, f"{wpath}: saved at epoch {ws['epoch']} / {ws['world_size']} workers"

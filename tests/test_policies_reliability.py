@@ -237,6 +237,16 @@ def test_a_missing_earlier_worker_file_warns_and_resumes_with_an_empty_buffer(tm
     assert load_file(run / "checkpoint.pt", "checkpoint", weights_only=False)["epoch"] == 3
 
 
+def test_an_unreadable_earlier_worker_file_stops_the_resume_naming_it(tmp_path):
+    run = tmp_path / "run"
+    train(_tiny(seed=7, epochs=3, buffer_size=1000), run, stop_after_epochs=2)
+    (run / "worker_0.e1.pt").write_bytes(b"not a torch file")
+    before = (run / "checkpoint.pt").read_bytes()
+    with pytest.raises(ValueError, match=r"worker_0\.e1\.pt: cannot be read as a worker file"):
+        train(_tiny(seed=7, epochs=3, buffer_size=1000), run, resume=run)
+    assert (run / "checkpoint.pt").read_bytes() == before  # nothing written over
+
+
 @pytest.mark.skipif(not Path("/proc/self/fd").is_dir(), reason="needs /proc")
 def test_full_disk_during_checkpoint_gives_a_message_and_keeps_the_previous(tmp_path, monkeypatch, capsys):
     run = tmp_path / "run"
