@@ -197,11 +197,13 @@ def _worker_epoch(path: Path) -> int | None:
     return int(tag[1])
 
 
-def _clean_worker_files(out_dir: Path, rank: int, keep: set[int]) -> None:
-    """Remove this worker's epoch-tagged files except those of the epochs in ``keep``."""
+def _clean_worker_files(out_dir: Path, rank: int, keep: Sequence) -> None:
+    """Remove this worker's epoch-tagged files except those named in ``keep`` ((file,
+    episodes) pairs, as a replay chain holds them)."""
+    kept = {_worker_epoch(Path(n)) for n, _ in keep}
     for p in out_dir.glob(f"worker_{rank}.e*.pt"):
         e = _worker_epoch(p)
-        if e is not None and e not in keep:
+        if e is not None and e not in kept:
             try:
                 p.unlink()
             except OSError:
@@ -304,11 +306,10 @@ def _restore_worker(run: Path, name: str, epoch: int, buffer: HERReplayBuffer, e
     chain = [tuple(c) for c in ws.get("replay_chain", [])] if ws is not None else []
     earlier = []
     for cname, _ in chain:
-        if ws is None:
-            break
         cs, why = _read_worker(run, cname, world, rank)
         if cs is None:
             ws = None
+            break
         earlier.append(cs)
     if ws is None:
         if rank == 0:
@@ -378,9 +379,9 @@ class RunFiles:
         )
         # the checkpoint of epoch - 1 is committed by now (rank 0 wrote it before this epoch's
         # collectives): files neither it nor this one needs are no longer named
-        keep = {_worker_epoch(Path(n)) for n, _ in self._chain + chain} | {epoch}
+        old_chain = self._chain
         self._chain, self._stored = chain + [(name, new)], buffer.stored
-        _clean_worker_files(self.out_dir, self.rank, keep)
+        _clean_worker_files(self.out_dir, self.rank, old_chain + self._chain)
         D.barrier()  # every worker's file is there before the checkpoint names them
         return [_worker_name(r, epoch) for r in range(self.world)]
 
@@ -425,4 +426,4 @@ class RunFiles:
         files that it no longer names (``last_epoch``: the last epoch written, ``None``: none)."""
         D.barrier()
         if self.out_dir is not None and self.replay and last_epoch is not None:
-            _clean_worker_files(self.out_dir, self.rank, {_worker_epoch(Path(n)) for n, _ in self._chain} | {last_epoch})
+            _clean_worker_files(self.out_dir, self.rank, self._chain)  # ends with last_epoch's file
