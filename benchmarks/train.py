@@ -57,6 +57,7 @@ def run_once(env_id: str, workers: int, seconds: float, precision: str, config: 
     steps = int(summary["loop_env_steps"])
     return {
         "precision": summary["precision"],
+        "update_compiled": bool(summary.get("update_compiled", False)),
         "env_steps_per_s": round(_finite(steps / loop_s) if loop_s > 0 else 0.0, 3),
         "env_steps": steps,
         "loop_s": round(_finite(loop_s), 3),
@@ -79,7 +80,8 @@ def bench_train(env_id: str, workers: int = 1, seconds: float = 60.0, precision:
     ``env_steps_per_s`` (training env steps of all workers per second of rank 0's training loop,
     from the end of the set-up to the end of the last epoch's files), ``shares`` (the share of
     that time in each phase of :data:`policies.timing.PHASES`, rank 0's, adding up to 1),
-    ``phase_s`` (the seconds), ``precision`` (what the run's ``precision`` resolved to). The
+    ``phase_s`` (the seconds), ``precision`` (what the run's ``precision`` resolved to),
+    ``update_compiled`` (whether its bf16 update ran as the compiled graph). The
     top-level fields are the fast run's; ``fp32`` holds the baseline's and ``speedup`` is
     ``env_steps_per_s / fp32.env_steps_per_s``."""
     if precision is not None and precision not in PRECISIONS:

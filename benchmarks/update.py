@@ -52,10 +52,10 @@ _BLOCK = 10  # consecutive updates per block in the fp32 / fast comparison
 
 
 def _bench_agent(obs: int, goal: int, heads, act: int, hidden: Sequence[int], precision: str, device: str,
-                 seed: int) -> DDPGAgent:
+                 seed: int, compile: bool = True) -> DDPGAgent:
     torch.manual_seed(seed)
     agent = DDPGAgent(obs, goal, heads, -np.ones(act), np.ones(act),
-                      AgentConfig(hidden=list(hidden), precision=precision), device=device)
+                      AgentConfig(hidden=list(hidden), precision=precision, compile=compile), device=device)
     rng = np.random.default_rng(seed)
     agent.o_norm.update(rng.standard_normal((1000, obs)))
     agent.g_norm.update(rng.standard_normal((1000, goal)))
@@ -110,7 +110,7 @@ def _blocks_ms(step, fast_step, iters: int) -> tuple[float, float]:
 
 def bench_update(obs: int = 40, goal: int = 3, act_layout: dict | None = None, hidden: Sequence[int] = (256,) * 4,
                  batch: int = 256, iters: int = 50, warmup: int = 10, threads: int | None = 1,
-                 device: str = "cpu", seed: int = 0, precision: str = "auto") -> dict:
+                 device: str = "cpu", seed: int = 0, precision: str = "auto", compile: bool = True) -> dict:
     """Time one fp32 update, the fast update at ``precision``, their matrix-multiply floor and
     Adam alone.
 
@@ -125,6 +125,8 @@ def bench_update(obs: int = 40, goal: int = 3, act_layout: dict | None = None, h
     path where the CPU has bf16 products; ``fast_precision`` says what it resolved to), timed
     against ``fp32_update_ms`` in alternating blocks of 10 consecutive updates, as the trainer
     runs them (so with warmer caches than ``update_ms``); ``fast_vs_fp32`` is their ratio.
+    ``fast_compiled``: whether the fast update ran as the compiled graph (``compile``, the
+    agent's default, see :mod:`policies.update_graph`) or the hand-written passes.
     ``adam_ms``: ``torch.optim.Adam(fused=True).step()`` over both networks alone,
     ``adam_fast_ms`` the fast path's call of the same kernel
     (:class:`policies.fast_update.FusedAdamStep`). Defaults: one thread, obs 40, goal 3,
@@ -137,8 +139,9 @@ def bench_update(obs: int = 40, goal: int = 3, act_layout: dict | None = None, h
     act = max(s.stop for s in layout.values())
     heads = parse_action_layout(layout, act, "6d")
     agent = _bench_agent(obs, goal, heads, act, hidden, "fp32", device, seed)
-    fast = _bench_agent(obs, goal, heads, act, hidden, precision, device, seed)
+    fast = _bench_agent(obs, goal, heads, act, hidden, precision, device, seed, compile)
     tb = _random_batch(agent, np.random.default_rng(seed), batch, obs, goal, act)
+    fast.prepare_update(batch)  # the compiled graph, where there is one, is built before timing
     sync = torch.cuda.synchronize if device.startswith("cuda") else (lambda: None)
     shapes = matmul_shapes(obs, goal, act, hidden, batch)
     mats = [(torch.randn(m, k, device=device), torch.randn(k, n, device=device), torch.empty(m, n, device=device))
@@ -160,7 +163,8 @@ def bench_update(obs: int = 40, goal: int = 3, act_layout: dict | None = None, h
         torch.set_num_threads(old_threads)
     return {
         "update_ms": round(update_ms, 3), "fp32_update_ms": round(fp32_ms, 3), "fast_update_ms": round(fast_ms, 3),
-        "fast_precision": fast.precision, "fast_vs_fp32": round(fast_ms / fp32_ms, 3),
+        "fast_precision": fast.precision, "fast_compiled": fast.update_compiled,
+        "fast_vs_fp32": round(fast_ms / fp32_ms, 3),
         "matmul_floor_ms": round(floor_ms, 3), "ratio": round(update_ms / floor_ms, 3),
         "matmul_floor_hot_ms": round(floor_hot_ms, 3), "ratio_hot": round(update_ms / floor_hot_ms, 3),
         "adam_ms": round(adam_ms, 3), "adam_fast_ms": round(adam_fast_ms, 3),
@@ -180,6 +184,8 @@ def build_parser(prog: str = "dextgen bench update") -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, default=1, help="torch threads (0 = torch's default)")
     p.add_argument("--device", default="cpu")
     p.add_argument("--precision", choices=PRECISIONS, default="auto", help="precision of the fast update")
+    p.add_argument("--no-compile", dest="compile", action="store_false",
+                   help="time the hand-written bf16 passes instead of the compiled graph")
     return p
 
 
@@ -189,7 +195,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _run(args: argparse.Namespace) -> dict:
     return bench_update(args.obs, args.goal, None, args.hidden, args.batch_size, args.iters,
-                        threads=args.threads or None, device=args.device, precision=args.precision)
+                        threads=args.threads or None, device=args.device, precision=args.precision,
+                        compile=args.compile)
 
 
 if __name__ == "__main__":

@@ -19,7 +19,8 @@ One optimisation step (:meth:`DDPGAgent.update`), on a HER batch:
 (on a CPU: :mod:`policies.fast_update`, the same step hand-written with bf16 products and
 fp32 master weights and Adam; on CUDA: the fp32 step under bf16 autocast) or ``"auto"``
 (the default: bf16 where the device multiplies bf16 natively, see
-:func:`policies.fast_update.resolve_precision`).
+:func:`policies.fast_update.resolve_precision`). ``compile`` (default on) runs that CPU bf16
+step's passes as one ``torch.compile`` graph (:mod:`policies.update_graph`).
 
 Target networks follow with a Polyak update ``theta' <- (1 - tau) theta' + tau theta``
 (:meth:`DDPGAgent.soft_update`, once per cycle).
@@ -76,6 +77,9 @@ class AgentConfig:
     norm_eps: float = 0.01
     #: ``"fp32"``, ``"bf16"`` or ``"auto"`` (bf16 where the device multiplies bf16 natively).
     precision: str = "auto"
+    #: bf16 on a CPU: run the update's forward and backward passes as one graph compiled by
+    #: ``torch.compile`` (:mod:`policies.update_graph`); the hand-written passes where it cannot.
+    compile: bool = True
 
     def target_bounds(self) -> tuple[float, float]:
         tc = self.target_clip
@@ -142,7 +146,8 @@ class DDPGAgent:
         self._set_action_bounds(action_low, action_high)
         self._tlo, self._thi = self.cfg.target_bounds()
         self.precision = resolve_precision(self.cfg.precision, self.device)
-        self._fast = BF16Update(self) if self.precision == "bf16" and self.device.type == "cpu" else None
+        self._fast = (BF16Update(self, compile=bool(self.cfg.compile))
+                      if self.precision == "bf16" and self.device.type == "cpu" else None)
 
     # -- actions ----------------------------------------------------------------------
     def _set_action_bounds(self, low: np.ndarray, high: np.ndarray) -> None:
@@ -202,6 +207,17 @@ class DDPGAgent:
     def batch_to_torch(self, batch: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
         keys = ("obs", "obs_next", "g", "actions", "rewards")
         return {k: torch.as_tensor(batch[k], device=self.device) for k in keys}
+
+    @property
+    def update_compiled(self) -> bool:
+        """Whether the update runs as the compiled bf16 graph (after :meth:`prepare_update`)."""
+        return self._fast is not None and self._fast.compiled
+
+    def prepare_update(self, batch_size: int) -> None:
+        """Build what the update needs for batches of ``batch_size`` (the compiled bf16
+        graph, where ``compile`` asks for one), so that the first update does not."""
+        if self._fast is not None:
+            self._fast.prepare(batch_size)
 
     def update(self, batch: dict[str, torch.Tensor], timer=None) -> torch.Tensor:
         """One critic step and one actor step. Returns a detached tensor

@@ -29,6 +29,11 @@ the step is written out by hand instead:
 * The fp32 gradients of both networks are one flat buffer, in the optimiser's order. The
   trainer's gradient reducer provides it (``GradReducer.flat_buffer``): with the shared-memory
   reduction it is this worker's row of the mapping, averaged in place, no copy in or out.
+* With ``compile=True`` the forward and backward passes are instead one graph built by
+  ``torch.compile`` (:mod:`policies.update_graph`: the same step written as a pure function,
+  its element-wise work fused by inductor), compiled at the first batch; the weights' bf16
+  copies, the gradient average and the Adam step stay as here. Where it cannot compile, the
+  hand-written passes below run.
 * Inputs, activations and gradients live in buffers allocated once per batch size; the
   products write into them (``out=``). Every buffer is zero-filled and has a zero row (and,
   for an odd width, a zero column) past its end: oneDNN's bf16 products may read one
@@ -46,6 +51,7 @@ import torch
 from .networks import Actor, Critic, HeadSpec
 from .normalizer import Normalizer
 from .rotations import _EPS, _gs_backward, _gs_forward
+from .update_graph import StepSpec, compile_step
 from .update_step import GradReduce, Lap, no_lap, reduce_and_step
 
 __all__ = ["PRECISIONS", "cpu_has_fast_bf16", "resolve_precision", "FusedAdamStep", "BF16Update", "UpdatedAgent"]
@@ -266,7 +272,7 @@ class BF16Update:
     (the agent calls it after its Polyak update and after loading).
     """
 
-    def __init__(self, agent: UpdatedAgent):
+    def __init__(self, agent: UpdatedAgent, compile: bool = False):
         self.agent = agent
         dev = agent.device
         n = sum(p.numel() for p in agent._params)
@@ -287,9 +293,35 @@ class BF16Update:
         self._orient = agent.actor._orient
         self._rot6d = [slice(h.start, h.stop) for h in agent.heads if h.kind == "rot6d"]
         self._adam = FusedAdamStep(agent.opt)
+        self._compile = compile  # still to try (cleared after the first attempt)
+        self._graph: Callable | None = None  # the compiled passes, for batches of _graph_B rows
+        self._graph_B = -1
 
     def mark_targets_stale(self) -> None:
         self._targets_stale = True
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the passes run as the compiled graph (after :meth:`prepare`)."""
+        return self._graph is not None
+
+    def prepare(self, B: int) -> None:
+        """Compile the passes for batches of ``B`` rows, if asked and not tried yet (the
+        trainer calls this before its clock starts; otherwise the first update does)."""
+        if not self._compile:
+            return
+        self._compile = False
+        ag, o = self.agent, self.agent.actor._orient
+        spec = StepSpec(ag.obs_dim, ag.goal_dim, tuple((sl.start, sl.stop) for sl in self._rot6d),
+                        (o.start, o.stop) if o is not None else None, ag.cfg.gamma, ag._tlo, ag._thi,
+                        ag.cfg.action_l2, ag.cfg.preact_reg)
+        dev = ag.device
+        z = lambda *shape: torch.zeros(shape, dtype=torch.float32, device=dev)  # noqa: E731
+        example = {"obs": z(B, ag.obs_dim), "obs_next": z(B, ag.obs_dim), "g": z(B, ag.goal_dim),
+                   "actions": z(B, ag.act_dim), "rewards": z(B)}
+        self._refresh()
+        self._graph = compile_step(spec, self._graph_args(example))
+        self._graph_B = B if self._graph is not None else -1
 
     # -- buffers ----------------------------------------------------------------------
     def _buffers(self, B: int) -> dict[str, torch.Tensor]:
@@ -381,12 +413,35 @@ class BF16Update:
             if flush:
                 torch.set_flush_denormal(False)
 
+    def _graph_args(self, batch: dict[str, torch.Tensor]) -> tuple:
+        """The compiled passes' arguments: the batch, the normalisers' statistics, and per
+        network (actor, its target, critic, its target) the hidden layers' bf16 weights and
+        the output layer's fp32 ones."""
+        ag = self.agent
+        nets = ((self.actor, ag.actor), (self._actor_t, ag.actor_target), (self.critic, ag.critic),
+                (self._critic_t, ag.critic_target))
+        weights = [a for half, net in nets for a in (half.w16[:-2], net.net[-1].weight, net.net[-1].bias)]
+        return (batch["obs"], batch["obs_next"], batch["g"], batch["actions"], batch["rewards"],
+                *self._norm_stats(), *weights)
+
     @torch.no_grad()
     def _update(self, batch: dict[str, torch.Tensor], lap: Lap) -> torch.Tensor:
         """The step in its passes: forward (actors, target, critic, losses), backward (critic,
         then actor), the gradient average and Adam; the statistics of
-        :meth:`policies.ddpg.DDPGAgent.update`."""
+        :meth:`policies.ddpg.DDPGAgent.update`. The compiled graph does both passes at once
+        (timed as ``update_forward``)."""
         B = batch["obs"].shape[0]
+        self.prepare(B)
+        if B == self._graph_B:
+            self._refresh()
+            flat, stats = self._graph(*self._graph_args(batch))
+            self._g32.copy_(flat)
+            for p, g in zip(self.agent._params, self.actor.g32 + self.critic.g32):
+                if p.grad is not g:
+                    p.grad = g
+            lap("update_forward")
+            reduce_and_step(self.agent._params, self.agent.reduce_grads, self._adam.step, lap)
+            return stats
         b = self._buffers(B)
         self._refresh()
         self._normalise(batch, b["xin"])

@@ -89,13 +89,14 @@ def _gs_forward(x: torch.Tensor, eps: float):
     """Columns ``b1, b2`` plus the norms and regular-branch masks the backward needs.
 
     On a CPU, when no row needs a fallback (checked once), the fallback columns are not
-    built: the same values with half the kernels.
+    built: the same values with half the kernels. Under ``torch.compile`` both are always
+    built (no data-dependent branch in the graph).
     """
     a1, a2 = x[..., 0:3], x[..., 3:6]
     n1 = torch.linalg.vector_norm(a1, dim=-1, keepdim=True)
     ok1 = n1 >= eps
     n1c = n1.clamp_min(eps)
-    regular = x.device.type == "cpu" and bool(ok1.all())
+    regular = x.device.type == "cpu" and not torch.compiler.is_compiling() and bool(ok1.all())
     if regular:
         b1 = a1 / n1c
     else:

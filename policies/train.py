@@ -236,6 +236,8 @@ def _range_problems(cfg: TrainConfig) -> list[tuple[str, str]]:
         bad("curriculum_factor", "a finite number >= 1")
     if values["precision"] not in PRECISIONS:
         bad("precision", "one of " + ", ".join(PRECISIONS))
+    if not isinstance(values["compile"], bool):
+        bad("compile", "true or false")
     hidden = values["hidden"]
     if (not isinstance(hidden, (list, tuple)) or not hidden
             or any(isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in hidden)):
@@ -838,6 +840,7 @@ def _train(cfg: TrainConfig, out, resume, init_from, stop_after_epochs, lock: Ru
     writer = _open_writer(cfg, out_dir, progress.epoch) if is_main and out_dir is not None else None
     bar = _open_bar(cfg, progress.epoch) if is_main else None
     my_tests = cfg.test_episodes // world + int(rank < cfg.test_episodes % world)
+    agent.prepare_update(cfg.batch_size)  # the compiled update is built before the clock starts
     _freeze_set_up()
 
     started = time.perf_counter()
@@ -889,6 +892,7 @@ def _train(cfg: TrainConfig, out, resume, init_from, stop_after_epochs, lock: Ru
         "epochs": len(progress.rows), "success_rate": success_rate, "env_steps": progress.env_steps,
         "wall_s": progress.rows[-1]["wall_s"] if progress.rows else 0.0, "threshold": curriculum.threshold,
         "stopped_early": stopped_early, "world_size": world, "precision": agent.precision,
+        "update_compiled": agent.update_compiled,
         # this process's loop (not earlier segments of a resumed run); phases are this worker's
         "loop_s": loop_s, "loop_env_steps": progress.env_steps - env_steps_start, "phase_s": phase_totals,
     }

@@ -10,6 +10,8 @@ from policies import distributed as D
 from policies.ddpg import AgentConfig, DDPGAgent
 from policies.fast_update import FusedAdamStep, cpu_has_fast_bf16, resolve_precision
 from policies.networks import parse_action_layout
+from policies import update_graph
+from policies.update_graph import can_compile
 
 LAYOUTS = {
     "6d": ({"translation": slice(0, 3), "orientation": slice(3, 9), "hand": slice(9, 10)}, 10, "6d"),
@@ -58,11 +60,13 @@ def test_precision_choice():
     assert _agent("auto").precision == resolve_precision("auto", "cpu")
 
 
+@pytest.mark.parametrize("compile", [False, True], ids=["hand-written", "compiled"])
 @pytest.mark.parametrize("layout,action_l2,B", [("6d", 0.0, 128), ("6d", 0.5, 37), ("euler", 0.2, 64),
                                                 ("plain", 0.0, 50)])
-def test_bf16_gradients_match_fp32_autograd(layout, action_l2, B):
+def test_bf16_gradients_match_fp32_autograd(layout, action_l2, B, compile):
     """One update's gradients (before averaging and Adam) and statistics, bf16 against fp32."""
-    ref, fast = _agent("fp32", layout, action_l2=action_l2), _agent("bf16", layout, action_l2=action_l2)
+    ref = _agent("fp32", layout, action_l2=action_l2)
+    fast = _agent("bf16", layout, action_l2=action_l2, compile=compile)
     batch = _batch(ref, B)
     s_ref, s_fast = ref.update(batch), fast.update(batch)
     assert torch.isfinite(s_fast).all()
@@ -106,9 +110,10 @@ def test_fp32_update_is_the_autograd_step():
             assert torch.equal(p, r)
 
 
-def test_bf16_training_follows_fp32():
+@pytest.mark.parametrize("compile", [False, True], ids=["hand-written", "compiled"])
+def test_bf16_training_follows_fp32(compile):
     """A few hundred updates on a small fixed data set: the losses move as fp32's do."""
-    ref, fast = _agent("fp32", hidden=(64, 64)), _agent("bf16", hidden=(64, 64))
+    ref, fast = _agent("fp32", hidden=(64, 64)), _agent("bf16", hidden=(64, 64), compile=compile)
     data = _batch(ref, 512, seed=5)
     rng = np.random.default_rng(0)
     hist = {"fp32": [], "bf16": []}
@@ -130,9 +135,10 @@ def test_bf16_training_follows_fp32():
         assert np.corrcoef(h32[:, col], h16[:, col])[0, 1] > (0.99 if col < 3 else 0.9), col
 
 
-def test_targets_follow_polyak_and_load():
+@pytest.mark.parametrize("compile", [False, True], ids=["hand-written", "compiled"])
+def test_targets_follow_polyak_and_load(compile):
     """The bf16 copies of the targets are refreshed after soft_update and load_state_dict."""
-    agent, ref = _agent("bf16"), _agent("fp32")
+    agent, ref = _agent("bf16", compile=compile), _agent("fp32")
     batch = _batch(agent, 32)
     agent.update(batch)
     ref.load_state_dict(agent.state_dict())
@@ -140,9 +146,67 @@ def test_targets_follow_polyak_and_load():
         a.soft_update(tau=0.5)
     s1, s2 = agent.update(batch), ref.update(batch)
     assert torch.allclose(s1, s2, rtol=3e-2, atol=3e-3)
-    fresh = _agent("bf16", seed=7)
+    fresh = _agent("bf16", seed=7, compile=compile)
     fresh.load_state_dict(ref.state_dict())
     assert torch.allclose(fresh.update(batch), ref.update(batch), rtol=3e-2, atol=3e-3)
+
+
+needs_compiler = pytest.mark.skipif(not can_compile(), reason="no C++ compiler for torch.compile")
+
+
+@needs_compiler
+@pytest.mark.parametrize("layout,action_l2", [("6d", 0.0), ("euler", 0.2), ("plain", 0.3)])
+def test_compiled_step_is_the_hand_written_step(layout, action_l2):
+    """The compiled graph gives the hand-written passes' statistics and gradients (to bf16
+    rounding: the two sum in different orders) and updates the same parameters; a batch of
+    another size runs the hand-written passes."""
+    hand = _agent("bf16", layout, action_l2=action_l2, compile=False)
+    comp = _agent("bf16", layout, action_l2=action_l2, compile=True)
+    comp.prepare_update(64)
+    assert comp.update_compiled and not hand.update_compiled
+    for step in range(3):
+        batch = _batch(hand, 64, seed=step)
+        s_hand, s_comp = hand.update(batch), comp.update(batch)
+        assert torch.allclose(s_comp, s_hand, rtol=1e-2, atol=1e-3), (step, s_comp, s_hand)
+        g_hand = torch.cat([p.grad.reshape(-1) for p in hand._params])
+        g_comp = torch.cat([p.grad.reshape(-1) for p in comp._params])
+        assert _rel(g_comp, g_hand) < 1e-2, (step, _rel(g_comp, g_hand))
+    for p, q in zip(hand._params, comp._params):
+        assert _rel(q.detach(), p.detach()) < 1e-2
+    other = _batch(hand, 40, seed=9)  # not the compiled size: the hand-written passes, same numbers
+    s_hand, s_comp = hand.update(other), comp.update(other)
+    assert comp.update_compiled and torch.allclose(s_comp, s_hand, rtol=1e-2, atol=1e-3)
+
+
+@needs_compiler
+def test_compiled_step_is_built_once():
+    """prepare_update builds the graph; updates, soft updates and a reload then run it without
+    tracing or compiling again (a second compile, e.g. for another grad mode, would cost the
+    run its compile time again inside the timed loop)."""
+    from torch._dynamo.utils import counters
+
+    agent = _agent("bf16", compile=True)
+    agent.prepare_update(48)
+    frames = counters["stats"]["unique_graphs"]
+    for step in range(4):
+        agent.update(_batch(agent, 48, seed=step))
+        agent.soft_update()
+    agent.load_state_dict(_agent("bf16", seed=3, compile=False).state_dict())
+    agent.update(_batch(agent, 48))
+    assert agent.update_compiled and counters["stats"]["unique_graphs"] == frames
+
+
+def test_compile_falls_back_to_the_hand_written_step(monkeypatch):
+    """Without a C++ compiler the agent warns once and runs the hand-written passes."""
+    monkeypatch.setattr(update_graph.shutil, "which", lambda name: None)
+    agent, hand = _agent("bf16", compile=True), _agent("bf16", compile=False)
+    batch = _batch(agent, 32)
+    with pytest.warns(UserWarning, match="no C\\+\\+ compiler"):
+        s = agent.update(batch)
+    assert not agent.update_compiled
+    assert torch.equal(s, hand.update(batch))  # the same hand-written step, bit for bit
+    for p, q in zip(agent._params, hand._params):
+        assert torch.equal(p, q)
 
 
 def test_fused_adam_step_is_adams_step():

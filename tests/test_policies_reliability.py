@@ -65,7 +65,7 @@ BAD_VALUES = [
     ("cycles", 0), ("n_batches", 0), ("rollouts_per_worker", 0), ("envs_per_worker", 0),
     ("random_eps", 1.5), ("random_eps", -0.1), ("early_stop_success", 2.0), ("curriculum_success", -0.5),
     ("noise_eps", -0.2), ("clip_obs", 0.0), ("precision", "fp16"), ("hidden", []), ("hidden", [0, 8]),
-    ("threads", -1), ("time_limit_s", -1.0), ("target_clip", [0, -1]),
+    ("threads", -1), ("time_limit_s", -1.0), ("target_clip", [0, -1]), ("compile", "maybe"),
 ]
 
 
