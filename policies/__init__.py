@@ -15,6 +15,7 @@ Modules (one concept each):
 * :mod:`policies.update_step` — the end of an update (gradient average, optimiser), shared by both
 * :mod:`policies.host_actor` — the actor's forward and exploration in numpy (rollouts on the CPU)
 * :mod:`policies.fast_update` — the same update hand-written in bf16 (``precision``)
+* :mod:`policies.update_graph` — that bf16 step as one pure function, for ``torch.compile`` (``compile``)
 * :mod:`policies.timing` — seconds per training phase (the metrics' ``t_*`` columns)
 * :mod:`policies.distributed` — torch.distributed helpers (no-ops in one process)
 * :mod:`policies.liveness` — workers end with their launcher or a stopped peer

@@ -436,9 +436,7 @@ class BF16Update:
             self._refresh()
             flat, stats = self._graph(*self._graph_args(batch))
             self._g32.copy_(flat)
-            for p, g in zip(self.agent._params, self.actor.g32 + self.critic.g32):
-                if p.grad is not g:
-                    p.grad = g
+            self._point_grads()
             lap("update_forward")
             reduce_and_step(self.agent._params, self.agent.reduce_grads, self._adam.step, lap)
             return stats
@@ -553,5 +551,10 @@ class BF16Update:
         """The fp32 gradients (the bf16 ones widened) as the parameters' ``.grad``."""
         for net in (self.actor, self.critic):
             self._g32[net.bf16_grads].copy_(self._g16[net.bf16_grads])
+        self._point_grads()
+
+    def _point_grads(self) -> None:
+        """The parameters' ``.grad`` as their views of the flat fp32 gradients."""
         for p, g in zip(self.agent._params, self.actor.g32 + self.critic.g32):
-            p.grad = g
+            if p.grad is not g:
+                p.grad = g
