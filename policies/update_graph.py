@@ -176,10 +176,10 @@ def compile_step(spec: StepSpec, example_args: Sequence) -> Callable | None:
     fn = torch.compile(make_step(spec), fullgraph=True, dynamic=False)
     try:
         # One compile process (no worker pool beside the trainer's processes); the C++ wrapper
-        # calls the kernels without a Python line per kernel; the fused kernels run on one
-        # thread (they are small; OpenMP teams on a busy machine cost far more than they gain:
-        # the matrix products keep torch's threads). Grad mode off, as in the update: the graph
-        # is guarded on it, and a call in another mode would compile a second one.
+        # calls the kernels without a Python line per kernel; the fused element-wise kernels
+        # run on one thread (they are small; the matrix products keep torch's threads). Grad
+        # mode off, as in the update: the graph is guarded on it, and a call in another mode
+        # would compile a second one.
         options = {"compile_threads": 1, "cpp_wrapper": True, "cpp.threads": 1}
         with torch.no_grad(), inductor_config.patch(options):
             fn(*example_args)
