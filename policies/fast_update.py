@@ -50,8 +50,7 @@ import torch
 
 from .networks import Actor, Critic, HeadSpec
 from .normalizer import Normalizer
-from .rotations import _EPS, _gs_backward, _gs_forward
-from .update_graph import StepSpec, compile_step
+from .update_graph import StepSpec, compile_step, heads_backward, heads_forward
 from .update_step import GradReduce, Lap, no_lap, reduce_and_step
 
 __all__ = ["PRECISIONS", "cpu_has_fast_bf16", "resolve_precision", "FusedAdamStep", "BF16Update", "UpdatedAgent"]
@@ -291,11 +290,16 @@ class BF16Update:
         self._buf: dict[str, torch.Tensor] = {}
         self._B = -1
         self._orient = agent.actor._orient
-        self._rot6d = [slice(h.start, h.stop) for h in agent.heads if h.kind == "rot6d"]
+        self._rot6d = tuple((h.start, h.stop) for h in agent.heads if h.kind == "rot6d")
         self._adam = FusedAdamStep(agent.opt)
         self._compile = compile  # still to try (cleared after the first attempt)
         self._graph: Callable | None = None  # the compiled passes, for batches of _graph_B rows
         self._graph_B = -1
+        # per network (actor, its target, critic, its target): the hidden layers' bf16 weights
+        # (views, refreshed in place) and the output layer's fp32 ones
+        nets = ((self.actor, agent.actor), (self._actor_t, agent.actor_target), (self.critic, agent.critic),
+                (self._critic_t, agent.critic_target))
+        self._graph_weights = [a for half, net in nets for a in (half.w16[:-2], net.net[-1].weight, net.net[-1].bias)]
 
     def mark_targets_stale(self) -> None:
         self._targets_stale = True
@@ -312,7 +316,7 @@ class BF16Update:
             return
         self._compile = False
         ag, o = self.agent, self.agent.actor._orient
-        spec = StepSpec(ag.obs_dim, ag.goal_dim, tuple((sl.start, sl.stop) for sl in self._rot6d),
+        spec = StepSpec(ag.obs_dim, ag.goal_dim, self._rot6d,
                         (o.start, o.stop) if o is not None else None, ag.cfg.gamma, ag._tlo, ag._thi,
                         ag.cfg.action_l2, ag.cfg.preact_reg)
         dev = ag.device
@@ -387,24 +391,6 @@ class BF16Update:
                 d = prev
         return d
 
-    def _heads(self, pre: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, list]:
-        """``(pi, tanh(pre), saved)``: the actor's heads in fp32 (Gram–Schmidt on 6D parts)."""
-        t = torch.tanh(pre)
-        if not self._rot6d:
-            return t, t, []
-        parts, saved, pos = [], [], 0
-        for sl in self._rot6d:
-            if sl.start > pos:
-                parts.append(t[:, pos : sl.start])
-            x = t[:, sl]
-            s = _gs_forward(x, _EPS)
-            saved.append((x,) + s)
-            parts += [s[0], s[1]]
-            pos = sl.stop
-        if pos < t.shape[1]:
-            parts.append(t[:, pos:])
-        return torch.cat(parts, dim=-1), t, saved
-
     def __call__(self, batch: dict[str, torch.Tensor], lap: Lap = no_lap) -> torch.Tensor:
         flush = torch.set_flush_denormal(True)  # subnormals as zero in this thread, during the update only
         try:
@@ -414,15 +400,10 @@ class BF16Update:
                 torch.set_flush_denormal(False)
 
     def _graph_args(self, batch: dict[str, torch.Tensor]) -> tuple:
-        """The compiled passes' arguments: the batch, the normalisers' statistics, and per
-        network (actor, its target, critic, its target) the hidden layers' bf16 weights and
-        the output layer's fp32 ones."""
-        ag = self.agent
-        nets = ((self.actor, ag.actor), (self._actor_t, ag.actor_target), (self.critic, ag.critic),
-                (self._critic_t, ag.critic_target))
-        weights = [a for half, net in nets for a in (half.w16[:-2], net.net[-1].weight, net.net[-1].bias)]
+        """The compiled passes' arguments: the batch, the normalisers' statistics, and
+        :attr:`_graph_weights`."""
         return (batch["obs"], batch["obs_next"], batch["g"], batch["actions"], batch["rewards"],
-                *self._norm_stats(), *weights)
+                *self._norm_stats(), *self._graph_weights)
 
     @torch.no_grad()
     def _update(self, batch: dict[str, torch.Tensor], lap: Lap) -> torch.Tensor:
@@ -484,7 +465,7 @@ class BF16Update:
         torch.addmm(last.bias, top_a, last.weight.t(), out=pre2[:B])
         hs_a = self._hidden_forward(A.w16, xc[:B, :in_dim], top_a)
         torch.addmm(A.params[-1], top_a, A.params[-2].t(), out=pre2[B:])
-        pi2, t, saved = self._heads(pre2)
+        pi2, t, saved = heads_forward(pre2, self._rot6d)
         act = _ActorPass(hs_a, pre2[B:], pi2[B:], t[B:], [tuple(x[B:] for x in s) for s in saved])
         xt[:, in_dim:].copy_(pi2[:B])
         xc[B:, in_dim:].copy_(act.pi)
@@ -535,12 +516,7 @@ class BF16Update:
         in_dim, pi, pre, top_a = self.agent.obs_dim + self.agent.goal_dim, act.pi, act.pre, b["atop"]
         if cfg.action_l2:
             d_pi += (2.0 * cfg.action_l2 / pi.numel()) * pi
-        d_t = d_pi
-        if act.saved:
-            d_t = d_pi.clone()
-            for sl, s in zip(self._rot6d, act.saved):
-                d_t[:, sl] = _gs_backward(d_pi[:, sl], *s)
-        d_pre = d_t * (1.0 - act.t * act.t)
+        d_pre = heads_backward(d_pi, self._rot6d, act.saved) * (1.0 - act.t * act.t)
         if o is not None and cfg.preact_reg:
             d_pre[:, o.start : o.stop] += (2.0 * cfg.preact_reg / (B * (o.stop - o.start))) * pre[:, o.start : o.stop]
         torch.mm(d_pre.t(), top_a, out=A.g32[-2])

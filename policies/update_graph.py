@@ -27,7 +27,7 @@ import torch
 
 from .rotations import _EPS, _gs_backward, _gs_forward
 
-__all__ = ["StepSpec", "make_step", "compile_step", "can_compile"]
+__all__ = ["StepSpec", "heads_forward", "heads_backward", "make_step", "compile_step", "can_compile"]
 
 _BF16 = torch.bfloat16
 _STEP_IDS = itertools.count()
@@ -61,7 +61,7 @@ def _hidden_backward(ws: Sequence[torch.Tensor], x: torch.Tensor, hs: list[torch
     """Back through the ReLU layers from ``d`` (bf16, the last layer's pre-activation gradient,
     all rows): the fp32 weight and bias gradients from the first ``rows`` rows, and the first
     layer's pre-activation gradient (all rows)."""
-    grads: list[torch.Tensor] = [torch.empty(0)] * len(ws)
+    grads: list = [None] * len(ws)
     for i in range(len(hs) - 1, -1, -1):
         inp = hs[i - 1] if i > 0 else x
         grads[2 * i] = torch.mm(d[:rows].t(), inp[:rows]).float()
@@ -71,6 +71,43 @@ def _hidden_backward(ws: Sequence[torch.Tensor], x: torch.Tensor, hs: list[torch
     return grads, d
 
 
+def heads_forward(pre: torch.Tensor, rot6d: Sequence[tuple[int, int]]) -> tuple[torch.Tensor, torch.Tensor, list]:
+    """``(pi, tanh(pre), saved)``: the actor's heads in fp32, Gram–Schmidt on the 6D parts
+    ``rot6d`` (``(start, stop)``); ``saved`` holds, per part, what :func:`heads_backward` needs.
+    Both bf16 updates call it (branch-free under ``torch.compile``)."""
+    t = torch.tanh(pre)
+    if not rot6d:
+        return t, t, []
+    parts, saved, pos = [], [], 0
+    for start, stop in rot6d:
+        if start > pos:
+            parts.append(t[:, pos:start])
+        x = t[:, start:stop]
+        s = _gs_forward(x, _EPS)
+        saved.append((x,) + s)
+        parts += [s[0], s[1]]
+        pos = stop
+    if pos < t.shape[1]:
+        parts.append(t[:, pos:])
+    return torch.cat(parts, -1), t, saved
+
+
+def heads_backward(d_pi: torch.Tensor, rot6d: Sequence[tuple[int, int]], saved: list) -> torch.Tensor:
+    """The gradient in ``tanh(pre)`` from that in ``pi``: back through Gram–Schmidt on the 6D
+    parts (the other columns pass through)."""
+    if not saved:
+        return d_pi
+    parts, pos = [], 0
+    for (start, stop), s in zip(rot6d, saved):
+        if start > pos:
+            parts.append(d_pi[:, pos:start])
+        parts.append(_gs_backward(d_pi[:, start:stop], *s))
+        pos = stop
+    if pos < d_pi.shape[1]:
+        parts.append(d_pi[:, pos:])
+    return torch.cat(parts, -1)
+
+
 def make_step(spec: StepSpec) -> Callable[..., tuple[torch.Tensor, torch.Tensor]]:
     """The step for ``spec`` as a function of the batch, the normaliser's statistics and the
     weights (see :meth:`policies.fast_update.BF16Update` for the arguments); it returns
@@ -78,23 +115,6 @@ def make_step(spec: StepSpec) -> Callable[..., tuple[torch.Tensor, torch.Tensor]
     grad mode off."""
     in_dim = spec.obs_dim + spec.goal_dim
     orient = spec.orient if spec.preact_reg else None
-
-    def heads(pre: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, list]:
-        t = torch.tanh(pre)
-        if not spec.rot6d:
-            return t, t, []
-        parts, saved, pos = [], [], 0
-        for start, stop in spec.rot6d:
-            if start > pos:
-                parts.append(t[:, pos:start])
-            x = t[:, start:stop]
-            s = _gs_forward(x, _EPS)  # branch-free under torch.compile
-            saved.append((x,) + s)
-            parts += [s[0], s[1]]
-            pos = stop
-        if pos < t.shape[1]:
-            parts.append(t[:, pos:])
-        return torch.cat(parts, -1), t, saved
 
     def step(obs, obs_next, g, actions, rewards, mean, std, lo, hi,
              aw, a_out_w, a_out_b, atw, at_out_w, at_out_b, cw, c_out_w, c_out_b, ctw, ct_out_w, ct_out_b):
@@ -107,7 +127,7 @@ def make_step(spec: StepSpec) -> Callable[..., tuple[torch.Tensor, torch.Tensor]
         hs_a = _hidden(aw, x16)
         top_a = hs_a[-1].float()
         pre = torch.addmm(a_out_b, top_a, a_out_w.t())
-        pi2, t2, saved2 = heads(torch.cat((pre_t, pre)))
+        pi2, t2, saved2 = heads_forward(torch.cat((pre_t, pre)), spec.rot6d)
         pi_t, pi, t = pi2[:B], pi2[B:], t2[B:]
         saved = [tuple(s[B:] for s in sv) for sv in saved2]
         # the target y, then the critic on [x, a] (rows :B) and [x, pi] (rows B:) at once
@@ -132,17 +152,7 @@ def make_step(spec: StepSpec) -> Callable[..., tuple[torch.Tensor, torch.Tensor]
         # back through the actor's heads in fp32 (the regulariser, Gram–Schmidt, tanh), then its trunk
         if spec.action_l2:
             d_pi = d_pi + (2.0 * spec.action_l2 / pi.numel()) * pi
-        if saved:
-            parts, pos = [], 0
-            for (start, stop), s in zip(spec.rot6d, saved):
-                if start > pos:
-                    parts.append(d_pi[:, pos:start])
-                parts.append(_gs_backward(d_pi[:, start:stop], *s))
-                pos = stop
-            if pos < d_pi.shape[1]:
-                parts.append(d_pi[:, pos:])
-            d_pi = torch.cat(parts, -1)
-        d_pre = d_pi * (1.0 - t * t)
+        d_pre = heads_backward(d_pi, spec.rot6d, saved) * (1.0 - t * t)
         if orient is not None:
             o0, o1 = orient
             d_o = d_pre[:, o0:o1] + (2.0 * spec.preact_reg / (B * (o1 - o0))) * pre[:, o0:o1]
