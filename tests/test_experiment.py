@@ -14,12 +14,14 @@ from policies.experiment import (EXPERIMENTS_DIR, _band, check, drawn_seeds, loa
                                 torchrun_command)
 
 PAPER = ("orientation", "pretraining", "eigengrasps", "shadow_mesh")
+# claim 2 on the parallel jaw: the issue's fallback where the BarrettHand has not learned the sphere
+FALLBACKS = ("pretraining_parallel_jaw",)
 FULL = os.environ.get("DEXTGEN_FULL_TESTS", "") not in ("", "0")
 
 
 def test_the_paper_experiments_load_and_plan(tmp_path: Path) -> None:
-    assert sorted(p.stem for p in EXPERIMENTS_DIR.glob("*.yaml")) == sorted(PAPER)
-    for name in PAPER:
+    assert sorted(p.stem for p in EXPERIMENTS_DIR.glob("*.yaml")) == sorted(PAPER + FALLBACKS)
+    for name in PAPER + FALLBACKS:
         exp = load_experiment(name)
         assert set(exp.scales) == {"reduced", "full"}
         full = exp.scales["full"]
@@ -131,7 +133,7 @@ def test_unknown_experiment_names_the_known_ones(capsys) -> None:
     assert "no experiment 'no_such_experiment'" in err and "orientation" in err
 
 
-@pytest.mark.parametrize("name", PAPER if FULL else ("pretraining",))
+@pytest.mark.parametrize("name", PAPER + FALLBACKS if FULL else ("pretraining",))
 def test_full_scale_configs_run_one_cycle_with_one_worker(tmp_path: Path, name: str) -> None:
     """The full-scale configs: each arm's config loads, its env builds and one cycle runs with 1
     worker (the pre-trained arm initialised from the sphere arm's check run). CI checks one
