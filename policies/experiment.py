@@ -5,9 +5,10 @@ env keyword arguments, config overrides, and optionally ``init_from``: the arm w
 same seed initialises this one) and its scales (``reduced``: this machine; ``full``: the paper's
 16 workers and seeds). ``dextgen experiment NAME`` trains every arm and seed of a scale one after
 the other into ``ROOT/<name>/<scale>/<arm>_s<seed>``, resumes a run that stopped, skips one
-that is done, then writes ``curves.csv`` (every run's epochs) and ``figure.png`` (success
-against env steps: the mean over seeds with the min-max band; with ``figure.threshold`` also the
-curriculum's angle tolerance). Budgets are env steps, so runs with other worker counts compare:
+that is done, then writes ``curves.csv`` (every run's epochs), ``summary.csv`` (each run's
+milestones: its first epoch's success, its best, and the env steps to 0.75 and 0.95, the
+paper's measures) and ``figure.png`` (success against env steps: the mean over seeds with the
+min-max band; with ``figure.threshold`` also the curriculum's angle tolerance). Budgets are env steps, so runs with other worker counts compare:
 an arm runs ``ceil(budget / (workers * rollouts_per_worker * cycles * T))`` epochs.
 """
 
@@ -32,7 +33,7 @@ from .checkpoint import atomic_write_bytes, atomic_write_text
 from .jsonout import dumps
 
 __all__ = ["Arm", "Scale", "Experiment", "ArmRun", "load_experiment", "plan", "run_experiment", "read_curves",
-           "write_outputs", "check", "torchrun_command", "main"]
+           "milestones", "write_outputs", "check", "torchrun_command", "main"]
 
 EXPERIMENTS_DIR = Path(__file__).resolve().parents[1] / "experiments"
 #: T of an epoch where a config leaves ``episode_length`` at 0: every DextGen and Fetch env's limit
@@ -293,6 +294,32 @@ def read_curves(runs: Sequence[ArmRun]) -> list[dict]:
     return out
 
 
+#: success levels whose first crossing :func:`milestones` reports (the paper's 0.75 and 0.95)
+LEVELS = (0.75, 0.95)
+SUMMARY_FIELDS = ("arm", "seed", "epochs", "env_steps", "first_success", "best_success", "final_success",
+                  *(f"steps_to_{lv}" for lv in LEVELS))
+
+
+def milestones(rows: Sequence[dict]) -> list[dict]:
+    """Per run (arm and seed, in the order of ``rows``, as :func:`read_curves` gives them): its
+    epochs and env steps so far, the success of its first epoch (where a pre-trained arm
+    starts), its best and its last, and the env steps at the first epoch that reached each of
+    :data:`LEVELS` (``None``: not reached)."""
+    runs: dict[tuple[str, int], list[dict]] = {}
+    for r in rows:
+        runs.setdefault((r["arm"], r["seed"]), []).append(r)
+    out = []
+    for (arm, seed), rs in runs.items():
+        rs = sorted(rs, key=lambda r: r["epoch"])
+        s = [r["success_rate"] for r in rs]
+        row = {"arm": arm, "seed": seed, "epochs": rs[-1]["epoch"], "env_steps": rs[-1]["env_steps"],
+               "first_success": s[0], "best_success": max(s), "final_success": s[-1]}
+        for lv in LEVELS:
+            row[f"steps_to_{lv}"] = next((r["env_steps"] for r in rs if r["success_rate"] >= lv), None)
+        out.append(row)
+    return out
+
+
 def _band(rows: list[dict], key: str, grid: np.ndarray, carried: set[int] = frozenset()) -> np.ndarray:
     """``(n_seeds, len(grid))``: each seed's ``key`` on the env-step grid; past its last epoch the
     last value is carried on for the seeds in ``carried`` (stopped early: the task was solved),
@@ -311,7 +338,8 @@ def _band(rows: list[dict], key: str, grid: np.ndarray, carried: set[int] = froz
 
 
 def write_outputs(exp: Experiment, scale: str, runs: Sequence[ArmRun]) -> dict:
-    """``curves.csv`` and ``figure.png`` next to the runs (atomically); returns their paths."""
+    """``curves.csv``, ``summary.csv`` and ``figure.png`` next to the runs (atomically); returns
+    their paths and the summary's rows."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -324,6 +352,12 @@ def write_outputs(exp: Experiment, scale: str, runs: Sequence[ArmRun]) -> dict:
     w.writeheader()
     w.writerows(rows)
     atomic_write_text(base / "curves.csv", table.getvalue())
+    summary = milestones(rows)
+    table = io.StringIO()
+    w = csv.DictWriter(table, SUMMARY_FIELDS, lineterminator="\n")
+    w.writeheader()
+    w.writerows({k: ("" if v is None else v) for k, v in r.items()} for r in summary)
+    atomic_write_text(base / "summary.csv", table.getvalue())
     fig, ax = plt.subplots(figsize=(7, 4.2))
     ax_t = ax.twinx() if exp.threshold else None
     for arm in exp.arms:
@@ -354,7 +388,8 @@ def write_outputs(exp: Experiment, scale: str, runs: Sequence[ArmRun]) -> dict:
     fig.savefig(buf, format="png", dpi=120)
     plt.close(fig)
     atomic_write_bytes(base / "figure.png", buf.getvalue())
-    return {"curves": str(base / "curves.csv"), "figure": str(base / "figure.png"), "epochs_read": len(rows)}
+    return {"curves": str(base / "curves.csv"), "summary": str(base / "summary.csv"), "figure": str(base / "figure.png"),
+            "epochs_read": len(rows), "milestones": summary}
 
 
 def build_parser(prog: str = "dextgen experiment") -> argparse.ArgumentParser:
@@ -408,7 +443,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     else:
         for r in rows:
             print(f"{r['arm']:>14} s{r['seed']:<4} {r['status']:>6}  {r['epochs']} epochs  {r['command']}")
-        for k in ("curves", "figure"):
+        for m in outputs.get("milestones", []):
+            reach = "  ".join(f"to {lv}: {'-' if m[f'steps_to_{lv}'] is None else m[f'steps_to_{lv}']}" for lv in LEVELS)
+            print(f"{m['arm']:>14} s{m['seed']:<4} {m['env_steps']} env steps  first {m['first_success']:.3f}  "
+                  f"best {m['best_success']:.3f}  last {m['final_success']:.3f}  {reach}")
+        for k in ("curves", "summary", "figure"):
             if k in outputs:
                 print(f"wrote {outputs[k]}")
     return 0

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 import yaml
 
-from policies.experiment import (EXPERIMENTS_DIR, _band, check, drawn_seeds, load_experiment, main, plan, run_experiment,
-                                torchrun_command)
+from policies.experiment import (EXPERIMENTS_DIR, _band, check, drawn_seeds, load_experiment, main, milestones, plan,
+                                run_experiment, torchrun_command)
 
 PAPER = ("orientation", "pretraining", "eigengrasps", "shadow_mesh")
 # claim 2 on the parallel jaw: the issue's fallback where the BarrettHand has not learned the sphere
@@ -105,6 +105,23 @@ def test_runs_resumes_skips_and_draws(tmp_path: Path) -> None:
     assert max(int(c["env_steps"]) for c in curves if c["seed"] == "0") == 480
     assert max(int(c["env_steps"]) for c in curves if c["seed"] == "1") == 400
     assert (root / "toy" / "reduced" / "figure.png").stat().st_size > 10_000
+    with (root / "toy" / "reduced" / "summary.csv").open() as f:
+        summary = {(r["arm"], r["seed"]): r for r in csv.DictReader(f)}
+    assert set(summary) == {("a", "0"), ("b", "0"), ("a", "1"), ("b", "1")}
+    assert summary[("a", "0")]["env_steps"] == "480" and summary[("a", "1")]["epochs"] == "10"
+
+
+def test_milestones_are_each_runs_first_best_last_and_first_crossings() -> None:
+    """The measures of claim 2: where a run starts (its first epoch) and the env steps at the
+    first epoch that reached 0.75 and 0.95 (None where never), per arm and seed."""
+    rows = [{"arm": a, "seed": s, "epoch": e, "env_steps": 100 * e, "success_rate": y} for a, s, e, y in
+            [("pre", 0, 2, 0.8), ("pre", 0, 1, 0.7), ("pre", 0, 3, 0.96), ("pre", 0, 4, 0.9),
+             ("scratch", 0, 1, 0.0), ("scratch", 0, 2, 0.75), ("scratch", 1, 1, 0.1)]]
+    got = {(m["arm"], m["seed"]): m for m in milestones(rows)}
+    assert got[("pre", 0)] == {"arm": "pre", "seed": 0, "epochs": 4, "env_steps": 400, "first_success": 0.7,
+                               "best_success": 0.96, "final_success": 0.9, "steps_to_0.75": 200, "steps_to_0.95": 300}
+    assert got[("scratch", 0)]["steps_to_0.75"] == 200 and got[("scratch", 0)]["steps_to_0.95"] is None
+    assert got[("scratch", 1)]["steps_to_0.75"] is None and got[("scratch", 1)]["first_success"] == 0.1
 
 
 def test_a_band_carries_only_runs_that_stopped_early() -> None:
