@@ -337,6 +337,34 @@ def _band(rows: list[dict], key: str, grid: np.ndarray, carried: set[int] = froz
     return np.array(curves)
 
 
+def _draw_panel(ax, exp: Experiment, arms: Sequence[Arm], rows: list[dict], runs: Sequence[ArmRun], colours) -> None:
+    """Success against env steps for ``arms`` on ``ax``: each arm's mean over seeds and its
+    min-max band; with ``exp.threshold`` the curriculum tolerance, dashed, on a second axis."""
+    ax_t = ax.twinx() if exp.threshold else None
+    for arm in arms:
+        rs = [r for r in rows if r["arm"] == arm.name]
+        if not rs:
+            continue
+        grid = np.linspace(0, max(r["env_steps"] for r in rs), 200)
+        done = {r.seed for r in runs if r.arm.name == arm.name and (r.out / "stopped_early").is_file()}
+        s = _band(rs, "success_rate", grid, done)
+        colour = next(colours)
+        with warnings.catch_warnings():  # grid points before a seed's first epoch are NaN
+            warnings.simplefilter("ignore", RuntimeWarning)
+            ax.plot(grid, np.nanmean(s, 0), color=colour, label=f"{arm.name} (n={s.shape[0]})")
+            ax.fill_between(grid, np.nanmin(s, 0), np.nanmax(s, 0), color=colour, alpha=0.2)
+            if ax_t is not None:
+                ax_t.plot(grid, np.nanmean(_band(rs, "threshold", grid, done), 0), ls="--", color=colour)
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("test success rate (mean, min-max over seeds)")
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", fontsize=8)
+    if ax_t is not None:
+        ax_t.set_ylabel("curriculum tolerance (rad, dashed)")
+        ax_t.set_ylim(0, math.pi * 1.05)
+
+
 def write_outputs(exp: Experiment, scale: str, runs: Sequence[ArmRun]) -> dict:
     """``curves.csv``, ``summary.csv`` and ``figure.png`` next to the runs (atomically); returns
     their paths and the summary's rows."""
@@ -358,31 +386,15 @@ def write_outputs(exp: Experiment, scale: str, runs: Sequence[ArmRun]) -> dict:
     w.writeheader()
     w.writerows({k: ("" if v is None else v) for k, v in r.items()} for r in summary)
     atomic_write_text(base / "summary.csv", table.getvalue())
-    fig, ax = plt.subplots(figsize=(7, 4.2))
-    ax_t = ax.twinx() if exp.threshold else None
-    for arm in exp.arms:
-        rs = [r for r in rows if r["arm"] == arm.name]
-        if not rs:
-            continue
-        grid = np.linspace(0, max(r["env_steps"] for r in rs), 200)
-        done = {r.seed for r in runs if r.arm.name == arm.name and (r.out / "stopped_early").is_file()}
-        s = _band(rs, "success_rate", grid, done)
-        n = s.shape[0]
-        with warnings.catch_warnings():  # grid points before a seed's first epoch are NaN
-            warnings.simplefilter("ignore", RuntimeWarning)
-            (line,) = ax.plot(grid, np.nanmean(s, 0), label=f"{arm.name} (n={n})")
-            ax.fill_between(grid, np.nanmin(s, 0), np.nanmax(s, 0), color=line.get_color(), alpha=0.2)
-            if ax_t is not None:
-                ax_t.plot(grid, np.nanmean(_band(rs, "threshold", grid, done), 0), ls="--", color=line.get_color())
-    ax.set_xlabel("env steps")
-    ax.set_ylabel("test success rate (mean, min-max over seeds)")
-    ax.set_ylim(-0.02, 1.02)
-    ax.grid(alpha=0.3)
-    ax.legend(loc="upper left", fontsize=8)
-    if ax_t is not None:
-        ax_t.set_ylabel("curriculum tolerance (rad, dashed)")
-        ax_t.set_ylim(0, math.pi * 1.05)
-    ax.set_title(f"{exp.title} ({scale})", fontsize=10)
+    # one panel per env (pre-training: the sphere, then both cylinder arms), each on its own steps
+    envs = list(dict.fromkeys(a.env_id for a in exp.arms if any(r["arm"] == a.name for r in rows))) or [exp.arms[0].env_id]
+    fig, axes = plt.subplots(1, len(envs), figsize=(7 if len(envs) == 1 else 5.2 * len(envs), 4.2), squeeze=False)
+    colours = iter(plt.rcParams["axes.prop_cycle"].by_key()["color"] * 4)
+    for ax, env_id in zip(axes[0], envs):
+        _draw_panel(ax, exp, [a for a in exp.arms if a.env_id == env_id], rows, runs, colours)
+        if len(envs) > 1:
+            ax.set_title(env_id, fontsize=9)
+    fig.suptitle(f"{exp.title} ({scale})", fontsize=10)
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=120)

@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from policies.experiment import (EXPERIMENTS_DIR, _band, check, drawn_seeds, load_experiment, main, milestones, plan,
-                                run_experiment, torchrun_command)
+                                run_experiment, torchrun_command, write_outputs)
 
 PAPER = ("orientation", "pretraining", "eigengrasps", "shadow_mesh")
 # claim 2 on the parallel jaw: the issue's fallback where the BarrettHand has not learned the sphere
@@ -122,6 +122,26 @@ def test_milestones_are_each_runs_first_best_last_and_first_crossings() -> None:
                                "best_success": 0.96, "final_success": 0.9, "steps_to_0.75": 200, "steps_to_0.95": 300}
     assert got[("scratch", 0)]["steps_to_0.75"] == 200 and got[("scratch", 0)]["steps_to_0.95"] is None
     assert got[("scratch", 1)]["steps_to_0.75"] is None and got[("scratch", 1)]["first_success"] == 0.1
+
+
+def test_the_figure_has_a_panel_per_env(tmp_path: Path) -> None:
+    """Pre-training draws the sphere arm and the two cylinder arms in panels of their own (each
+    on its own env steps); one env keeps the single panel."""
+    from PIL import Image
+
+    spec = _toy()
+    spec["arms"].append({**spec["arms"][0], "name": "c", "env_id": "policies.toy_env:PointGoalOther-v0"})
+    exp = load_experiment(_write(tmp_path, spec))
+    widths = {}
+    for drawn in (("a", "b"), ("a", "b", "c")):
+        runs = [r for r in plan(exp, "reduced", tmp_path / str(len(drawn)), [0]) if r.arm.name in drawn]
+        for r in runs:
+            r.out.mkdir(parents=True)
+            (r.out / "metrics.csv").write_text("epoch,env_steps,success_rate,threshold\n1,40,0.5,\n2,80,0.8,\n")
+        out = write_outputs(exp, "reduced", runs)
+        widths[len(drawn)] = Image.open(out["figure"]).size[0]
+        assert [m["arm"] for m in out["milestones"]] == list(drawn)
+    assert widths[3] > 1.4 * widths[2]  # two panels side by side
 
 
 def test_a_band_carries_only_runs_that_stopped_early() -> None:
