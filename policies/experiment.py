@@ -359,7 +359,8 @@ def _draw_panel(ax, exp: Experiment, arms: Sequence[Arm], rows: list[dict], runs
     ax.set_ylabel("test success rate (mean, min-max over seeds)")
     ax.set_ylim(-0.02, 1.02)
     ax.grid(alpha=0.3)
-    ax.legend(loc="upper left", fontsize=8)
+    # with the tolerance drawn, its line runs along the top from the start: the legend goes below it
+    ax.legend(loc="center left" if ax_t is not None else "upper left", fontsize=8)
     if ax_t is not None:
         ax_t.set_ylabel("curriculum tolerance (rad, dashed)")
         ax_t.set_ylim(0, math.pi * 1.05)
