@@ -356,6 +356,7 @@ def _draw_panel(ax, exp: Experiment, arms: Sequence[Arm], rows: list[dict], runs
             if ax_t is not None:
                 ax_t.plot(grid, np.nanmean(_band(rs, "threshold", grid, done), 0), ls="--", color=colour)
     ax.set_xlabel("env steps")
+    ax.xaxis.set_major_formatter(lambda x, _pos: f"{x / 1e6:g}M" if x else "0")  # readable at any budget
     ax.set_ylabel("test success rate (mean, min-max over seeds)")
     ax.set_ylim(-0.02, 1.02)
     ax.grid(alpha=0.3)
