@@ -8,8 +8,8 @@ the other into ``ROOT/<name>/<scale>/<arm>_s<seed>``, resumes a run that stopped
 that is done, then writes ``curves.csv`` (every run's epochs), ``summary.csv`` (each run's
 milestones: its first epoch's success, its best, and the env steps to 0.75 and 0.95, the
 paper's measures) and ``figure.png`` (success against env steps: the mean over seeds with the
-min-max band; with ``figure.threshold`` also the curriculum's angle tolerance). Budgets are env steps, so runs with other worker counts compare:
-an arm runs ``ceil(budget / (workers * rollouts_per_worker * cycles * T))`` epochs.
+min-max band; with ``figure.threshold`` also the curriculum's angle tolerance). Budgets are
+env steps, so runs with other worker counts compare: an arm runs ``ceil(budget / (workers * rollouts_per_worker * cycles * T))`` epochs.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ import argparse
 import csv
 import dataclasses
 import io
+import itertools
 import math
 import shlex
 import subprocess
@@ -367,6 +368,15 @@ def _draw_panel(ax, exp: Experiment, arms: Sequence[Arm], rows: list[dict], runs
         ax_t.set_ylim(0, math.pi * 1.05)
 
 
+def _write_csv(path: Path, fields: Sequence[str], rows: Sequence[dict]) -> None:
+    """``rows`` as a CSV file with the columns ``fields`` (``None`` as an empty cell), atomically."""
+    table = io.StringIO()
+    w = csv.DictWriter(table, list(fields), lineterminator="\n")
+    w.writeheader()
+    w.writerows({k: ("" if v is None else v) for k, v in r.items()} for r in rows)
+    atomic_write_text(path, table.getvalue())
+
+
 def write_outputs(exp: Experiment, scale: str, runs: Sequence[ArmRun]) -> dict:
     """``curves.csv``, ``summary.csv`` and ``figure.png`` next to the runs (atomically); returns
     their paths and the summary's rows."""
@@ -377,21 +387,13 @@ def write_outputs(exp: Experiment, scale: str, runs: Sequence[ArmRun]) -> dict:
 
     rows = read_curves(runs)
     base = runs[0].out.parent
-    table = io.StringIO()
-    w = csv.DictWriter(table, ["arm", "seed", "epoch", "env_steps", "success_rate", "threshold"], lineterminator="\n")
-    w.writeheader()
-    w.writerows(rows)
-    atomic_write_text(base / "curves.csv", table.getvalue())
+    _write_csv(base / "curves.csv", ("arm", "seed", "epoch", "env_steps", "success_rate", "threshold"), rows)
     summary = milestones(rows)
-    table = io.StringIO()
-    w = csv.DictWriter(table, SUMMARY_FIELDS, lineterminator="\n")
-    w.writeheader()
-    w.writerows({k: ("" if v is None else v) for k, v in r.items()} for r in summary)
-    atomic_write_text(base / "summary.csv", table.getvalue())
+    _write_csv(base / "summary.csv", SUMMARY_FIELDS, summary)
     # one panel per env (pre-training: the sphere, then both cylinder arms), each on its own steps
     envs = list(dict.fromkeys(a.env_id for a in exp.arms if any(r["arm"] == a.name for r in rows))) or [exp.arms[0].env_id]
     fig, axes = plt.subplots(1, len(envs), figsize=(7 if len(envs) == 1 else 5.2 * len(envs), 4.2), squeeze=False)
-    colours = iter(plt.rcParams["axes.prop_cycle"].by_key()["color"] * 4)
+    colours = itertools.cycle(plt.rcParams["axes.prop_cycle"].by_key()["color"])  # one colour per arm, across panels
     for ax, env_id in zip(axes[0], envs):
         _draw_panel(ax, exp, [a for a in exp.arms if a.env_id == env_id], rows, runs, colours)
         if len(envs) > 1:
