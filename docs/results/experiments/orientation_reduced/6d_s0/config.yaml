@@ -7,7 +7,7 @@ seed: 0
 device: cpu
 threads: 0
 grad_reduce: auto
-epochs: 45
+epochs: 60
 cycles: 50
 rollouts_per_worker: 16
 envs_per_worker: 16
@@ -36,6 +36,7 @@ random_eps: 0.3
 clip_obs: 5.0
 norm_eps: 0.01
 precision: auto
+compile: true
 curriculum_start: 3.141592653589793
 curriculum_factor: 1.25
 curriculum_success: 0.75
