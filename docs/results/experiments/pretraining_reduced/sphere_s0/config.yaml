@@ -5,7 +5,7 @@ seed: 0
 device: cpu
 threads: 0
 grad_reduce: auto
-epochs: 40
+epochs: 60
 cycles: 50
 rollouts_per_worker: 16
 envs_per_worker: 16
