@@ -2,9 +2,16 @@
 
     python docs/results/diagnose_cube.py RUN [--episodes 30]
 
-Prints the success, the success on goals the initial state already satisfies (goal = the
-cube's start), how often the cube was lifted (3 cm) or moved (2 cm), the closest palm-cube
-distance, the palm's angle from facing down at the end, and the run's last Q values.
+Prints the success, split by where the goal is (low: within the 0.05 m success radius of the
+table height, so a push or roll can meet it; high: above that, only a lift can), the success
+on goals the initial state already satisfies (goal = the object's start), how often the object
+was lifted (3 cm) or moved (2 cm), the closest palm-object distance, the palm's angle from
+facing down at the end, and the run's last Q values. Works for any grasp env, not only the cube.
+With ``--explore`` the episodes act as the trainer's rollouts do (the run's ``noise_eps`` and
+``random_eps``): how often exploration lifts the object, i.e. whether hindsight relabelling
+ever sees an achieved goal above the table. With ``--scripted`` the env's scripted pick-and-place
+(:class:`dextgen_ctrl.scripted_env.EnvPickPolicy`) acts instead: the same figures for a policy
+that grasps, to compare with.
 """
 
 from __future__ import annotations
@@ -29,6 +36,8 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("run", type=Path)
     p.add_argument("--episodes", type=int, default=30)
+    p.add_argument("--explore", action="store_true", help="act with the run's exploration noise")
+    p.add_argument("--scripted", action="store_true", help="the env's scripted grasp acts instead of the policy")
     args = p.parse_args()
     torch.set_num_threads(1)
     pol = load_policy(args.run)
@@ -36,14 +45,33 @@ def main() -> int:
     u = env.unwrapped
     ol = u.observation_layout
     n = args.episodes
+    act = pol.act
+    if args.explore:
+        import yaml
+
+        cfg = yaml.safe_load((args.run / "config.yaml").read_text())
+        rng = np.random.default_rng(0)
+
+        def act(obs):  # the rollout's noise, applied in the actor's [-1, 1] units
+            a = (pol.act(obs) - pol.action_offset) / pol.action_scale
+            a = pol._host.explore(a[None].astype(np.float32), cfg["noise_eps"], cfg["random_eps"], rng)[0]
+            return a * pol.action_scale + pol.action_offset
+    if args.scripted:
+        from dextgen_ctrl.scripted_env import EnvPickPolicy
+
+        act = EnvPickPolicy(env)
+    restart = getattr(act, "reset", lambda: None)  # the scripted policy's state machine
     succ = trivial = lifted = moved = 0
+    by_height: dict[str, list[float]] = {"low": [], "high": []}
     closest, angle = [], []
     for ep in range(n):
         obs, _ = env.reset(seed=1000 + ep)
+        restart()
         o0 = obs["observation"][ol["object_pos"]].copy()
+        high = obs["desired_goal"][2] > o0[2] + u.distance_threshold
         near, top = 1.0, o0[2]
         for _ in range(50):
-            obs, _, _, _, info = env.step(pol.act(obs))
+            obs, _, _, _, info = env.step(act(obs))
             o = obs["observation"]
             near = min(near, float(np.linalg.norm(o[ol["palm_pos"]] - o[ol["object_pos"]])))
             top = max(top, float(o[ol["object_pos"]][2]))
@@ -51,16 +79,21 @@ def main() -> int:
         angle.append(np.degrees(np.arccos(np.clip((np.trace(rot.T @ u.home_rotation) - 1) / 2, -1, 1))))
         closest.append(near)
         succ += info["is_success"]
+        by_height["high" if high else "low"].append(float(info["is_success"]))
         lifted += top > o0[2] + 0.03
         moved += np.linalg.norm(o[ol["object_pos"]] - o0) > 0.02
         obs, _ = env.reset(seed=1000 + ep)
         obs, _ = env.reset(seed=1000 + ep, options={"goal": obs["achieved_goal"].copy()})
+        restart()
         for _ in range(50):
-            obs, _, _, _, info = env.step(pol.act(obs))
+            obs, _, _, _, info = env.step(act(obs))
         trivial += info["is_success"]
-    print(f"epoch {pol.epoch}: success {succ / n:.2f}, on goals met at the start {trivial / n:.2f}, "
+    who = "scripted" if args.scripted else f"epoch {pol.epoch}" + (" (exploring)" if args.explore else "")
+    print(f"{who}: success {succ / n:.2f}, on goals met at the start {trivial / n:.2f}, "
           f"lifted {lifted / n:.2f}, moved {moved / n:.2f}")
-    print(f"closest palm-cube distance, median {np.median(closest):.3f} m; palm from facing down at the end, "
+    print("success by goal height: " + ", ".join(
+        f"{k} {np.mean(v):.2f} ({len(v)} goals)" if v else f"{k} - (0 goals)" for k, v in by_height.items()))
+    print(f"closest palm-object distance, median {np.median(closest):.3f} m; palm from facing down at the end, "
           f"median {np.median(angle):.0f} deg")
     ck_path = args.run / "checkpoint.pt"
     if ck_path.is_file():
