@@ -140,6 +140,9 @@ class TrainConfig:
     name: str = "ddpg_her"
     env_id: str = "DextGen/ParallelJawReach-v2"
     env_kwargs: dict = field(default_factory=dict)
+    #: over ``env_kwargs`` for the rollout envs only (an exploration aid such as ``start_grasped``);
+    #: the test episodes, the policy file and ``dextgen eval`` keep the task's ``env_kwargs``
+    train_env_kwargs: dict = field(default_factory=dict)
     seed: int = 0
     device: str = "cpu"  # "cpu", "cuda", "cuda:N" or "auto"
     threads: int = 0  # torch threads per worker; 0 = torch's default
@@ -244,8 +247,9 @@ def _range_problems(cfg: TrainConfig) -> list[tuple[str, str]]:
         bad("hidden", "a non-empty list of layer widths >= 1")
     if not isinstance(values["env_id"], str) or not values["env_id"]:
         bad("env_id", "a Gymnasium id")
-    if not isinstance(values["env_kwargs"], dict):
-        bad("env_kwargs", "a mapping of keyword arguments")
+    for name in ("env_kwargs", "train_env_kwargs"):
+        if not isinstance(values[name], dict):
+            bad(name, "a mapping of keyword arguments")
     tc = values["target_clip"]
     if tc is not None and not (isinstance(tc, str) and tc.lower() in ("auto", "none")):
         ok = isinstance(tc, (list, tuple)) and len(tc) == 2
@@ -593,7 +597,8 @@ def _refuse_on_problem(problem: str | None) -> None:
 def _make_envs(cfg: TrainConfig, made: list) -> tuple[list[gym.Env], list[gym.Env], EnvSpec]:
     """This worker's train and test envs (``envs_per_worker`` each) and what the trainer reads
     from them. The envs are also appended to ``made``, so that a later failure closes them."""
-    train_envs = [make_env(cfg.env_id, cfg.env_kwargs) for _ in range(cfg.envs_per_worker)]
+    train_kwargs = {**cfg.env_kwargs, **cfg.train_env_kwargs}
+    train_envs = [make_env(cfg.env_id, train_kwargs) for _ in range(cfg.envs_per_worker)]
     test_envs = [make_env(cfg.env_id, cfg.env_kwargs) for _ in range(cfg.envs_per_worker)]
     made += train_envs + test_envs
     spec = inspect_env(train_envs[0], cfg.episode_length)

@@ -65,6 +65,9 @@ from . import step_kernel as K
 __all__ = ["GraspEnv", "default_eigengrasp_file"]
 
 N_SUBSTEPS = 20  #: physics steps per env step (0.002 s each)
+#: the most env steps the scripted grasp of ``start_grasped`` takes before the episode starts
+#: (it reaches its carry phase after about 22 on the BarrettHand sphere)
+START_GRASP_MAX_STEPS = 40
 _WATCHED_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
                      mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_CONTACTFULL,
                      mujoco.mjtWarning.mjWARN_CNSTRFULL)
@@ -106,6 +109,12 @@ class GraspEnv(gym.Env):
             ``+-this`` (rad, ``0..pi``) from its rest orientation, the one Orient goals turn.
             Default ``pi`` (any yaw). The authors' Orient envs use ``0.05``: the relabelled
             goals' orientation then stays near the rest one until the policy turns the object.
+        start_grasped: the probability (``0..1``, default ``0``) that an episode starts with the
+            object already grasped and lifted: :meth:`reset` runs the env's scripted grasp
+            (:class:`dextgen_ctrl.scripted_env.EnvPickPolicy`, through this env's own steps,
+            not counted in the episode) until it starts to carry. An exploration aid for
+            training, not the task: the HER paper's pick-and-place started half of its training
+            episodes from a grasped state. Grasp tasks with per-actuator hand actions only.
         render_mode: ``None`` or ``"rgb_array"`` (offscreen, camera ``camera``).
         width, height, camera: of the rendered images.
     """
@@ -115,7 +124,8 @@ class GraspEnv(gym.Env):
     def __init__(self, hand: str, object: str | None = None, orient: bool = False, *,  # noqa: A002
                  orientation_repr: str = "6d", orientation_control: bool | None = None,
                  eigengrasps: str | Path | None = None, n_eigengrasps: int | None = None,
-                 object_yaw_range: float = np.pi, render_mode: str | None = None, width: int = 640,
+                 object_yaw_range: float = np.pi, start_grasped: float = 0.0,
+                 render_mode: str | None = None, width: int = 640,
                  height: int = 480, camera: str = "front") -> None:
         _check_arguments(hand, object, bool(orient), orientation_repr, render_mode, eigengrasps, n_eigengrasps)
         self.object_yaw_range = _yaw_range(object_yaw_range, object is None)
@@ -133,6 +143,8 @@ class GraspEnv(gym.Env):
         self._hand_map = None if self.reach else hand_actuator_map(self.model, hand, eigengrasps, n_eigengrasps)
         n_hand = 0 if self._hand_map is None else self._hand_map.n_inputs
         self.n_eigengrasps = None if self._hand_map is None or self._hand_map.eigengrasps is None else n_hand
+        self.start_grasped = _start_grasped(start_grasped, self.task, self.n_eigengrasps)
+        self._start_script = None  # the scripted grasp of start_grasped, made at its first use
         self._make_spaces(len(hand_joints), n_hand)
         self._action_bounds()
         self._allocate()
@@ -274,6 +286,8 @@ class GraspEnv(gym.Env):
         self._warn0 = self._warnings()
         self._t_next = d.time
         r = self._observe()
+        if self.start_grasped and rng.uniform() < self.start_grasped:
+            r = self._grasp_at_start()
         info: dict[str, Any] = {"is_success": float(r == 0.0)}
         if self.orient:
             info["angle_threshold"] = self.angle_threshold
@@ -427,6 +441,22 @@ class GraspEnv(gym.Env):
             self._last_reward = r
         return r
 
+    def _grasp_at_start(self) -> float:
+        """The scripted grasp, stepped until it carries the object (at most
+        ``START_GRASP_MAX_STEPS`` steps, fewer on a physics fault); returns the reward there."""
+        from ..scripted_env import EnvPickPolicy
+
+        if self._start_script is None:
+            self._start_script = EnvPickPolicy(self)
+        script = self._start_script
+        script.reset()
+        obs, r = self._obs_dict(), self._last_reward
+        for _ in range(START_GRASP_MAX_STEPS):
+            obs, r, _, truncated, _ = self.step(script(obs))
+            if truncated or script.phase in ("carry", "hold"):
+                break
+        return float(r)
+
     def _sample_goal(self, rng: np.random.Generator, obj_xy: np.ndarray | None) -> None:
         g = self._goal
         if self.reach:
@@ -532,6 +562,21 @@ def _sample_away(rng: np.random.Generator, half_range: np.ndarray, away_from: np
         xy = L.TABLE_CENTER + rng.uniform(-half_range, half_range)
         if float(np.hypot(*(xy - away_from))) >= min_distance:
             return xy
+
+
+def _start_grasped(value, task: L.TaskSpec, n_eigengrasps: int | None) -> float:
+    """``start_grasped`` checked: a probability, and above 0 only where the scripted grasp can
+    act (a grasp task with per-actuator hand actions)."""
+    try:
+        p = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"start_grasped: expected a probability in [0, 1], got {value!r}") from None
+    if not 0.0 <= p <= 1.0:
+        raise ValueError(f"start_grasped: expected a probability in [0, 1], got {p}")
+    if p > 0 and (task.object is None or n_eigengrasps is not None):
+        why = "a Reach task has no object" if task.object is None else "the scripted grasp needs per-actuator hand actions, not eigengrasps"
+        raise ValueError(f"start_grasped: {why}")
+    return p
 
 
 def _yaw_range(value, reach: bool) -> float:
