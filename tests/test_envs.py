@@ -271,6 +271,42 @@ def test_object_start_yaw_range() -> None:
         _make("DextGen/ParallelJawReach-v2", object_yaw_range=0.05)
 
 
+def test_start_grasped_starts_with_the_object_held() -> None:
+    """``start_grasped=1``: every episode starts with the sphere lifted in the BarrettHand by
+    the scripted grasp, the goal and the object's start as without it (same seed), and the
+    grip holds: ten steps of the closed hand and no motion leave the sphere up. ``0.5``: about
+    half of the episodes. Out-of-range values and tasks the script cannot act on are refused."""
+    plain, grasped = _make("DextGen/BarrettSphere-v2"), _make("DextGen/BarrettSphere-v2", start_grasped=1.0)
+    u = grasped.unwrapped
+    ol = u.observation_layout
+    rest = u._obj_rest_z
+    for seed in range(4):
+        o0, _ = plain.reset(seed=seed)
+        o1, info = grasped.reset(seed=seed)
+        np.testing.assert_array_equal(o0["desired_goal"], o1["desired_goal"])
+        start, held = o0["observation"][ol["object_pos"]], o1["observation"][ol["object_pos"]]
+        assert held[2] > rest + 0.05, (seed, held[2] - rest)
+        assert np.linalg.norm(held[:2] - start[:2]) < 0.03  # lifted where it lay
+        assert np.linalg.norm(o1["observation"][ol["palm_pos"]] - held) < 0.08
+        assert info["is_success"] == float(u.compute_reward(o1["achieved_goal"], o1["desired_goal"], {}) == 0.0)
+        a = np.zeros(grasped.action_space.shape, np.float32)
+        a[u.action_layout["orientation"]] = np.concatenate([u.home_rotation[:, 0], u.home_rotation[:, 1]])
+        a[u.action_layout["hand"]] = u._start_script.params.closed
+        for _ in range(10):
+            obs, *_ = grasped.step(a)
+        assert obs["observation"][ol["object_pos"]][2] > rest + 0.05, seed
+    half = _make("DextGen/BarrettSphere-v2", start_grasped=0.5)
+    lifted = [half.reset(seed=s)[0]["observation"][ol["object_pos"]][2] > rest + 0.03 for s in range(24)]
+    assert 0.2 < np.mean(lifted) < 0.8, np.mean(lifted)
+    for bad in (-0.1, 1.5, "half"):
+        with pytest.raises(ValueError, match="start_grasped"):
+            ge.GraspEnv("barrett", "sphere", start_grasped=bad)
+    with pytest.raises(ValueError, match="start_grasped: a Reach task"):
+        ge.GraspEnv("parallel_jaw", None, start_grasped=0.5)
+    with pytest.raises(ValueError, match="start_grasped: the scripted grasp needs per-actuator"):
+        ge.GraspEnv("barrett", "sphere", n_eigengrasps=2, start_grasped=0.5)
+
+
 def test_object_goal_heights() -> None:
     env = _make("DextGen/ParallelJawSphere-v2")
     rest = env.unwrapped._obj_rest_z

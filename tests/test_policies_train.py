@@ -208,3 +208,26 @@ def test_policies_never_imports_dextgen_ctrl():
                 assert not any(a.name.split(".")[0] == "dextgen_ctrl" for a in node.names), f
             if isinstance(node, ast.ImportFrom):
                 assert (node.module or "").split(".")[0] != "dextgen_ctrl", f
+
+
+def test_train_env_kwargs_reach_the_rollout_envs_only(tmp_path):
+    """``train_env_kwargs`` (an exploration aid such as ``start_grasped``) goes to the rollout
+    envs over ``env_kwargs``; the test envs and the policy file keep the task's kwargs, and a
+    value that is not a mapping is refused by name."""
+    from policies.train import _make_envs
+
+    cfg = _tiny(env_id=ORIENT, env_kwargs={"orientation_repr": "euler"},
+                train_env_kwargs={"render_mode": "rgb_array"})
+    made: list = []
+    train_envs, test_envs, _ = _make_envs(cfg, made)
+    try:
+        assert all(e.unwrapped.render_mode == "rgb_array" for e in train_envs)
+        assert all(e.unwrapped.render_mode is None for e in test_envs)
+        assert all(e.unwrapped.orientation_repr == "euler" for e in train_envs + test_envs)
+    finally:
+        for e in made:
+            e.close()
+    train(_tiny(epochs=1, train_env_kwargs={"render_mode": "rgb_array"}), tmp_path / "r")
+    assert load_policy(tmp_path / "r").env_kwargs == {}
+    with pytest.raises(ValueError, match="field 'train_env_kwargs' expected a"):
+        load_config("configs/toy_point.yaml", {"train_env_kwargs": [1]})
