@@ -245,6 +245,13 @@ def test_real_data_reproduces_the_shipped_file(tmp_path, capsys):
     new = Eigengrasps.load(str(tmp_path / "eigengrasps.json"))
     ship = Eigengrasps.load(os.path.join(EG, "shadow.json"))
     np.testing.assert_allclose(new.mean, ship.mean, atol=1e-12)
-    np.testing.assert_allclose(new.components, ship.components, atol=1e-9)
+    # Components of zero variance (the held wrist's) are any orthonormal basis of their null space,
+    # which the linear-algebra library picks (it differs between CPUs): those are compared as a
+    # subspace, every other component as it is.
+    live = np.asarray(ship.explained_variance_ratio) > 1e-12
+    assert live.sum() == 17
+    np.testing.assert_allclose(new.components[live], ship.components[live], atol=1e-9)
+    null_new, null_ship = new.components[~live], ship.components[~live]
+    np.testing.assert_allclose(null_new.T @ null_new, null_ship.T @ null_ship, atol=1e-9)
     assert s["variance_2"] == pytest.approx(float(np.sum(ship.explained_variance_ratio[:2])))
     assert new.source["inputs_sha256"] == ship.source["inputs_sha256"]
