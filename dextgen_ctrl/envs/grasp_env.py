@@ -129,6 +129,8 @@ class GraspEnv(gym.Env):
                  height: int = 480, camera: str = "front") -> None:
         _check_arguments(hand, object, bool(orient), orientation_repr, render_mode, eigengrasps, n_eigengrasps)
         self.object_yaw_range = _yaw_range(object_yaw_range, object is None)
+        self.start_grasped = _start_grasped(start_grasped, object is None,
+                                            eigengrasps is not None or n_eigengrasps is not None)
         self.task = L.TaskSpec(hand, object, bool(orient))
         self.hand, self.object_name, self.orient = hand, object, bool(orient)
         self.reach = object is None
@@ -143,7 +145,6 @@ class GraspEnv(gym.Env):
         self._hand_map = None if self.reach else hand_actuator_map(self.model, hand, eigengrasps, n_eigengrasps)
         n_hand = 0 if self._hand_map is None else self._hand_map.n_inputs
         self.n_eigengrasps = None if self._hand_map is None or self._hand_map.eigengrasps is None else n_hand
-        self.start_grasped = _start_grasped(start_grasped, self.task, self.n_eigengrasps)
         self._start_script = None  # the scripted grasp of start_grasped, made at its first use
         self._make_spaces(len(hand_joints), n_hand)
         self._action_bounds()
@@ -564,17 +565,17 @@ def _sample_away(rng: np.random.Generator, half_range: np.ndarray, away_from: np
             return xy
 
 
-def _start_grasped(value, task: L.TaskSpec, n_eigengrasps: int | None) -> float:
-    """``start_grasped`` checked: a probability, and above 0 only where the scripted grasp can
-    act (a grasp task with per-actuator hand actions)."""
+def _start_grasped(value, reach: bool, eigengrasp_hand: bool) -> float:
+    """``start_grasped`` checked before the model is built: a probability, and above 0 only
+    where the scripted grasp can act (a grasp task with per-actuator hand actions)."""
     try:
         p = float(value)
     except (TypeError, ValueError):
         raise ValueError(f"start_grasped: expected a probability in [0, 1], got {value!r}") from None
     if not 0.0 <= p <= 1.0:
         raise ValueError(f"start_grasped: expected a probability in [0, 1], got {p}")
-    if p > 0 and (task.object is None or n_eigengrasps is not None):
-        why = "a Reach task has no object" if task.object is None else "the scripted grasp needs per-actuator hand actions, not eigengrasps"
+    if p > 0 and (reach or eigengrasp_hand):
+        why = "a Reach task has no object" if reach else "the scripted grasp needs per-actuator hand actions, not eigengrasps"
         raise ValueError(f"start_grasped: {why}")
     return p
 
