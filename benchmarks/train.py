@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Sequence
 
 from policies.fast_update import PRECISIONS
+from policies.host import describe
 from policies.timing import PHASES
 
 from .common import run_cli
@@ -81,15 +82,17 @@ def bench_train(env_id: str, workers: int = 1, seconds: float = 60.0, precision:
     from the end of the set-up to the end of the last epoch's files), ``shares`` (the share of
     that time in each phase of :data:`policies.timing.PHASES`, rank 0's, adding up to 1),
     ``phase_s`` (the seconds), ``precision`` (what the run's ``precision`` resolved to),
-    ``update_compiled`` (whether its bf16 update ran as the compiled graph). The
+    ``update_compiled`` (whether its bf16 update ran as the compiled graph); ``host`` names the
+    CPU model, the commit and why the precision resolved as it did. The
     top-level fields are the fast run's; ``fp32`` holds the baseline's and ``speedup`` is
     ``env_steps_per_s / fp32.env_steps_per_s``."""
     if precision is not None and precision not in PRECISIONS:
         raise ValueError(f"--precision: expected one of {', '.join(PRECISIONS)}, got {precision!r}")
     if workers < 1 or seconds <= 0:
         raise ValueError(f"--workers must be >= 1 and --seconds > 0 (got {workers}, {seconds})")
-    res = {"env_id": env_id, "workers": workers, "seconds": seconds, "config": config}
+    res = {"env_id": env_id, "workers": workers, "seconds": seconds, "config": config, "sets": list(sets)}
     res.update(run_once(env_id, workers, seconds, precision or "auto", config, sets, seed))
+    res["host"] = describe(precision or "auto", res["precision"])  # CPU model, precision path and why
     if precision is None:
         base = run_once(env_id, workers, seconds, "fp32", config, sets, seed)
         res["fp32"] = base

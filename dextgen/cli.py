@@ -1,6 +1,6 @@
 """The ``dextgen`` command line.
 
-Subcommands: ``scene``, ``scripted``, ``train``, ``eval``, ``render``, ``plot``, ``bench``.
+Subcommands: ``scene``, ``scripted``, ``demos``, ``train``, ``eval``, ``render``, ``plot``, ``bench``.
 Every command that measures prints one JSON object with ``--json``. ``train``, ``eval``,
 ``plot`` and ``experiment`` are the trainer's (package ``policies``) and get the rest of the
 command line as it is: ``dextgen train --help`` shows their options. ``bench`` runs the
@@ -19,7 +19,7 @@ from typing import Any, Sequence
 import dextgen_ctrl  # noqa: F401  (as before the move: registers the DextGen/... envs, chooses MUJOCO_GL)
 from policies.jsonout import dumps as finite_json  # (no NaN in printed JSON)
 
-__all__ = ["main", "scene_summary"]
+__all__ = ["main", "scene_summary", "record_demos"]
 
 _FORWARDED = {"train": "train_main", "eval": "eval_main", "plot": "plot_main", "experiment": "experiment_main"}
 _FORWARDED_BENCH = ("update", "allreduce", "train", "checkpoint")  # dextgen bench <name>: they parse their own options
@@ -31,6 +31,71 @@ def _print(result: dict[str, Any], as_json: bool) -> None:
     else:
         for k, v in result.items():
             print(f"{k}: {v}")
+
+
+# --------------------------------------------------------------------------- demos
+
+
+def record_demos(env_id: str, env_kwargs: dict, episodes: int, seed: int, out: Path,
+                 keep_failures: bool = False, progress: bool = False) -> dict[str, Any]:
+    """Episodes of the env's scripted policy through ``gymnasium.make(env_id)``, written as a
+    demonstration file (:mod:`policies.demos`); returns what was kept."""
+    import gymnasium as gym
+    import numpy as np
+
+    from dextgen_ctrl.scripted_env import make_env_policy
+    from policies.demos import Demos, normalise_actions, save_demos
+
+    env = gym.make(env_id, **env_kwargs)
+    act = make_env_policy(env)
+    T = int(env.spec.max_episode_steps)
+    low, high = env.action_space.low, env.action_space.high
+    keep: dict[str, list] = {k: [] for k in ("obs", "ag", "g", "actions", "lengths")}
+    successes = 0
+    bar = _bar(episodes, "demos") if progress else None
+    for i in range(episodes):
+        obs, _ = env.reset(seed=seed + i)
+        getattr(act, "reset", lambda: None)()
+        o = np.zeros((T + 1, obs["observation"].size), np.float32)
+        ag = np.zeros((T + 1, obs["achieved_goal"].size), np.float32)
+        g = np.zeros((T, obs["desired_goal"].size), np.float32)
+        a = np.zeros((T, env.action_space.shape[0]), np.float32)
+        o[0], ag[0] = obs["observation"], obs["achieved_goal"]
+        info: dict = {}
+        t = 0
+        for t in range(T):
+            g[t] = obs["desired_goal"]
+            action = np.asarray(act(obs), np.float64)
+            a[t] = normalise_actions(action, low, high)
+            obs, _, term, trunc, info = env.step(action)
+            o[t + 1], ag[t + 1] = obs["observation"], obs["achieved_goal"]
+            if term or (trunc and t + 1 < T):
+                break
+        ok = bool(info.get("is_success", 0.0))
+        successes += ok
+        if ok or keep_failures:
+            for k, v in (("obs", o), ("ag", ag), ("g", g), ("actions", a), ("lengths", t + 1)):
+                keep[k].append(v)
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    env.close()
+    if not keep["obs"]:
+        raise ValueError(f"demos: no episode of the scripted policy on {env_id} succeeded; nothing written")
+    demos = Demos(*(np.stack(keep[k]) for k in ("obs", "ag", "g", "actions")), np.asarray(keep["lengths"], np.int64),
+                  env_id)
+    save_demos(out, demos)
+    return {"env_id": env_id, "env_kwargs": env_kwargs, "episodes": episodes, "seed": seed,
+            "success_rate": successes / episodes, "kept": demos.n, "out": str(out)}
+
+
+def _bar(total: int, desc: str):
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=total, desc=desc, unit="episode", file=sys.stderr)
 
 
 # --------------------------------------------------------------------------- scene
@@ -128,6 +193,21 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--max-steps", type=int, default=150, help="without --env: control steps per episode (0.04 s each)")
     s.add_argument("--video", type=Path, default=None, help="without --env: record the episodes to this mp4 "
                                                             "(with --env use `dextgen render --env ID --scripted`)")
+    s.add_argument("--json", action="store_true")
+
+    s = sub.add_parser("demos", help="record the env's scripted grasp as a demonstration file for `train`",
+                       description="Record episodes of the env's scripted grasp through its own reset and step "
+                                   "(dextgen_ctrl.scripted_env), in the trainer's arrays and the actor's "
+                                   "normalised action units, as an .npz for the config field `demos` "
+                                   "(behaviour cloning behind a Q-filter; docs/usage.md). Only successful "
+                                   "episodes are kept, unless --keep-failures.")
+    s.add_argument("--env", required=True, help="Gymnasium id, e.g. DextGen/BarrettSphere-v2")
+    s.add_argument("--env-kwargs", default="{}", help="JSON dict for gymnasium.make")
+    s.add_argument("--episodes", type=int, default=100, help="episodes to run (default 100)")
+    s.add_argument("--seed", type=int, default=0, help="seed of the first episode (then +1 each)")
+    s.add_argument("--out", type=Path, required=True, help="the .npz to write (refused if it exists, without --force)")
+    s.add_argument("--force", action="store_true", help="overwrite --out")
+    s.add_argument("--keep-failures", action="store_true", help="keep the episodes that miss the goal too")
     s.add_argument("--json", action="store_true")
 
     for name, help_ in (("train", "train DDPG+HER (see `dextgen train --help`)"),
@@ -257,6 +337,18 @@ def _dispatch(args: argparse.Namespace) -> int:
         result = evaluate_scripted(args.hand, args.object, args.episodes, args.seed, video=args.video,
                                    max_steps=args.max_steps, progress=not args.json)
         _print(result, args.json)
+        return 0
+    if args.command == "demos":
+        from dextgen_ctrl.envs import check_env_request
+
+        kwargs = _json_dict(args.env_kwargs, "--env-kwargs")
+        check_env_request(args.env, kwargs)
+        if args.episodes < 1:
+            raise ValueError(f"--episodes: expected an integer >= 1, got {args.episodes}")
+        if args.out.exists() and not args.force:
+            raise ValueError(f"--out {args.out}: exists; pass --force to overwrite it")
+        _print(record_demos(args.env, kwargs, args.episodes, args.seed, args.out, args.keep_failures,
+                            progress=not args.json), args.json)
         return 0
     if args.command == "render":
         from dextgen_ctrl.envs import check_env_request

@@ -26,7 +26,8 @@ Target networks follow with a Polyak update ``theta' <- (1 - tau) theta' + tau t
 (:meth:`DDPGAgent.soft_update`, once per cycle).
 
 Exploration (:meth:`DDPGAgent.act`): with probability ``random_eps`` a uniform random
-action in ``[-1, 1]``, otherwise ``pi + N(0, noise_eps)``, clipped to ``[-1, 1]``. For a
+action in ``[-1, 1]``, otherwise ``pi`` plus noise of size ``noise_eps`` (``noise_type``:
+Gaussian by default, uniform or Ornstein–Uhlenbeck, :mod:`policies.noise`), clipped to ``[-1, 1]``. For a
 6D orientation head the noisy (or random) 6D vector is re-orthonormalised by
 Gram–Schmidt so the env always receives a valid rotation.
 
@@ -46,6 +47,7 @@ import torch
 
 from . import distributed as D
 from .fast_update import BF16Update, resolve_precision
+from .noise import make_noise
 from .host_actor import HostActor
 from .networks import Actor, Critic, HeadSpec
 from .normalizer import Normalizer
@@ -72,7 +74,16 @@ class AgentConfig:
     """L2 on the orientation head's pre-activations, the authors' ``action_norm`` (1.0): keeps
     tanh out of saturation and the two 6D columns from turning parallel."""
     noise_eps: float = 0.2
+    #: ``"gaussian"`` (the paper's), ``"uniform"`` or ``"ou"`` (Ornstein–Uhlenbeck, correlated
+    #: over ``1 / ou_theta`` steps): :mod:`policies.noise`
+    noise_type: str = "gaussian"
+    ou_theta: float = 0.15
     random_eps: float = 0.3
+    #: the weight of the behaviour-cloning loss on demonstration rows (Nair et al. 2018; only
+    #: where a batch carries demonstrations, :mod:`policies.demos`)
+    bc_weight: float = 1.0
+    #: clone a demonstrated action only where the critic rates it above the actor's (the Q-filter)
+    q_filter: bool = True
     clip_obs: float = 5.0
     norm_eps: float = 0.01
     #: ``"fp32"``, ``"bf16"`` or ``"auto"`` (bf16 where the device multiplies bf16 natively).
@@ -91,6 +102,16 @@ class AgentConfig:
             return (-1.0 / (1.0 - self.gamma), 0.0)
         lo, hi = tc
         return (float(lo), float(hi))
+
+
+def bc_loss(pi: torch.Tensor, a_demo: torch.Tensor, q_demo: torch.Tensor, q_pi: torch.Tensor,
+            q_filter: bool = True) -> torch.Tensor:
+    """Behaviour cloning behind a Q-filter (Nair et al. 2018): the mean over demonstration rows
+    of ``|pi - a_demo|^2``, counted only where ``q_demo > q_pi`` (with ``q_filter``)."""
+    err = (pi - a_demo).square().sum(-1)
+    if q_filter:
+        err = err * (q_demo.reshape(-1) > q_pi.reshape(-1)).to(err.dtype)
+    return err.mean()
 
 
 def _make_adam(groups: list[dict]) -> torch.optim.Optimizer:
@@ -143,6 +164,7 @@ class DDPGAgent:
         self.o_norm = Normalizer(obs_dim, self.cfg.norm_eps, self.cfg.clip_obs, obs_raw_indices, self.device)
         self.g_norm = Normalizer(goal_dim, self.cfg.norm_eps, self.cfg.clip_obs, goal_raw_indices, self.device)
         self._host = HostActor(self.actor, self.o_norm, self.g_norm) if self.device.type == "cpu" else None
+        self.noise = make_noise(self.cfg.noise_type, self.cfg.noise_eps, self.cfg.ou_theta)
         self._set_action_bounds(action_low, action_high)
         self._tlo, self._thi = self.cfg.target_bounds()
         self.precision = resolve_precision(self.cfg.precision, self.device)
@@ -188,25 +210,34 @@ class DDPGAgent:
             raise ValueError("act(explore=True) needs an rng")
         if self._host is not None:
             a = self._host(obs, goal)
-            return self._host.explore(a, self.cfg.noise_eps, self.cfg.random_eps, rng) if explore else a
+            if not explore:
+                return a
+            noise = self.noise.sample(rng, a.shape[0], self.act_dim)
+            return self._host.explore(a, self.cfg.noise_eps, self.cfg.random_eps, rng, noise=noise)
         o = torch.as_tensor(np.asarray(obs, np.float32), device=self.device)
         g = torch.as_tensor(np.asarray(goal, np.float32), device=self.device)
         a = self.actor(self._input(o, g))
         if explore:
             n = a.shape[0]
-            noise = torch.as_tensor(
-                self.cfg.noise_eps * rng.standard_normal((n, self.act_dim)), dtype=a.dtype, device=a.device
-            )
+            noise = torch.as_tensor(self.noise.sample(rng, n, self.act_dim), dtype=a.dtype, device=a.device)
             rand = torch.as_tensor(rng.uniform(-1.0, 1.0, (n, self.act_dim)), dtype=a.dtype, device=a.device)
             use_rand = torch.as_tensor(rng.random(n) < self.cfg.random_eps, device=a.device)
             a = torch.where(use_rand[:, None], rand, a + noise)
             a = self.actor.project(a)
         return a.cpu().numpy()
 
+    def reset_noise(self, n: int) -> None:
+        """New episodes in ``n`` envs: correlated noise (``noise_type: ou``) starts afresh."""
+        self.noise.reset(n, self.act_dim)
+
     # -- learning ---------------------------------------------------------------------
     def batch_to_torch(self, batch: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
+        """The arrays the update reads, as tensors; ``n_demo`` (the last rows that are
+        demonstrations, default 0) passes through as an int."""
         keys = ("obs", "obs_next", "g", "actions", "rewards")
-        return {k: torch.as_tensor(batch[k], device=self.device) for k in keys}
+        out = {k: torch.as_tensor(batch[k], device=self.device) for k in keys}
+        out["n_demo"] = int(batch.get("n_demo", 0))
+        return out
 
     @property
     def update_compiled(self) -> bool:
@@ -230,7 +261,11 @@ class DDPGAgent:
         if timer is not None:
             timer.mark()
             lap = timer.lap
+        n_demo = int(batch.get("n_demo", 0))
         if self._fast is not None:
+            if n_demo:
+                raise ValueError("demonstrations: the behaviour-cloning loss runs on the fp32 update, not the CPU "
+                                 "bf16 one; set precision: fp32")
             return self._fast(batch, lap)
         cfg = self.cfg
         mixed = torch.autocast(self.device.type, dtype=torch.bfloat16) if self.precision == "bf16" else nullcontext()
@@ -248,7 +283,8 @@ class DDPGAgent:
             # backward pass gives each network exactly the gradient of its own loss.
             q = self.critic(x, batch["actions"])
             critic_loss = (q - y).square().mean()
-            actor_loss, reg = self.actor_loss(x)
+            demo = (batch["actions"][-n_demo:], q[-n_demo:].detach()) if n_demo else None
+            actor_loss, reg = self.actor_loss(x, demo)
         lap("update_forward")
         grads = torch.autograd.grad(critic_loss + actor_loss, self._params)
         for p, gr in zip(self._params, grads):
@@ -256,11 +292,14 @@ class DDPGAgent:
         reduce_and_step(self._params, self.reduce_grads, self.opt.step, lap)
         return torch.stack((critic_loss.detach(), actor_loss.detach(), q.detach().mean(), reg.detach())).float()
 
-    def actor_loss(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def actor_loss(self, x: torch.Tensor, demo: tuple[torch.Tensor, torch.Tensor] | None = None
+                   ) -> tuple[torch.Tensor, torch.Tensor]:
         """``(loss, regulariser)`` for normalised inputs ``x``; the critic's weights are constants.
 
         ``regulariser = action_l2 * mean(pi^2) + preact_reg * mean(z^2)``, ``z`` the
-        orientation head's pre-activations (absent without an orientation head).
+        orientation head's pre-activations (absent without an orientation head). ``demo``:
+        ``(actions, Q(s, actions))`` of the last rows of ``x``, demonstrations; the loss then adds
+        ``bc_weight * mean(|pi - a|^2 * [Q(s, a) > Q(s, pi)])`` (:func:`bc_loss`).
         """
         cfg = self.cfg
         pi, pre = self.actor.forward_with_preact(x)
@@ -268,7 +307,12 @@ class DDPGAgent:
         reg = cfg.action_l2 * pi.square().mean()
         if pre is not None and cfg.preact_reg:
             reg = reg + cfg.preact_reg * pre.square().mean()
-        return -q_pi.mean() + reg, reg
+        loss = -q_pi.mean() + reg
+        if demo is not None and cfg.bc_weight > 0:
+            a_demo, q_demo = demo
+            n = a_demo.shape[0]
+            loss = loss + cfg.bc_weight * bc_loss(pi[-n:], a_demo, q_demo, q_pi[-n:].detach(), cfg.q_filter)
+        return loss, reg
 
     @torch.no_grad()
     def soft_update(self, tau: float | None = None) -> None:

@@ -23,6 +23,7 @@ import numpy as np
 import torch
 
 from .checkpoint import POLICY_NAME, load_file, resolve_run_file
+from .grasp_metrics import GraspCounts, count_episodes, height_probe
 from .host_actor import HostActor
 from .jsonout import dumps
 from .networks import Actor, HeadSpec
@@ -165,12 +166,15 @@ def evaluate(
         thr = None
     T = policy.episode_length or (env.spec.max_episode_steps if env.spec else 0) or 10**9
     successes, returns, lengths = [], [], []
+    probe, counts = height_probe(env), GraspCounts()
     t0 = time.perf_counter()
     for i in range(episodes):
         obs, info = env.reset(seed=seed + i)
+        ags, goal = [obs["achieved_goal"].reshape(-1)], obs["desired_goal"].reshape(1, 1, -1)
         ret, succ, t = 0.0, 0.0, 0
         for t in range(1, T + 1):
             obs, r, term, trunc, info = env.step(policy.act(obs))
+            ags.append(obs["achieved_goal"].reshape(-1))
             ret += float(r)
             succ = float(info.get("is_success", 0.0))
             if term or trunc:
@@ -178,12 +182,20 @@ def evaluate(
         successes.append(succ)
         returns.append(ret)
         lengths.append(t)
+        counts = counts + count_episodes(np.stack(ags)[None], goal, np.array([t]), np.array([succ]), probe)
     env.close()
+    rates = counts.rates()
     return {
         "env_id": env_id,
         "env_kwargs": kwargs,
         "episodes": episodes,
         "success_rate": float(np.mean(successes)),
+        # a pusher shows success_high 0 and lift_rate 0 (policies.grasp_metrics); None: the env
+        # does not declare the object's height, or no goal of that kind was drawn
+        "success_high": rates["success_high"],
+        "success_low": rates["success_low"],
+        "high_goals": int(counts.high) if probe else None,
+        "lift_rate": rates["lift_rate"],
         "mean_return": float(np.mean(returns)),
         "std_return": float(np.std(returns)),
         "mean_length": float(np.mean(lengths)),
@@ -225,8 +237,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.json:
         print(dumps(res))
     else:
-        print(f"{res['env_id']}: success {res['success_rate']:.3f} over {res['episodes']} episodes, "
-              f"mean return {res['mean_return']:.2f}")
+        line = (f"{res['env_id']}: success {res['success_rate']:.3f} over {res['episodes']} episodes, "
+                f"mean return {res['mean_return']:.2f}")
+        if res["lift_rate"] is not None:
+            fmt = lambda v: "-" if v is None else f"{v:.3f}"  # noqa: E731
+            line += (f"; high goals {fmt(res['success_high'])} ({res['high_goals']}), "
+                     f"low goals {fmt(res['success_low'])}, lifted {res['lift_rate']:.3f}")
+        print(line)
     return 0
 
 

@@ -279,8 +279,20 @@ def torchrun_command(exp: Experiment, scale: str, arm: str, seed: int, root: Pat
     return " ".join(head + ["-m", "policies.train"] + [shlex.quote(a) for a in r.train_args(resume=False)])
 
 
+def _num(row: dict, key: str) -> float:
+    """A metrics cell as a float; NaN where it is empty or absent (runs before the column existed,
+    envs without an object height)."""
+    v = row.get(key) or ""
+    return float(v) if v not in ("", "nan") else math.nan
+
+
+#: the columns of ``curves.csv``
+CURVE_FIELDS = ("arm", "seed", "epoch", "env_steps", "success_rate", "success_high", "lift_rate", "threshold")
+
+
 def read_curves(runs: Sequence[ArmRun]) -> list[dict]:
-    """Every epoch of every run that has one: ``arm, seed, epoch, env_steps, success_rate, threshold``."""
+    """Every epoch of every run that has one: :data:`CURVE_FIELDS` (``success_high`` and
+    ``lift_rate`` NaN where the run did not measure them)."""
     out = []
     for r in runs:
         path = r.out / "metrics.csv"
@@ -288,17 +300,17 @@ def read_curves(runs: Sequence[ArmRun]) -> list[dict]:
             continue
         with path.open() as f:
             for row in csv.DictReader(f):
-                th = row.get("threshold") or ""
                 out.append({"arm": r.arm.name, "seed": r.seed, "epoch": int(row["epoch"]),
                             "env_steps": int(float(row["env_steps"])), "success_rate": float(row["success_rate"]),
-                            "threshold": float(th) if th not in ("", "nan") else math.nan})
+                            "success_high": _num(row, "success_high"), "lift_rate": _num(row, "lift_rate"),
+                            "threshold": _num(row, "threshold")})
     return out
 
 
 #: success levels whose first crossing :func:`milestones` reports (the paper's 0.75 and 0.95)
 LEVELS = (0.75, 0.95)
 SUMMARY_FIELDS = ("arm", "seed", "epochs", "env_steps", "first_success", "best_success", "final_success",
-                  *(f"steps_to_{lv}" for lv in LEVELS))
+                  "best_success_high", "final_success_high", "final_lift_rate", *(f"steps_to_{lv}" for lv in LEVELS))
 
 
 def milestones(rows: Sequence[dict]) -> list[dict]:
@@ -313,8 +325,14 @@ def milestones(rows: Sequence[dict]) -> list[dict]:
     for (arm, seed), rs in runs.items():
         rs = sorted(rs, key=lambda r: r["epoch"])
         s = [r["success_rate"] for r in rs]
-        row = {"arm": arm, "seed": seed, "epochs": rs[-1]["epoch"], "env_steps": rs[-1]["env_steps"],
-               "first_success": s[0], "best_success": max(s), "final_success": s[-1]}
+        high = [r.get("success_high", math.nan) for r in rs]
+        measured = [h for h in high if not math.isnan(h)]
+        last = rs[-1]
+        row = {"arm": arm, "seed": seed, "epochs": last["epoch"], "env_steps": last["env_steps"],
+               "first_success": s[0], "best_success": max(s), "final_success": s[-1],
+               "best_success_high": max(measured) if measured else None,
+               "final_success_high": None if math.isnan(high[-1]) else high[-1],
+               "final_lift_rate": None if math.isnan(last.get("lift_rate", math.nan)) else last["lift_rate"]}
         for lv in LEVELS:
             row[f"steps_to_{lv}"] = next((r["env_steps"] for r in rs if r["success_rate"] >= lv), None)
         out.append(row)
@@ -354,11 +372,13 @@ def _draw_panel(ax, exp: Experiment, arms: Sequence[Arm], rows: list[dict], runs
             warnings.simplefilter("ignore", RuntimeWarning)
             ax.plot(grid, np.nanmean(s, 0), color=colour, label=f"{arm.name} (n={s.shape[0]})")
             ax.fill_between(grid, np.nanmin(s, 0), np.nanmax(s, 0), color=colour, alpha=0.2)
+            if any(not math.isnan(r.get("success_high", math.nan)) for r in rs):  # a pusher shows 0 here
+                ax.plot(grid, np.nanmean(_band(rs, "success_high", grid, done), 0), color=colour, ls=":", lw=1.2)
             if ax_t is not None:
                 ax_t.plot(grid, np.nanmean(_band(rs, "threshold", grid, done), 0), ls="--", color=colour)
     ax.set_xlabel("env steps")
     ax.xaxis.set_major_formatter(lambda x, _pos: f"{x / 1e6:g}M" if x else "0")  # readable at any budget
-    ax.set_ylabel("test success rate (mean, min-max over seeds)")
+    ax.set_ylabel("test success (mean, min-max over seeds); dotted: high goals")
     ax.set_ylim(-0.02, 1.02)
     ax.grid(alpha=0.3)
     # with the tolerance drawn, its line runs along the top from the start: the legend goes below it
@@ -387,7 +407,7 @@ def write_outputs(exp: Experiment, scale: str, runs: Sequence[ArmRun]) -> dict:
 
     rows = read_curves(runs)
     base = runs[0].out.parent
-    _write_csv(base / "curves.csv", ("arm", "seed", "epoch", "env_steps", "success_rate", "threshold"), rows)
+    _write_csv(base / "curves.csv", CURVE_FIELDS, rows)
     summary = milestones(rows)
     _write_csv(base / "summary.csv", SUMMARY_FIELDS, summary)
     # one panel per env (pre-training: the sphere, then both cylinder arms), each on its own steps

@@ -19,11 +19,12 @@ e.g. ``angle_threshold``, which makes relabelled rewards follow the curriculum).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
-__all__ = ["future_p_from_k", "sample_her_indices", "HERReplayBuffer"]
+__all__ = ["future_p_from_k", "trajectory_energy", "sample_her_indices", "HERReplayBuffer"]
 
 RewardFn = Callable[[np.ndarray, np.ndarray, dict], np.ndarray]
 
@@ -33,17 +34,42 @@ def future_p_from_k(k: float) -> float:
     return 1.0 - 1.0 / (1.0 + float(k))
 
 
+def trajectory_energy(ag: np.ndarray, lengths: np.ndarray, height_index: int, dt: float,
+                      clip: float) -> np.ndarray:
+    """Energy-based priority (Zhao & Tresp 2018) of episodes ``ag (n, T+1, d)``: the sum over
+    steps of the object's gain in energy per unit mass, potential ``9.81 z`` plus kinetic
+    ``|v|^2 / 2`` (``v`` from the position change over ``dt``), each step's gain clipped to
+    ``[0, clip]``. The object's position is the three entries of ``ag`` ending at its height
+    (``height_index``). An episode whose object never moves scores 0; a lift scores most."""
+    pos = ag[:, :, height_index - 2:height_index + 1].astype(np.float64)
+    vel = np.zeros_like(pos)
+    vel[:, 1:] = np.diff(pos, axis=1) / dt
+    energy = 9.81 * pos[:, :, 2] + 0.5 * (vel * vel).sum(-1)
+    gain = np.clip(np.diff(energy, axis=1), 0.0, clip)  # (n, T)
+    steps = np.arange(gain.shape[1])[None, :] < np.asarray(lengths).reshape(-1, 1)
+    return (gain * steps).sum(axis=1)
+
+
 def sample_her_indices(
-    lengths: np.ndarray, n_episodes: int, batch_size: int, future_p: float, rng: np.random.Generator
+    lengths: np.ndarray, n_episodes: int, batch_size: int, future_p: float, rng: np.random.Generator,
+    priority: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Pure index sampling for HER.
 
     Returns ``(ep, t, her_mask, t_future)``: episode indices in ``[0, n_episodes)``, steps
     ``0 <= t < lengths[ep]``, which samples are relabelled, and for those the index into
     ``ag`` of the new goal, ``t + 1 <= t_future <= lengths[ep]`` (for the others
-    ``t_future`` is ``t + 1`` and unused).
+    ``t_future`` is ``t + 1`` and unused). Episodes are drawn uniformly, or with probability
+    proportional to ``priority[:n_episodes]`` (non-negative; all zero: uniform).
     """
-    ep = rng.integers(0, n_episodes, size=batch_size)
+    if priority is None:
+        ep = rng.integers(0, n_episodes, size=batch_size)
+    else:
+        cum = np.cumsum(priority[:n_episodes], dtype=np.float64)
+        if cum[-1] <= 0:
+            ep = rng.integers(0, n_episodes, size=batch_size)
+        else:
+            ep = np.minimum(np.searchsorted(cum, rng.random(batch_size) * cum[-1], side="right"), n_episodes - 1)
     L = lengths[ep]
     t = np.minimum((rng.random(batch_size) * L).astype(np.int64), L - 1)
     her = rng.random(batch_size) < future_p
@@ -52,10 +78,25 @@ def sample_her_indices(
     return ep, t, her, t_future
 
 
+@dataclass(frozen=True)
+class EnergyPriority:
+    """Replay episodes by their object's energy gain (:func:`trajectory_energy`): where the
+    object's height sits in the achieved goal, the env step ``dt`` (s), the per-step clip, and
+    ``floor``: the share of the mean priority added to every episode, so that episodes in which
+    the object never moved are still replayed, less often."""
+
+    height_index: int
+    dt: float
+    clip: float = 0.5
+    floor: float = 0.05
+
+
 class HERReplayBuffer:
     """Ring buffer of whole episodes with HER sampling.
 
-    ``size_in_transitions // T`` episodes are kept; the oldest are overwritten first.
+    ``size_in_transitions // T`` episodes are kept; the oldest are overwritten first. With
+    ``energy`` (:class:`EnergyPriority`) episodes are drawn in proportion to their energy gain
+    (Zhao & Tresp 2018) rather than uniformly.
     """
 
     def __init__(
@@ -67,8 +108,10 @@ class HERReplayBuffer:
         size_in_transitions: int = 1_000_000,
         future_p: float = 0.8,
         seed: int | np.random.Generator | None = None,
+        energy: EnergyPriority | None = None,
     ):
         self.T = int(T)
+        self.energy = energy
         self.capacity = max(1, int(size_in_transitions) // self.T)
         self.future_p = float(future_p)
         self.dims = (int(obs_dim), int(goal_dim), int(act_dim))
@@ -78,6 +121,7 @@ class HERReplayBuffer:
         self.g = np.zeros((c, T, goal_dim), np.float32)
         self.actions = np.zeros((c, T, act_dim), np.float32)
         self.lengths = np.zeros(c, np.int64)
+        self.priority = np.zeros(c, np.float64) if energy is not None else None  # each episode's energy gain
         self.n_episodes = 0  # filled slots
         self.next_idx = 0  # next slot to write
         self.stored = 0  # episodes stored since the buffer was made (a checkpoint saves what is new)
@@ -104,6 +148,9 @@ class HERReplayBuffer:
         idx = (self.next_idx + np.arange(n)) % self.capacity
         self.obs[idx], self.ag[idx], self.g[idx], self.actions[idx] = obs, ag, g, actions
         self.lengths[idx] = lengths
+        if self.priority is not None:
+            e = self.energy
+            self.priority[idx] = trajectory_energy(ag, lengths, e.height_index, e.dt, e.clip)
         self.next_idx = int((self.next_idx + n) % self.capacity)
         self.n_episodes = int(min(self.capacity, self.n_episodes + n))
         self.stored += n
@@ -113,7 +160,7 @@ class HERReplayBuffer:
         if self.n_episodes == 0:
             raise RuntimeError("cannot sample from an empty replay buffer")
         ep, t, her, t_future = sample_her_indices(
-            self.lengths, self.n_episodes, batch_size, self.future_p, self.rng
+            self.lengths, self.n_episodes, batch_size, self.future_p, self.rng, self._sampling_priority()
         )
         # rows of the flattened (episode, step) axes: one take per array is cheaper than
         # indexing with two arrays (the same values)
@@ -134,6 +181,13 @@ class HERReplayBuffer:
             "actions": np.take(self.actions.reshape(-1, ad), row_t, axis=0),
             "rewards": rewards,
         }
+
+    def _sampling_priority(self) -> np.ndarray | None:
+        """The episodes' draw weights: energy plus the floor (``None``: uniform)."""
+        if self.priority is None:
+            return None
+        p = self.priority[: self.n_episodes]
+        return p + self.energy.floor * float(p.mean())
 
     # -- persistence (for exact resume) -----------------------------------------------
     def state_dict(self, last: int | None = None) -> dict:
@@ -172,6 +226,9 @@ class HERReplayBuffer:
         slots = np.asarray(sd.get("slots", np.arange(len(sd["lengths"]))), np.int64)
         for k in ("obs", "ag", "g", "actions", "lengths"):
             getattr(self, k)[slots] = np.asarray(sd[k])
+        if self.priority is not None and len(slots):  # a function of the stored episodes
+            e = self.energy
+            self.priority[slots] = trajectory_energy(self.ag[slots], self.lengths[slots], e.height_index, e.dt, e.clip)
         self.n_episodes = min(int(sd["n_episodes"]), self.capacity)
         self.next_idx = int(sd["next_idx"]) % self.capacity
         self.stored = int(sd.get("stored", self.n_episodes))

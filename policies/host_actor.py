@@ -58,12 +58,14 @@ class HostActor:
                 np.maximum(h, 0.0, out=h)
         return self._orthonormalise(np.tanh(h))
 
-    def explore(self, a: np.ndarray, noise_eps: float, random_eps: float, rng: np.random.Generator) -> np.ndarray:
-        """``a`` with Gaussian noise (std ``noise_eps``), each row replaced by a uniform random
-        action with probability ``random_eps``; clipped to [-1, 1] and re-orthonormalised.
-        Draws from ``rng`` in the order the torch path does."""
+    def explore(self, a: np.ndarray, noise_eps: float, random_eps: float, rng: np.random.Generator,
+                noise: np.ndarray | None = None) -> np.ndarray:
+        """``a`` plus ``noise`` (default: Gaussian, std ``noise_eps``, drawn here), each row
+        replaced by a uniform random action with probability ``random_eps``; clipped to [-1, 1]
+        and re-orthonormalised. Draws from ``rng`` in the order the torch path does."""
         n, d = a.shape
-        noise = (noise_eps * rng.standard_normal((n, d))).astype(np.float32)
+        if noise is None:
+            noise = (noise_eps * rng.standard_normal((n, d))).astype(np.float32)
         rand = rng.uniform(-1.0, 1.0, (n, d)).astype(np.float32)
         use_rand = rng.random(n) < random_eps
         a = np.where(use_rand[:, None], rand, a + noise)

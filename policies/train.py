@@ -98,21 +98,33 @@ from .checkpoint import (
 )
 from .curriculum import Curriculum
 from .ddpg import AgentConfig, DDPGAgent
-from .fast_update import PRECISIONS
-from .her import HERReplayBuffer, future_p_from_k
+from .fast_update import PRECISIONS, resolve_precision
+from .grasp_metrics import GraspCounts, count_episodes, height_probe
+from .host import describe, precision_reason
+from .demos import Demos, load_demos
+from .her import EnergyPriority, HERReplayBuffer, future_p_from_k
 from .jsonout import dumps
 from .networks import parse_action_layout
+from .noise import NOISE_TYPES
 from .runlock import RunInUseError, RunLock
 from .timing import PHASES, PhaseTimer
 
 __all__ = ["TrainConfig", "load_config", "validate_config", "make_env", "EnvSpec", "inspect_env", "train", "main",
            "METRIC_FIELDS"]
 
+#: the key of ``config.yaml`` that records what made a run (ignored when read back as a config)
+MADE_BY = "made_by"
+
+REPLAY_PRIORITIES = ("uniform", "energy")
+
 METRIC_FIELDS = (
     "epoch",
     "env_steps",
     "wall_s",
     "success_rate",
+    "success_high",
+    "success_low",
+    "lift_rate",
     "threshold",
     "critic_loss",
     "actor_loss",
@@ -161,6 +173,16 @@ class TrainConfig:
     # replay
     buffer_size: int = 1_000_000
     replay_k: float = 4.0
+    #: ``"uniform"`` (the paper's) or ``"energy"``: episodes replayed in proportion to the object's
+    #: energy gain (Zhao & Tresp 2018; :class:`policies.her.EnergyPriority`), for envs that declare
+    #: ``object_height_index`` and ``dt``
+    replay_priority: str = "uniform"
+    energy_clip: float = 0.5  # the per-step clip of the energy gain (J/kg)
+    #: a demonstration file (:mod:`policies.demos`, e.g. from ``dextgen demos``): its episodes sit
+    #: in a replay buffer of their own; ``demo_batch`` of them join every update's batch, with the
+    #: agent's ``bc_weight`` behaviour-cloning loss behind a Q-filter (``q_filter``)
+    demos: str | None = None
+    demo_batch: int = 128
     # agent: its own config; on the outside (YAML, --set, config.yaml) its fields are top-level keys
     agent: AgentConfig = field(default_factory=AgentConfig)
     # orientation curriculum (only for envs with an ``angle_threshold`` attribute)
@@ -239,6 +261,26 @@ def _range_problems(cfg: TrainConfig) -> list[tuple[str, str]]:
         bad("curriculum_factor", "a finite number >= 1")
     if values["precision"] not in PRECISIONS:
         bad("precision", "one of " + ", ".join(PRECISIONS))
+    if values["demos"] is not None and (not isinstance(values["demos"], str) or not values["demos"]):
+        bad("demos", "the path of a demonstration file or null")
+    v = num("demo_batch")
+    if v is None or v < 1 or v != int(v):
+        bad("demo_batch", "an integer >= 1")
+    v = num("bc_weight")
+    if v is None or v < 0:
+        bad("bc_weight", "a finite number >= 0")
+    if not isinstance(values["q_filter"], bool):
+        bad("q_filter", "true or false")
+    if values["replay_priority"] not in REPLAY_PRIORITIES:
+        bad("replay_priority", "one of " + ", ".join(REPLAY_PRIORITIES))
+    v = num("energy_clip")
+    if v is None or v <= 0:
+        bad("energy_clip", "a finite number > 0")
+    if values["noise_type"] not in NOISE_TYPES:
+        bad("noise_type", "one of " + ", ".join(NOISE_TYPES))
+    v = num("ou_theta")
+    if v is None or not 0 < v <= 1:
+        bad("ou_theta", "a number with 0 < ou_theta <= 1")
     if not isinstance(values["compile"], bool):
         bad("compile", "true or false")
     hidden = values["hidden"]
@@ -338,6 +380,8 @@ def load_config(path: str | os.PathLike | None = None, overrides: dict | None = 
         if not isinstance(data, dict):
             raise ValueError(f"{p}: expected a mapping of config fields, got {type(data).__name__}")
         for k, v in data.items():
+            if k == MADE_BY:  # a run's record of its host, not a setting
+                continue
             cfg[k] = _coerce(k, v, str(p))
             origin[k] = str(p)
     for k, v in (overrides or {}).items():
@@ -488,6 +532,8 @@ def rollout(
     n = len(envs)
     seeds = seeds or [None] * n
     first = [e.reset(seed=s)[0] for e, s in zip(envs, seeds)]
+    if explore:
+        agent.reset_noise(n)  # correlated noise starts afresh with the episodes
     od, gd = first[0]["observation"].size, first[0]["desired_goal"].size
     obs = np.zeros((n, T + 1, od), np.float32)
     ag = np.zeros((n, T + 1, gd), np.float32)
@@ -608,6 +654,58 @@ def _make_envs(cfg: TrainConfig, made: list) -> tuple[list[gym.Env], list[gym.En
     return train_envs, test_envs, spec
 
 
+def _energy_priority(cfg: TrainConfig, env: gym.Env) -> EnergyPriority | None:
+    """The replay's energy priority for ``replay_priority: energy`` (``None``: uniform). The env
+    must declare where the object's height sits in its goal and its step time."""
+    if cfg.replay_priority == "uniform":
+        return None
+    probe, dt = height_probe(env), getattr(env.unwrapped, "dt", None)
+    if probe is None or dt is None:
+        raise ValueError(f"config: field 'replay_priority' 'energy' needs an env with an object: {cfg.env_id} "
+                         f"declares no object_height_index and dt")
+    return EnergyPriority(probe[0], float(dt), cfg.energy_clip)
+
+
+def _load_demos(cfg: TrainConfig, spec: EnvSpec, device: torch.device) -> Demos | None:
+    """The run's demonstrations (``demos``), checked against the env's sizes and the update's
+    precision (the behaviour-cloning loss needs the fp32 or autocast update, not the CPU bf16 one)."""
+    if cfg.demos is None:
+        return None
+    if device.type == "cpu" and resolve_precision(cfg.agent.precision, device) == "bf16":
+        raise ValueError("config: field 'demos': the behaviour-cloning loss runs on the fp32 update, and precision "
+                         f"{cfg.agent.precision!r} takes the bf16 one on this CPU; set precision: fp32")
+    return load_demos(cfg.demos, spec.obs_dim, spec.goal_dim, spec.act_dim, spec.T)
+
+
+def _demo_buffer(cfg: TrainConfig, spec: EnvSpec, demos: Demos | None, agent: DDPGAgent,
+                 rank: int, count: bool) -> HERReplayBuffer | None:
+    """The demonstrations in a replay buffer of their own (HER-relabelled when sampled); with
+    ``count``, rank 0 counts them in the normalisers, once."""
+    if demos is None:
+        return None
+    buf = HERReplayBuffer(spec.obs_dim, spec.goal_dim, spec.act_dim, spec.T, demos.n * spec.T,
+                          future_p_from_k(cfg.replay_k), np.random.default_rng([cfg.seed, rank, 3]))
+    buf.store_episodes(demos.obs, demos.ag, demos.g, demos.actions, demos.lengths)
+    if rank == 0 and count:
+        for i, L in enumerate(demos.lengths):
+            agent.o_norm.update(demos.obs[i, : L + 1])
+            agent.g_norm.update(demos.g[i, :L])
+            agent.g_norm.update(demos.ag[i, 1 : L + 1])
+    return buf
+
+
+def _sample(buffer: HERReplayBuffer, demo_buffer: HERReplayBuffer | None, cfg: TrainConfig, reward_fn) -> dict:
+    """One update's batch: ``batch_size`` replayed transitions, then ``demo_batch`` demonstrated
+    ones (``n_demo`` says how many rows at the end are demonstrations)."""
+    batch = buffer.sample(cfg.batch_size, reward_fn)
+    if demo_buffer is None:
+        return batch
+    demo = demo_buffer.sample(cfg.demo_batch, reward_fn)
+    out = {k: np.concatenate((batch[k], demo[k])) for k in batch}
+    out["n_demo"] = cfg.demo_batch
+    return out
+
+
 def _claim_folder(out_dir: Path | None, resume, lock: RunLock | None) -> str | None:
     """Rank 0 takes the run folder's lock (which creates the folder) and checks the folder
     again, now that no one else can start in it. Returns why the run may not start, or ``None``."""
@@ -647,14 +745,36 @@ def _seed_envs(cfg: TrainConfig, envs: Sequence[gym.Env], rank: int, progress: P
     progress.envs_seeded = True
 
 
-def _open_writer(cfg: TrainConfig, out_dir: Path, start_epoch: int):
-    """Rank 0: write ``config.yaml`` into the run folder and open TensorBoard's writer (``None``
-    without ``tensorboard`` or the package)."""
+def _made_by(cfg: TrainConfig, out_dir: Path, agent: DDPGAgent, world: int, start_epoch: int,
+             init_from, resume) -> list[dict]:
+    """``config.yaml``'s record of what made the run, one entry per segment (a resumed run adds
+    one): the host (:func:`policies.host.describe`: CPU model, precision path and why, commit),
+    the workers, the epoch it started at, ``--init-from`` and ``--resume``."""
+    import yaml
+
+    earlier: list = []
+    if resume is not None and (out_dir / "config.yaml").is_file():
+        try:
+            old = yaml.safe_load((out_dir / "config.yaml").read_text()) or {}
+            earlier = list(old.get(MADE_BY, []) or []) if isinstance(old, dict) else []
+        except (OSError, yaml.YAMLError):
+            earlier = []
+    seg = {"started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "start_epoch": start_epoch,
+           "workers": world, **describe(cfg.agent.precision, agent.precision, agent.device),
+           "init_from": None if init_from is None else str(init_from),
+           "resume": None if resume is None else str(resume)}
+    return earlier + [seg]
+
+
+def _open_writer(cfg: TrainConfig, out_dir: Path, start_epoch: int, made_by: list[dict]):
+    """Rank 0: write ``config.yaml`` (the config, then ``made_by``) into the run folder and open
+    TensorBoard's writer (``None`` without ``tensorboard`` or the package)."""
     import yaml
 
     out_dir.mkdir(parents=True, exist_ok=True)
     try:
-        atomic_write_text(out_dir / "config.yaml", yaml.safe_dump(cfg.to_dict(), sort_keys=False))
+        atomic_write_text(out_dir / "config.yaml",
+                          yaml.safe_dump({**cfg.to_dict(), MADE_BY: made_by}, sort_keys=False))
     except OSError as e:
         raise RunWriteError(f"cannot write {out_dir / 'config.yaml'}: {e.strerror or e}") from None
     if not cfg.tensorboard:
@@ -707,25 +827,29 @@ def _collect(envs: Sequence[gym.Env], agent: DDPGAgent, buffer: HERReplayBuffer,
 
 
 def _train_cycles(cfg: TrainConfig, agent: DDPGAgent, buffer: HERReplayBuffer, envs: Sequence[gym.Env], T: int,
-                  rng: np.random.Generator, reward_fn, timer: PhaseTimer, started: float):
+                  rng: np.random.Generator, reward_fn, timer: PhaseTimer, started: float, eta=None,
+                  demo_buffer: HERReplayBuffer | None = None):
     """One epoch's training: ``cycles`` x (rollouts, normaliser sync, ``n_batches`` updates on
     HER batches, Polyak update). Returns the summed update statistics, the number of updates,
     the env steps, and whether ``time_limit_s`` (counted from ``started``) has passed: the same
-    decision on every worker."""
+    decision on every worker. ``eta(seconds, env_steps)`` is called after the first cycle."""
     stats = torch.zeros(4, device=agent.device)
     steps, n_upd = 0, 0
-    for _cycle in range(cfg.cycles):
+    for cycle in range(cfg.cycles):
+        t_cycle = time.perf_counter()
         with timer("rollout"):
             steps += _collect(envs, agent, buffer, T, cfg.rollouts_per_worker, rng)
         with timer("normalizer_sync"):
             agent.sync_normalizers()
         for _ in range(cfg.n_batches):
             with timer("her_sample"):
-                batch = agent.batch_to_torch(buffer.sample(cfg.batch_size, reward_fn))
+                batch = agent.batch_to_torch(_sample(buffer, demo_buffer, cfg, reward_fn))
             stats += agent.update(batch, timer)  # splits itself into the update's phases
         n_upd += cfg.n_batches
         with timer("target_update"):
             agent.soft_update()
+        if eta is not None and cycle == 0:
+            eta(time.perf_counter() - t_cycle, steps)
         if cfg.time_limit_s > 0:
             late = time.perf_counter() - started >= cfg.time_limit_s
             if D.all_reduce_sum(float(late)) > 0:
@@ -733,20 +857,38 @@ def _train_cycles(cfg: TrainConfig, agent: DDPGAgent, buffer: HERReplayBuffer, e
     return stats, n_upd, steps, False
 
 
-def _test(envs: Sequence[gym.Env], agent: DDPGAgent, T: int, episodes: int) -> float:
-    """``episodes`` greedy episodes in lockstep batches of up to ``len(envs)``; the number of
-    successes."""
-    successes, done = 0.0, 0
+def _test(envs: Sequence[gym.Env], agent: DDPGAgent, T: int, episodes: int) -> GraspCounts:
+    """``episodes`` greedy episodes in lockstep batches of up to ``len(envs)``; their successes,
+    split by goal height, and their lifts (:mod:`policies.grasp_metrics`)."""
+    counts, done, probe = GraspCounts(), 0, height_probe(envs[0])
     while done < episodes:
         k = min(len(envs), episodes - done)
-        successes += float(rollout(envs[:k], agent, T, explore=False, rng=None)["success"].sum())
+        ep = rollout(envs[:k], agent, T, explore=False, rng=None)
+        counts = counts + count_episodes(ep["ag"], ep["g"], ep["lengths"], ep["success"], probe)
         done += k
-    return successes
+    return counts
 
 
-def _row(epoch: int, env_steps: int, success_rate: float, threshold: float | None, losses: Sequence[float]) -> dict:
-    """An epoch's metrics row, before its wall time and time split are known."""
-    return {"epoch": epoch, "env_steps": env_steps, "success_rate": success_rate,
+def _eta_printer(cfg: TrainConfig, world: int, start_epoch: int):
+    """Rank 0's announcement after its first cycle: the cycle's time and the wall-clock that the
+    configured epochs would take at that pace (test episodes and checkpoints come on top)."""
+    def announce(seconds: float, steps: int) -> None:
+        cycles_left = (cfg.epochs - start_epoch) * cfg.cycles
+        budget = cycles_left * steps * world
+        rate = steps * world / seconds if seconds > 0 else float("inf")
+        print(f"first cycle: {seconds:.1f} s for {steps * world} env steps ({rate:.0f} env steps/s); "
+              f"the {cfg.epochs - start_epoch} epochs left ({budget / 1e6:.2f}M env steps) take about "
+              f"{cycles_left * seconds / 60:.0f} min at this pace, plus test episodes and checkpoints",
+              file=sys.stderr, flush=True)
+    return announce
+
+
+def _row(epoch: int, env_steps: int, counts: GraspCounts, threshold: float | None, losses: Sequence[float]) -> dict:
+    """An epoch's metrics row, before its wall time and time split are known. The goal-height
+    split and the lift rate are empty for envs that do not declare the object's height."""
+    rates = counts.rates()
+    return {"epoch": epoch, "env_steps": env_steps, "success_rate": rates["success_rate"] or 0.0,
+            **{k: "" if rates[k] is None else rates[k] for k in ("success_high", "success_low", "lift_rate")},
             "threshold": "" if threshold is None else threshold,
             **dict(zip(("critic_loss", "actor_loss", "mean_q", "regulariser"), losses))}
 
@@ -771,12 +913,16 @@ def _log_row(writer, row: dict, epoch: int, env_steps: int) -> None:
     writer.flush()
 
 
-def _show(bar, success_rate: float, threshold: float | None) -> None:
-    """Advance the progress bar by one epoch, with its success (and curriculum threshold)."""
+def _show(bar, row: dict, threshold: float | None) -> None:
+    """Advance the progress bar by one epoch, with its success, the high-goal success and the
+    lift rate where the env has them (and the curriculum threshold)."""
     if bar is None:
         return
     bar.update(1)
-    post = {"success": f"{success_rate:.3f}"}
+    post = {"success": f"{row['success_rate']:.3f}"}
+    for key, name in (("success_high", "high"), ("lift_rate", "lift")):
+        if row.get(key, "") != "":
+            post[name] = f"{row[key]:.2f}"
     if threshold is not None:
         post["thr"] = f"{threshold:.3f}"
     bar.set_postfix(post)
@@ -831,18 +977,28 @@ def _train(cfg: TrainConfig, out, resume, init_from, stop_after_epochs, lock: Ru
     explore_rng = np.random.default_rng([cfg.seed, rank, 1])
     buffer_rng = np.random.default_rng([cfg.seed, rank, 2])
     train_envs, test_envs, spec = _make_envs(cfg, envs)
+    energy = _energy_priority(cfg, train_envs[0])  # (checked before anything is written)
+    demos = _load_demos(cfg, spec, device)
     all_envs, reward_fn = train_envs + test_envs, train_envs[0].unwrapped.compute_reward
     _refuse_on_problem(_claim_folder(out_dir, resume, lock) if is_main else None)
     agent = DDPGAgent(spec.obs_dim, spec.goal_dim, spec.heads, spec.action_low, spec.action_high,
                       cfg.agent, spec.obs_raw, spec.goal_raw, device, worker.reducer)
     buffer = HERReplayBuffer(spec.obs_dim, spec.goal_dim, spec.act_dim, spec.T, cfg.buffer_size,
-                             future_p_from_k(cfg.replay_k), buffer_rng)
+                             future_p_from_k(cfg.replay_k), buffer_rng, energy)
     progress = _start_progress(cfg, spec, resume, init_from, agent, buffer, explore_rng, all_envs, rank, world)
+    # (a resumed run's normalisers hold the demonstrations already)
+    demo_buffer = _demo_buffer(cfg, spec, demos, agent, rank, count=resume is None)
     curriculum = Curriculum.from_config(cfg, progress.threshold)
     curriculum.apply(all_envs)  # before the first seeded reset: goals follow the threshold
     _seed_envs(cfg, all_envs, rank, progress)
     files = RunFiles(out_dir, rank, world, cfg.checkpoint_replay, progress.replay_chain, buffer.stored)
-    writer = _open_writer(cfg, out_dir, progress.epoch) if is_main and out_dir is not None else None
+    if is_main:
+        print(f"precision {precision_reason(cfg.agent.precision, agent.precision, device)}", file=sys.stderr,
+              flush=True)
+    writer = None
+    if is_main and out_dir is not None:
+        made_by = _made_by(cfg, out_dir, agent, world, progress.epoch, init_from, resume)
+        writer = _open_writer(cfg, out_dir, progress.epoch, made_by)
     bar = _open_bar(cfg, progress.epoch) if is_main else None
     my_tests = cfg.test_episodes // world + int(rank < cfg.test_episodes % world)
     agent.prepare_update(cfg.batch_size)  # the compiled update is built before the clock starts
@@ -856,14 +1012,17 @@ def _train(cfg: TrainConfig, out, resume, init_from, stop_after_epochs, lock: Ru
     success_rate = float(progress.rows[-1]["success_rate"]) if progress.rows else float("nan")  # no epoch left
     stopped_early, out_of_time, epoch, epochs_this_process = False, False, start_epoch, 0
     for epoch in range(start_epoch, cfg.epochs):
+        eta = _eta_printer(cfg, world, start_epoch) if is_main and epoch == start_epoch else None
         stats, n_upd, steps, out_of_time = _train_cycles(cfg, agent, buffer, train_envs, spec.T, explore_rng,
-                                                         reward_fn, timer, started)
+                                                         reward_fn, timer, started, eta, demo_buffer)
         with timer("test"):  # greedy episodes split over the workers, then the epoch's sums
-            successes = _test(test_envs, agent, spec.T, my_tests)
-            red = D.all_reduce_sum(np.concatenate([[successes, my_tests, steps], stats.cpu().numpy() / max(1, n_upd)]))
-        success_rate = float(red[0] / max(1.0, red[1]))
-        progress.env_steps += int(red[2])
-        row = _row(epoch + 1, progress.env_steps, success_rate, curriculum.threshold, (red[3:] / world).tolist())
+            counts = _test(test_envs, agent, spec.T, my_tests).as_array()
+            red = D.all_reduce_sum(np.concatenate([counts, [steps], stats.cpu().numpy() / max(1, n_upd)]))
+        nc = counts.size
+        row = _row(epoch + 1, progress.env_steps + int(red[nc]), GraspCounts.from_array(red[:nc]),
+                   curriculum.threshold, (red[nc + 1:] / world).tolist())
+        success_rate = row["success_rate"]
+        progress.env_steps += int(red[nc])
         progress.rows.append(row)
         stopped_early = curriculum.update(success_rate, all_envs)  # the same decision on every worker
         progress.epoch, progress.threshold = epoch + 1, curriculum.threshold
@@ -878,7 +1037,7 @@ def _train(cfg: TrainConfig, out, resume, init_from, stop_after_epochs, lock: Ru
             files.save_checkpoint(agent, progress, cfg.to_dict(), stopped_early, worker_files)
             files.write_metrics(progress.rows, METRIC_FIELDS, epoch + 1)
             _log_row(writer, row, epoch + 1, progress.env_steps)
-        _show(bar, success_rate, curriculum.threshold)
+        _show(bar, row, curriculum.threshold)
         epochs_this_process += 1
         killed = stop_after_epochs is not None and epochs_this_process >= stop_after_epochs
         if stopped_early or out_of_time or killed:

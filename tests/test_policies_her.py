@@ -136,3 +136,43 @@ def test_load_refuses_another_capacity():
     a.store_episodes(*_encoded_episodes(3, T))
     with pytest.raises(ValueError, match="capacity: saved 4 episodes, expected 6"):
         HERReplayBuffer(2, 2, 1, T, size_in_transitions=6 * T).load_state_dict(a.state_dict())
+
+
+def test_energy_priority_replays_the_episodes_where_the_object_rises():
+    from policies.her import EnergyPriority, trajectory_energy
+
+    T, n = 10, 20
+    ag = np.zeros((n, T + 1, 3), np.float32)
+    ag[0, 5:, 2] = 0.1  # one episode lifts the object by 10 cm at step 5
+    ag[1, :, 0] = np.linspace(0, 0.05, T + 1)  # one pushes it slowly
+    lengths = np.full(n, T)
+    e = trajectory_energy(ag, lengths, 2, 0.04, 0.5)
+    assert e[0] > e[1] > 0 and np.all(e[2:] == 0)
+    assert trajectory_energy(ag, np.full(n, 4), 2, 0.04, 0.5)[0] == 0  # the lift came after step 4
+    reward = lambda a, g, info: np.zeros(len(a))  # noqa: E731
+    buf = HERReplayBuffer(3, 3, 1, T, 1000, 0.8, seed=0, energy=EnergyPriority(2, 0.04))
+    buf.store_episodes(np.zeros((n, T + 1, 3), np.float32), ag, np.zeros((n, T, 3), np.float32),
+                       np.zeros((n, T, 1), np.float32))
+    picks = np.concatenate([buf.sample(256, reward)["ag_next"][:, 2] for _ in range(8)])
+    lifted_share = np.mean(picks > 0.05)  # transitions of the lifting episode after its lift
+    assert lifted_share > 0.2  # uniform replay: 1/20 of the episodes x 1/2 of their steps = 0.025
+    plain = HERReplayBuffer(3, 3, 1, T, 1000, 0.8, seed=0)
+    plain.store_episodes(np.zeros((n, T + 1, 3), np.float32), ag, np.zeros((n, T, 3), np.float32),
+                         np.zeros((n, T, 1), np.float32))
+    uniform_share = np.mean(np.concatenate([plain.sample(256, reward)["ag_next"][:, 2] for _ in range(8)]) > 0.05)
+    assert uniform_share < 0.06
+    restored = HERReplayBuffer(3, 3, 1, T, 1000, 0.8, seed=0, energy=EnergyPriority(2, 0.04))
+    restored.load_state_dict(buf.state_dict())
+    np.testing.assert_array_equal(restored.priority, buf.priority)  # recomputed on load
+
+
+def test_energy_priority_needs_an_env_with_an_object(tmp_path):
+    from policies.train import TrainConfig, train
+
+    cfg = TrainConfig.from_dict(dict(env_id="policies.toy_env:PointGoal-v0", epochs=1, cycles=1, rollouts_per_worker=1,
+                                     envs_per_worker=1, n_batches=1, batch_size=8, test_episodes=1, buffer_size=200,
+                                     hidden=[8], progress=False, tensorboard=False, threads=1,
+                                     replay_priority="energy"))
+    with pytest.raises(ValueError, match="replay_priority"):
+        train(cfg, tmp_path / "run")
+    assert not (tmp_path / "run").exists()

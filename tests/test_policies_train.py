@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+import yaml
 
 from policies import cli
 from policies.checkpoint import FORMAT_VERSION, load_file
@@ -54,8 +55,13 @@ def test_outputs_and_same_seed_same_result(tmp_path):
     train(_tiny(seed=3), tmp_path / "b")
     r1, r2 = _rows(tmp_path / "a"), _rows(tmp_path / "b")
     times = [f"t_{p}" for p in PHASES]
-    assert list(r1[0]) == ["epoch", "env_steps", "wall_s", "success_rate", "threshold", "critic_loss",
-                           "actor_loss", "mean_q", "regulariser", *times]
+    assert list(r1[0]) == ["epoch", "env_steps", "wall_s", "success_rate", "success_high", "success_low",
+                           "lift_rate", "threshold", "critic_loss", "actor_loss", "mean_q", "regulariser", *times]
+    assert r1[0]["success_high"] == r1[0]["lift_rate"] == ""  # the point env declares no object height
+    made_by = yaml.safe_load((tmp_path / "a" / "config.yaml").read_text())["made_by"]
+    assert made_by[0]["precision"] == s1["precision"] and made_by[0]["cpu_model"]
+    assert made_by[0]["precision_reason"].startswith(s1["precision"])
+    assert load_config(tmp_path / "a" / "config.yaml").seed == 3  # the record is no setting
     for a, b in zip(r1, r2):
         assert _untimed(a) == _untimed(b)
     prev = 0.0

@@ -418,6 +418,18 @@ class GraspEnv(gym.Env):
         self._gp[K.GPL.DISTANCE] = _positive("distance_threshold", value, "distance (m)")
 
     @property
+    def dt(self) -> float:
+        """The duration of one env step (s): ``N_SUBSTEPS`` physics steps."""
+        return N_SUBSTEPS * self._dt
+
+    @property
+    def object_height_index(self) -> int | None:
+        """The entry of ``achieved_goal`` that is the object's height (``None`` on Reach tasks,
+        whose goal is the palm's): the trainer and ``dextgen eval`` split success by goal height
+        and count lifts with it (:mod:`policies.grasp_metrics`)."""
+        return None if self.reach else 2
+
+    @property
     def palm_target(self) -> np.ndarray:
         """The commanded palm position of the last step: the measured palm then plus the
         translation action (a copy)."""

@@ -1,0 +1,64 @@
+"""Exploration noise kinds: their statistics, their reset per episode, and the config's checks."""
+
+import numpy as np
+import pytest
+
+from policies.ddpg import AgentConfig, DDPGAgent
+from policies.networks import HeadSpec
+from policies.noise import ActionNoise
+from policies.train import TrainConfig, validate_config
+
+
+def _steps(noise: ActionNoise, steps: int, n: int = 64, d: int = 4, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    noise.reset(n, d)
+    return np.stack([noise.sample(rng, n, d) for _ in range(steps)])  # (steps, n, d)
+
+
+def _lag1(x: np.ndarray) -> float:
+    return float(np.corrcoef(x[:-1].reshape(-1), x[1:].reshape(-1))[0, 1])
+
+
+def test_gaussian_is_independent_and_uniform_is_bounded() -> None:
+    g = _steps(ActionNoise("gaussian", 0.2), 200)
+    assert abs(_lag1(g)) < 0.05 and g.std() == pytest.approx(0.2, rel=0.05)
+    u = _steps(ActionNoise("uniform", 0.2), 200)
+    assert np.abs(u).max() <= 0.2 and abs(_lag1(u)) < 0.05
+    assert u.std() == pytest.approx(0.2 / np.sqrt(3), rel=0.05)
+
+
+def test_ou_is_correlated_with_the_gaussian_size_and_restarts_each_episode() -> None:
+    ou = ActionNoise("ou", 0.2, theta=0.15)
+    x = _steps(ou, 400)
+    assert _lag1(x[100:]) == pytest.approx(0.85, abs=0.03)  # 1 - theta
+    assert x[100:].std() == pytest.approx(0.2, rel=0.1)  # stationary std = eps
+    first_std = 0.2 * np.sqrt(1 - 0.85 ** 2)  # one step from 0
+    assert x[0].std() == pytest.approx(first_std, rel=0.15)
+    ou.reset(64, 4)
+    assert ou.sample(np.random.default_rng(1), 64, 4).std() == pytest.approx(first_std, rel=0.15)  # from 0 again
+
+
+def test_the_agent_uses_its_noise_type_and_gaussian_draws_as_before() -> None:
+    heads = [HeadSpec("translation", 0, 3, "tanh")]
+    def agent(kind: str) -> DDPGAgent:
+        return DDPGAgent(4, 3, heads, -np.ones(3), np.ones(3), AgentConfig(hidden=[8], noise_type=kind, random_eps=0.0),
+                         device="cpu")
+    obs, goal = np.zeros((2, 4), np.float32), np.zeros((2, 3), np.float32)
+    a = agent("gaussian")
+    greedy = a.act(obs, goal)
+    noisy = a.act(obs, goal, explore=True, rng=np.random.default_rng(5))
+    rng = np.random.default_rng(5)  # the draws of the former, Gaussian-only path
+    expected = a._host.explore(greedy.copy(), 0.2, 0.0, rng)
+    np.testing.assert_allclose(noisy, expected, atol=1e-6)
+    b = agent("ou")
+    b.reset_noise(2)
+    rng = np.random.default_rng(0)
+    steps = [b.act(obs, goal, explore=True, rng=rng) - b.act(obs, goal) for _ in range(30)]
+    assert _lag1(np.stack(steps)) > 0.6  # correlated over steps
+
+
+def test_bad_noise_settings_are_refused() -> None:
+    with pytest.raises(ValueError, match="noise_type"):
+        validate_config(TrainConfig.from_dict({"noise_type": "pink"}))
+    with pytest.raises(ValueError, match="ou_theta"):
+        validate_config(TrainConfig.from_dict({"noise_type": "ou", "ou_theta": 0.0}))
