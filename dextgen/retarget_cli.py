@@ -40,7 +40,10 @@ def _parser() -> argparse.ArgumentParser:
 
     def common(sp: argparse.ArgumentParser, out_required: bool = True) -> None:
         sp.add_argument("--hand", default="shadow", choices=hand_names())
-        sp.add_argument("--out", required=out_required, help="output folder")
+        sp.add_argument("--out", required=out_required,
+                        help="output folder (new or existing; other files in it are kept)")
+        sp.add_argument("--force", action="store_true",
+                        help="overwrite this tool's outputs (eigengrasps.json, ...) where --out has them")
         sp.add_argument("--json", action="store_true", help="print one JSON summary")
         sp.add_argument("--seed", type=int, default=0)
 
@@ -321,22 +324,32 @@ def _stage_out(out: str) -> str:
     return tempfile.mkdtemp(dir=parent, prefix=f".{os.path.basename(final)}.tmp-")
 
 
-def _publish(staging: str, out: str) -> None:
-    """Replace the folder ``out`` (all of it) by ``staging``: renames, so that ``out`` is
-    always either the old folder or the new one, whole."""
+def _staged_files(staging: str) -> list[str]:
+    """The files written under ``staging``, relative to it, sorted."""
+    return sorted(os.path.relpath(os.path.join(d, f), staging)
+                  for d, _, files in os.walk(staging) for f in files)
+
+
+def _publish(staging: str, out: str, force: bool) -> None:
+    """Move the run's files from ``staging`` into the folder ``out``, one by one (each an atomic
+    rename). Nothing else in ``out`` is touched: a user's own files stay, and so does the
+    folder's mode. Where one of the run's files exists in ``out`` already, nothing is moved
+    unless ``force`` (the error names the file)."""
     final = os.path.abspath(out)
-    if os.path.isdir(final):
-        old = tempfile.mkdtemp(dir=os.path.dirname(final), prefix=f".{os.path.basename(final)}.old-")
-        os.rmdir(old)
-        os.rename(final, old)
-        try:
-            os.rename(staging, final)
-        except BaseException:
-            os.rename(old, final)  # put the old folder back
-            raise
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.rename(staging, final)
+    files = _staged_files(staging)
+    taken = [f for f in files if os.path.lexists(os.path.join(final, f))]
+    if taken and not force:
+        more = f" (and {len(taken) - 1} more of this run's outputs)" if len(taken) > 1 else ""
+        raise ValueError(f"--out {out}: {os.path.join(out, taken[0])} exists{more}; "
+                         f"pass --force to overwrite the tool's outputs (other files in the folder are kept)")
+    for rel in taken:
+        if os.path.isdir(os.path.join(final, rel)) and not os.path.islink(os.path.join(final, rel)):
+            raise ValueError(f"--out {out}: {os.path.join(out, rel)} is a folder; the run writes a file there")
+    os.makedirs(final, exist_ok=True)  # a new folder gets the usual mode (umask)
+    for rel in files:
+        dest = os.path.join(final, rel)
+        os.makedirs(os.path.dirname(dest), exist_ok=True)
+        os.replace(os.path.join(staging, rel), dest)
 
 
 def _unstage(value: Any, staging: str, out: str) -> Any:
@@ -357,13 +370,14 @@ def main(argv: list[str] | None = None) -> int:
     staging = None
     try:
         if out is not None and args.command != "bench":
-            # Written into a temporary folder, then swapped in: a failed run leaves an existing
-            # folder as it was; a successful one replaces all of it (no stale plots).
+            # Written into a temporary folder, then moved in file by file: a failed run leaves
+            # the folder as it was; a successful one adds or (with --force) replaces its own files.
             staging = args.out = _stage_out(out)
         summary = _run(args)
         if staging is not None:
-            _publish(staging, out)
+            _publish(staging, out, args.force)
             summary = _unstage(summary, staging, out)
+            shutil.rmtree(staging, ignore_errors=True)  # ours, and empty of files now
             staging = None
     except (ValueError, OSError, KeyError, RuntimeError) as e:
         print(f"dextgen-retarget: error: {e}", file=sys.stderr)

@@ -16,6 +16,8 @@ from typing import Iterable
 import mujoco
 import numpy as np
 
+from .assets import file_mode
+
 __all__ = ["RenderingUnavailable", "make_renderer", "write_image", "write_video"]
 
 
@@ -40,6 +42,7 @@ def _atomic_target(path: Path) -> tuple[Path, Path]:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
+    os.fchmod(fd, file_mode())  # the usual mode, not mkstemp's 0600
     os.close(fd)
     return path, Path(tmp)
 

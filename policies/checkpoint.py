@@ -53,6 +53,7 @@ __all__ = [
     "POLICY_NAME",
     "atomic_write_bytes",
     "atomic_write_text",
+    "file_mode",
     "atomic_torch_save",
     "load_file",
     "resolve_run_file",
@@ -71,12 +72,28 @@ CHECKPOINT_NAME = "checkpoint.pt"
 POLICY_NAME = "policy.pt"
 
 
+def file_mode() -> int:
+    """The mode a new file gets here (``0o666`` less the umask), which ``mkstemp``'s 0600 would
+    otherwise replace: written files keep the usual permissions."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return 0o666 & ~int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
     """Write ``data`` to ``path`` via a temporary file and ``os.replace``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, file_mode())
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()

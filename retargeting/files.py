@@ -9,6 +9,8 @@ import tempfile
 from collections.abc import Callable, Iterable
 from typing import Any, BinaryIO
 
+from dextgen_ctrl.assets import file_mode
+
 
 def atomic_write(path: str, write: Callable[[BinaryIO], None]) -> None:
     """Write ``path`` through ``write(f)`` on a temporary file in the same folder, then rename.
@@ -19,6 +21,7 @@ def atomic_write(path: str, write: Callable[[BinaryIO], None]) -> None:
     os.makedirs(folder, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=folder, prefix="." + os.path.basename(path) + ".", suffix=".tmp")
     try:
+        os.fchmod(fd, file_mode())  # the usual mode, not mkstemp's 0600
         with os.fdopen(fd, "wb") as f:
             write(f)
             f.flush()

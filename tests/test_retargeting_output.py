@@ -1,4 +1,5 @@
-"""dextgen-retarget's output folder: written beside, then swapped in; nothing lost on a failure."""
+"""dextgen-retarget's output folder: written beside, then moved in file by file; nothing of the
+user's is lost, on a failure or a success."""
 
 import json
 import os
@@ -43,18 +44,41 @@ def test_failed_run_leaves_the_folder_as_it_was(tmp_path, capsys, monkeypatch):
     assert sorted(os.listdir(tmp_path)) == ["constant.npz", "out"]  # no temporary folder left
 
 
-def test_successful_run_replaces_the_whole_folder(tmp_path, capsys):
-    out = _old_folder(tmp_path)
-    assert main(["designed", "--hand", "barrett", "--out", str(out), "--json", "--no-plots"]) == 0
+def test_successful_run_keeps_the_users_files_and_the_folder_mode(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    os.chmod(out, 0o755)
+    (out / "keep.txt").write_text("mine")
+    old = os.umask(0o022)
+    try:
+        assert main(["designed", "--hand", "barrett", "--out", str(out), "--json", "--no-plots"]) == 0
+    finally:
+        os.umask(old)
     s = json.loads(capsys.readouterr().out)
-    assert sorted(os.listdir(out)) == ["eigengrasps.json"]  # the stale plot is gone
+    assert sorted(os.listdir(out)) == ["eigengrasps.json", "keep.txt"]
+    assert (out / "keep.txt").read_text() == "mine"
+    assert os.stat(out).st_mode & 0o777 == 0o755
+    assert os.stat(out / "eigengrasps.json").st_mode & 0o777 == 0o644  # not mkstemp's 0600
     assert s["eigengrasps"] == str(out / "eigengrasps.json")
     assert json.loads((out / "eigengrasps.json").read_text())["hand"] == "barrett"
-    assert sorted(os.listdir(tmp_path)) == ["out"]
+    assert sorted(os.listdir(tmp_path)) == ["out"]  # no temporary folder left
     # a new folder (and its parents) is made
     new = tmp_path / "a" / "b"
     assert main(["designed", "--hand", "barrett", "--out", str(new), "--no-plots"]) == 0
     assert (new / "eigengrasps.json").is_file()
+
+
+def test_the_tools_own_outputs_are_overwritten_only_with_force(tmp_path, capsys):
+    out = _old_folder(tmp_path)
+    before = _snapshot(out)
+    assert main(["designed", "--hand", "barrett", "--out", str(out), "--no-plots"]) == 2
+    err = capsys.readouterr().err
+    assert f"{out / 'eigengrasps.json'} exists" in err and "--force" in err
+    assert _snapshot(out) == before
+    assert sorted(os.listdir(tmp_path)) == ["out"]
+    assert main(["designed", "--hand", "barrett", "--out", str(out), "--no-plots", "--force"]) == 0
+    assert json.loads((out / "eigengrasps.json").read_text())["hand"] == "barrett"
+    assert (out / "stale.png").read_bytes() == b"old plot"  # not the tool's output this time: kept
 
 
 def test_out_pointing_at_a_file_is_an_error(tmp_path, capsys):
