@@ -7,7 +7,7 @@ TORCH_INDEX ?=
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.dextgen-setup
 DEMO_DIR ?= out/demo
-PYTEST_ARGS ?= -n 2
+PYTEST_ARGS ?= -n 2 -rs
 
 .PHONY: setup sysdeps test demo clean-demo help
 

@@ -285,7 +285,7 @@ def test_attach_with_prefix_keeps_couplings() -> None:
 
 # ----------------------------------------------------------------------------- pinocchio
 def test_pinocchio_loads_and_agrees() -> None:
-    pin = pytest.importorskip("pinocchio")
+    import pinocchio as pin
     model, data = load()
     pmodel = pin.buildModelFromMJCF(str(XML))
     pdata = pmodel.createData()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import warnings
 from functools import lru_cache
 
@@ -18,18 +19,13 @@ from dextgen_ctrl.envs import grasp_env as ge
 from dextgen_ctrl.envs import layout as L
 
 
-@lru_cache(maxsize=None)
-def _barrett_available() -> bool:
-    try:
-        ge._scene("barrett", None)
-        return True
-    except Exception:  # noqa: BLE001 - the Barrett MJCF is being written elsewhere
-        return False
+def _skip_without_egl() -> None:
+    """Skip a rendering test only where this machine has no EGL library (and MuJoCo renders
+    through EGL); any other failure of the renderer fails the test."""
+    import ctypes.util
 
-
-def _skip_missing(env_id: str) -> None:
-    if "Barrett" in env_id and not _barrett_available():
-        pytest.skip("robots/barrett/barrett.xml missing or not loadable")
+    if os.environ.get("MUJOCO_GL", "egl") == "egl" and ctypes.util.find_library("EGL") is None:
+        pytest.skip("no libEGL on this machine (apt-get install libegl1 libegl-mesa0)")
 
 
 @lru_cache(maxsize=None)
@@ -39,7 +35,6 @@ def _env(env_id: str, **kwargs) -> gym.Env:
 
 
 def _make(env_id: str, **kwargs) -> gym.Env:
-    _skip_missing(env_id)
     return _env(env_id, **kwargs)
 
 
@@ -612,10 +607,8 @@ def test_render_rgb_array() -> None:
                    disable_env_checker=True)
     try:
         env.reset(seed=0)
-        try:
-            frame = env.render()
-        except Exception as e:  # noqa: BLE001
-            pytest.skip(f"offscreen rendering unavailable: {e}")
+        _skip_without_egl()
+        frame = env.render()
         assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8 and frame.std() > 0
     finally:
         env.close()
@@ -660,13 +653,9 @@ def test_render_episodes_writes_mp4(tmp_path) -> None:
         calls.append(obs["observation"].shape)
         return np.zeros(3, np.float32)
 
-    try:
-        out = render_episodes("DextGen/ParallelJawReach-v2", tmp_path / "v.mp4", policy=policy, episodes=2,
-                              env_kwargs={"width": 64, "height": 48}, max_steps=2)
-    except Exception as e:  # noqa: BLE001
-        if "render" in str(e).lower() or "EGL" in str(e):
-            pytest.skip(f"offscreen rendering unavailable: {e}")
-        raise
+    _skip_without_egl()
+    out = render_episodes("DextGen/ParallelJawReach-v2", tmp_path / "v.mp4", policy=policy, episodes=2,
+                          env_kwargs={"width": 64, "height": 48}, max_steps=2)
     assert out.is_file() and out.stat().st_size > 0 and len(calls) == 4
     with pytest.raises(ValueError, match="exactly one"):
         render_episodes("DextGen/ParallelJawReach-v2", tmp_path / "w.mp4")

@@ -66,7 +66,7 @@ def _worker(rank: int, world: int, out_dir: str) -> None:
 
 
 def test_sync_across_two_gloo_processes(tmp_path):
-    mp = pytest.importorskip("torch.multiprocessing")
+    import torch.multiprocessing as mp
     mp.spawn(_worker, args=(2, str(tmp_path)), nprocs=2, join=True)
     r0, r1 = np.load(tmp_path / "r0.npz"), np.load(tmp_path / "r1.npz")
     all_data = np.concatenate([np.random.default_rng(r).normal(r * 3.0, 1.0 + r, size=(100 + 50 * r, 3))

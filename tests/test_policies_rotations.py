@@ -87,9 +87,9 @@ def test_geodesic_angle():
     assert geodesic_angle_6d(matrix_to_rot6d(R1), matrix_to_rot6d(R2)).item() == pytest.approx(0.7, abs=1e-9)
 
 
-def test_numpy_twin_if_present():
-    """Compare with the numpy twin in dextgen_ctrl.rotations, when it exists."""
-    rot = pytest.importorskip("dextgen_ctrl.rotations")
+def test_numpy_twin():
+    """Compare with the numpy twin in dextgen_ctrl.rotations."""
+    from dextgen_ctrl import rotations as rot
     x = np.random.default_rng(0).standard_normal((200, 6))
     x = np.concatenate([x, [[0, 0, 0, 0, 0, 0], [1, 0, 0, 2, 0, 0], [0, 0, 0, 0, 1, 0], [1, 1, 1, -2, -2, -2]]])
     R_t = rot6d_to_matrix(torch.as_tensor(x)).numpy()

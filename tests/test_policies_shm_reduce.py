@@ -70,7 +70,7 @@ def _worker(rank: int, world: int, out_dir: str) -> None:
 
 @pytest.mark.parametrize("world", [2, 3])
 def test_shm_average_equals_gloo_all_reduce(tmp_path, world):
-    mp = pytest.importorskip("torch.multiprocessing")
+    import torch.multiprocessing as mp
     mp.spawn(_worker, args=(world, str(tmp_path)), nprocs=world, join=True)
     runs = [np.load(tmp_path / f"r{r}.npz") for r in range(world)]
     for r in runs:
@@ -133,7 +133,7 @@ def _agent_worker(rank: int, world: int, out_dir: str) -> None:
 def test_bf16_update_on_the_shared_row_matches_the_collective(tmp_path):
     """The bf16 update averaging in place in the shared row: after updates on different
     batches the workers hold the same weights, those the gloo all_reduce gives."""
-    mp = pytest.importorskip("torch.multiprocessing")
+    import torch.multiprocessing as mp
     mp.spawn(_agent_worker, args=(2, str(tmp_path)), nprocs=2, join=True)
     a0, a1 = (np.load(tmp_path / f"a{r}.npz") for r in range(2))
     np.testing.assert_array_equal(a0["shm"], a1["shm"])

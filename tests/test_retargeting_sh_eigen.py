@@ -4,6 +4,7 @@ ShadowHand, the CLI, and the shipped real eigengrasp file."""
 import json
 import os
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,7 +16,9 @@ from retargeting.sh_eigen import SH_EIGEN_NAMES, SHADOW_COLUMNS, ShadowColumnMap
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 EG = os.path.join(ROOT, "robots", "eigengrasps")
-DATA = "/work/shared/data/contactpose_shadow"
+# the authors' ShadowHand fits of ContactPose, where CI and every checkout have them: shared/ beside
+# the repository
+DATA = str(Path(__file__).resolve().parents[2] / "shared" / "data" / "contactpose_shadow")
 
 
 @lru_cache(maxsize=None)
@@ -232,8 +235,11 @@ def test_default_shadow_eigengrasp_file_is_the_real_one():
     assert e.n_samples == 1874 and e.source["dataset"] == "ContactPose"
 
 
-@pytest.mark.skipif(not os.path.isdir(DATA), reason="the sh_eigen data is not on this machine")
 def test_real_data_reproduces_the_shipped_file(tmp_path, capsys):
+    if not os.path.isdir(DATA):
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"the sh_eigen data is missing at {DATA} (CI has shared/ beside the repository)")
+        pytest.skip(f"the sh_eigen data is not on this machine ({DATA})")
     assert main(["joints", DATA, "--format", "sh_eigen", "--hand", "shadow", "--out", str(tmp_path), "--json",
                  "--no-plots"]) == 0
     s = json.loads(capsys.readouterr().out)

@@ -61,7 +61,7 @@ def test_panda_flange_matches_pinocchio(hand: str) -> None:
 def test_hand_fingertips_match_pinocchio(hand: str) -> None:
     """The hand description exported with MjSpec.to_xml(), loaded by Pinocchio (root pose
     corrected), agrees with MuJoCo on every fingertip at random hand configurations."""
-    robot_hand = pytest.importorskip("retargeting.robot_hand")
+    from retargeting import robot_hand
     rh = robot_hand.RobotHand.from_hand(hand)
     spec = scene.hand_spec(hand)
     model = spec.compile()
