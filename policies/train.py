@@ -745,7 +745,7 @@ def _seed_envs(cfg: TrainConfig, envs: Sequence[gym.Env], rank: int, progress: P
     progress.envs_seeded = True
 
 
-def _made_by(cfg: TrainConfig, out_dir: Path, agent: DDPGAgent, world: int, start_epoch: int,
+def _made_by(cfg: TrainConfig, out_dir: Path, agent: DDPGAgent, worker: _Worker, start_epoch: int,
              init_from, resume) -> list[dict]:
     """``config.yaml``'s record of what made the run, one entry per segment (a resumed run adds
     one): the host (:func:`policies.host.describe`: CPU model, precision path and why, commit),
@@ -760,7 +760,8 @@ def _made_by(cfg: TrainConfig, out_dir: Path, agent: DDPGAgent, world: int, star
         except (OSError, yaml.YAMLError):
             earlier = []
     seg = {"started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "start_epoch": start_epoch,
-           "workers": world, **describe(cfg.agent.precision, agent.precision, agent.device),
+           "workers": worker.world, "grad_reduce": worker.reducer.mode,
+           **describe(cfg.agent.precision, agent.precision, agent.device),
            "init_from": None if init_from is None else str(init_from),
            "resume": None if resume is None else str(resume)}
     return earlier + [seg]
@@ -997,7 +998,7 @@ def _train(cfg: TrainConfig, out, resume, init_from, stop_after_epochs, lock: Ru
               flush=True)
     writer = None
     if is_main and out_dir is not None:
-        made_by = _made_by(cfg, out_dir, agent, world, progress.epoch, init_from, resume)
+        made_by = _made_by(cfg, out_dir, agent, worker, progress.epoch, init_from, resume)
         writer = _open_writer(cfg, out_dir, progress.epoch, made_by)
     bar = _open_bar(cfg, progress.epoch) if is_main else None
     my_tests = cfg.test_episodes // world + int(rank < cfg.test_episodes % world)
