@@ -58,6 +58,7 @@ class Policy:
         self.episode_length: int = int(payload.get("episode_length") or 0)
         self.epoch: int = int(payload.get("epoch") or 0)
         self.train_success_rate = payload.get("success_rate")
+        self.action_digest: str | None = payload.get("action_digest")
 
     def check_env(self, env) -> None:
         """Raise a ``ValueError`` when ``env``'s observation, goal or action size differs from
@@ -75,6 +76,11 @@ class Policy:
         if diff:
             raise ValueError(f"env {_env_name(env)} does not fit this policy, trained on {self.env_id}: "
                              f"sizes {', '.join(diff)}")
+        digest = getattr(getattr(env, "unwrapped", env), "action_digest", None)
+        if self.action_digest is not None and digest is not None and digest != self.action_digest:
+            raise ValueError(f"env {_env_name(env)}: its action means something else than when this policy "
+                             f"trained (action_digest {digest[:12]} against {self.action_digest[:12]}): the "
+                             f"eigengrasp file changed, or its path resolves to another file now")
 
     @torch.no_grad()
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:

@@ -462,6 +462,8 @@ class EnvSpec:
     orientation_repr: str | None
     observation_layout: dict
     has_curriculum: bool
+    #: what the env's action means, where the env says (``action_digest``: e.g. its eigengrasp basis)
+    action_digest: str | None = None
 
 
 def _layout_to_lists(layout) -> dict:
@@ -508,6 +510,7 @@ def inspect_env(env: gym.Env, episode_length: int = 0) -> EnvSpec:
         # The curriculum runs on Orient tasks: a settable angle_threshold and a goal with
         # orientation entries (an env may carry the attribute on position-only tasks too).
         hasattr(u, "angle_threshold") and np.asarray(getattr(u, "goal_orientation_indices", [])).size > 0,
+        getattr(u, "action_digest", None),
     )
 
 
@@ -590,6 +593,7 @@ def policy_payload(agent: DDPGAgent, spec: EnvSpec, cfg: TrainConfig, threshold:
         "episode_length": spec.T,
         "epoch": epoch,
         "success_rate": success,
+        "action_digest": spec.action_digest,
     }
 
 
@@ -704,6 +708,19 @@ def _sample(buffer: HERReplayBuffer, demo_buffer: HERReplayBuffer | None, cfg: T
     out = {k: np.concatenate((batch[k], demo[k])) for k in batch}
     out["n_demo"] = cfg.demo_batch
     return out
+
+
+def _check_action_digest(run: Path, spec: EnvSpec) -> None:
+    """Refuse to resume ``run`` when the env's action now means something else than when the run
+    trained (its policy file's ``action_digest``: e.g. an edited eigengrasp file)."""
+    path = run / "policy.pt"
+    if spec.action_digest is None or not path.is_file():
+        return
+    saved = torch.load(path, map_location="cpu", weights_only=True).get("action_digest")
+    if saved is not None and saved != spec.action_digest:
+        raise ValueError(f"--resume {run}: the env's action basis differs from the run's (action_digest "
+                         f"{spec.action_digest[:12]} against {saved[:12]} in {path}): its eigengrasp file "
+                         f"changed, or its path resolves to another file now")
 
 
 def _claim_folder(out_dir: Path | None, resume, lock: RunLock | None) -> str | None:
@@ -986,6 +1003,8 @@ def _train(cfg: TrainConfig, out, resume, init_from, stop_after_epochs, lock: Ru
                       cfg.agent, spec.obs_raw, spec.goal_raw, device, worker.reducer)
     buffer = HERReplayBuffer(spec.obs_dim, spec.goal_dim, spec.act_dim, spec.T, cfg.buffer_size,
                              future_p_from_k(cfg.replay_k), buffer_rng, energy)
+    if resume is not None:
+        _check_action_digest(Path(resume), spec)
     progress = _start_progress(cfg, spec, resume, init_from, agent, buffer, explore_rng, all_envs, rank, world)
     # (a resumed run's normalisers hold the demonstrations already)
     demo_buffer = _demo_buffer(cfg, spec, demos, agent, rank, count=resume is None)

@@ -70,3 +70,30 @@ def test_the_scripted_grasp_lifts_and_a_still_hand_does_not(env_id: str) -> None
     for seed in range(3):
         still = still + _run(env, lambda o: np.zeros(env.action_space.shape, np.float32), seed)
     assert still.lifted == 0 and still.high_successes == 0
+
+
+def test_a_changed_eigengrasp_file_changes_the_action_digest_and_is_refused(tmp_path) -> None:
+    import json
+
+    from dextgen_ctrl.envs.grasp_env import default_eigengrasp_file
+    from policies.evaluate import Policy
+
+    src = json.loads(default_eigengrasp_file("shadow").read_text())
+    swapped = dict(src, components=[[-x for x in src["components"][1]], src["components"][0], *src["components"][2:]])
+    (tmp_path / "same.json").write_text(json.dumps(src))
+    (tmp_path / "swapped.json").write_text(json.dumps(swapped))
+    digest = {name: gym.make("DextGen/ShadowSphere-v2", eigengrasps=str(tmp_path / f"{name}.json"),
+                             n_eigengrasps=7).unwrapped.action_digest for name in ("same", "swapped")}
+    default = gym.make("DextGen/ShadowSphere-v2", n_eigengrasps=7).unwrapped.action_digest
+    assert digest["same"] == default != digest["swapped"]
+    assert gym.make("DextGen/ShadowSphere-v2").unwrapped.action_digest != default  # 20 joints: another action
+
+    env = gym.make("DextGen/ShadowSphere-v2", eigengrasps=str(tmp_path / "swapped.json"), n_eigengrasps=7)
+    pol = Policy.__new__(Policy)  # only what check_env reads
+    u = env.unwrapped
+    pol.obs_dim, pol.goal_dim = u.observation_space["observation"].shape[0], u.observation_space["desired_goal"].shape[0]
+    pol.act_dim, pol.env_id, pol.action_digest = env.action_space.shape[0], "DextGen/ShadowSphere-v2", default
+    with pytest.raises(ValueError, match="eigengrasp file changed"):
+        pol.check_env(env)
+    pol.action_digest = digest["swapped"]
+    pol.check_env(env)  # the same basis: accepted

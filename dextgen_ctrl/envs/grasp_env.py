@@ -45,6 +45,7 @@ Stepping again before ``reset`` keeps returning that.
 from __future__ import annotations
 
 import copy
+import hashlib
 import math
 from functools import lru_cache
 from pathlib import Path
@@ -416,6 +417,20 @@ class GraspEnv(gym.Env):
     @distance_threshold.setter
     def distance_threshold(self, value: float) -> None:
         self._gp[K.GPL.DISTANCE] = _positive("distance_threshold", value, "distance (m)")
+
+    @property
+    def action_digest(self) -> str | None:
+        """A digest (sha256) of what the hand action means: the hand map's limits, mean and basis
+        (the eigengrasps, where the hand acts through them). A policy stores it, and evaluating
+        or resuming it on an env whose digest differs (an eigengrasp file edited since, or a
+        relative path that now resolves to another file) is refused. ``None`` on Reach tasks."""
+        hm = self._hand_map
+        if hm is None:
+            return None
+        h = hashlib.sha256()
+        for a in (hm.low, hm.high, hm.mean, hm.basis):
+            h.update(np.ascontiguousarray(a, np.float64).tobytes())
+        return h.hexdigest()
 
     @property
     def dt(self) -> float:
