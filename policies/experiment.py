@@ -144,8 +144,12 @@ def load_experiment(name_or_path: str | Path) -> Experiment:
         config = Path(_need(a, "config", where, str))
         if not config.is_absolute() and not config.is_file():
             config = EXPERIMENTS_DIR.parent / config  # relative to the repository
+        sets = dict(a.get("set") or {})
+        if isinstance(sets.get("demos"), str) and not Path(sets["demos"]).is_absolute() \
+                and not Path(sets["demos"]).is_file():
+            sets["demos"] = str(EXPERIMENTS_DIR.parent / sets["demos"])  # relative to the repository
         arms.append(Arm(_need(a, "name", where, str), str(config), _need(a, "env_id", where, str),
-                        dict(a.get("env_kwargs") or {}), dict(a.get("set") or {}), a.get("init_from")))
+                        dict(a.get("env_kwargs") or {}), sets, a.get("init_from")))
     names = [a.name for a in arms]
     if len(set(names)) != len(names):
         raise ValueError(f"{path}: arms: names must differ, got {names}")

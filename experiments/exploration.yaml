@@ -1,0 +1,45 @@
+# The paper's future work (its limitations section): exploration schemes and noise types, compared
+# on the task where the paper's recipe only pushes. DextGen/BarrettSphere-v2 with the paper's plain
+# recipe rolls the sphere to goals on the table and never lifts it (high goals 0.00 at 4.8M,
+# docs/results/paper.md); each arm adds one exploration aid (docs/usage.md), the same budget for all.
+# metrics.csv and summary.csv carry the high-goal success and the lift rate: the grasp itself.
+#
+# The demonstrations: 100 episodes of the env's scripted grasp (all successful), recorded with
+#   dextgen demos --env DextGen/BarrettSphere-v2 --episodes 100 --seed 100000 --out experiments/demos/barrett_sphere_100.npz
+# (seeds apart from the training and test episodes').
+name: exploration
+title: "Exploration aids on DextGen/BarrettSphere-v2"
+claim: "the plain recipe pushes; an exploration aid makes the hand lift (high-goal success > 0)"
+arms:
+  - name: plain
+    config: configs/small_machine.yaml
+    env_id: DextGen/BarrettSphere-v2
+  - name: grasped_start
+    config: configs/small_machine.yaml
+    env_id: DextGen/BarrettSphere-v2
+    set: {train_env_kwargs: {start_grasped: 0.5}}
+  - name: demos_bc
+    config: configs/small_machine.yaml
+    env_id: DextGen/BarrettSphere-v2
+    set: {demos: experiments/demos/barrett_sphere_100.npz, precision: fp32}
+  - name: energy
+    config: configs/small_machine.yaml
+    env_id: DextGen/BarrettSphere-v2
+    set: {replay_priority: energy}
+  - name: ou_noise
+    config: configs/small_machine.yaml
+    env_id: DextGen/BarrettSphere-v2
+    set: {noise_type: ou}
+  - name: uniform_noise
+    config: configs/small_machine.yaml
+    env_id: DextGen/BarrettSphere-v2
+    set: {noise_type: uniform}
+  - name: grasped_start_demos_bc
+    config: configs/small_machine.yaml
+    env_id: DextGen/BarrettSphere-v2
+    set: {train_env_kwargs: {start_grasped: 0.5}, demos: experiments/demos/barrett_sphere_100.npz, precision: fp32}
+scales:
+  reduced:
+    workers: 2
+    seeds: [0]
+    budget: 800000
