@@ -648,7 +648,13 @@ def _make_envs(cfg: TrainConfig, made: list) -> tuple[list[gym.Env], list[gym.En
     """This worker's train and test envs (``envs_per_worker`` each) and what the trainer reads
     from them. The envs are also appended to ``made``, so that a later failure closes them."""
     train_kwargs = {**cfg.env_kwargs, **cfg.train_env_kwargs}
-    train_envs = [make_env(cfg.env_id, train_kwargs) for _ in range(cfg.envs_per_worker)]
+    try:
+        train_envs = [make_env(cfg.env_id, train_kwargs) for _ in range(cfg.envs_per_worker)]
+    except ValueError as e:
+        if not cfg.train_env_kwargs:
+            raise
+        raise ValueError(f"config: field 'train_env_kwargs' {json.dumps(cfg.train_env_kwargs, default=str)} "
+                         f"(over env_kwargs {json.dumps(cfg.env_kwargs, default=str)}): {e}") from None
     test_envs = [make_env(cfg.env_id, cfg.env_kwargs) for _ in range(cfg.envs_per_worker)]
     made += train_envs + test_envs
     spec = inspect_env(train_envs[0], cfg.episode_length)
@@ -1140,7 +1146,13 @@ def config_from_args(args: argparse.Namespace) -> tuple[TrainConfig, Path, Path 
         if "=" not in item:
             raise ValueError(f"--set {item!r}: expected KEY=VALUE")
         k, v = item.split("=", 1)
-        overrides[k.strip()] = yaml.safe_load(v)
+        try:
+            overrides[k.strip()] = yaml.safe_load(v)
+        except yaml.YAMLError as e:
+            where = getattr(e, "problem_mark", None)
+            at = f" at column {where.column + 1}" if where is not None else ""
+            raise ValueError(f"--set {item!r}: the value is not valid YAML{at} "
+                             f"({getattr(e, 'problem', None) or e})") from None
     if args.no_progress:
         overrides["progress"] = False
     if args.no_tensorboard:

@@ -33,10 +33,16 @@ from dextgen_ctrl.envs import ENV_IDS, check_env_request
      r"dextgen render: error: --env-kwargs: not valid JSON"),
     (["bench", "env", "--env", "Nope-v0", "--steps", "10"], r"dextgen bench: error: unknown env id 'Nope-v0'"),
     (["scripted", "--hand", "barrett", "--episodes", "1"], r"give --env ID, or both --hand and --object"),
+    (["train", "--set", "hidden=[1,", "--out", "x.mp4"], r"--set 'hidden=\[1,': the value is not valid YAML at column 4"),
+    (["train", "--env", "DextGen/BarrettSphere-v2", "--set", "train_env_kwargs={start_grasped: 2}", "--out", "x.mp4"],
+     r"field 'train_env_kwargs' \{\"start_grasped\": 2\}.*start_grasped: expected a probability"),
+    (["demos", "--env", "DextGen/ShadowSphere-v2", "--env-kwargs", '{"n_eigengrasps": 7}', "--episodes", "1",
+      "--out", "x.mp4"], r"dextgen demos: error: EnvPickPolicy needs a grasp task with per-actuator hand actions"),
 ])
 def test_clear_errors(argv: list[str], pattern: str, capsys: pytest.CaptureFixture, tmp_path) -> None:
     argv = [str(tmp_path / a) if a == "x.mp4" else a for a in argv]
     assert main(argv) == 2
+    assert not (tmp_path / "x.mp4").exists()  # nothing written
     err = capsys.readouterr().err
     assert "Traceback" not in err and err.count("\n") == 1, err
     assert re.search(pattern, err), err
