@@ -21,6 +21,7 @@ import io
 import itertools
 import math
 import shlex
+import signal
 import subprocess
 import sys
 import warnings
@@ -254,10 +255,50 @@ def run_experiment(exp: Experiment, scale: str, root: Path, seeds: Sequence[int]
     return rows
 
 
+class Stopped(Exception):
+    """The experiment was stopped by a signal; its current run stopped too (its checkpoint kept)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
 def _train(args: Sequence[str]) -> int:
-    """``dextgen train ARGS`` in a child process (its own interpreter, as a run alone)."""
-    return subprocess.call([sys.executable, "-c", "import sys; from policies.cli import train_main; "
-                            "sys.exit(train_main(sys.argv[1:]))", *args])
+    """``dextgen train ARGS`` in a child process (its own interpreter, as a run alone). The child
+    ends with this process: SIGTERM, SIGINT and SIGHUP are passed on to it and waited for (it
+    writes nothing half and releases its run's lock), and the kernel sends it SIGTERM if this
+    process dies (Linux). A signal raises :class:`Stopped` once the child has ended."""
+    from .liveness import pdeathsig_preexec
+
+    proc = subprocess.Popen([sys.executable, "-c", "import sys; from policies.cli import train_main; "
+                             "sys.exit(train_main(sys.argv[1:]))", *args], preexec_fn=pdeathsig_preexec())
+    received: list[int] = []
+
+    def forward(signum, _frame):
+        received.append(signum)
+        try:
+            proc.send_signal(signal.SIGTERM)
+        except OSError:
+            pass
+
+    sigs = [x for x in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)) if x is not None]
+    old = {x: signal.signal(x, forward) for x in sigs}
+    try:
+        while True:
+            try:
+                rc = proc.wait(timeout=0.5)
+                break
+            except subprocess.TimeoutExpired:
+                continue
+    finally:
+        for x, h in old.items():
+            signal.signal(x, h)
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    if received:
+        raise Stopped(received[0])
+    return rc
 
 
 def check(exp: Experiment, scale: str, tmp: Path) -> list[dict]:
@@ -474,6 +515,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                                                          args.dry_run, args.arms)
         runs = plan(exp, args.scale, args.root, drawn_seeds(exp, args.scale, args.root, args.seeds), args.budget)
         outputs = {} if args.dry_run else write_outputs(exp, args.scale, runs)
+    except Stopped as e:
+        print(f"dextgen experiment: stopped by {e}; the current run kept its last checkpoint: the same command "
+              f"resumes it", file=sys.stderr)
+        return 128 + e.signum
     except (ValueError, OSError, RuntimeError, KeyError) as e:
         print(f"dextgen experiment: error: {e}", file=sys.stderr)
         return 2

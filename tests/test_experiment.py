@@ -177,3 +177,38 @@ def test_full_scale_configs_run_one_cycle_with_one_worker(tmp_path: Path, name: 
     experiment; ``DEXTGEN_FULL_TESTS=1`` all four."""
     rows = check(load_experiment(name), "full", tmp_path)
     assert rows and all(r["ok"] for r in rows), rows
+
+
+def test_sigterm_stops_the_experiment_and_its_training_child(tmp_path: Path) -> None:
+    """SIGTERM to `dextgen experiment` ends its `dextgen train` child too (no orphan holding the
+    run's lock), with one line saying how to continue."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    spec = _toy(budget=400000)
+    spec["arms"][0]["set"].update(cycles=50, n_batches=20, early_stop_success=None)  # still training at the signal
+    path = _write(tmp_path, spec)
+    root = tmp_path / "runs"
+    proc = subprocess.Popen([sys.executable, "-c", "import sys; from policies.experiment import main; "
+                             "sys.exit(main(sys.argv[1:]))", str(path), "--root", str(root), "--arms", "a",
+                             "--seeds", "0"], stderr=subprocess.PIPE, text=True)
+    run = root / "toy" / "reduced" / "a_s0"
+    deadline = time.monotonic() + 60
+    child = None
+    while time.monotonic() < deadline and child is None:
+        kids = Path(f"/proc/{proc.pid}/task/{proc.pid}/children")
+        pids = kids.read_text().split() if kids.exists() else []
+        if pids and (run / "metrics.csv").is_file():
+            child = int(pids[0])
+        time.sleep(0.2)
+    assert child is not None, "the training child did not start its first epoch"
+    proc.send_signal(signal.SIGTERM)
+    _out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM
+    assert "stopped by SIGTERM" in err and "resumes it" in err and "Traceback" not in err, err
+    time.sleep(0.5)
+    assert not Path(f"/proc/{child}").exists() or "zombie" in Path(f"/proc/{child}/status").read_text(), \
+        "the training child outlived the experiment"
+    assert (run / "checkpoint.pt").is_file()
