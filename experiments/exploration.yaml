@@ -43,3 +43,5 @@ scales:
     workers: 2
     seeds: [0]
     budget: 800000
+    # the best pair goes on to the issue's 2.4M target (its curve to 800k compares with the rest)
+    budgets: {grasped_start_demos_bc: 2400000}
