@@ -39,7 +39,7 @@ def read_run(run: str | Path) -> dict:
     for field in ("epoch", "env_steps", "success_rate"):
         if field not in rows[0]:
             raise ValueError(f"{path}: column {field!r} missing")
-    label, seed = run.name, None
+    label, seed, host = run.name, None, None
     cfg_path = run / "config.yaml"
     if cfg_path.is_file():
         import yaml
@@ -48,13 +48,20 @@ def read_run(run: str | Path) -> dict:
         kw = cfg.get("env_kwargs") or {}
         label = f"{cfg.get('name', '?')} {cfg.get('env_id', '?')}" + (f" {json.dumps(kw, sort_keys=True)}" if kw else "")
         seed = cfg.get("seed")
+        made_by = cfg.get("made_by") or []
+        if made_by and isinstance(made_by[-1], dict):  # the host of its (last) training segment
+            host = f"{made_by[-1].get('cpu_model', '?')}, {made_by[-1].get('precision', '?')}"
     return {
         "run": str(run),
         "label": label,
         "seed": seed,
+        "host": host,
         "epoch": np.array([int(r["epoch"]) for r in rows]),
         "env_steps": np.array([float(r["env_steps"]) for r in rows]),
         "success": np.array([float(r["success_rate"]) for r in rows]),
+        # success on goals above the table (a pusher's is 0); NaN where not measured
+        "success_high": np.array([float(r["success_high"]) if r.get("success_high") not in (None, "") else np.nan
+                                  for r in rows]),
     }
 
 
@@ -106,6 +113,12 @@ def plot_runs(run_dirs: Sequence[str | Path], out: str | Path, labels: Sequence[
                             (ax_s, agg["steps"], agg["steps_mean"], agg["steps_std"])):
             (line,) = ax.plot(x, m, label=name)
             ax.fill_between(x, np.clip(m - s, 0, 1), np.clip(m + s, 0, 1), color=line.get_color(), alpha=0.25)
+        high = [r for r in rs if np.isfinite(r["success_high"]).any()]
+        if high:  # dotted: the high-goal success, the grasp itself
+            grid = agg["steps"]
+            hs = np.nanmean(np.stack([np.interp(grid, r["env_steps"], np.nan_to_num(r["success_high"]))
+                                      for r in high]), 0)
+            ax_s.plot(grid, hs, ls=":", color=line.get_color(), label=f"{label}: high goals")
         for x, m, s in zip(agg["epochs"], agg["epoch_mean"], agg["epoch_std"]):
             w.writerow([label, agg["n"], "epoch", int(x), f"{m:.6g}", f"{s:.6g}"])
         for x, m, s in zip(agg["steps"], agg["steps_mean"], agg["steps_std"]):
@@ -117,8 +130,12 @@ def plot_runs(run_dirs: Sequence[str | Path], out: str | Path, labels: Sequence[
         ax.set_ylim(-0.02, 1.02)
         ax.grid(alpha=0.3)
     ax_e.legend(fontsize=8, loc="lower right")
-    if title:
-        fig.suptitle(title)
+    if any(ln.get_linestyle() == ":" for ln in ax_s.get_lines()):
+        ax_s.legend(fontsize=8, loc="upper left")
+    hosts = sorted({r["host"] for r in runs if r["host"]})  # a timing-free figure still names its hosts
+    if title or hosts:
+        fig.suptitle(" | ".join([title] if title else []) + (("  " if title else "") + "host: " + "; ".join(hosts)
+                                                              if hosts else ""), fontsize=9)
     fig.tight_layout()
     out = Path(out)
     buf = io.BytesIO()
