@@ -19,6 +19,7 @@ source index), ``covariance.png``, ``variance.png``, ``eigengrasps.png``.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import shutil
 import sys
@@ -32,6 +33,30 @@ from policies.jsonout import dumps as finite_json  # (no NaN in printed JSON)
 from retargeting.hand_source import hand_names
 from retargeting.files import sha256_of_array, sha256_of_files
 from retargeting.pca import Eigengrasps, fit_pca, variance_explained
+
+
+def _count(minimum: int):
+    """An argparse type: an integer >= ``minimum`` (the error names what was given)."""
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {text!r}") from None
+        if v < minimum:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {v}")
+        return v
+    return parse
+
+
+def _positive_mm(text: str) -> float:
+    """An argparse type: a finite distance > 0 (mm)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a distance in mm > 0, got {text!r}") from None
+    if not math.isfinite(v) or v <= 0:
+        raise argparse.ArgumentTypeError(f"expected a finite distance in mm > 0, got {text}")
+    return v
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -48,10 +73,10 @@ def _parser() -> argparse.ArgumentParser:
         sp.add_argument("--seed", type=int, default=0)
 
     def ik(sp: argparse.ArgumentParser) -> None:
-        sp.add_argument("--jobs", type=int, default=1, help="worker processes")
-        sp.add_argument("--threshold-mm", type=float, default=20.0, help="reject grasps whose weighted RMS residual is above this")
+        sp.add_argument("--jobs", type=_count(1), default=1, help="worker processes")
+        sp.add_argument("--threshold-mm", type=_positive_mm, default=20.0, help="reject grasps whose weighted RMS residual is above this")
         sp.add_argument("--free-wrist", action="store_true", help="let the IK rotate the targets about the wrist")
-        sp.add_argument("--starts", type=int, default=3, help="IK starts per grasp (at most)")
+        sp.add_argument("--starts", type=_count(1), default=3, help="IK starts per grasp (at most)")
         sp.add_argument("--no-plots", action="store_true")
         sp.add_argument("--mirror", action="store_true",
                         help="mirror left hands into right hands (without it, left hands are refused)")
@@ -63,7 +88,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("file")
     common(s), ik(s)
     s = sub.add_parser("synthetic", help="retarget synthetic human grasps")
-    s.add_argument("--n", type=int, default=500)
+    s.add_argument("--n", type=_count(1), default=500)
     common(s), ik(s)
     s = sub.add_parser("joints", help="PCA of a joint / command dataset")
     s.add_argument("file", help="an .npz file (--format npz) or an sh_eigen folder (--format sh_eigen)")
@@ -72,13 +97,13 @@ def _parser() -> argparse.ArgumentParser:
                    help="npz: 'commands' or 'joints' arrays; sh_eigen: the authors' ShadowHand fits of ContactPose")
     s.add_argument("--wrist", default="hold", choices=("hold", "data"),
                    help="sh_eigen: hold the wrist at 0 rad (default: the fit leaves it unconstrained) or use its columns")
-    s.add_argument("--plot-eigengrasps", type=int, default=3, metavar="K", help="eigengrasps shown in eigengrasps.png")
+    s.add_argument("--plot-eigengrasps", type=_count(1), default=3, metavar="K", help="eigengrasps shown in eigengrasps.png")
     s.add_argument("--no-plots", action="store_true")
     s = sub.add_parser("designed", help="hand-designed eigengrasps from named postures")
     common(s)
     s.add_argument("--no-plots", action="store_true")
     s = sub.add_parser("bench", help="IK speed and accuracy")
-    s.add_argument("--n", type=int, default=200)
+    s.add_argument("--n", type=_count(1), default=200)
     common(s, out_required=False)
     return p
 

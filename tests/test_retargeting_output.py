@@ -91,3 +91,22 @@ def test_out_pointing_at_a_file_is_an_error(tmp_path, capsys):
     assert main(["designed", "--hand", "barrett", "--out", str(f / "sub"), "--no-plots"]) == 2
     assert "is not a folder" in capsys.readouterr().err
     assert sorted(os.listdir(tmp_path)) == ["file.txt"]
+
+
+import pytest  # noqa: E402
+
+
+@pytest.mark.parametrize("args, message", [
+    (["synthetic", "--jobs", "0"], "--jobs: expected an integer >= 1, got 0"),
+    (["synthetic", "--jobs", "-1"], "--jobs: expected an integer >= 1, got -1"),
+    (["synthetic", "--starts", "0"], "--starts: expected an integer >= 1, got 0"),
+    (["synthetic", "--threshold-mm", "nan"], "--threshold-mm: expected a finite distance in mm > 0, got nan"),
+    (["synthetic", "--n", "0"], "--n: expected an integer >= 1, got 0"),
+    (["joints", "x.npz", "--plot-eigengrasps", "-3"], "--plot-eigengrasps: expected an integer >= 1, got -3"),
+])
+def test_counts_and_thresholds_out_of_range_are_refused(tmp_path, capsys, args, message):
+    with pytest.raises(SystemExit) as e:
+        main([*args, "--hand", "shadow", "--out", str(tmp_path / "o")])
+    assert e.value.code == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
