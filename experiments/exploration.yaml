@@ -12,30 +12,30 @@ title: "Exploration aids on DextGen/BarrettSphere-v2"
 claim: "the plain recipe pushes; an exploration aid makes the hand lift (high-goal success > 0)"
 arms:
   - name: plain
-    config: configs/small_machine.yaml
+    config: configs/parallel_jaw_cube.yaml
     env_id: DextGen/BarrettSphere-v2
   - name: grasped_start
-    config: configs/small_machine.yaml
+    config: configs/parallel_jaw_cube.yaml
     env_id: DextGen/BarrettSphere-v2
     set: {train_env_kwargs: {start_grasped: 0.5}}
   - name: demos_bc
-    config: configs/small_machine.yaml
+    config: configs/parallel_jaw_cube.yaml
     env_id: DextGen/BarrettSphere-v2
     set: {demos: experiments/demos/barrett_sphere_100.npz, precision: fp32}
   - name: energy
-    config: configs/small_machine.yaml
+    config: configs/parallel_jaw_cube.yaml
     env_id: DextGen/BarrettSphere-v2
     set: {replay_priority: energy}
   - name: ou_noise
-    config: configs/small_machine.yaml
+    config: configs/parallel_jaw_cube.yaml
     env_id: DextGen/BarrettSphere-v2
     set: {noise_type: ou}
   - name: uniform_noise
-    config: configs/small_machine.yaml
+    config: configs/parallel_jaw_cube.yaml
     env_id: DextGen/BarrettSphere-v2
     set: {noise_type: uniform}
   - name: grasped_start_demos_bc
-    config: configs/small_machine.yaml
+    config: configs/parallel_jaw_cube.yaml
     env_id: DextGen/BarrettSphere-v2
     set: {train_env_kwargs: {start_grasped: 0.5}, demos: experiments/demos/barrett_sphere_100.npz, precision: fp32}
 scales:
@@ -43,5 +43,8 @@ scales:
     workers: 2
     seeds: [0]
     budget: 800000
+    # the paper's cube config with batch 512 a worker: 2.9x its env steps/s on a CPU without native
+    # bf16 (docs/results/time_to_grasp/), so that 2.4M env steps fit a session here
+    set: {batch_size: 512}
     # the best pair goes on to the issue's 2.4M target (its curve to 800k compares with the rest)
     budgets: {grasped_start_demos_bc: 2400000}
