@@ -132,6 +132,9 @@ def load_file(path: str | os.PathLike, kind: str, map_location: str | torch.devi
     try:
         obj = torch.load(path, map_location=map_location, weights_only=weights_only)
     except Exception as e:  # noqa: BLE001 - re-raised with the file name
+        if weights_only and "weights_only" in str(e):  # a file of another kind (a checkpoint, a worker file)
+            raise ValueError(f"{path}: not a {kind} file (it holds more than weights: a checkpoint or worker file "
+                             f"of a run?); give the run folder or its {kind}.pt") from None
         raise ValueError(f"{path}: cannot be read as a {kind} file ({type(e).__name__}: {e})") from e
     if not isinstance(obj, dict) or "format_version" not in obj:
         raise ValueError(f"{path}: field 'format_version' missing; expected a {kind} file written by policies")
@@ -185,6 +188,10 @@ def folder_problem(out_dir: Path | None, resume, locked_by_me: bool = False) -> 
     process holds it, or a fresh run would overwrite a run's files."""
     if out_dir is None:
         return None
+    if out_dir.exists() and not out_dir.is_dir():
+        return f"--out {out_dir}: is a file, expected a run folder (new or one to --resume)"
+    if not out_dir.exists() and out_dir.parent.exists() and not out_dir.parent.is_dir():
+        return f"--out {out_dir}: its parent {out_dir.parent} is a file, not a folder"
     holder = None if locked_by_me else lock_holder(out_dir)
     if holder is not None:
         return str(RunLock(out_dir)._refuse(holder))

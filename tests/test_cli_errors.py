@@ -76,3 +76,21 @@ def test_measuring_commands_print_json_without_nan(monkeypatch, capsys) -> None:
     out = capsys.readouterr().out
     assert json.loads(out, parse_constant=lambda c: pytest.fail(f"{c} in JSON")) == {
         "hand": "parallel_jaw", "steps_per_s": None, "mean_us": None}
+
+
+def test_train_out_at_a_file_and_eval_of_a_worker_file_say_so(tmp_path, capsys) -> None:
+    from policies import cli
+    from policies.checkpoint import atomic_torch_save
+
+    f = tmp_path / "afile"
+    f.write_text("keep")
+    for out in (f, f / "sub"):
+        assert cli.train_main(["--env", "policies.toy_env:PointGoal-v0", "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert "Traceback" not in err and "Errno" not in err and f"--out {out}:" in err, err
+    assert f.read_text() == "keep"
+    worker = tmp_path / "worker_0.e1.pt"
+    atomic_torch_save({"replay": __import__("numpy").zeros(3), "epoch": 1}, worker, "worker")  # as a run's
+    assert cli.eval_main(["--policy", str(worker)]) == 2
+    err = capsys.readouterr().err
+    assert "not a policy file" in err and "weights_only" not in err, err
