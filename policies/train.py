@@ -26,6 +26,12 @@ Optional attributes of ``env.unwrapped`` used when present:
     int array: observation entries that are orientations, left un-normalised.
 ``goal_orientation_indices``
     int array: goal entries that are orientations, left un-normalised.
+``object_height_index``, ``distance_threshold``, ``dt``
+    where the object's height sits in ``achieved_goal``, the success radius and the env step
+    (s): with them each epoch's row splits the test success by goal height and counts lifts
+    (:mod:`policies.grasp_metrics`), and ``replay_priority: energy`` can weigh the replay.
+``action_digest``
+    a string naming what the action means (e.g. the eigengrasp basis), stored in ``policy.pt``.
 ``angle_threshold``
     settable float (radians) of Orient tasks: the orientation curriculum sets it on
     every train and test env (start pi, divided by 1.25 whenever the test success is
@@ -54,7 +60,9 @@ multi-worker run end with their launcher and when one of them stays stopped
 (:mod:`policies.liveness`). A write that fails (a full disk) ends the run with a message; the
 previous checkpoint is intact.
 
-Each row of ``metrics.csv`` (and TensorBoard's ``time/`` scalars) also has the seconds
+Each row of ``metrics.csv`` has the test ``success_rate`` and, for envs that declare the object's
+height, ``success_high``, ``success_low`` and ``lift_rate``; and (with TensorBoard's ``time/``
+scalars) the seconds
 rank 0 spent in each phase of :data:`policies.timing.PHASES` since the previous row
 (``t_rollout``, ``t_her_sample``, ..., ``t_other``; they add up to the row's wall time).
 A row is complete before ``checkpoint.pt``, which holds it, is written: ``t_checkpoint``
@@ -98,11 +106,11 @@ from .checkpoint import (
 )
 from .curriculum import Curriculum
 from .ddpg import AgentConfig, DDPGAgent
+from .demos import Demos, load_demos
 from .fast_update import PRECISIONS, resolve_precision
 from .grasp_metrics import GraspCounts, count_episodes, height_probe
-from .host import describe, precision_reason
-from .demos import Demos, load_demos
 from .her import EnergyPriority, HERReplayBuffer, future_p_from_k
+from .host import describe, precision_reason
 from .jsonout import dumps
 from .networks import parse_action_layout
 from .noise import NOISE_TYPES
