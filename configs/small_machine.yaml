@@ -1,11 +1,14 @@
-# The cube (and any grasp task) on a small machine: the paper's parallel-jaw config with the
-# per-worker batch cut from 2048 to 256. Everything else is configs/parallel_jaw_cube.yaml's
-# (16 rollouts and 40 updates per worker per cycle, an 80k-step epoch on 2 workers).
+# The cube (and any grasp task) on a small machine without native bf16: the paper's
+# parallel-jaw config with the per-worker batch cut from 2048 to 512. Everything else is
+# configs/parallel_jaw_cube.yaml's (16 rollouts and 40 updates a worker per cycle, an 80k-step
+# epoch on 2 workers).
 #
-# The update is most of an epoch's time on a CPU without native bf16, and its cost scales with
-# the batch: on an AMD EPYC (fp32) 2 workers train 1376 env steps/s against 316 for batch 2048
-# (docs/results/time_to_grasp/). What that costs in env steps to a grasp, and the wall-clock
-# that results, is measured there; configs/parallel_jaw_cube.yaml stays the paper's experiments.
+# On such a CPU (AMD EPYC, fp32) the update is most of an epoch and its cost scales with the
+# batch: 2 workers train 927 env steps/s against 316 at batch 2048, and this config is ahead of
+# the paper's over the first 45 minutes of wall-clock. It needs more env steps to the same success,
+# though, and neither it nor batch 256 reached 0.75 within 45 minutes: the measurements and what
+# bounds them are in docs/results/time_to_grasp/. On a CPU with AMX-BF16, and for the paper's
+# experiments, use configs/parallel_jaw_cube.yaml.
 #
 #   dextgen train --workers 2 --config configs/small_machine.yaml --seed 0 --out runs/cube_fast_s0
 name: small_machine
@@ -15,7 +18,7 @@ cycles: 50
 rollouts_per_worker: 16
 envs_per_worker: 16
 n_batches: 40
-batch_size: 256             # per worker (the paper's 2 x 2048 = 16 x 256 averaged); 2 x 256 here
+batch_size: 512             # per worker (the paper's config: 2048, i.e. its global 16 x 256)
 test_episodes: 160
 early_stop_success: 0.95
 buffer_size: 1000000        # per worker, as the authors'
