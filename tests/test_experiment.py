@@ -16,11 +16,13 @@ from policies.experiment import (EXPERIMENTS_DIR, _band, check, drawn_seeds, loa
 PAPER = ("orientation", "pretraining", "eigengrasps", "shadow_mesh")
 # claim 2 on the parallel jaw: the fallback where the BarrettHand has not learned the sphere
 FALLBACKS = ("pretraining_parallel_jaw",)
+#: experiments beyond the paper's claims
+BEYOND = ("exploration",)
 FULL = os.environ.get("DEXTGEN_FULL_TESTS", "") not in ("", "0")
 
 
 def test_the_paper_experiments_load_and_plan(tmp_path: Path) -> None:
-    assert sorted(p.stem for p in EXPERIMENTS_DIR.glob("*.yaml")) == sorted(PAPER + FALLBACKS)
+    assert sorted(p.stem for p in EXPERIMENTS_DIR.glob("*.yaml")) == sorted((*PAPER, *FALLBACKS, *BEYOND))
     for name in PAPER + FALLBACKS:
         exp = load_experiment(name)
         assert set(exp.scales) == {"reduced", "full"}
@@ -37,6 +39,15 @@ def test_the_paper_experiments_load_and_plan(tmp_path: Path) -> None:
                     assert r.init_from == tmp_path / name / scale / f"{r.arm.init_from}_s{r.seed}"
     exp = load_experiment("orientation")
     assert exp.threshold and {a.env_kwargs["orientation_repr"] for a in exp.arms} == {"6d", "euler"}
+    # beyond the paper: the exploration aids, reduced scale only, every arm on the same config
+    exp = load_experiment("exploration")
+    runs = plan(exp, "reduced", tmp_path)
+    assert {r.arm.env_id for r in runs} == {"DextGen/BarrettSphere-v2"} and len(runs) == len(exp.arms)
+    assert {r.overrides["batch_size"] for r in runs} == {512}
+    assert {r.arm.name: r.epochs for r in runs}["grasped_start_demos_bc"] == 30
+    assert all(r.epochs == 10 for r in runs if r.arm.name != "grasped_start_demos_bc")
+    demo = exp.arm("demos_bc").set["demos"]
+    assert Path(demo).is_file() or (EXPERIMENTS_DIR.parent / demo).is_file()
 
 
 def test_torchrun_command_for_several_machines(tmp_path: Path) -> None:
@@ -119,7 +130,14 @@ def test_milestones_are_each_runs_first_best_last_and_first_crossings() -> None:
              ("scratch", 0, 1, 0.0), ("scratch", 0, 2, 0.75), ("scratch", 1, 1, 0.1)]]
     got = {(m["arm"], m["seed"]): m for m in milestones(rows)}
     assert got[("pre", 0)] == {"arm": "pre", "seed": 0, "epochs": 4, "env_steps": 400, "first_success": 0.7,
-                               "best_success": 0.96, "final_success": 0.9, "steps_to_0.75": 200, "steps_to_0.95": 300}
+                               "best_success": 0.96, "final_success": 0.9, "best_success_high": None,
+                               "final_success_high": None, "final_lift_rate": None,
+                               "steps_to_0.75": 200, "steps_to_0.95": 300}
+    # with the grasp measured: the best and last high-goal success and the last lift rate
+    lifted = [{"arm": "g", "seed": 0, "epoch": e, "env_steps": e, "success_rate": 0.5, "success_high": h,
+               "lift_rate": lr} for e, h, lr in ((1, 0.0, 0.1), (2, 0.6, 0.7), (3, 0.4, 0.5))]
+    m = milestones(lifted)[0]
+    assert (m["best_success_high"], m["final_success_high"], m["final_lift_rate"]) == (0.6, 0.4, 0.5)
     assert got[("scratch", 0)]["steps_to_0.75"] == 200 and got[("scratch", 0)]["steps_to_0.95"] is None
     assert got[("scratch", 1)]["steps_to_0.75"] is None and got[("scratch", 1)]["first_success"] == 0.1
 
