@@ -326,15 +326,21 @@ def validate_config(cfg: TrainConfig, source: str | dict = "config") -> TrainCon
     return cfg
 
 
+#: the fields that may be null (``None``)
+_NULLABLE = ("early_stop_success", "target_clip", "demos")
+
+
 def _coerce(key: str, value: Any, source: str) -> Any:
     if key not in _DEFAULTS:
         known = ", ".join(sorted(_DEFAULTS))
         raise ValueError(f"{source}: unknown field {key!r} (known fields: {known})")
     default = _DEFAULTS[key]
     if value is None or key == "target_clip":
-        if value is None and key not in ("early_stop_success", "target_clip"):
+        if value is None and key not in _NULLABLE:
             raise ValueError(f"{source}: field {key!r} must not be null")
         return value
+    if key == "demos":  # a path (None above)
+        return str(value)
     try:
         if isinstance(default, bool):
             if isinstance(value, str):
