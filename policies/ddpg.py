@@ -232,11 +232,12 @@ class DDPGAgent:
 
     # -- learning ---------------------------------------------------------------------
     def batch_to_torch(self, batch: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
-        """The arrays the update reads, as tensors; ``n_demo`` (the last rows that are
-        demonstrations, default 0) passes through as an int."""
+        """The arrays the update reads, as tensors; where the batch ends in demonstrations,
+        ``n_demo`` (how many rows) passes through as an int."""
         keys = ("obs", "obs_next", "g", "actions", "rewards")
         out = {k: torch.as_tensor(batch[k], device=self.device) for k in keys}
-        out["n_demo"] = int(batch.get("n_demo", 0))
+        if batch.get("n_demo"):
+            out["n_demo"] = int(batch["n_demo"])
         return out
 
     @property
