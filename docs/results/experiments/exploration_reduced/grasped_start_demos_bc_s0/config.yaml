@@ -66,3 +66,16 @@ made_by:
   precision_reason: 'fp32: set in the config (precision: fp32)'
   init_from: null
   resume: null
+- started_utc: '2026-12-22T15:53:01Z'
+  start_epoch: 24
+  workers: 2
+  grad_reduce: shm
+  cpu_model: AMD EPYC
+  cpus: 2
+  native_bf16: false
+  torch: 2.13.0+cpu
+  commit: bab2c78b543c1df5e0dc84445d94a4235813edd5
+  precision: fp32
+  precision_reason: 'fp32: set in the config (precision: fp32)'
+  init_from: null
+  resume: /work/runs/experiments/exploration/reduced/grasped_start_demos_bc_s0
