@@ -268,34 +268,12 @@ def _train(args: Sequence[str]) -> int:
     ends with this process: SIGTERM, SIGINT and SIGHUP are passed on to it and waited for (it
     writes nothing half and releases its run's lock), and the kernel sends it SIGTERM if this
     process dies (Linux). A signal raises :class:`Stopped` once the child has ended."""
+    from .launch import wait_forwarding_signals
     from .liveness import pdeathsig_preexec
 
     proc = subprocess.Popen([sys.executable, "-c", "import sys; from policies.cli import train_main; "
                              "sys.exit(train_main(sys.argv[1:]))", *args], preexec_fn=pdeathsig_preexec())
-    received: list[int] = []
-
-    def forward(signum, _frame):
-        received.append(signum)
-        try:
-            proc.send_signal(signal.SIGTERM)
-        except OSError:
-            pass
-
-    sigs = [x for x in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)) if x is not None]
-    old = {x: signal.signal(x, forward) for x in sigs}
-    try:
-        while True:
-            try:
-                rc = proc.wait(timeout=0.5)
-                break
-            except subprocess.TimeoutExpired:
-                continue
-    finally:
-        for x, h in old.items():
-            signal.signal(x, h)
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+    rc, received = wait_forwarding_signals(proc)
     if received:
         raise Stopped(received[0])
     return rc

@@ -41,6 +41,41 @@ def split_workers(argv: Sequence[str]) -> tuple[int, list[str]]:
     return workers, rest
 
 
+def wait_forwarding_signals(proc: subprocess.Popen, kill_after_s: float | None = None) -> tuple[int, list[int]]:
+    """Wait for ``proc``, passing SIGINT, SIGTERM and SIGHUP on to it as SIGTERM (it stops
+    cleanly); with ``kill_after_s`` it is killed that long after a signal if still running.
+    Returns its exit status and the signals received; ``proc`` never outlives the call."""
+    received: list[int] = []
+
+    def forward(signum, _frame):
+        received.append(signum)
+        try:
+            proc.send_signal(signal.SIGTERM)
+        except OSError:
+            pass
+
+    sigs = [s for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None]
+    old = {s: signal.signal(s, forward) for s in sigs}
+    deadline = None
+    try:
+        while True:
+            try:
+                rc = proc.wait(timeout=0.5)
+                break
+            except subprocess.TimeoutExpired:
+                if received and deadline is None and kill_after_s is not None:
+                    deadline = time.monotonic() + kill_after_s
+                if deadline is not None and time.monotonic() > deadline:  # it did not stop in time
+                    proc.kill()
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return rc, received
+
+
 def launch_workers(workers: int, argv: Sequence[str]) -> int:
     """Run ``python -m torch.distributed.run --standalone --nproc-per-node N -m policies.train
     ARGV`` and wait for it; returns its exit status.
@@ -59,34 +94,7 @@ def launch_workers(workers: int, argv: Sequence[str]) -> int:
     env.setdefault("OMP_NUM_THREADS", "1")
     env[LAUNCHER_PID_ENV] = str(os.getpid())
     proc = subprocess.Popen(cmd, env=env, start_new_session=True, preexec_fn=pdeathsig_preexec())
-    received: list[int] = []
-
-    def forward(signum, _frame):
-        received.append(signum)
-        try:
-            proc.send_signal(signal.SIGTERM)  # torch.distributed.run stops its workers on SIGTERM
-        except OSError:
-            pass
-
-    sigs = [s for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None]
-    old = {s: signal.signal(s, forward) for s in sigs}
-    deadline = None
-    try:
-        while True:
-            try:
-                rc = proc.wait(timeout=0.5)
-                break
-            except subprocess.TimeoutExpired:
-                if received and deadline is None:
-                    deadline = time.monotonic() + 40.0
-                if deadline is not None and time.monotonic() > deadline:  # it did not stop in time
-                    proc.kill()
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+    rc, received = wait_forwarding_signals(proc, kill_after_s=40.0)
     if received:
         print(f"dextgen train: stopped by {signal.Signals(received[0]).name}; the last checkpoint is kept "
               f"(continue with --resume)", file=sys.stderr)
