@@ -65,18 +65,23 @@ def _zeros(rows: int, cols: int, dtype: torch.dtype, device: torch.device) -> to
     return torch.zeros(rows + 1, cols + cols % 2, dtype=dtype, device=device)[:rows, :cols]
 
 
-@functools.lru_cache(maxsize=1)
-def cpu_has_fast_bf16() -> bool:
-    """Whether this CPU multiplies bf16 matrices natively (``amx_bf16`` or ``avx512_bf16``)."""
+def cpuinfo_field(name: str) -> str | None:
+    """The first ``name : value`` of ``/proc/cpuinfo`` (``None`` where there is none)."""
     try:
         with open("/proc/cpuinfo") as f:
             for line in f:
-                if line.startswith("flags"):
-                    flags = set(line.split(":", 1)[1].split())
-                    return bool(flags & {"amx_bf16", "avx512_bf16"})
+                if line.startswith(name):
+                    return line.split(":", 1)[1].strip()
     except OSError:
         pass
-    return False
+    return None
+
+
+@functools.lru_cache(maxsize=1)
+def cpu_has_fast_bf16() -> bool:
+    """Whether this CPU multiplies bf16 matrices natively (``amx_bf16`` or ``avx512_bf16``)."""
+    flags = set((cpuinfo_field("flags") or "").split())
+    return bool(flags & {"amx_bf16", "avx512_bf16"})
 
 
 def resolve_precision(precision: str, device: torch.device | str) -> str:

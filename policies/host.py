@@ -15,7 +15,7 @@ from pathlib import Path
 
 import torch
 
-from .fast_update import cpu_has_fast_bf16
+from .fast_update import cpu_has_fast_bf16, cpuinfo_field
 
 __all__ = ["cpu_model", "precision_reason", "git_commit", "describe"]
 
@@ -23,14 +23,7 @@ __all__ = ["cpu_model", "precision_reason", "git_commit", "describe"]
 @functools.lru_cache(maxsize=1)
 def cpu_model() -> str:
     """The CPU's model name (``/proc/cpuinfo``), else what ``platform`` knows."""
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine() or "unknown"
+    return cpuinfo_field("model name") or platform.processor() or platform.machine() or "unknown"
 
 
 def precision_reason(configured: str, resolved: str, device: torch.device | str) -> str:
