@@ -41,3 +41,14 @@ curriculum_floor: 0.2
 checkpoint_replay: true
 tensorboard: true
 progress: false
+made_by:
+- recorded_afterwards: 'issue 29: this run predates made_by; only what git history shows is filled in'
+  added_in_commit: 9058744606e2557ccd89de8499549635df75e0d9
+  added_utc: '2026-12-16T09:59:20Z'
+  metrics_changed_in:
+  - 9058744606e2557ccd89de8499549635df75e0d9
+  cpu_model: not recorded
+  native_bf16: not recorded
+  precision: not recorded
+  commit: not recorded
+  workers: not recorded

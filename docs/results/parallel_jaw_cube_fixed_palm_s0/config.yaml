@@ -42,3 +42,14 @@ curriculum_floor: 0.2
 checkpoint_replay: true
 tensorboard: true
 progress: false
+made_by:
+- recorded_afterwards: 'issue 29: this run predates made_by; only what git history shows is filled in'
+  added_in_commit: 7910f487c521d64f127fb3b5e289398559677459
+  added_utc: '2026-12-16T10:14:18Z'
+  metrics_changed_in:
+  - 7910f487c521d64f127fb3b5e289398559677459
+  cpu_model: not recorded
+  native_bf16: not recorded
+  precision: not recorded
+  commit: not recorded
+  workers: not recorded

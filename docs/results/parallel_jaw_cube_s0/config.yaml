@@ -41,3 +41,17 @@ curriculum_floor: 0.2
 checkpoint_replay: true
 tensorboard: true
 progress: false
+made_by:
+- recorded_afterwards: 'issue 29: this run predates made_by; only what git history shows is filled in'
+  added_in_commit: 70a80f075ddb2be072c532e6b810eb519d13b9e5
+  added_utc: '2026-12-16T08:55:01Z'
+  metrics_changed_in:
+  - 70a80f075ddb2be072c532e6b810eb519d13b9e5
+  - 88b80ee4ccf52164ada95b9c7cab6c7011d11698
+  - 2bd94b808b5422efb2ee6e41861ea1b0428356d1
+  cpu_model: not recorded
+  native_bf16: not recorded
+  precision: not recorded
+  commit: not recorded
+  workers: not recorded
+  note: 'docs/results/time_to_grasp/table.json gives ran_on: intel for this run (an Intel host with AMX-BF16, by docs/results/time_to_grasp/README.md)'

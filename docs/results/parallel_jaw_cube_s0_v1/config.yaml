@@ -41,3 +41,14 @@ curriculum_floor: 0.2
 checkpoint_replay: true
 tensorboard: true
 progress: true
+made_by:
+- recorded_afterwards: 'issue 29: this run predates made_by; only what git history shows is filled in'
+  added_in_commit: 88b80ee4ccf52164ada95b9c7cab6c7011d11698
+  added_utc: '2026-12-16T10:48:16Z'
+  metrics_changed_in:
+  - 88b80ee4ccf52164ada95b9c7cab6c7011d11698
+  cpu_model: not recorded
+  native_bf16: not recorded
+  precision: not recorded
+  commit: not recorded
+  workers: not recorded

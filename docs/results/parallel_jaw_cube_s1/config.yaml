@@ -41,3 +41,15 @@ curriculum_floor: 0.2
 checkpoint_replay: true
 tensorboard: true
 progress: false
+made_by:
+- recorded_afterwards: 'issue 29: this run predates made_by; only what git history shows is filled in'
+  added_in_commit: 45dab4249f6e8afdaac0c6a0abe09bc9ce58318e
+  added_utc: '2026-12-16T12:00:28Z'
+  metrics_changed_in:
+  - 45dab4249f6e8afdaac0c6a0abe09bc9ce58318e
+  cpu_model: not recorded
+  native_bf16: not recorded
+  precision: not recorded
+  commit: not recorded
+  workers: not recorded
+  note: 'docs/results/time_to_grasp/table.json gives ran_on: intel for this run (an Intel host with AMX-BF16, by docs/results/time_to_grasp/README.md)'

@@ -41,3 +41,15 @@ curriculum_floor: 0.2
 checkpoint_replay: true
 tensorboard: true
 progress: false
+made_by:
+- recorded_afterwards: 'issue 29: this run predates made_by; only what git history shows is filled in'
+  added_in_commit: 39dabe373132b4c6eba6ed24d4aa508afc170dc4
+  added_utc: '2026-12-16T09:48:46Z'
+  metrics_changed_in:
+  - 39dabe373132b4c6eba6ed24d4aa508afc170dc4
+  - 088858bfe4c4b2fdeec9931cd07f66e8dc892099
+  cpu_model: not recorded
+  native_bf16: not recorded
+  precision: not recorded
+  commit: not recorded
+  workers: not recorded

@@ -41,3 +41,15 @@ curriculum_floor: 0.2
 checkpoint_replay: true
 tensorboard: true
 progress: false
+made_by:
+- recorded_afterwards: 'issue 29: this run predates made_by; only what git history shows is filled in'
+  added_in_commit: 666ec564a5c90852139b65d6bd7e1877481de7e6
+  added_utc: '2026-12-16T14:58:39Z'
+  metrics_changed_in:
+  - 666ec564a5c90852139b65d6bd7e1877481de7e6
+  - e51c971af88b880e41f39df07b1ef83d211f6dbc
+  cpu_model: not recorded
+  native_bf16: not recorded
+  precision: not recorded
+  commit: not recorded
+  workers: not recorded

@@ -42,3 +42,15 @@ curriculum_floor: 0.2
 checkpoint_replay: true
 tensorboard: true
 progress: true
+made_by:
+- recorded_afterwards: 'issue 29: this run predates made_by; only what git history shows is filled in'
+  added_in_commit: 7535383b382c37d89b6deaf01a13766e1ea98047
+  added_utc: '2026-12-16T16:19:46Z'
+  metrics_changed_in:
+  - 7535383b382c37d89b6deaf01a13766e1ea98047
+  - a46f38719f4028311702fd586023247b550fb969
+  cpu_model: not recorded
+  native_bf16: not recorded
+  precision: not recorded
+  commit: not recorded
+  workers: not recorded

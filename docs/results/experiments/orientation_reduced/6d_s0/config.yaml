@@ -44,3 +44,17 @@ curriculum_floor: 0.2
 checkpoint_replay: true
 tensorboard: true
 progress: true
+made_by:
+- recorded_afterwards: 'issue 29: this run predates made_by; only what git history shows is filled in'
+  added_in_commit: 92ab3f76fcba94cf9f6bc2496f4b77c1ed4c8669
+  added_utc: '2026-12-16T14:34:42Z'
+  metrics_changed_in:
+  - 92ab3f76fcba94cf9f6bc2496f4b77c1ed4c8669
+  - a448bfd8d811afe9facbd1983f567897a0c9b596
+  - 9901d740d651efdc947542b4e64fde769286050b
+  - 5d1ba9d996b46497db68d8a957c5dbf28031d548
+  cpu_model: not recorded
+  native_bf16: not recorded
+  precision: not recorded
+  commit: not recorded
+  workers: not recorded

@@ -43,3 +43,14 @@ curriculum_floor: 0.2
 checkpoint_replay: true
 tensorboard: true
 progress: true
+made_by:
+- recorded_afterwards: 'issue 29: this run predates made_by; only what git history shows is filled in'
+  added_in_commit: cb9a7fb458936b31e407a565330fc67cb738188a
+  added_utc: '2026-12-16T22:26:35Z'
+  metrics_changed_in:
+  - cb9a7fb458936b31e407a565330fc67cb738188a
+  cpu_model: not recorded
+  native_bf16: not recorded
+  precision: not recorded
+  commit: not recorded
+  workers: not recorded

@@ -43,3 +43,15 @@ curriculum_floor: 0.2
 checkpoint_replay: true
 tensorboard: true
 progress: true
+made_by:
+- recorded_afterwards: 'issue 29: this run predates made_by; only what git history shows is filled in'
+  added_in_commit: 19580a73292fdaad6fc91fbcaf646fa74b470117
+  added_utc: '2026-12-16T23:22:37Z'
+  metrics_changed_in:
+  - 19580a73292fdaad6fc91fbcaf646fa74b470117
+  - f67f7236b2f758a44a2889a48953fb675aed16bb
+  cpu_model: not recorded
+  native_bf16: not recorded
+  precision: not recorded
+  commit: not recorded
+  workers: not recorded

@@ -42,3 +42,14 @@ curriculum_floor: 0.2
 checkpoint_replay: true
 tensorboard: true
 progress: true
+made_by:
+- recorded_afterwards: 'issue 29: this run predates made_by; only what git history shows is filled in'
+  added_in_commit: a448bfd8d811afe9facbd1983f567897a0c9b596
+  added_utc: '2026-12-16T16:11:57Z'
+  metrics_changed_in:
+  - a448bfd8d811afe9facbd1983f567897a0c9b596
+  cpu_model: not recorded
+  native_bf16: not recorded
+  precision: not recorded
+  commit: not recorded
+  workers: not recorded

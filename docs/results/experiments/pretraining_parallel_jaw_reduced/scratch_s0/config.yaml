@@ -42,3 +42,17 @@ curriculum_floor: 0.2
 checkpoint_replay: true
 tensorboard: true
 progress: true
+made_by:
+- recorded_afterwards: 'issue 29: this run predates made_by; only what git history shows is filled in'
+  added_in_commit: 291530e4a5de3cd0dffc3750f1ba8b013c2d095f
+  added_utc: '2026-12-17T04:18:22Z'
+  metrics_changed_in:
+  - 291530e4a5de3cd0dffc3750f1ba8b013c2d095f
+  - 693371307dced5f913330e94a4634e8e1b3054f3
+  - c79752bad5d356ccf5239441c88128070a284dca
+  - 0321a4ec66c93674e41bc2684f89f86bfcf17dfe
+  cpu_model: not recorded
+  native_bf16: not recorded
+  precision: not recorded
+  commit: not recorded
+  workers: not recorded

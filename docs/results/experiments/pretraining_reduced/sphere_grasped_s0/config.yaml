@@ -44,3 +44,15 @@ curriculum_floor: 0.2
 checkpoint_replay: true
 tensorboard: true
 progress: true
+made_by:
+- recorded_afterwards: 'issue 29: this run predates made_by; only what git history shows is filled in'
+  added_in_commit: c221eafa14fc104f7c6c839e2d148ff1d91b38c3
+  added_utc: '2026-12-17T10:23:21Z'
+  metrics_changed_in:
+  - c221eafa14fc104f7c6c839e2d148ff1d91b38c3
+  cpu_model: not recorded
+  native_bf16: not recorded
+  precision: not recorded
+  commit: not recorded
+  workers: not recorded
+  note: docs/results/paper.md says it ran on an AMD CPU without bf16, the update in fp32

@@ -42,3 +42,16 @@ curriculum_floor: 0.2
 checkpoint_replay: true
 tensorboard: true
 progress: true
+made_by:
+- recorded_afterwards: 'issue 29: this run predates made_by; only what git history shows is filled in'
+  added_in_commit: 2a1d7316b2e482088c7c69e459beced841de4a62
+  added_utc: '2026-12-16T22:57:06Z'
+  metrics_changed_in:
+  - 2a1d7316b2e482088c7c69e459beced841de4a62
+  - bc163c39357606bc3103358b72888117dd12a3ef
+  - 89f201baef14279904966dd4db267befdae4a4d5
+  cpu_model: not recorded
+  native_bf16: not recorded
+  precision: not recorded
+  commit: not recorded
+  workers: not recorded

@@ -43,3 +43,15 @@ curriculum_floor: 0.2
 checkpoint_replay: true
 tensorboard: true
 progress: true
+made_by:
+- recorded_afterwards: 'issue 29: this run predates made_by; only what git history shows is filled in'
+  added_in_commit: d42f90320c2a48487804e41b71027e143fca9ca5
+  added_utc: '2026-12-17T04:35:29Z'
+  metrics_changed_in:
+  - d42f90320c2a48487804e41b71027e143fca9ca5
+  - 95c89ac5b5c30a9fe654d40007704c5176d8bd2a
+  cpu_model: not recorded
+  native_bf16: not recorded
+  precision: not recorded
+  commit: not recorded
+  workers: not recorded
