@@ -42,10 +42,10 @@ def test_docs_agree_with_the_files():
     checks = rc.run_checks(REPO)
     bad = [c.line() for c in checks if not c.ok]
     assert not bad, "doc numbers that disagree with their files:\n" + "\n".join(bad)
-    per_doc = {d: sum(c.doc == d for c in checks) for d in (rc.PAPER, rc.README, rc.EXPLORATION, rc.TIME)}
+    per_doc = {d: sum(c.doc == d for c in checks) for d in (rc.PAPER, rc.README, rc.EXPLORATION, rc.TIME, rc.RESULTS)}
     # the coverage the issue asks for: paper.md's tables and the README's results section
     assert per_doc[rc.PAPER] >= 400 and per_doc[rc.README] >= 60, per_doc
-    assert per_doc[rc.EXPLORATION] >= 30 and per_doc[rc.TIME] >= 30, per_doc
+    assert per_doc[rc.EXPLORATION] >= 30 and per_doc[rc.TIME] >= 30 and per_doc[rc.RESULTS] >= 60, per_doc
 
 
 def test_the_20_joint_arm_at_1_2m():

@@ -284,6 +284,19 @@ def bench_json(path: str, key: str, scale: float = 1.0) -> Quantity:
     return json_field(path, key, scale)
 
 
+def parity(precision: str, seed: int, key: str, scale: float = 1.0) -> Quantity:
+    """A field of the bf16/fp32 parity runs' summary (parity_reach_orient/summary.jsonl)."""
+    return jsonl_field("parity_reach_orient/summary.jsonl", {"precision": precision, "seed": seed}, key, scale)
+
+
+def jsonl_failures(env_id: str, kind: str) -> Quantity:
+    """How many of the scripted episodes failed this way (bench_scripted_env.jsonl)."""
+    def fn(root):
+        rows = [json.loads(s) for s in (root / "docs/results/bench_scripted_env.jsonl").read_text().splitlines() if s]
+        return float(next(r for r in rows if r["env_id"] == env_id)["failures"][kind])
+    return Quantity(f"bench_scripted_env.jsonl [{env_id}]: failures {kind}", fn)
+
+
 def bench_share(batch: int) -> Quantity:
     """The update's share of a bench run: its forward, backward and optimiser phases."""
     path = f"time_to_grasp/bench_b{batch}.json"
@@ -300,6 +313,7 @@ README = "README.md"
 PAPER = "docs/results/paper.md"
 EXPLORATION = "docs/results/exploration.md"
 TIME = "docs/results/time_to_grasp/README.md"
+RESULTS = "docs/results/README.md"
 
 
 @dataclass(frozen=True)
@@ -516,6 +530,33 @@ CLAIMS: list[Claim] = [
     claim(EXPLORATION, "and finished its {30} epochs ({2.4M}, {71} min in all)",
           PAIR.final("epoch"), PAIR.final_steps(), PAIR.wall_min()),
 
+    # ---- docs/results/README.md
+    claim(RESULTS, "| seed 1 (`parallel_jaw_cube_s1/`, stopped at {2.0M}: {0.76}) |", CUBE_S1.final_steps(), CUBE_S1.final()),
+    claim(RESULTS, "Seed 0 stopped itself at the authors' early stop (success ≥ 0.95) after {49} minutes.", CUBE_S0.wall_min()),
+    claim(RESULTS, "**met** (0.83); ≥ 0.9 after — **met**\n({0.92} at 1.76M, {0.96} at 1.92M); one run ≤ 2.5 h — **met** "
+                   "({49} min).", CUBE_S0.at(1.76e6), CUBE_S0.at(1.92e6), CUBE_S0.wall_min()),
+    claim(RESULTS, "is slower: {0.54} at 1.6M, 0.75 at {1.84M},\n{0.76} at 2.0M;",
+          CUBE_S1.at(1.6e6), CUBE_S1.first_reach(0.75), CUBE_S1.at(2.0e6)),
+    *(claim(RESULTS, f"| {label} | {seed} | {{0.2}} | {{{floor}}} | {{1.000}} / {{{last3}}} | {{{loss}}} | −{{{q}}} |",
+            parity(prec, seed, "threshold"), parity(prec, seed, "floor_at_env_steps"),
+            parity(prec, seed, "success_last"), parity(prec, seed, "success_last3"), parity(prec, seed, "critic_loss"),
+            parity(prec, seed, "mean_q", -1.0))
+      for label, prec, seed, floor, last3, loss, q in [
+          ("bf16", "bf16", 0, "95k", "0.996", "0.123", "2.32"), ("fp32", "fp32", 0, "75k", "0.996", "0.119", "2.22"),
+          ("bf16", "bf16", 1, "80k", "0.992", "0.122", "2.22"), ("fp32", "fp32", 1, "85k", "1.000", "0.123", "2.30"),
+          ("bf16 compiled", "bf16c", 0, "75k", "0.996", "0.117", "2.11"),
+          ("bf16 compiled", "bf16c", 1, "70k", "1.000", "0.118", "2.07")]),
+    *(claim(RESULTS, f"| `{env}` | {{{pct} %}}", jsonl_field("bench_scripted_env.jsonl", {"env_id": env}, "success_rate"))
+      for env, pct in [("DextGen/ParallelJawCube-v2", 100), ("DextGen/BarrettSphere-v2", 100),
+                       ("DextGen/ShadowSphere-v2", 87), ("DextGen/ParallelJawSphere-v2", 100),
+                       ("DextGen/ParallelJawCylinder-v2", 58)]),
+    claim(RESULTS, "| goal missed {10}, dropped {3} | 60 % met |",
+          jsonl_failures("DextGen/ShadowSphere-v2", "goal_missed"), jsonl_failures("DextGen/ShadowSphere-v2", "dropped")),
+    claim(RESULTS, "| not lifted {35}, goal missed {6}, dropped {1} | — |",
+          jsonl_failures("DextGen/ParallelJawCylinder-v2", "not_lifted"),
+          jsonl_failures("DextGen/ParallelJawCylinder-v2", "goal_missed"),
+          jsonl_failures("DextGen/ParallelJawCylinder-v2", "dropped")),
+
     # ---- time_to_grasp/README.md
     *(claim(TIME, f"| {label} | {{{eps}}} | {{{share} %}} | {{{rel}}}× |",
             bench_json(f"time_to_grasp/bench_b{b}.json", "env_steps_per_s"), bench_share(b),
@@ -725,7 +766,7 @@ def check_claims(claims: list[Claim], root: Path) -> list[Check]:
     return checks
 
 
-TABLE_DOCS = [PAPER, README, EXPLORATION, TIME]
+TABLE_DOCS = [PAPER, README, EXPLORATION, TIME, RESULTS]
 
 
 def run_checks(root: Path = REPO, claims: list[Claim] | None = None) -> list[Check]:
