@@ -31,7 +31,7 @@ mismatch. A number is tied to its file in one of two ways.
 
 A doc number matches when it equals the recomputed value rounded to the doc's digits: "0.04"
 stands for anything in [0.035, 0.045], "1.28M" for 1.275M to 1.285M, "57 %" for 0.565 to 0.575,
-"π" for 3.14159... A quote or a marked table that is no longer in its doc is a mismatch too, so
+"π" for 3.14159..., "five" for 4.5 to 5.5. A quote or a marked table that is no longer in its doc is a mismatch too, so
 editing a number's text means editing its line here.
 """
 from __future__ import annotations
@@ -55,6 +55,9 @@ REPO = HERE.parent.parent
 NUMBER = re.compile(r"π|\d+(?:\.\d+)?(?:\s?%|M|k)?")
 
 
+WORDS = ("zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten", "eleven", "twelve")
+
+
 @dataclass(frozen=True)
 class DocNumber:
     text: str
@@ -64,6 +67,8 @@ class DocNumber:
 
 def parse_number(text: str) -> DocNumber:
     t = text.strip()
+    if t in WORDS:  # "about five times": a whole number
+        return DocNumber(t, float(WORDS.index(t)), 0.5)
     if t == "π":
         return DocNumber(t, math.pi, 0.005)
     scale = 1.0
@@ -163,6 +168,13 @@ class Run:
 
     def wall_min(self) -> Quantity:
         return self._q("wall_s of the last epoch / 60", lambda rows: rows[-1]["wall_s"] / 60)
+
+    def span(self, first: float, last: float, stat: str, col: str = "success_rate") -> Quantity:
+        """min or max of a column over the epochs from `first` to `last` env steps (both included)."""
+        def fn(rows):
+            vals = [r[col] for r in rows if first - 1e-6 <= r["env_steps"] <= last + 1e-6]
+            return {"min": min, "max": max}[stat](vals)
+        return self._q(f"{stat} of {col} from {first:.0f} to {last:.0f}", fn)
 
     def wall_min_at(self, steps: float) -> Quantity:
         return self._q(f"wall_s at {steps:.0f} / 60", lambda rows: row_at(rows, steps)["wall_s"] / 60)
@@ -434,6 +446,11 @@ CLAIMS: list[Claim] = [
     claim(PAPER, "Euler, seed 1: {0.76} at π after {3.36M}, down to {2.01} rad by {4.56M} ({0.63} there at 4.8M).",
           ORE_1.value_first_reach(0.75), ORE_1.first_reach(0.75), ORE_1.min_threshold(), ORE_1.steps_min_threshold(),
           ORE_1.at(4.8e6)),
+    claim(PAPER, "| 4.8M, seeds 0 and 1 ({91.5}–{154} min of wall time per arm and seed) |",
+          Quantity("the least of the four orientation runs' wall_s / 60",
+                   lambda root: min(r.wall_min().get(root) for r in (OR6_0, OR6_1, ORE_0, ORE_1))),
+          Quantity("the most of the four orientation runs' wall_s / 60",
+                   lambda root: max(r.wall_min().get(root) for r in (OR6_0, OR6_1, ORE_0, ORE_1)))),
     claim(PAPER, "First runs (any start yaw) at 1.6M: 6D {0.19}, Euler {0.13} |", ANY6.at(1.6e6), ANYE.at(1.6e6)),
     claim(PAPER, "BarrettHand: the sphere {0.45} after {3.2M}, then a plateau ({0.38} at 4.8M, best {0.49}): a "
                  "push-only policy ({0.80} of the goals on the table, {0.00} of those above it)",
@@ -514,6 +531,22 @@ CLAIMS: list[Claim] = [
     claim(PAPER, "at 0.8M; {50.9} min of wall time in all by its `metrics.csv`)", MESH.wall_min()),
     claim(PAPER, "still rising steeply\n({0.23}, {0.31}, {0.41} over the last three epochs)",
           OR6_0.at(1.44e6), OR6_0.at(1.52e6), OR6_0.at(1.6e6)),
+
+    claim(PAPER, "with {0.51}–{0.74} over its last four epochs there.",
+          OR6_1.span(4.56e6, 4.8e6, "min"), OR6_1.span(4.56e6, 4.8e6, "max")),
+    claim(PAPER, "to 0.34 rad (19°) at 4.72M, with {0.61}–{0.84}\nover its last eight epochs.",
+          OR6_0.span(4.24e6, 4.8e6, "min"), OR6_0.span(4.24e6, 4.8e6, "max")),
+    claim(PAPER, "It has stopped rising: {0.22}–{0.49} over the 20 epochs after 3.2M (its best, {0.4875}, at {3.92M} and\n"
+                 "4.08M).", BSPH.span(3.28e6, 4.8e6, "min"), BSPH.span(3.28e6, 4.8e6, "max"), BSPH.best(), BSPH.best_steps()),
+    claim(PAPER, "full joint control has not ({0.006} at best).", JOINTS.span(0, 8e5, "max")),
+    claim(PAPER, "({0.04} against {0.43} at 1.6M, {11} times less)", JOINTS.at(1.6e6), EIG7.at(1.6e6),
+          ratio(EIG7.at(1.6e6), JOINTS.at(1.6e6))),
+    claim(PAPER, "wavered between {0.33} and {0.51} over\nits last four epochs",
+          EIG7.span(1.36e6, 1.6e6, "min"), EIG7.span(1.36e6, 1.6e6, "max")),
+    claim(PAPER, "still rising at the budget ({0.06}–{0.21} over its\nlast eight epochs)",
+          MESH.span(1.84e6, 2.4e6, "min"), MESH.span(1.84e6, 2.4e6, "max")),
+    claim(PAPER, "(experiment 3: {0.43} at 1.6M) the dumbbell learns about {five} times more slowly ({0.08}\nat 1.6M)",
+          EIG7.at(1.6e6), ratio(EIG7.at(1.6e6), MESH.at(1.6e6)), MESH.at(1.6e6)),
 
     # ---- exploration.md
     claim(EXPLORATION, "It ran {24} epochs ({1.92M} env steps, {56} min)",
@@ -638,8 +671,8 @@ def _steps(label: str) -> DocNumber | None:
 
 
 def _check(doc: str, where: str, text: str, q: Quantity, root: Path) -> Check:
-    number = parse_number(text)
     try:
+        number = parse_number(text)
         value = q.get(root)
     except Exception as e:  # noqa: BLE001 - a missing file or epoch is a mismatch, named
         return Check(doc, where, text, q.what, None, False, f"{type(e).__name__}: {e}")
