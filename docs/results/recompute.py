@@ -29,10 +29,14 @@ mismatch. A number is tied to its file in one of two ways.
    checked number in braces, and one quantity per brace (a run's success at some env steps, its
    best, a JSON field, a line of a text file, ...).
 
+Each experiment's summary.csv, which the write-ups name for the milestones, is checked against
+its runs' metrics.csv as well.
+
 A doc number matches when it equals the recomputed value rounded to the doc's digits: "0.04"
 stands for anything in [0.035, 0.045], "1.28M" for 1.275M to 1.285M, "57 %" for 0.565 to 0.575,
-"π" for 3.14159..., "five" for 4.5 to 5.5. A quote or a marked table that is no longer in its doc is a mismatch too, so
-editing a number's text means editing its line here.
+"π" for 3.14159..., "five" for 4.5 to 5.5. A quote that is no longer in its doc, a marker with
+no table below it and a table against env steps without a marker are mismatches too: editing
+a number's text means editing its line here, and a new table of a run gets its marker.
 """
 from __future__ import annotations
 
@@ -42,7 +46,7 @@ import json
 import math
 import re
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
@@ -50,10 +54,6 @@ HERE = Path(__file__).resolve().parent
 REPO = HERE.parent.parent
 
 # ---------------------------------------------------------------- numbers in the docs ------
-
-# a number as the docs write it: 0.83, 1.6M, 480k, 57 %, π
-NUMBER = re.compile(r"π|\d+(?:\.\d+)?(?:\s?%|M|k)?")
-
 
 WORDS = ("zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten", "eleven", "twelve")
 
@@ -201,15 +201,6 @@ def jsonl_field(path: str, where: dict, key: str, scale: float = 1.0, line: int 
     return Quantity(f"{path} [{sel}]#{line}: {key}", fn)
 
 
-def jsonl_stat(path: str, where: dict, key: str, stat: str) -> Quantity:
-    """min, max or mean of a field over the lines of a JSON-lines file whose fields equal `where`."""
-    def fn(root):
-        rows = [json.loads(s) for s in (root / "docs/results" / path).read_text().splitlines() if s.strip()]
-        vals = [float(r[key]) for r in rows if all(r.get(k) == v for k, v in where.items())]
-        return {"min": min, "max": max, "mean": lambda v: sum(v) / len(v)}[stat](vals)
-    sel = ", ".join(f"{k}={v}" for k, v in where.items())
-    return Quantity(f"{path} [{sel}]: {stat} of {key}", fn)
-
 
 def text_match(path: str, pattern: str, scale: float = 1.0) -> Quantity:
     """The first group of the first match of a regex in a text file (a tool's saved output)."""
@@ -220,13 +211,6 @@ def text_match(path: str, pattern: str, scale: float = 1.0) -> Quantity:
         return float(m.group(1)) * scale
     return Quantity(f"{path}: /{pattern}/", fn)
 
-
-def summary(path: str, arm: str, col: str) -> Quantity:
-    def fn(root):
-        with (root / "docs/results" / path).open(newline="") as f:
-            row = next(r for r in csv.DictReader(f) if r["arm"] == arm)
-        return float(row[col])
-    return Quantity(f"{path} [{arm}]: {col}", fn)
 
 
 # ---------------------------------------------------------------- the runs ------
@@ -799,6 +783,51 @@ def check_claims(claims: list[Claim], root: Path) -> list[Check]:
     return checks
 
 
+def check_summaries(root: Path) -> list[Check]:
+    """Each experiment's summary.csv (the runner's milestones, which the write-ups point to)
+    against its runs' metrics.csv: first, best and last success, the env steps, the env steps to
+    0.75 and 0.95, and the high-goal and lift columns where it has them."""
+    checks = []
+    derived = {  # summary column: (metrics column, how)
+        "env_steps": ("env_steps", "last"), "epochs": ("epoch", "last"),
+        "first_success": ("success_rate", "first"), "best_success": ("success_rate", "max"),
+        "final_success": ("success_rate", "last"), "best_success_high": ("success_high", "max"),
+        "final_success_high": ("success_high", "last"), "final_lift_rate": ("lift_rate", "last"),
+    }
+    for path in sorted((root / "docs/results/experiments").glob("*/summary.csv")):
+        rel = str(path.relative_to(root))
+        with path.open(newline="") as f:
+            rows = list(csv.DictReader(f))
+        for row in rows:
+            run = str(path.parent.relative_to(root / "docs/results") / f"{row['arm']}_s{row['seed']}")
+            try:
+                metrics = _metrics(root, run)
+            except OSError as e:
+                checks.append(Check(rel, f"{row['arm']} seed {row['seed']}", "", "its run", None, False, str(e)))
+                continue
+            for col, text in row.items():
+                if col in ("arm", "seed"):
+                    continue
+                if col.startswith("steps_to_"):
+                    level = float(col.removeprefix("steps_to_"))
+                    value = next((r["env_steps"] for r in metrics if r["success_rate"] >= level), None)
+                    what = f"{run}/metrics.csv: env steps of the first epoch with success_rate >= {level}"
+                elif col in derived:
+                    mcol, how = derived[col]
+                    vals = [r[mcol] for r in metrics]
+                    value = {"first": vals[0], "last": vals[-1], "max": max(vals)}[how]
+                    what = f"{run}/metrics.csv: {how} {mcol}"
+                else:
+                    continue
+                where = f"{row['arm']} seed {row['seed']}, {col}"
+                if text == "":  # not reached
+                    checks.append(Check(rel, where, "(empty)", what, value, value is None))
+                else:
+                    ok = value is not None and abs(float(text) - value) <= 1e-9 * max(1.0, abs(value))
+                    checks.append(Check(rel, where, text, what, value, ok))
+    return checks
+
+
 TABLE_DOCS = [PAPER, README, EXPLORATION, TIME, RESULTS]
 
 
@@ -807,7 +836,7 @@ def run_checks(root: Path = REPO, claims: list[Claim] | None = None) -> list[Che
     checks = check_claims(CLAIMS if claims is None else claims, root)
     for doc in TABLE_DOCS:
         checks += check_tables(doc, (root / doc).read_text(), root)
-    return checks
+    return checks + check_summaries(root)
 
 
 def main(argv: list[str] | None = None) -> int:
