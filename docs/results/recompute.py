@@ -202,6 +202,11 @@ def jsonl_field(path: str, where: dict, key: str, scale: float = 1.0, line: int 
 
 
 
+def pair_diag(pattern: str, scale: float = 1.0) -> Quantity:
+    """A number of the pair's saved diagnose_cube.py output (``diagnosis.txt``)."""
+    return text_match("experiments/exploration_reduced/grasped_start_demos_bc_s0/diagnosis.txt", pattern, scale)
+
+
 def text_match(path: str, pattern: str, scale: float = 1.0) -> Quantity:
     """The first group of the first match of a regex in a text file (a tool's saved output)."""
     def fn(root):
@@ -546,6 +551,21 @@ CLAIMS: list[Claim] = [
                    PAIR.best(), PAIR.best("success_high"), PAIR.best_steps()),
     claim(EXPLORATION, "and finished its {30} epochs ({2.4M}, {71} min in all)",
           PAIR.final("epoch"), PAIR.final_steps(), PAIR.wall_min()),
+
+    claim(EXPLORATION, "Success {0.71} over these {100} episodes", pair_diag(r"epoch \d+: success (\S+),"),
+          pair_diag(r"--episodes (\d+)")),
+    claim(EXPLORATION, "| low ({60}) | {45} | {15} | 0 | 0 |", pair_diag(r"low \S+ \((\d+) goals\)"),
+          pair_diag(r"low goals by outcome: .*?success (\d+)"), pair_diag(r"low goals by outcome: pushed (\d+)")),
+    claim(EXPLORATION, "| high ({40}) | {26} | 0 | {7} | {7} |", pair_diag(r"high \S+ \((\d+) goals\)"),
+          pair_diag(r"high goals by outcome: .*?success (\d+)"), pair_diag(r"high goals by outcome: dropped (\d+)"),
+          pair_diag(r"high goals by outcome: .*?held_off_goal (\d+)")),
+    claim(EXPLORATION, "(mean +{0.80}, +{0.82}, +{0.83}; the lowest",
+          *(pair_diag(r"success on high goals \(\d+\): mean per actuator \[" + r"\S+\s+" * i + r"([-\d.]+)") for i in (1, 2, 3))),
+    claim(EXPLORATION, "goes is −{0.06})", pair_diag(r"success on high goals \(\d+\): .*?lowest \[\S+\s+([-\d.]+)", -1)),
+    claim(EXPLORATION, "(mean +{0.40}, +{0.14}, +{0.37},",
+          *(pair_diag(r"failure on high goals \(\d+\): mean per actuator \[" + r"\S+\s+" * i + r"([-\d.]+)") for i in (1, 2, 3))),
+    claim(EXPLORATION, "down to −{0.57})", pair_diag(r"failure on high goals \(\d+\): .*?lowest \[\S+\s+\S+\s+([-\d.]+)", -1)),
+    claim(EXPLORATION, "every one of the {14} lifted", pair_diag(r"failure on high goals \((\d+)\)")),
 
     # ---- docs/results/README.md
     claim(RESULTS, "| seed 1 (`parallel_jaw_cube_s1/`, stopped at {2.0M}: {0.76}) |", CUBE_S1.final_steps(), CUBE_S1.final()),
