@@ -19,9 +19,10 @@ import importlib.util
 import os
 import site
 import sys
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+
+from dextgen_common.files import atomic_write_bytes, file_mode  # (re-exported)
 
 __all__ = [
     "ROBOTS_DIR",
@@ -101,36 +102,6 @@ def cache_dir() -> Path:
     d = Path(os.environ.get("DEXTGEN_CACHE", Path.home() / ".cache" / "dextgen"))
     d.mkdir(parents=True, exist_ok=True)
     return d
-
-
-def file_mode() -> int:
-    """The mode a new file gets here (``0o666`` less the umask), which ``mkstemp``'s 0600 would
-    otherwise replace: written files keep the usual permissions."""
-    try:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith("Umask:"):
-                    return 0o666 & ~int(line.split()[1], 8)
-    except (OSError, ValueError):
-        pass
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return 0o666 & ~mask
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        os.fchmod(fd, file_mode())
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 @dataclass(frozen=True)

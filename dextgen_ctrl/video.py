@@ -9,14 +9,13 @@ the EGL ones when it can.
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 from typing import Iterable
 
 import mujoco
 import numpy as np
 
-from .assets import file_mode
+from dextgen_common.files import atomic_path
 
 __all__ = ["RenderingUnavailable", "make_renderer", "write_image", "write_video"]
 
@@ -38,39 +37,22 @@ def make_renderer(model: mujoco.MjModel, height: int = 480, width: int = 640) ->
         raise RenderingUnavailable(f"offscreen rendering failed with MUJOCO_GL={backend}: {e}; {hint}") from e
 
 
-def _atomic_target(path: Path) -> tuple[Path, Path]:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.fchmod(fd, file_mode())  # the usual mode, not mkstemp's 0600
-    os.close(fd)
-    return path, Path(tmp)
-
-
 def write_image(path: Path, image: np.ndarray) -> Path:
     """Write an RGB image (PNG, atomically)."""
     import imageio.v3 as iio
 
-    path, tmp = _atomic_target(path)
-    try:
+    with atomic_path(path) as tmp:
         iio.imwrite(tmp, image)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
+    return Path(path)
 
 
 def write_video(path: Path, frames: Iterable[np.ndarray], fps: float = 25.0) -> Path:
     """Write RGB frames as an H.264 mp4 (atomically)."""
     import imageio.v2 as imageio
 
-    path, tmp = _atomic_target(path)
-    try:
+    with atomic_path(path) as tmp:
         with imageio.get_writer(tmp, fps=fps, codec="libx264", macro_block_size=8,
                                 ffmpeg_log_level="error", format="FFMPEG") as w:
             for f in frames:
                 w.append_data(np.asarray(f))
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
+    return Path(path)

@@ -31,7 +31,6 @@ from __future__ import annotations
 import csv
 import io
 import os
-import tempfile
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,6 +38,8 @@ from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 import torch
+
+from dextgen_common.files import atomic_write_bytes, atomic_write_text, file_mode  # (re-exported)
 
 from . import distributed as D
 from .runlock import RunLock, lock_holder
@@ -70,46 +71,6 @@ __all__ = [
 FORMAT_VERSION = 1
 CHECKPOINT_NAME = "checkpoint.pt"
 POLICY_NAME = "policy.pt"
-
-
-def file_mode() -> int:
-    """The mode a new file gets here (``0o666`` less the umask), which ``mkstemp``'s 0600 would
-    otherwise replace: written files keep the usual permissions."""
-    try:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith("Umask:"):
-                    return 0o666 & ~int(line.split()[1], 8)
-    except (OSError, ValueError):
-        pass
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return 0o666 & ~mask
-
-
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temporary file and ``os.replace``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        os.fchmod(fd, file_mode())
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-
-
-def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    """:func:`atomic_write_bytes` of ``text`` in UTF-8."""
-    atomic_write_bytes(path, text.encode("utf-8"))
 
 
 def atomic_torch_save(obj: dict[str, Any], path: str | os.PathLike, kind: str) -> None:

@@ -25,6 +25,8 @@ import threading
 import time
 from typing import Callable, Sequence
 
+from dextgen_common.processes import pid_alive, process_state  # (process_state re-exported)
+
 __all__ = ["LAUNCHER_PID_ENV", "die_with_parent", "pdeathsig_preexec", "process_state", "Watchdog"]
 
 LAUNCHER_PID_ENV = "DEXTGEN_LAUNCHER_PID"
@@ -63,27 +65,7 @@ def pdeathsig_preexec(sig: int = signal.SIGTERM) -> Callable[[], None] | None:
     return preexec
 
 
-def process_state(pid: int) -> str | None:
-    """The state letter of ``/proc/<pid>/stat`` (``R``, ``S``, ``T`` stopped, ``Z`` zombie...),
-    ``"?"`` where there is no ``/proc`` but the process exists, ``None`` when it is gone."""
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[-1].split()[0]
-    except FileNotFoundError:
-        return None
-    except OSError:
-        pass
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return None
-    except PermissionError:
-        pass
-    return "?"
-
-
-def _alive(pid: int) -> bool:
-    return process_state(pid) not in (None, "Z", "X")
+_alive = pid_alive
 
 
 def _say(msg: str) -> None:

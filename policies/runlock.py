@@ -18,6 +18,8 @@ import sys
 import time
 from pathlib import Path
 
+from dextgen_common.processes import pid_alive
+
 __all__ = ["LOCK_NAME", "RunLock", "RunInUseError", "lock_holder"]
 
 LOCK_NAME = ".lock"
@@ -32,22 +34,7 @@ class RunInUseError(ValueError):
     """Another live process trains in this run directory."""
 
 
-def _pid_alive(pid: int) -> bool:
-    if pid <= 0:
-        return False
-    try:
-        with open(f"/proc/{pid}/stat") as f:  # a zombie has ended
-            if f.read().rsplit(")", 1)[-1].split()[0] == "Z":
-                return False
-    except OSError:
-        pass
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
+_pid_alive = pid_alive  # (the name the tests patch)
 
 
 def _read_info(path: Path) -> dict:
