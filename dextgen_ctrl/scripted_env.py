@@ -21,19 +21,19 @@ import numpy as np
 
 from .envs.grasp_env import N_SUBSTEPS
 from .envs.layout import ACTION_SCALE, DISTANCE_THRESHOLD
+from .envs.orientation import matrix_to_action
 from .hand_maps import HandCommandMap
 from .pick_machine import ENV_RULES, LIFTED_HEIGHT, GraspSpec, PickInput, PickParams, PickState, decide, postures
 from .pick_machine import count_failures, failure_reason
-from .rotations import matrix_from_rot6d, matrix_to_euler
+from .rotations import matrix_from_rot6d
 from .scripted import env_grasp_spec
 
 __all__ = ["EnvPickPolicy", "evaluate_env_scripted", "make_env_policy", "reach_policy"]
 
 
 def _orientation_action(u: Any, rot: np.ndarray) -> np.ndarray:
-    if u.orientation_repr == "6d":
-        return np.concatenate([rot[:, 0], rot[:, 1]])
-    return matrix_to_euler(rot) / np.pi
+    """The orientation entries that command ``rot`` in the env's ``orientation_repr``."""
+    return matrix_to_action(u.orientation_repr, rot)
 
 
 def reach_policy(env: gym.Env):

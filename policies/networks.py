@@ -9,6 +9,13 @@ part of the env's action layout (``env.unwrapped.action_layout``, a dict
   orthonormal frame by Gram–Schmidt and emitted as its 6D vector
   (``[r11, r21, r31, r12, r22, r32]``).
 * ``"orientation"`` with ``orientation_repr == "euler"``: 3 ``tanh`` outputs.
+* ``"orientation"`` with ``orientation_repr == "quat"``: 4 ``tanh`` outputs, which the env
+  normalises (as the authors' quaternion head).
+* ``"orientation"`` with ``orientation_repr == "axisangle"``: 3 ``tanh`` outputs, which the
+  env reads as the rotation vector ``pi * a``.
+
+The pre-activation penalty of the actor's loss applies to the orientation head in every
+representation.
 
 An env without a layout gets a single ``tanh`` head over the whole action vector.
 The actor works in *normalised action units* (every entry in ``[-1, 1]``); the agent
@@ -28,14 +35,20 @@ from torch.nn import functional as F
 
 from .rotations import gram_schmidt_6d
 
-__all__ = ["HeadSpec", "parse_action_layout", "mlp", "mlp_forward", "Actor", "Critic"]
+__all__ = ["ORIENTATION_HEADS", "HeadSpec", "parse_action_layout", "mlp", "mlp_forward", "Actor", "Critic"]
+
+#: ``orientation_repr`` -> (the orientation head's kind, its outputs). The envs' own list
+#: (``dextgen_ctrl.envs.layout.ORIENTATION_SIZES``) is kept apart: ``policies`` trains any env
+#: and imports none; ``tests/test_orientation_reprs.py`` checks the two agree.
+ORIENTATION_HEADS = {"6d": ("rot6d", 6), "euler": ("euler", 3), "quat": ("quat", 4), "axisangle": ("axisangle", 3)}
 
 
 @dataclass(frozen=True)
 class HeadSpec:
     """One actor head: ``name``, its ``[start, stop)`` range of the action vector and its ``kind``.
 
-    ``kind`` is ``"tanh"``, ``"rot6d"`` (6 outputs, Gram–Schmidt) or ``"euler"`` (3 outputs).
+    ``kind`` is ``"tanh"``, ``"rot6d"`` (6 outputs, Gram–Schmidt) or, ``tanh`` outputs as they
+    are, ``"euler"`` (3), ``"quat"`` (4) or ``"axisangle"`` (3): :data:`ORIENTATION_HEADS`.
     """
 
     name: str
@@ -65,9 +78,11 @@ def parse_action_layout(
     """
     if layout is None:
         return [HeadSpec("action", 0, act_dim, "tanh")]
-    repr_ = (orientation_repr or "6d").lower()
-    if repr_ not in ("6d", "euler"):
-        raise ValueError(f"orientation_repr: expected '6d' or 'euler', got {orientation_repr!r}")
+    repr_ = "6d" if orientation_repr is None else orientation_repr
+    if not isinstance(repr_, str) or repr_.lower() not in ORIENTATION_HEADS:
+        raise ValueError(f"orientation_repr: expected one of {', '.join(repr(r) for r in ORIENTATION_HEADS)}, "
+                         f"got {orientation_repr!r}")
+    repr_ = repr_.lower()
     heads = []
     for name, sl in layout.items():
         if isinstance(sl, slice):
@@ -78,8 +93,7 @@ def parse_action_layout(
             start, stop = int(sl[0]), int(sl[1])
         kind = "tanh"
         if name == "orientation":
-            kind = "rot6d" if repr_ == "6d" else "euler"
-            want = 6 if kind == "rot6d" else 3
+            kind, want = ORIENTATION_HEADS[repr_]
             if stop - start != want:
                 raise ValueError(
                     f"action_layout['orientation'] has {stop - start} entries but orientation_repr "
@@ -144,7 +158,8 @@ class Actor(nn.Module):
         self.heads = list(heads)
         self.act_dim = self.heads[-1].stop
         self.net = mlp(in_dim, hidden, self.act_dim)
-        self._orient = next((h for h in self.heads if h.kind in ("rot6d", "euler")), None)
+        kinds = {k for k, _ in ORIENTATION_HEADS.values()}
+        self._orient = next((h for h in self.heads if h.kind in kinds), None)
         self._has_rot6d = any(h.kind == "rot6d" for h in self.heads)
 
     def forward_with_preact(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:

@@ -94,7 +94,9 @@ class GraspEnv(gym.Env):
         hand: ``parallel_jaw``, ``barrett`` or ``shadow``.
         object: ``cube``, ``sphere``, ``cylinder``, ``mesh``; ``None`` for the Reach task.
         orient: the goal includes an orientation (the Orient tasks).
-        orientation_repr: ``"6d"`` (default) or ``"euler"``: the orientation part of the action.
+        orientation_repr: ``"6d"`` (default), ``"euler"``, ``"quat"`` or ``"axisangle"``: the
+            orientation part of the action (:mod:`.orientation`: the maps, and why a zero
+            quaternion holds the palm's orientation).
         orientation_control: whether the action commands the palm orientation. Default
             (``None``): on every grasp task and on Reach Orient tasks; ``False`` holds the
             palm facing down (its home orientation) with no orientation part in the action
@@ -249,7 +251,8 @@ class GraspEnv(gym.Env):
         rot_len = 0 if rot is None else rot.stop - rot.start
         hs = -1 if hm is None else self._a_hand.start
         self._ai, self._af, self._hm = K.action_params(L.ACTION_SCALE, self._ws_lo, self._ws_hi, self._rot_start,
-                                                       rot_len, hs, hm, self._hand_act if hm is not None else [])
+                                                       rot_len, hs, hm, self._hand_act if hm is not None else [],
+                                                       self.orientation_repr)
         self._oi = K.observe_params(m.body_rootid, self._palm, int(m.site_bodyid[self._palm]),
                                     -1 if self.reach else self._obj_body, self.orient, m.jnt_qposadr[hand_joints])
         self._obs_src = (d.site_xpos, d.site_xmat, d.xpos, d.xmat, d.qpos, d.cvel, d.subtree_com)
@@ -314,9 +317,11 @@ class GraspEnv(gym.Env):
         if status:
             if status == K.ACTION_NOT_FINITE:
                 raise ValueError(self._bad_action_message(a))
-            # degenerate 6D: rotations.gram_schmidt's documented fallback
-            v = np.clip(a[self._rot_start:self._rot_start + 6].astype(np.float64), -1.0, 1.0)
-            self._target_rot[:] = rotations.gram_schmidt(v[:3], v[3:])
+            if status == K.ACTION_ZERO_QUAT:  # a zero quaternion commands nothing: the palm holds
+                self._target_rot[:] = d.site_xmat[self._palm].reshape(3, 3)
+            else:  # degenerate 6D: rotations.gram_schmidt's documented fallback
+                v = np.clip(a[self._rot_start:self._rot_start + 6].astype(np.float64), -1.0, 1.0)
+                self._target_rot[:] = rotations.gram_schmidt(v[:3], v[3:])
             mujoco.mju_mat2Quat(self._target_quat, self._target_rot.reshape(9))
         if self._has_rot:  # the palm turns part of the way toward the action's orientation
             K.blend_orientation(d.site_xmat[self._palm], self._target_quat, L.ORIENTATION_GAIN)
@@ -348,9 +353,9 @@ class GraspEnv(gym.Env):
         g = np.asarray(desired_goal, dtype=np.float64)
         diff = ag[..., :3] - g[..., :3]
         ok = np.sqrt(np.sum(diff * diff, axis=-1)) < self.distance_threshold
-        if self.orient:
-            ang = rotations.geodesic_angle(rotations.matrix_from_rot6d(ag[..., 3:9]),
-                                           rotations.matrix_from_rot6d(g[..., 3:9]))
+        if self.orient:  # (gram_schmidt, the tolerant form: a batch from a replay buffer never raises)
+            ang = rotations.geodesic_angle(rotations.gram_schmidt(ag[..., 3:6], ag[..., 6:9]),
+                                           rotations.gram_schmidt(g[..., 3:6], g[..., 6:9]))
             ok &= ang < self.angle_threshold
         return np.where(ok, 0.0, -1.0)
 
@@ -566,10 +571,12 @@ def _check_arguments(hand: str, obj: str | None, orient: bool, orientation_repr:
     hand_info(hand)
     if obj is not None:
         object_info(obj, hand)
-    if orientation_repr not in ("6d", "euler"):
-        raise ValueError(f"orientation_repr: expected '6d' or 'euler', got {orientation_repr!r}")
+    L.check_orientation_repr(orientation_repr)
     if render_mode not in (None, "rgb_array"):
         raise ValueError(f"render_mode: expected None or 'rgb_array', got {render_mode!r}")
+    if n_eigengrasps is not None and (isinstance(n_eigengrasps, bool)  # (an int to Python: True would be 1)
+                                      or not isinstance(n_eigengrasps, (int, np.integer)) or n_eigengrasps < 1):
+        raise ValueError(f"n_eigengrasps: expected None or an integer >= 1, got {n_eigengrasps!r}")
     if obj is None and (eigengrasps is not None or n_eigengrasps is not None):
         given = " and ".join(k for k, v in (("eigengrasps", eigengrasps), ("n_eigengrasps", n_eigengrasps))
                              if v is not None)

@@ -9,11 +9,13 @@ Action (``[-1, 1]^n``, values outside are clipped), in this order, each part pre
 ``translation`` 3 entries; the palm target is the *measured* palm position plus
                 ``0.05 m * a`` (world frame), clipped to :data:`WORKSPACE` (``z`` floor per hand,
                 see there). See *Markov* below.
-``orientation`` the absolute palm orientation in the world frame: 6 entries (``"6d"``: the
-                first two columns of the rotation matrix, Gram–Schmidt; degenerate input —
-                zero or parallel columns — is mapped to a valid rotation as
-                :func:`dextgen_ctrl.rotations.gram_schmidt` documents) or 3 entries
-                (``"euler"``: roll, pitch, yaw = ``pi * a``, ``R = Rz Ry Rx``).
+``orientation`` the absolute palm orientation in the world frame, in the env's
+                ``orientation_repr`` (:data:`ORIENTATION_SIZES` entries; the maps and their
+                degenerate values in :mod:`.orientation`): ``"6d"`` (6, the default: the
+                first two columns of the rotation matrix, Gram–Schmidt), ``"euler"`` (3:
+                roll, pitch, yaw = ``pi * a``, ``R = Rz Ry Rx``), ``"quat"`` (4: ``wxyz``,
+                normalised; a zero one holds the palm's orientation) or ``"axisangle"`` (3:
+                the rotation vector ``pi * a``).
                 Present on every grasp task and on Reach Orient tasks (``orientation_control``
                 overrides: ``False`` holds the palm at its home orientation, facing down, for
                 ablations). As the authors' mocap update, the commanded orientation is
@@ -82,6 +84,8 @@ __all__ = [
     "GOAL_RANGE",
     "HAND_NAMES",
     "ORIENTATION_GAIN",
+    "ORIENTATION_REPRS",
+    "ORIENTATION_SIZES",
     "MIN_GOAL_OBJECT_DISTANCE",
     "MIN_OBJECT_PALM_DISTANCE",
     "OBJECT_AREA",
@@ -99,6 +103,7 @@ __all__ = [
     "TaskSpec",
     "WORKSPACE",
     "action_layout",
+    "check_orientation_repr",
     "env_id",
     "goal_layout",
     "observation_layout",
@@ -111,6 +116,10 @@ OBJECT_NAMES = {"Cube": "cube", "Sphere": "sphere", "Cylinder": "cylinder", "Mes
 
 ACTION_SCALE = 0.05  #: metres of palm-target translation per unit of the translation action
 ORIENTATION_GAIN = 0.05  #: the authors' ``rot_ctrl *= 0.05``: weight of the action's quaternion
+#: The ``orientation_repr`` values and the orientation entries of the action each takes
+#: (:mod:`.orientation` maps them to rotations).
+ORIENTATION_SIZES = {"6d": 6, "euler": 3, "quat": 4, "axisangle": 3}
+ORIENTATION_REPRS = tuple(ORIENTATION_SIZES)
 #: The env controller's posture-task cost (``ControllerParams.posture_cost``). With the command
 #: re-anchored each step, whatever the posture task pulls the palm off its target in one period
 #: stays: at the default 1e-2 a zero action let the palm drift about 0.8 mm a step; at 1e-3
@@ -173,9 +182,18 @@ def _tile(parts: list[tuple[str, int]]) -> dict[str, slice]:
     return out
 
 
+def check_orientation_repr(orientation_repr) -> str:
+    """``orientation_repr`` when it is one of :data:`ORIENTATION_REPRS`, else a ``ValueError``
+    that lists them."""
+    if not isinstance(orientation_repr, str) or orientation_repr not in ORIENTATION_SIZES:
+        raise ValueError(f"orientation_repr: expected one of {', '.join(repr(r) for r in ORIENTATION_REPRS)}, "
+                         f"got {orientation_repr!r}")
+    return orientation_repr
+
+
 def action_layout(orientation: bool, orientation_repr: str, n_hand: int) -> dict[str, slice]:
     """``{"translation": slice, ["orientation": slice], ["hand": slice]}`` tiling the action."""
-    n_rot = (6 if orientation_repr == "6d" else 3) if orientation else 0
+    n_rot = ORIENTATION_SIZES[check_orientation_repr(orientation_repr)] if orientation else 0
     return _tile([("translation", 3), ("orientation", n_rot), ("hand", n_hand)])
 
 

@@ -7,9 +7,9 @@ The arithmetic is the one documented in :mod:`.layout` and :mod:`.grasp_env` (te
 the reference implementations in ``tests/test_envs.py``):
 
 * :func:`apply_action` — translation (``x ACTION_SCALE``, relative to the current palm target,
-  clipped to the workspace box), orientation (6D by Gram–Schmidt, or Euler ``x pi``) as a
-  quaternion, hand command (:class:`~dextgen_ctrl.hand_maps.ActuatorMap`,
-  ``low + (clip(mean + w basis, -1, 1) + 1) half``, into ``ctrl``);
+  clipped to the workspace box), orientation (6D by Gram–Schmidt, Euler ``x pi``, a normalised
+  quaternion or the rotation vector ``x pi``: :mod:`.orientation`) as a quaternion, hand
+  command (:class:`~dextgen_ctrl.hand_maps.ActuatorMap`, ``low + (clip(mean + w basis, -1, 1) + 1) half``, into ``ctrl``);
 * :func:`blend_orientation` — the commanded orientation a step: the measured palm turned a
   fraction toward the action's orientation (the authors' mocap update);
 * :func:`observe` — the observation vector, the achieved goal and the sparse reward.
@@ -26,35 +26,54 @@ from .. import rotations
 from ..hand_maps import ActuatorMap
 from ..ik_kernel import mat2quat
 from ..kernel_layout import layout
+from .layout import ORIENTATION_SIZES, check_orientation_repr
 
-__all__ = ["AFL", "AIL", "GPL", "OIL", "ACTION_OK", "ACTION_DEGENERATE_6D", "ACTION_NOT_FINITE", "action_params", "apply_action",
+__all__ = ["AFL", "AIL", "GPL", "OIL", "ACTION_OK", "ACTION_DEGENERATE_6D", "ACTION_NOT_FINITE", "ACTION_ZERO_QUAT",
+           "ROT_KINDS", "action_params", "apply_action",
            "blend_orientation", "observe",
            "observe_params", "warm_up"]
 
 ACTION_OK = 0
 ACTION_NOT_FINITE = 1  #: an entry is NaN or inf: nothing was written
 ACTION_DEGENERATE_6D = 2  #: the 6D vectors are zero or parallel: the caller applies the fallback
+#: the quaternion's norm is at most ``orientation.ZERO_QUAT``: no rotation was written, the
+#: caller commands the measured palm orientation (the palm holds)
+ACTION_ZERO_QUAT = 3
 _EPS = rotations.EPS
+#: ``orientation_repr`` -> the code the kernel reads (0: no orientation part)
+ROT_KINDS = {"6d": 1, "euler": 2, "quat": 3, "axisangle": 4}
 
 
 #: The head of the integer parameters ``ai`` of :func:`apply_action`: where the orientation part
-#: of the action starts, its length, where the hand part starts; the hand's actuator indices follow.
-AIL = layout("AI", ["ROT_START", "ROT_LEN", "HAND_START"])
+#: of the action starts, its length, its representation (:data:`ROT_KINDS`), where the hand part
+#: starts; the hand's actuator indices follow.
+AIL = layout("AI", ["ROT_START", "ROT_LEN", "ROT_KIND", "HAND_START"])
 #: The float parameters ``af`` of :func:`apply_action`: translation scale, workspace box (lower
 #: and upper corner).
 AFL = layout("AF", ["SCALE", ("LO", 3), ("HI", 3)])
 
 
 def action_params(scale: float, ws_lo: np.ndarray, ws_hi: np.ndarray, rot_start: int, rot_len: int,
-                  hand_start: int, hand: ActuatorMap | None,
-                  hand_act: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                  hand_start: int, hand: ActuatorMap | None, hand_act: np.ndarray,
+                  orientation_repr: str | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The packed parameters ``(ai, af, hm)`` of :func:`apply_action` (few arguments: each one
-    costs a conversion at the numba boundary): ``rot_len`` 0 (no orientation part), 6 (6D) or 3
-    (Euler); ``hand_start`` < 0 (and ``hand`` ``None``): no hand part; else the k hand entries
+    costs a conversion at the numba boundary): ``rot_len`` 0 (no orientation part) or the
+    ``rot_len`` entries from ``rot_start`` in ``orientation_repr`` (:data:`ROT_KINDS`; ``None``:
+    ``"6d"`` for 6 entries, ``"euler"`` for 3); a length that is not the representation's is a
+    ``ValueError``. ``hand_start`` < 0 (and ``hand`` ``None``): no hand part; else the k hand entries
     from ``hand_start`` drive the actuators ``hand_act`` (indices into ``ctrl``) through
     ``hand``, the hand command's one map (``hm`` is its :meth:`~dextgen_ctrl.hand_maps.ActuatorMap.packed`)."""
+    kind = 0
+    if rot_len:
+        repr_ = orientation_repr if orientation_repr is not None else {6: "6d", 3: "euler"}.get(rot_len)
+        if repr_ is None:
+            raise ValueError(f"action_params: {rot_len} orientation entries need an orientation_repr")
+        if ORIENTATION_SIZES[check_orientation_repr(repr_)] != rot_len:
+            raise ValueError(f"action_params: orientation_repr {repr_!r} has {ORIENTATION_SIZES[repr_]} entries, "
+                             f"got rot_len={rot_len}")
+        kind = ROT_KINDS[repr_]
     head = AIL.fill(np.zeros(AIL.SIZE, np.int64), complete=True, ROT_START=rot_start, ROT_LEN=rot_len,
-                    HAND_START=hand_start)
+                    ROT_KIND=kind, HAND_START=hand_start)
     ai = np.concatenate([head, np.asarray(hand_act)]).astype(np.int64)
     af = AFL.fill(np.zeros(AFL.SIZE), complete=True, SCALE=scale, LO=ws_lo, HI=ws_hi)
     hm = np.zeros((3, 0)) if hand is None else hand.packed()
@@ -67,7 +86,7 @@ def apply_action(a: np.ndarray, ai: np.ndarray, af: np.ndarray, hm: np.ndarray, 
     """Apply the action ``a`` (float32 or float64) with the parameters of
     :func:`action_params`: the palm target ``target_pos`` (moved), ``target_rot`` and
     ``target_quat`` (set), the hand actuators' ``ctrl``. Returns one of ``ACTION_*``."""
-    rot_start, rot_len, hand_start = ai[AIL.ROT_START], ai[AIL.ROT_LEN], ai[AIL.HAND_START]
+    rot_start, rot_kind, hand_start = ai[AIL.ROT_START], ai[AIL.ROT_KIND], ai[AIL.HAND_START]
     scale = af[AFL.SCALE]
     n = a.shape[0]
     for i in range(n):
@@ -80,7 +99,7 @@ def apply_action(a: np.ndarray, ai: np.ndarray, af: np.ndarray, hm: np.ndarray, 
         target_pos[i] = min(max(target_pos[i] + scale * x[i], af[AFL.LO.start + i]), af[AFL.HI.start + i])
     status = ACTION_OK
     r = target_rot
-    if rot_len == 6:
+    if rot_kind == 1:  # 6d
         ax, ay, az = x[rot_start], x[rot_start + 1], x[rot_start + 2]
         bx, by, bz = x[rot_start + 3], x[rot_start + 4], x[rot_start + 5]
         na = math.sqrt(ax * ax + ay * ay + az * az)
@@ -99,7 +118,7 @@ def apply_action(a: np.ndarray, ai: np.ndarray, af: np.ndarray, hm: np.ndarray, 
                 r[0, 2], r[1, 2], r[2, 2] = ay * pz - az * py, az * px - ax * pz, ax * py - ay * px
         if not ok:
             status = ACTION_DEGENERATE_6D
-    elif rot_len == 3:
+    elif rot_kind == 2:  # euler
         roll, pitch, yaw = math.pi * x[rot_start], math.pi * x[rot_start + 1], math.pi * x[rot_start + 2]
         cr, sr = math.cos(roll), math.sin(roll)
         cp, sp = math.cos(pitch), math.sin(pitch)
@@ -107,7 +126,21 @@ def apply_action(a: np.ndarray, ai: np.ndarray, af: np.ndarray, hm: np.ndarray, 
         r[0, 0], r[0, 1], r[0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
         r[1, 0], r[1, 1], r[1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
         r[2, 0], r[2, 1], r[2, 2] = -sp, cp * sr, cp * cr
-    if rot_len and status == ACTION_OK:
+    elif rot_kind == 3:  # quat (wxyz): normalised; a zero one writes nothing (the caller holds)
+        w, qx, qy, qz = x[rot_start], x[rot_start + 1], x[rot_start + 2], x[rot_start + 3]
+        nq = math.sqrt(w * w + qx * qx + qy * qy + qz * qz)
+        if nq > _EPS:
+            _quat_to_rot(w / nq, qx / nq, qy / nq, qz / nq, r, target_quat)
+        else:
+            status = ACTION_ZERO_QUAT
+    elif rot_kind == 4:  # axisangle: the rotation vector pi * x (zero: the identity)
+        vx, vy, vz = math.pi * x[rot_start], math.pi * x[rot_start + 1], math.pi * x[rot_start + 2]
+        angle = math.sqrt(vx * vx + vy * vy + vz * vz)
+        s = math.sin(0.5 * angle) / angle if angle > 1e-12 else 0.5  # sin(angle / 2) / angle -> 1/2
+        w, qx, qy, qz = math.cos(0.5 * angle), s * vx, s * vy, s * vz
+        nq = math.sqrt(w * w + qx * qx + qy * qy + qz * qz)
+        _quat_to_rot(w / nq, qx / nq, qy / nq, qz / nq, r, target_quat)
+    if (rot_kind == 1 or rot_kind == 2) and status == ACTION_OK:
         mat2quat(r.reshape(9), target_quat)
     if hand_start >= 0:
         k, m = hm.shape[0] - 3, hm.shape[1]
@@ -118,6 +151,15 @@ def apply_action(a: np.ndarray, ai: np.ndarray, af: np.ndarray, hm: np.ndarray, 
             c = min(max(c, -1.0), 1.0)
             ctrl[ai[AIL.SIZE + j]] = hm[k + 1, j] + (c + 1.0) * hm[k + 2, j]
     return status
+
+
+@njit(cache=True)
+def _quat_to_rot(w: float, x: float, y: float, z: float, r: np.ndarray, quat: np.ndarray) -> None:
+    """The unit quaternion ``(w, x, y, z)`` into ``quat`` and its rotation matrix into ``r`` (3, 3)."""
+    quat[0], quat[1], quat[2], quat[3] = w, x, y, z
+    r[0, 0], r[0, 1], r[0, 2] = 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)
+    r[1, 0], r[1, 1], r[1, 2] = 2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)
+    r[2, 0], r[2, 1], r[2, 2] = 2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)
 
 
 @njit(cache=True)
@@ -243,7 +285,7 @@ def warm_up() -> None:
     for hand in (None, ActuatorMap.per_actuator(-np.ones(1), np.ones(1))):  # (Reach: no hand part)
         ai, af, hm = action_params(0.05, -np.ones(3), np.ones(3), 3, 6, -1 if hand is None else 9, hand,
                                    np.zeros(0 if hand is None else 1, np.int64))
-        for dtype in (np.float32, np.float64):
+        for dtype in (np.float32, np.float64):  # (one compilation per dtype serves every orientation_repr)
             apply_action(np.zeros(13, dtype), ai, af, hm, np.zeros(3), np.eye(3), np.zeros(4), np.zeros(1))
     blend_orientation(np.eye(3).reshape(9), np.array([1.0, 0.0, 0.0, 0.0]), 0.05)
     mats = np.tile(np.eye(3).reshape(1, 9), (2, 1))
