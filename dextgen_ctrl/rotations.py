@@ -6,11 +6,18 @@
 * Euler angles: extrinsic ``xyz`` (roll about world x, then pitch about world y, then yaw
   about world z), i.e. ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``; the same as URDF ``rpy``.
 
+Input that describes no rotation (a zero quaternion, a zero or rank-1 6D, a zero axis, NaN)
+is refused with a ValueError by :func:`matrix_from_rot6d`, :func:`quat_to_matrix` and
+:func:`rotation_about`: a silent identity would move an arm somewhere nobody asked for.
+:func:`gram_schmidt` is the tolerant form, for raw policy outputs (any 6 numbers are an action).
+
 Every function accepts arrays with arbitrary leading batch dimensions. The torch twin of
 the 6D maths lives in ``policies.rotations`` (the two are tested against each other).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -34,20 +41,29 @@ EPS = 1e-9
 def gram_schmidt(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Orthonormal frame whose first column is along ``a`` and second in the (a, b) plane.
 
-    Degenerate input is mapped to a valid rotation (never NaN):
-    a zero ``a`` is replaced by the x axis; a ``b`` that is zero or parallel to ``a`` is
-    replaced by the world axis least aligned with ``a``.
-    Returns rotation matrices of shape ``(..., 3, 3)``.
+    The tolerant form, for raw policy outputs (the envs' action path): degenerate input is
+    mapped to a valid rotation (never NaN): a non-finite entry counts as 0; a zero ``a`` is
+    replaced by the x axis; a ``b`` that is zero or parallel to ``a`` is replaced by the world
+    axis least aligned with ``a``. :func:`matrix_from_rot6d` is the strict form, which refuses
+    such input. Returns rotation matrices of shape ``(..., 3, 3)``.
     """
+    return _gram_schmidt(a, b)[0]
+
+
+def _gram_schmidt(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`gram_schmidt`'s frames and, per frame, whether the input was regular: finite,
+    and used as given (no fallback axis substituted)."""
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
     a, b = np.broadcast_arrays(a, b)
-    a = np.where(np.isfinite(a), a, 0.0)
-    b = np.where(np.isfinite(b), b, 0.0)
+    fa, fb = np.isfinite(a), np.isfinite(b)
+    a = np.where(fa, a, 0.0)
+    b = np.where(fb, b, 0.0)
     na = np.linalg.norm(a, axis=-1, keepdims=True)
     ex = np.zeros_like(a)
     ex[..., 0] = 1.0
-    x = np.where(na > EPS, a / np.maximum(na, EPS), ex)
+    a_ok = na > EPS
+    x = np.where(a_ok, a / np.maximum(na, EPS), ex)
     b_perp = b - np.sum(b * x, axis=-1, keepdims=True) * x
     nb = np.linalg.norm(b_perp, axis=-1, keepdims=True)
     # Fallback second vector: the world axis least aligned with x.
@@ -55,18 +71,30 @@ def gram_schmidt(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     fallback = np.eye(3)[idx]
     fb_perp = fallback - np.sum(fallback * x, axis=-1, keepdims=True) * x
     fb_perp /= np.linalg.norm(fb_perp, axis=-1, keepdims=True)
-    y = np.where(nb > 1e-6 * np.maximum(np.linalg.norm(b, axis=-1, keepdims=True), EPS) + EPS,
-                 b_perp / np.maximum(nb, EPS), fb_perp)
+    b_ok = nb > 1e-6 * np.maximum(np.linalg.norm(b, axis=-1, keepdims=True), EPS) + EPS
+    y = np.where(b_ok, b_perp / np.maximum(nb, EPS), fb_perp)
     z = np.cross(x, y)
-    return np.stack([x, y, z], axis=-1)
+    regular = fa.all(axis=-1) & fb.all(axis=-1) & a_ok[..., 0] & b_ok[..., 0]
+    return np.stack([x, y, z], axis=-1), regular
 
 
 def matrix_from_rot6d(r6: np.ndarray) -> np.ndarray:
-    """Rotation matrix ``(..., 3, 3)`` from the 6D representation ``(..., 6)``."""
-    r6 = np.asarray(r6, dtype=np.float64)
-    if r6.shape[-1] != 6:
+    """Rotation matrix ``(..., 3, 3)`` from the 6D representation ``(..., 6)``, by Gram–Schmidt.
+
+    Strict: a 6D that is not finite, whose first column is zero or whose second column is zero
+    or parallel to the first describes no rotation and raises ValueError (naming the first such
+    entry; TypeError for what is no numbers), where :func:`gram_schmidt`, the tolerant form,
+    would substitute a world axis.
+    """
+    r6 = _numbers(r6, "6D rotation", "numbers of shape (..., 6)")
+    if r6.ndim == 0 or r6.shape[-1] != 6:
         raise ValueError(f"6D rotation needs a last dimension of 6, got shape {r6.shape}")
-    return gram_schmidt(r6[..., 0:3], r6[..., 3:6])
+    mat, regular = _gram_schmidt(r6[..., 0:3], r6[..., 3:6])
+    if not regular.all():
+        i = _first(~regular)
+        raise ValueError(f"6D rotation r6{list(i) if i else ''} = {r6[i].tolist()} describes no rotation: "
+                         "expected finite numbers whose two 3-vectors are non-zero and not parallel")
+    return mat
 
 
 def rot6d_from_matrix(mat: np.ndarray) -> np.ndarray:
@@ -76,9 +104,21 @@ def rot6d_from_matrix(mat: np.ndarray) -> np.ndarray:
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix from a ``wxyz`` quaternion (normalised first)."""
-    q = np.asarray(q, dtype=np.float64)
-    q = q / np.maximum(np.linalg.norm(q, axis=-1, keepdims=True), EPS)
+    """Rotation matrix from a ``wxyz`` quaternion (normalised first).
+
+    Strict: a quaternion that is not finite or of (near) zero length describes no rotation and
+    raises ValueError naming the first such entry (TypeError for what is no numbers).
+    """
+    q = _numbers(q, "quaternion", "numbers of shape (..., 4) (wxyz)")
+    if q.ndim == 0 or q.shape[-1] != 4:
+        raise ValueError(f"quaternion needs a last dimension of 4 (wxyz), got shape {q.shape}")
+    norm = np.linalg.norm(q, axis=-1, keepdims=True)
+    regular = np.isfinite(q).all(axis=-1) & (norm[..., 0] > EPS)
+    if not regular.all():
+        i = _first(~regular)
+        raise ValueError(f"quaternion q{list(i) if i else ''} = {q[i].tolist()} describes no rotation: "
+                         "expected 4 finite numbers (wxyz) of non-zero length")
+    q = q / np.maximum(norm, EPS)
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     m = np.stack(
         [
@@ -121,10 +161,17 @@ def matrix_to_quat(mat: np.ndarray) -> np.ndarray:
 
 
 def rotation_about(axis: np.ndarray | tuple[float, float, float], angle: np.ndarray | float) -> np.ndarray:
-    """Rotation matrices about a fixed unit ``axis`` by ``angle`` (Rodrigues)."""
-    k = np.asarray(axis, dtype=np.float64)
-    k = k / np.linalg.norm(k)
-    angle = np.asarray(angle, dtype=np.float64)
+    """Rotation matrices ``(..., 3, 3)`` about a fixed ``axis`` (3,), normalised, by ``angle``
+    (rad, scalar or array; Rodrigues). Strict: an axis that is no 3 finite numbers of non-zero
+    length, or an angle that is not finite, raises ValueError (TypeError for what is no number)."""
+    k = _numbers(axis, "rotation axis", "3 finite numbers of non-zero length")
+    n = float(np.linalg.norm(k)) if k.shape == (3,) else 0.0
+    if not (math.isfinite(n) and n > EPS):
+        raise ValueError(f"rotation axis must be 3 finite numbers of non-zero length, got {axis!r}")
+    k = k / n
+    angle = _numbers(angle, "rotation angle", "finite numbers (rad)")
+    if not np.isfinite(angle).all():
+        raise ValueError(f"rotation angle must be finite (rad), got {angle.tolist()!r}")
     K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
     s = np.sin(angle)[..., None, None]
     c = np.cos(angle)[..., None, None]
@@ -163,3 +210,18 @@ def random_rotation(rng: np.random.Generator, size: int | None = None) -> np.nda
     shape = (4,) if size is None else (size, 4)
     q = rng.normal(size=shape)
     return quat_to_matrix(q)
+
+
+def _numbers(value: object, what: str, expected: str) -> np.ndarray:
+    """``value`` as a float64 array, or TypeError naming ``what`` where it is no numbers."""
+    if value is None or isinstance(value, (str, bytes)):
+        raise TypeError(f"{what} must be {expected}, got {value!r}")
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise TypeError(f"{what} must be {expected}, got {value!r}") from None
+
+
+def _first(mask: np.ndarray) -> tuple[int, ...]:
+    """The index of the first true entry of ``mask`` (``()`` for a scalar mask)."""
+    return tuple(int(v) for v in np.unravel_index(int(np.argmax(mask)), mask.shape)) if mask.ndim else ()
