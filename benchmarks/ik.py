@@ -121,6 +121,7 @@ def bench_ik(hand: str, n_targets: int = 200, seed: int = 0, backend: str = "min
     (:class:`SimArm`), with the scene servos' ``kv/kp`` as its feed-forward lag."""
     model = load_scene(hand)
     data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)  # (the controllers refuse an arm outside its range)
     controller = sampler = PalmPoseController(model, data, hand)  # (its IK model samples the targets)
     sim = None
     if backend == "pink":

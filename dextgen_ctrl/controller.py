@@ -49,6 +49,7 @@ from dataclasses import dataclass, field
 import copy
 import ctypes
 import math
+import numbers
 from functools import lru_cache
 from typing import NamedTuple
 
@@ -58,11 +59,12 @@ import mujoco
 import numpy as np
 
 from . import ik_kernel as _k
-from .rotations import gram_schmidt
+from .rotations import matrix_from_rot6d
 from .scene import ARM_ACTUATORS, ARM_HOME, ARM_JOINTS, HAND_PREFIX, build_scene_spec, hand_info
 
 __all__ = [
     "CONTROL_PERIOD",
+    "JOINT_RANGE_TOLERANCE",
     "MIN_PALM_HEIGHT",
     "PANDA_VELOCITY_LIMITS",
     "ControllerParams",
@@ -86,6 +88,11 @@ FINGER_SYNC_HEIGHT = 0.1
 #: arm links from the second, the mounts and the hand); links 0 and 1 turn about the vertical
 #: base axis: their height never changes.
 TABLE_CLEAR_FROM = "panda_link2"
+#: How far (rad) beyond its range an arm joint position given to a controller (``reset``, Pink's
+#: measured joints) may lie and still be taken, clipped to the range: a joint pressed into its
+#: end stop reads a little past it (``tests/test_joint_limits.py`` bounds that by 1 mrad).
+#: Farther is refused: the value is not a joint position of the arm.
+JOINT_RANGE_TOLERANCE = 0.01
 
 
 @dataclass(frozen=True)
@@ -113,6 +120,166 @@ class ControllerParams:
     neutral_posture: tuple[float, ...] = field(default_factory=lambda: tuple(ARM_HOME))
     solver: str = "daqp"  #: QP solver (qpsolvers name) of the ``qp="mink"`` path
     qp: str = "bounds"  #: ``"bounds"``: fast path of :meth:`PalmPoseController.solve`; ``"mink"``: mink.solve_ik
+
+    def __post_init__(self) -> None:
+        """Refuse values the controllers cannot use (TypeError for a wrong type, ValueError for
+        a wrong value, naming the field and the value): every number finite; the rate limits,
+        the leash, ``max_lead`` and the detection distance positive (the distance beyond
+        ``table_clearance``); costs, damping and margins not negative, the two frame-task costs
+        not both zero; ``neutral_posture`` 7 finite angles; the switches booleans; ``qp`` and
+        ``solver`` known names. The joint range checks (margins, posture) are the controllers'."""
+        for name in ("max_translation", "max_rotation", "max_lead", "collision_detection_distance"):
+            _param_number(name, getattr(self, name), positive=True)
+        for name in ("position_cost", "orientation_cost", "posture_cost", "lm_damping", "damping", "limit_margin",
+                     "brake_margin", "table_clearance"):
+            _param_number(name, getattr(self, name))
+        if self.position_cost == 0 and self.orientation_cost == 0:
+            raise ValueError("ControllerParams.position_cost and orientation_cost are both 0: the palm task "
+                             "would have no weight (the arm would never move toward the target)")
+        leash = self.target_leash
+        if isinstance(leash, (str, bytes)) or not hasattr(leash, "__len__") or len(leash) != 2:
+            raise TypeError(f"ControllerParams.target_leash must be 2 numbers (m, rad), got {leash!r}")
+        _param_number("target_leash[0]", leash[0], positive=True)
+        _param_number("target_leash[1]", leash[1], positive=True)
+        if not self.collision_detection_distance > self.table_clearance:
+            raise ValueError(f"ControllerParams.collision_detection_distance ({self.collision_detection_distance!r}) "
+                             f"must exceed table_clearance ({self.table_clearance!r})")
+        if self.min_palm_height is not None:
+            _param_number("min_palm_height", self.min_palm_height, low=-math.inf)
+        try:
+            posture = np.asarray(self.neutral_posture, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise TypeError(f"ControllerParams.neutral_posture must be 7 joint angles (rad), "
+                            f"got {self.neutral_posture!r}") from None
+        if posture.shape != (7,) or not np.all(np.isfinite(posture)):
+            raise ValueError(f"ControllerParams.neutral_posture must be 7 finite joint angles (rad), "
+                             f"got {self.neutral_posture!r}")
+        for name in ("velocity_feedforward", "collision_avoidance"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise TypeError(f"ControllerParams.{name} must be True or False, got {getattr(self, name)!r}")
+        for name in ("qp", "solver"):
+            if not isinstance(getattr(self, name), str):
+                raise TypeError(f"ControllerParams.{name} must be a name (str), got {getattr(self, name)!r}")
+        if self.qp not in ("bounds", "mink"):
+            raise ValueError(f"ControllerParams.qp must be 'bounds' or 'mink', got {self.qp!r}")
+        if self.qp == "mink":  # (the solver of that path only; mink imports qpsolvers anyway)
+            import qpsolvers
+
+            if self.solver not in qpsolvers.available_solvers:
+                raise ValueError(f"ControllerParams.solver {self.solver!r} is not an installed qpsolvers solver "
+                                 f"(qp='mink'); expected one of {', '.join(sorted(qpsolvers.available_solvers))}")
+
+
+def _check_dt(dt: object) -> None:
+    """A solve's time step: a real number (TypeError), finite and ``> 0`` (ValueError). The
+    common case, a positive finite float, costs one type test and one comparison."""
+    if type(dt) is float and 0.0 < dt < math.inf:
+        return
+    if isinstance(dt, (bool, np.bool_)) or not isinstance(dt, numbers.Real):
+        raise TypeError(f"dt must be a time step in s (a number), got {dt!r}")
+    if not (0.0 < float(dt) < math.inf):
+        raise ValueError(f"dt must be a finite time step > 0 (s), got {dt!r}")
+
+
+def _float_array(value: object, what: str, expected: str) -> np.ndarray:
+    """``value`` as a float64 array; TypeError naming ``what`` and ``expected`` where it is no
+    array of numbers (a string, ``None``, an object)."""
+    if value is None or isinstance(value, (str, bytes)):
+        raise TypeError(f"{what} must be {expected}, got {value!r}")
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise TypeError(f"{what} must be {expected}, got {value!r}") from None
+
+
+def _param_number(name: str, value: object, positive: bool = False, low: float = 0.0) -> None:
+    """A :class:`ControllerParams` number: a real (not a bool), finite, ``>= low`` (``> 0``
+    with ``positive``); else TypeError / ValueError naming the field and the value."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise TypeError(f"ControllerParams.{name} must be a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v) or (v <= 0.0 if positive else v < low):
+        want = "> 0" if positive else ("finite" if low == -math.inf else f">= {low:g}")
+        raise ValueError(f"ControllerParams.{name} must be a finite number{'' if want == 'finite' else ' ' + want}, "
+                         f"got {value!r}")
+
+
+class _ArmRange:
+    """The arm's joint range and the check of the joint positions a controller is given: 7
+    finite angles within the range to ``tol`` (:data:`JOINT_RANGE_TOLERANCE`), else a
+    ValueError naming the joint, its value and its range (TypeError for what is no array of
+    numbers). One comparison per bound when the values are good: cheap enough for every period."""
+
+    def __init__(self, lo: np.ndarray, hi: np.ndarray, tol: float = JOINT_RANGE_TOLERANCE) -> None:
+        self.lo, self.hi, self.tol = np.array(lo, dtype=np.float64), np.array(hi, dtype=np.float64), tol
+        self._lo_ok, self._hi_ok = self.lo - tol, self.hi + tol
+
+    def check(self, q: object, what: str, hint: str = "") -> np.ndarray:
+        """``q`` as a float64 array (7,) (not a copy when it is one), once checked."""
+        a = _float_array(q, what, "7 joint angles (rad)")
+        if a.shape != (7,):
+            raise ValueError(f"{what} must be 7 joint angles (rad), got shape {a.shape}: {q!r}")
+        if (a >= self._lo_ok).all() and (a <= self._hi_ok).all():
+            return a
+        i = int(np.flatnonzero(~((a >= self._lo_ok) & (a <= self._hi_ok)))[0])
+        v, joint = float(a[i]), ARM_JOINTS[i]
+        if not math.isfinite(v):
+            raise ValueError(f"{what}: {joint} (entry {i}) is {v}; joint angles must be finite{hint}")
+        raise ValueError(f"{what}: {joint} (entry {i}) = {v:.6g} rad is outside its range "
+                         f"[{self.lo[i]:.4f}, {self.hi[i]:.4f}] rad (by more than {self.tol:g} rad){hint}")
+
+    def check_params(self, p: ControllerParams) -> None:
+        """The parameters that depend on the range: ``limit_margin`` and ``brake_margin`` leave
+        room in every joint's range; ``neutral_posture`` lies within it."""
+        for name in ("limit_margin", "brake_margin"):
+            m = getattr(p, name)
+            tight = np.flatnonzero(self.lo + m >= self.hi - m)
+            if tight.size:
+                i = int(tight[0])
+                raise ValueError(f"ControllerParams.{name} = {m!r} leaves no room in the range of {ARM_JOINTS[i]} "
+                                 f"[{self.lo[i]:.4f}, {self.hi[i]:.4f}] rad")
+        _ArmRange(self.lo, self.hi, 0.0).check(p.neutral_posture, "ControllerParams.neutral_posture")
+
+
+def _project_rotation(rotation: np.ndarray) -> np.ndarray:
+    """``set_target``'s rotation (3, 3) that is not orthonormal, made one by Gram–Schmidt of its
+    first two columns (:func:`.rotations.matrix_from_rot6d`); ValueError where those columns
+    are zero or parallel (they span no plane: no palm orientation)."""
+    try:
+        return matrix_from_rot6d(np.concatenate((rotation[:, 0], rotation[:, 1])))
+    except ValueError:
+        raise ValueError("target rotation must be a rotation matrix, or a matrix whose first two columns are "
+                         f"non-zero and not parallel (the palm's x and y axes), got {rotation.tolist()!r}") from None
+
+
+def _check_data_of(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    """Refuse a ``data`` made for another model: its array sizes must be the model's and, when
+    MuJoCo tells its model (``data.model``) and that is another object (a copy, an unpickled
+    pair), the copy must equal ``model`` in its geometry, joints and actuators."""
+    sizes = (("nq", data.qpos.shape[0]), ("nv", data.qvel.shape[0]), ("nu", data.ctrl.shape[0]),
+             ("na", data.act.shape[0]), ("nbody", data.xpos.shape[0]), ("ngeom", data.geom_xpos.shape[0]),
+             ("nsite", data.site_xpos.shape[0]), ("nmocap", data.mocap_pos.shape[0]))
+    for name, n in sizes:
+        if n != getattr(model, name):
+            raise ValueError(f"data is the MjData of another model: its {name} is {n}, the model's "
+                             f"{getattr(model, name)}; make it with mujoco.MjData(model)")
+    own = getattr(data, "model", None)
+    if own is None or own is model:
+        return
+    for name in ("geom_type", "geom_size", "geom_pos", "body_pos", "body_quat", "jnt_range", "actuator_gainprm"):
+        if not np.array_equal(getattr(own, name), getattr(model, name)):
+            raise ValueError(f"data is the MjData of another model (the two differ in {name}); "
+                             "make it with mujoco.MjData(model)")
+
+
+def _check_scene(model: mujoco.MjModel) -> None:
+    """The names the controller reads from the simulation: the arm's joints and actuators and
+    the site ``palm`` (those of every :func:`dextgen_ctrl.scene.load_scene` scene)."""
+    for kind, names in (("joint", ARM_JOINTS), ("actuator", ARM_ACTUATORS), ("site", ("palm",))):
+        for name in names:
+            if mujoco.mj_name2id(model, getattr(mujoco.mjtObj, f"mjOBJ_{kind.upper()}"), name) < 0:
+                raise ValueError(f"model has no {kind} {name!r}: the controller needs a DextGen scene "
+                                 "(dextgen_ctrl.scene.load_scene)")
 
 
 class _TableGeoms(NamedTuple):
@@ -425,15 +592,18 @@ class PalmPoseController:
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, hand: str,
                  params: ControllerParams | None = None) -> None:
-        hand_info(hand)
+        _check_arguments(model, data, hand, params)
         _k.warm_up()
         self.model, self.data, self.hand = model, data, hand
-        self.params = p = params or ControllerParams()
+        self.params = p = ControllerParams() if params is None else params
         self.min_palm_height = MIN_PALM_HEIGHT[hand] if p.min_palm_height is None else p.min_palm_height
         self._index_arm()
         self._build_ik()
-        if p.qp not in ("bounds", "mink"):
-            raise ValueError(f"ControllerParams.qp must be 'bounds' or 'mink', got {p.qp!r}")
+        missing = [n for n in _hand_bodies(self.ik_model) if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, n) < 0]
+        if missing:
+            raise ValueError(f"model is not a scene of the hand {hand!r}: it has no body {missing[0]!r}")
+        self._range = _ArmRange(self.ik_model.jnt_range[:, 0], self.ik_model.jnt_range[:, 1])
+        self._range.check_params(p)
         self._allocate_qp()
         _, self._chain_f, self._chain_i, self._fing_i = _hand_sync_tables(model, self.ik_model)
         self._pack_command_state()
@@ -583,19 +753,22 @@ class PalmPoseController:
     def reset(self, q_arm: np.ndarray | None = None) -> np.ndarray:
         """Restart from the arm configuration ``q_arm`` (rad, (7,)).
 
-        With ``q_arm`` the arm is placed there in ``data`` (qpos set, qvel zeroed, forward
-        kinematics run); without, the measured arm joints in ``data.qpos`` are used. The
-        internal joint targets, the tracked and the commanded pose are set to that palm pose,
-        and the arm ``ctrl`` to the configuration. Returns the configuration (a copy).
+        With ``q_arm`` the arm is placed there in ``data``, clipped to the joint ranges (qpos
+        set, qvel zeroed, forward kinematics run); without, the measured arm joints in
+        ``data.qpos`` are used. Either must be 7 finite angles within the joint ranges to
+        :data:`JOINT_RANGE_TOLERANCE` (ValueError naming the joint and its range; the Pink
+        controller refuses the same), and the controller starts from them clipped to the ranges. The internal joint targets, the
+        tracked and the commanded pose are set to that palm pose, and the arm ``ctrl`` to the
+        configuration. Returns the configuration (a copy).
         """
         if q_arm is not None:
-            q_arm = np.asarray(q_arm, dtype=float)
-            if q_arm.shape != (7,) or not np.all(np.isfinite(q_arm)):
-                raise ValueError(f"q_arm must be 7 finite joint angles, got {q_arm!r}")
-            self.data.qpos[self._qadr] = q_arm
+            q_arm = self._range.check(q_arm, "q_arm")  # (placed clipped: never past a stop)
+            self.data.qpos[self._qadr] = np.clip(q_arm, self._range.lo, self._range.hi)
             self.data.qvel[self.model.jnt_dofadr[self._jnt]] = 0.0
             mujoco.mj_forward(self.model, self.data)
         else:  # body poses of the current qpos (after mj_step they lag by one physics step)
+            self._range.check(self.data.qpos[self._qadr], "the arm joints in data.qpos",
+                              "; place the arm first (mujoco.mj_resetDataKeyframe(model, data, 0)) or pass q_arm")
             mujoco.mj_kinematics(self.model, self.data)
         q = np.clip(self.data.qpos[self._qadr], self.ik_model.jnt_range[:, 0], self.ik_model.jnt_range[:, 1])
         self._sync_hand(force=True)
@@ -611,10 +784,11 @@ class PalmPoseController:
     def set_target(self, position: np.ndarray, rotation: np.ndarray) -> None:
         """Command the palm pose: ``position`` (3,) in m (world frame), ``rotation`` (3, 3)
         (columns: the palm axes in the world; z = approach direction). A rotation that is not
-        orthonormal is projected by Gram–Schmidt of its first two columns. The height is
-        clamped to ``min_palm_height``."""
-        position = np.asarray(position, dtype=float).reshape(-1)
-        rotation = np.asarray(rotation, dtype=float)
+        orthonormal is projected by Gram–Schmidt of its first two columns; where those are zero
+        or parallel it is refused (ValueError), as a non-finite pose is. The height is clamped
+        to ``min_palm_height``."""
+        position = _float_array(position, "target position", "3 numbers (m)").reshape(-1)
+        rotation = _float_array(rotation, "target rotation", "a 3x3 rotation matrix")
         if position.shape != (3,):
             raise ValueError(f"target position must be 3 finite numbers, got {position!r}")
         x, y, z = position.tolist()
@@ -626,7 +800,7 @@ class PalmPoseController:
         if not all(map(math.isfinite, (a, b, c, d, e, f, g, h, i))):
             raise ValueError(f"target rotation must be a finite 3x3 matrix, got {rotation!r}")
         if not _is_rotation(r):
-            rotation = gram_schmidt(rotation[:, 0], rotation[:, 1])
+            rotation = _project_rotation(rotation)
         tp = self._target_pos
         tp[0], tp[1], tp[2] = x, y, max(z, self.min_palm_height)
         mujoco.mju_mat2Quat(self._target_quat, rotation.reshape(-1))
@@ -767,6 +941,7 @@ class PalmPoseController:
         VelocityLimit, both boxes on ``dq``, go to daqp as its simple bounds (their
         intersection), the table rows as general constraints; no qpsolvers layer.
         """
+        _check_dt(dt)
         p = self.params
         if p.qp == "mink":
             try:
@@ -846,6 +1021,22 @@ class PalmPoseController:
         d, ik = self.data, self.ik_model
         _k.sync_hand(self._S, d.ctrl, d.xpos, d.xquat, self._chain_f, self._chain_i, self._fing_i, ik.body_pos,
                      ik.body_quat, self._ikd.geom_xpos, self._hand_geoms, self._hand_rbound, force)
+
+
+def _check_arguments(model: object, data: object, hand: object, params: object) -> None:
+    """:class:`PalmPoseController`'s arguments: their types (TypeError), the hand's name, the
+    data of this model and a scene with the arm and the palm site (ValueError)."""
+    if not isinstance(model, mujoco.MjModel):
+        raise TypeError(f"model must be a mujoco.MjModel (dextgen_ctrl.scene.load_scene), got {type(model).__name__}")
+    if not isinstance(data, mujoco.MjData):
+        raise TypeError(f"data must be a mujoco.MjData of the model, got {type(data).__name__}")
+    if not isinstance(hand, str):
+        raise TypeError(f"hand must be a hand name (str), got {hand!r}")
+    hand_info(hand)
+    if params is not None and not isinstance(params, ControllerParams):
+        raise TypeError(f"params must be a ControllerParams or None, got {type(params).__name__}")
+    _check_data_of(model, data)
+    _check_scene(model)
 
 
 def _subtree(model: mujoco.MjModel, root: int) -> set[int]:

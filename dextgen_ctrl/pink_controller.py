@@ -48,9 +48,10 @@ from pink.limits import ConfigurationLimit, Limit, VelocityLimit
 from pink.tasks import FrameTask, PostureTask
 
 from . import ik_kernel as _k
-from .controller import CONTROL_PERIOD, MIN_PALM_HEIGHT, PANDA_VELOCITY_LIMITS, ControllerParams
+from .controller import CONTROL_PERIOD, MIN_PALM_HEIGHT, PANDA_VELOCITY_LIMITS, ControllerParams, _ArmRange
+from .controller import _check_dt, _float_array, _project_rotation
 from .pin_model import PinRobot, build_pin_robot
-from .rotations import gram_schmidt
+from .scene import hand_info
 
 __all__ = ["BACKENDS", "ArmInterface", "PinkPalmPoseController", "TableClearanceLimit", "make_controller"]
 
@@ -210,8 +211,11 @@ class PinkPalmPoseController:
         params: tuning, the MuJoCo controller's :class:`~dextgen_ctrl.controller.ControllerParams`
             (``qp``, ``solver`` and ``brake_margin`` do not apply).
         arm: where ``step()`` reads the measured joints and sends the targets (optional).
+            Each joint position read (as those given to :meth:`reset` and :meth:`set_measured`)
+            must be finite and within the joint range to
+            :data:`~dextgen_ctrl.controller.JOINT_RANGE_TOLERANCE` (ValueError naming the joint).
         servo_lag: ``kv/kp`` (s) per arm joint of position servos, for the velocity
-            feed-forward; ``None``: the targets are ``q_des``.
+            feed-forward: 7 finite numbers ``>= 0``; ``None``: the targets are ``q_des``.
 
     Attributes:
         configuration: the :class:`pink.Configuration` the IK runs on (arm at ``q_des``).
@@ -220,18 +224,20 @@ class PinkPalmPoseController:
 
     def __init__(self, hand: str, params: ControllerParams | None = None, arm: ArmInterface | None = None,
                  servo_lag: np.ndarray | None = None) -> None:
+        lag = _check_arguments(hand, params, arm, servo_lag)
         _k.warm_up()
         self.hand, self.arm = hand, arm
-        self.params = p = params or ControllerParams()
+        self.params = p = ControllerParams() if params is None else params
         self.min_palm_height = MIN_PALM_HEIGHT[hand] if p.min_palm_height is None else p.min_palm_height
         self.robot = robot = build_pin_robot(hand)
         self.model = model = robot.model
+        self._rlo, self._rhi = model.lowerPositionLimit[:7].copy(), model.upperPositionLimit[:7].copy()
+        self._range = _ArmRange(self._rlo, self._rhi)
+        self._range.check_params(p)
         self._build_ik(model, p)
         self._q_full = robot.q_home.copy()
         self._measured_data = model.createData()
-        self._rlo, self._rhi = model.lowerPositionLimit[:7].copy(), model.upperPositionLimit[:7].copy()
         self._lo, self._hi = self._rlo + p.limit_margin, self._rhi - p.limit_margin
-        lag = np.zeros(7) if servo_lag is None else np.asarray(servo_lag, float).reshape(7)
         self._ff_per_period = lag / CONTROL_PERIOD
         self._no_limit = np.full(7, np.inf)
         self._q_des, self._q, self._q0 = np.zeros(7), np.zeros(7), np.zeros(7)
@@ -312,12 +318,14 @@ class PinkPalmPoseController:
         return self._target_pos.copy(), _quat_to_mat(self._target_quat)
 
     def set_measured(self, q_arm: np.ndarray) -> None:
-        """The measured arm joints (rad, (7,)) the next period starts from (without an ``arm``)."""
-        self._q_meas[:] = _check_q(q_arm)
+        """The measured arm joints (rad, (7,)) the next period starts from (without an ``arm``):
+        finite and within the joint range to
+        :data:`~dextgen_ctrl.controller.JOINT_RANGE_TOLERANCE`, else ValueError."""
+        self._q_meas[:] = self._range.check(q_arm, "q_arm")
 
     def set_hand_configuration(self, q_hand: np.ndarray) -> None:
         """The hand joint positions (ShadowHand wrist: its commanded angles, as the MuJoCo path)."""
-        q_hand = np.asarray(q_hand, float).reshape(-1)
+        q_hand = _float_array(q_hand, "q_hand", f"{self.model.nq - 7} hand joint positions").reshape(-1)
         if q_hand.shape != (self.model.nq - 7,) or not np.all(np.isfinite(q_hand)):
             raise ValueError(f"q_hand must be {self.model.nq - 7} finite joint positions, got {q_hand!r}")
         self._q_full[7:] = q_hand
@@ -332,14 +340,18 @@ class PinkPalmPoseController:
     def reset(self, q_arm: np.ndarray | None = None) -> np.ndarray:
         """Restart from the arm configuration ``q_arm`` (rad, (7,); default: read from ``arm``).
 
+        ``q_arm`` must be 7 finite angles within the joint ranges to
+        :data:`~dextgen_ctrl.controller.JOINT_RANGE_TOLERANCE` (ValueError naming the joint and
+        its range, as the MuJoCo path), and the controller starts from it clipped to the ranges.
         ``q_des``, the tracked and the commanded pose are set to that configuration's palm pose;
         the measured joints are taken to be ``q_arm`` and, with an ``arm``, it is sent as the
         joint targets (as the MuJoCo path sets the arm ctrl). Returns the configuration (a copy)."""
         if q_arm is None:
             if self.arm is None:
                 raise ValueError("reset() needs q_arm when the controller has no arm")
-            q_arm = self.arm.read_joint_positions()
-        self._q_meas[:] = _check_q(q_arm)
+            self._q_meas[:] = self._read_arm()
+        else:
+            self._q_meas[:] = self._range.check(q_arm, "q_arm")
         q = np.clip(self._q_meas, self._rlo, self._rhi)
         self._q_des[:] = q
         self._update(q)
@@ -357,15 +369,16 @@ class PinkPalmPoseController:
     def set_target(self, position: np.ndarray, rotation: np.ndarray) -> None:
         """Command the palm pose: ``position`` (3,) in m, ``rotation`` (3, 3) (columns: the palm
         axes in the world). A rotation that is not orthonormal is projected by Gram–Schmidt of its
-        first two columns; the height is clamped to ``min_palm_height``."""
-        position = np.asarray(position, dtype=float).reshape(-1)
-        rotation = np.asarray(rotation, dtype=float)
+        first two columns; where those are zero or parallel it is refused (ValueError), as a
+        non-finite pose is. The height is clamped to ``min_palm_height``."""
+        position = _float_array(position, "target position", "3 numbers (m)").reshape(-1)
+        rotation = _float_array(rotation, "target rotation", "a 3x3 rotation matrix")
         if position.shape != (3,) or not np.all(np.isfinite(position)):
             raise ValueError(f"target position must be 3 finite numbers, got {position!r}")
         if rotation.shape != (3, 3) or not np.all(np.isfinite(rotation)):
             raise ValueError(f"target rotation must be a finite 3x3 matrix, got {rotation!r}")
         if abs(np.linalg.det(rotation) - 1.0) > 1e-6 or np.abs(rotation.T @ rotation - np.eye(3)).max() > 1e-6:
-            rotation = gram_schmidt(rotation[:, 0], rotation[:, 1])
+            rotation = _project_rotation(rotation)
         self._target_pos[:] = position
         self._target_pos[2] = max(position[2], self.min_palm_height)
         _k.mat2quat(np.ascontiguousarray(rotation).reshape(9), self._target_quat)
@@ -375,7 +388,7 @@ class PinkPalmPoseController:
         ``joints``, ``q_des`` at the measured joints (as the MuJoCo path's, which the envs
         call before each command)."""
         if self.arm is not None:
-            self._q_meas[:] = self.arm.read_joint_positions()
+            self._q_meas[:] = self._read_arm()
         if joints:
             self._q_des[:] = np.clip(self._q_meas, self._rlo, self._rhi)
         T = self._measured_palm()
@@ -389,7 +402,7 @@ class PinkPalmPoseController:
         ``servo_lag`` was given, clipped to the joint range."""
         p = self.params
         if self.arm is not None:
-            self._q_meas[:] = self.arm.read_joint_positions()
+            self._q_meas[:] = self._read_arm()
         q, q0 = self._q, self._q0
         _k.prepare_q(self._q_des, self._q_meas, p.max_lead, self._rlo, self._rhi, q, q0)
         self._update(q)
@@ -412,6 +425,7 @@ class PinkPalmPoseController:
         """The QP at the current :attr:`configuration`: the arm displacement ``dq`` (7,) for ``dt``,
         or ``None`` when daqp finds no solution. Objective: the two tasks' plus ``damping``
         (as :func:`pink.solve_ik`); constraints: the limits' rows over the arm columns."""
+        _check_dt(dt)
         cfg = self.configuration
         H, c = self._damping_eye.copy(), np.zeros(7)
         self._frame_objective(H, c)
@@ -445,6 +459,10 @@ class PinkPalmPoseController:
         jlog = pin.Jlog6(target_in_frame.inverse())
         J = pin.getFrameJacobian(self.model, data, palm, pin.ReferenceFrame.LOCAL)
         _add_frame_objective(jlog, J, e, _weights(ft.cost, 6), float(ft.gain), float(ft.lm_damping), H, c)
+
+    def _read_arm(self) -> np.ndarray:
+        """The arm's joint positions, checked (:class:`~dextgen_ctrl.controller._ArmRange`)."""
+        return self._range.check(self.arm.read_joint_positions(), "arm.read_joint_positions()")
 
     def _update(self, q_arm: np.ndarray) -> None:
         self._q_full[:7] = q_arm
@@ -540,11 +558,23 @@ def _posture_target(p: ControllerParams, q_full: np.ndarray) -> np.ndarray:
     return target
 
 
-def _check_q(q_arm: np.ndarray) -> np.ndarray:
-    q = np.asarray(q_arm, dtype=float).reshape(-1)
-    if q.shape != (7,) or not np.all(np.isfinite(q)):
-        raise ValueError(f"q_arm must be 7 finite joint angles, got {q_arm!r}")
-    return q
+def _check_arguments(hand: object, params: object, arm: object, servo_lag: object) -> np.ndarray:
+    """:class:`PinkPalmPoseController`'s arguments (TypeError for a wrong type, ValueError for a
+    wrong value, each naming the argument); returns the servo lag (7,) (zeros for ``None``)."""
+    if not isinstance(hand, str):
+        raise TypeError(f"hand must be a hand name (str), got {hand!r}")
+    hand_info(hand)
+    if params is not None and not isinstance(params, ControllerParams):
+        raise TypeError(f"params must be a ControllerParams or None, got {type(params).__name__}")
+    if arm is not None and not isinstance(arm, ArmInterface):
+        raise TypeError(f"arm must have read_joint_positions() and send_joint_targets(q) (ArmInterface), "
+                        f"got {type(arm).__name__}")
+    if servo_lag is None:
+        return np.zeros(7)
+    lag = _float_array(servo_lag, "servo_lag", "7 numbers (kv/kp per arm joint, s)").copy()
+    if lag.shape != (7,) or not np.all(np.isfinite(lag)) or np.any(lag < 0):
+        raise ValueError(f"servo_lag must be 7 finite numbers >= 0 (kv/kp per arm joint, s), got {servo_lag!r}")
+    return lag
 
 
 def _quat_to_mat(q: np.ndarray) -> np.ndarray:
@@ -555,13 +585,20 @@ def make_controller(hand: str, backend: str = "mink", *, model=None, data=None, 
                     arm: ArmInterface | None = None, servo_lag: np.ndarray | None = None):
     """A palm-pose controller by backend name: ``"mink"`` (:class:`~dextgen_ctrl.controller.PalmPoseController`
     on the MuJoCo ``model`` and ``data``) or ``"pink"`` (:class:`PinkPalmPoseController`, with ``arm``
-    and ``servo_lag``)."""
+    and ``servo_lag``). An argument the backend does not use is refused (ValueError), as are
+    bad arguments (each backend's checks)."""
     if backend == "mink":
         if model is None or data is None:
             raise ValueError("backend 'mink' needs the MuJoCo model and data")
+        if arm is not None or servo_lag is not None:
+            raise ValueError("arm and servo_lag are arguments of backend 'pink'; backend 'mink' drives the "
+                             "simulation's actuators (model, data)")
         from .controller import PalmPoseController
 
         return PalmPoseController(model, data, hand, params)
     if backend == "pink":
+        if model is not None or data is not None:
+            raise ValueError("model and data are arguments of backend 'mink'; backend 'pink' builds its "
+                             "Pinocchio model from the hand name (an arm goes in arm=)")
         return PinkPalmPoseController(hand, params, arm=arm, servo_lag=servo_lag)
     raise ValueError(f"unknown controller backend {backend!r}; expected one of {', '.join(BACKENDS)}")
