@@ -1,11 +1,12 @@
 """The ``dextgen`` command line.
 
-Subcommands: ``scene``, ``scripted``, ``demos``, ``train``, ``eval``, ``render``, ``plot``, ``bench``.
+Subcommands: ``scene``, ``scripted``, ``demos``, ``train``, ``eval``, ``render``, ``view``, ``plot``, ``bench``.
 Every command that measures prints one JSON object with ``--json``. ``train``, ``eval``,
 ``plot`` and ``experiment`` are the trainer's (package ``policies``) and get the rest of the
 command line as it is: ``dextgen train --help`` shows their options. ``bench`` runs the
 :mod:`benchmarks` package (apart from the library); ``bench update``, ``bench allreduce``,
-``bench checkpoint`` and ``bench train`` get the rest of the command line as ``train`` does.
+``bench checkpoint`` and ``bench train`` get the rest of the command line as ``train`` does;
+so does ``view`` (the browser viewer, :mod:`dextgen.view_cli`).
 """
 
 from __future__ import annotations
@@ -228,6 +229,9 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--camera", default="front")
     s.add_argument("--env-kwargs", default="{}", help="JSON dict of keyword arguments for gymnasium.make")
 
+    sub.add_parser("view", help="play an episode in the browser: a policy, the scripted grasp or a recorded "
+                                "file (see `dextgen view --help`)", add_help=False)
+
     s = sub.add_parser("bench", help="benchmarks: physics, ik, env, update, allreduce, checkpoint, train")
     bsub = s.add_subparsers(dest="bench", required=True, metavar="WHAT")
     b = bsub.add_parser("physics", help="mj_step per second of a scene")
@@ -263,6 +267,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if len(argv) >= 2 and argv[0] == "bench" and argv[1] in _FORWARDED_BENCH:
         return int(_forwarded_bench(argv[1])(argv[2:]) or 0)
+    if argv and argv[0] == "view":
+        from .view_cli import main as view_main
+
+        return int(view_main(argv[1:]) or 0)
     forwarded = (_FORWARDED.get(argv[0]), argv[1:]) if argv else (None, argv)
     if forwarded[0] is not None:
         from policies import cli as pcli
