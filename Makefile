@@ -7,6 +7,8 @@ TORCH_INDEX ?=
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.dextgen-setup
 DEMO_DIR ?= out/demo
+CUBE_POLICY := docs/results/parallel_jaw_cube_s0
+BARRETT_POLICY := docs/results/experiments/exploration_reduced/grasped_start_demos_bc_s0
 PYTEST_ARGS ?= -n 2 -rs
 
 .PHONY: setup sysdeps test demo clean-demo help
@@ -26,7 +28,8 @@ $(STAMP): pyproject.toml Makefile
 	@$(MAKE) --no-print-directory sysdeps
 	@touch $(STAMP)
 
-# Offscreen rendering needs EGL (Mesa). Installed with apt when missing and we may (root).
+# Offscreen rendering needs EGL (Mesa); the browser viewer's screenshots and tests (dextgen view
+# --screenshot) a headless Chromium. Each is installed with apt when missing and we may (root).
 sysdeps:
 	@if ldconfig -p 2>/dev/null | grep -q 'libEGL.so.1'; then :; \
 	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
@@ -34,6 +37,12 @@ sysdeps:
 	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libegl1 libegl-mesa0 libgl1-mesa-dri) \
 	    || echo "warning: could not install EGL; rendering will be unavailable"; \
 	else echo "note: libEGL not found; install libegl1 libegl-mesa0 libgl1-mesa-dri to render videos"; fi
+	@if command -v chromium >/dev/null || command -v chromium-browser >/dev/null || command -v google-chrome >/dev/null; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	  echo "installing chromium for the browser viewer's screenshots and tests"; \
+	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium) \
+	    || echo "warning: could not install chromium; dextgen view --screenshot will be unavailable"; \
+	else echo "note: chromium not found; install it (apt-get install chromium) for dextgen view --screenshot"; fi
 
 test: setup
 	$(PY) -m pytest $(PYTEST_ARGS)
@@ -45,7 +54,13 @@ demo: setup
 	$(VENV)/bin/dextgen eval --policy $(DEMO_DIR)/reach --episodes 40 --json
 	$(VENV)/bin/dextgen render --checkpoint $(DEMO_DIR)/reach --episodes 2 --out $(DEMO_DIR)/reach_policy.mp4
 	$(VENV)/bin/dextgen scripted --hand parallel_jaw --object cube --episodes 2 --seed 0 --video $(DEMO_DIR)/scripted_cube.mp4
+	@echo "the committed policies that grasp: the parallel-jaw cube and the BarrettHand sphere (grasped starts + demonstrations)"
+	$(VENV)/bin/dextgen eval --policy $(CUBE_POLICY) --episodes 20 --json
+	$(VENV)/bin/dextgen render --checkpoint $(CUBE_POLICY) --episodes 1 --seed 0 --out $(DEMO_DIR)/cube_policy.mp4
+	$(VENV)/bin/dextgen eval --policy $(BARRETT_POLICY) --episodes 20 --json
+	$(VENV)/bin/dextgen render --checkpoint $(BARRETT_POLICY) --episodes 1 --seed 4 --out $(DEMO_DIR)/barrett_policy.mp4
 	@echo "demo outputs in $(DEMO_DIR)/:"; ls -1 $(DEMO_DIR)
+	@echo "look at it in the browser: $(VENV)/bin/dextgen view --policy $(CUBE_POLICY)  (then open http://127.0.0.1:8080/)"
 
 clean-demo:
 	rm -rf $(DEMO_DIR)
