@@ -18,7 +18,8 @@ import numpy as np
 
 from policies.checkpoint import RunFiles, _restore_worker, load_file
 from policies.her import HERReplayBuffer
-from policies.train import inspect_env, load_config, make_env
+from policies.config import load_config
+from policies.rollout import inspect_env, make_env
 
 from .common import run_cli
 
@@ -45,8 +46,8 @@ def bench_checkpoint(config: str | None = None, env_id: str | None = None, repea
     spec = inspect_env(env)
     env.close()
     dims = (spec.obs_dim, spec.goal_dim, spec.act_dim, spec.T)
-    buffer = HERReplayBuffer(*dims, cfg.buffer_size, seed=0)
-    per_epoch = cfg.cycles * cfg.rollouts_per_worker
+    buffer = HERReplayBuffer(*dims, cfg.replay.buffer_size, seed=0)
+    per_epoch = cfg.loop.cycles * cfg.loop.rollouts_per_worker
     rng = np.random.default_rng(0)
 
     def fill(n: int) -> None:
@@ -71,7 +72,7 @@ def bench_checkpoint(config: str | None = None, env_id: str | None = None, repea
         delta_bytes = (out / f"worker_0.e{epoch}.pt").stat().st_size
         last = load_file(out / f"worker_0.e{epoch}.pt", "worker", weights_only=False)
         chain = len(last["replay_chain"]) + 1
-        fresh = HERReplayBuffer(*dims, cfg.buffer_size, seed=1)
+        fresh = HERReplayBuffer(*dims, cfg.replay.buffer_size, seed=1)
         t = time.perf_counter()
         _restore_worker(out, f"worker_0.e{epoch}.pt", epoch, fresh, np.random.default_rng(), [], 0, 1)
         restore_s = time.perf_counter() - t

@@ -27,9 +27,10 @@ class Curriculum:
 
     @classmethod
     def from_config(cls, cfg, threshold: float | None) -> Curriculum:
-        """The rule of a ``TrainConfig`` (its ``curriculum_*`` and ``early_stop_success`` fields)."""
-        return cls(threshold, cfg.curriculum_factor, cfg.curriculum_success, cfg.curriculum_floor,
-                   cfg.early_stop_success)
+        """The rule of a ``TrainConfig`` (its ``curriculum`` section and ``loop.early_stop_success``)."""
+        c = cfg.curriculum
+        return cls(threshold, c.curriculum_factor, c.curriculum_success, c.curriculum_floor,
+                   cfg.loop.early_stop_success)
 
     def apply(self, envs: Sequence[gym.Env]) -> None:
         """Set the current threshold on every env (nothing without a curriculum)."""

@@ -38,6 +38,7 @@ a 6D orientation part must have bounds ``[-1, 1]`` (it is a pair of unit vectors
 from __future__ import annotations
 
 import copy
+import math
 from contextlib import nullcontext
 from dataclasses import dataclass, field
 from typing import Sequence
@@ -46,8 +47,9 @@ import numpy as np
 import torch
 
 from . import distributed as D
-from .fast_update import BF16Update, resolve_precision
-from .noise import make_noise
+from .checks import FieldChecks
+from .fast_update import PRECISIONS, BF16Update, resolve_precision
+from .noise import NOISE_TYPES, make_noise
 from .host_actor import HostActor
 from .networks import Actor, Critic, HeadSpec
 from .normalizer import Normalizer
@@ -91,6 +93,35 @@ class AgentConfig:
     #: bf16 on a CPU: run the update's forward and backward passes as one graph compiled by
     #: ``torch.compile`` (:mod:`policies.update_graph`); the hand-written passes where it cannot.
     compile: bool = True
+
+    def problems(self) -> list[tuple[str, str]]:
+        """What is out of range: ``(field, "field 'x' expected ..., got ...")`` per field."""
+        c = FieldChecks(self)
+        c.positive("lr_actor", "lr_critic", "clip_obs", "norm_eps")
+        c.non_negative("noise_eps", "action_l2", "preact_reg", "bc_weight")
+        c.numbers(["gamma"], lambda v: 0 < v < 1, "a number with 0 < gamma < 1")
+        c.numbers(["polyak_tau"], lambda v: 0 < v <= 1, "a number with 0 < polyak_tau <= 1")
+        c.numbers(["ou_theta"], lambda v: 0 < v <= 1, "a number with 0 < ou_theta <= 1")
+        c.probability("random_eps")
+        c.one_of("precision", PRECISIONS)
+        c.one_of("noise_type", NOISE_TYPES)
+        c.flags("q_filter", "compile")
+        hidden = self.hidden
+        if (not isinstance(hidden, (list, tuple)) or not hidden
+                or any(isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in hidden)):
+            c.bad("hidden", "a non-empty list of layer widths >= 1")
+        tc = self.target_clip
+        if tc is not None and not (isinstance(tc, str) and tc.lower() in ("auto", "none")):
+            ok = isinstance(tc, (list, tuple)) and len(tc) == 2
+            if ok:
+                try:
+                    lo, hi = float(tc[0]), float(tc[1])
+                    ok = lo < hi and not math.isnan(lo) and not math.isnan(hi)
+                except (TypeError, ValueError):
+                    ok = False
+            if not ok:
+                c.bad("target_clip", "'auto', null or [low, high] with low < high")
+        return c.problems
 
     def target_bounds(self) -> tuple[float, float]:
         tc = self.target_clip

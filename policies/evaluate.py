@@ -21,13 +21,15 @@ from typing import Any, Sequence
 
 import numpy as np
 import torch
+from dextgen_common.flags import json_dict
 
-from .checkpoint import POLICY_NAME, load_file, resolve_run_file
 from .grasp_metrics import GraspCounts, count_episodes, height_probe
 from .host_actor import HostActor
 from .jsonout import dumps
 from .networks import Actor, HeadSpec
 from .normalizer import Normalizer
+from .policy_file import check_action_digest, read_policy
+from .rollout import make_env
 
 __all__ = ["Policy", "load_policy", "evaluate", "main"]
 
@@ -76,11 +78,8 @@ class Policy:
         if diff:
             raise ValueError(f"env {_env_name(env)} does not fit this policy, trained on {self.env_id}: "
                              f"sizes {', '.join(diff)}")
-        digest = getattr(getattr(env, "unwrapped", env), "action_digest", None)
-        if self.action_digest is not None and digest is not None and digest != self.action_digest:
-            raise ValueError(f"env {_env_name(env)}: its action means something else than when this policy "
-                             f"trained (action_digest {digest[:12]} against {self.action_digest[:12]}): the "
-                             f"eigengrasp file changed, or its path resolves to another file now")
+        check_action_digest(self.action_digest, getattr(getattr(env, "unwrapped", env), "action_digest", None),
+                            f"env {_env_name(env)}")
 
     @torch.no_grad()
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
@@ -113,8 +112,6 @@ class Policy:
     def make_env(self, **kwargs):
         """The env this policy was trained on (``kwargs`` override its env kwargs), with the
         curriculum's final ``angle_threshold`` applied when the env has one."""
-        from .train import make_env
-
         env = make_env(self.env_id, {**self.env_kwargs, **kwargs})
         try:
             self.check_env(env)
@@ -133,8 +130,7 @@ def _env_name(env) -> str:
 
 def load_policy(run: str | Path, device: str | torch.device = "cpu") -> Policy:
     """Load ``RUN/policy.pt`` (or a ``policy.pt`` path) as a :class:`Policy`."""
-    path = resolve_run_file(run, POLICY_NAME)
-    payload = load_file(path, "policy", "cpu", weights_only=True)
+    path, payload = read_policy(run)
     try:
         return Policy(payload, device)
     except KeyError as e:
@@ -153,8 +149,6 @@ def evaluate(
 ) -> dict[str, Any]:
     """Greedy episodes; success is the final step's ``info['is_success']``. ``episodes >= 1``;
     an env whose sizes differ from the policy's is refused (``ValueError``)."""
-    from .train import make_env
-
     if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
         raise ValueError(f"--episodes: expected an integer >= 1, got {episodes!r}")
     env_id = env_id or policy.env_id
@@ -228,14 +222,9 @@ def build_parser(prog: str = "dextgen eval") -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        kw = json.loads(args.env_kwargs) if args.env_kwargs else None
-        if kw is not None and not isinstance(kw, dict):
-            raise ValueError(f"--env-kwargs: expected a JSON object, got {args.env_kwargs!r}")
+        kw = json_dict(args.env_kwargs, "--env-kwargs")
         policy = load_policy(args.policy, args.device)
         res = evaluate(policy, args.episodes, args.seed, args.env_id, kw, args.threshold)
-    except json.JSONDecodeError as e:
-        print(f"error: --env-kwargs: not valid JSON ({e}): {args.env_kwargs!r}", file=sys.stderr)
-        return 2
     except (ValueError, FileNotFoundError, RuntimeError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

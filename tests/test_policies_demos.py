@@ -10,7 +10,9 @@ import torch
 from policies.ddpg import bc_loss
 from policies.demos import Demos, load_demos, save_demos
 from policies.evaluate import load_policy
-from policies.train import TrainConfig, make_env, train
+from policies.config import TrainConfig
+from policies.rollout import make_env
+from policies.train import train
 
 POINT = "policies.toy_env:PointGoal-v0"
 

@@ -167,7 +167,8 @@ def test_energy_priority_replays_the_episodes_where_the_object_rises():
 
 
 def test_energy_priority_needs_an_env_with_an_object(tmp_path):
-    from policies.train import TrainConfig, train
+    from policies.config import TrainConfig
+    from policies.train import train
 
     cfg = TrainConfig.from_dict(dict(env_id="policies.toy_env:PointGoal-v0", epochs=1, cycles=1, rollouts_per_worker=1,
                                      envs_per_worker=1, n_batches=1, batch_size=8, test_episodes=1, buffer_size=200,

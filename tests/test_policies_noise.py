@@ -6,7 +6,7 @@ import pytest
 from policies.ddpg import AgentConfig, DDPGAgent
 from policies.networks import HeadSpec
 from policies.noise import ActionNoise
-from policies.train import TrainConfig, validate_config
+from policies.config import TrainConfig, validate_config
 
 
 def _steps(noise: ActionNoise, steps: int, n: int = 64, d: int = 4, seed: int = 0) -> np.ndarray:

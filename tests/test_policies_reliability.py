@@ -19,7 +19,8 @@ import torch
 from policies import cli
 from policies.checkpoint import load_file
 from policies.evaluate import evaluate, load_policy
-from policies.train import TrainConfig, load_config, train
+from policies.config import TrainConfig, load_config
+from policies.train import train
 
 POINT = "policies.toy_env:PointGoal-v0"
 ORIENT = "policies.toy_env:PointGoalOrient-v0"
@@ -461,7 +462,7 @@ def test_policy_of_another_env_is_refused(point_run, capsys):
     assert cli.eval_main(["--policy", str(point_run), "--env", ORIENT, "--episodes", "2", "--json"]) == 2
     cap = capsys.readouterr()
     assert cap.out == "" and "does not fit this policy" in cap.err
-    from policies.train import make_env
+    from policies.rollout import make_env
 
     env = make_env(ORIENT)  # what `dextgen render --checkpoint RUN --env ...` feeds policy.act
     obs, _ = env.reset(seed=0)

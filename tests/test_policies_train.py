@@ -16,7 +16,8 @@ from policies import cli
 from policies.checkpoint import FORMAT_VERSION, load_file
 from policies.evaluate import evaluate, load_policy
 from policies.timing import PHASES
-from policies.train import TrainConfig, load_config, train
+from policies.config import MADE_BY, TrainConfig, load_config
+from policies.train import train
 
 POINT = "policies.toy_env:PointGoal-v0"
 ORIENT = "policies.toy_env:PointGoalOrient-v0"
@@ -129,7 +130,7 @@ def test_euler_repr_and_config_errors(tmp_path):
     with pytest.raises(ValueError, match=r"bad\.yaml.*'learning_rate'"):
         load_config(bad)
     bad.write_text("epochs: many\n")
-    with pytest.raises(ValueError, match="'epochs' expected a int"):
+    with pytest.raises(ValueError, match="'epochs' expected an integer, got 'many'"):
         load_config(bad)
 
 
@@ -178,27 +179,29 @@ def test_two_workers_with_torchrun(tmp_path):
 @pytest.mark.parametrize("path", sorted(str(p) for p in Path(__file__).parents[1].glob("configs/*.yaml")))
 def test_shipped_configs_load(path):
     cfg = load_config(path)
-    assert cfg.epochs >= 1 and cfg.agent.target_bounds()[0] < 0
+    assert cfg.loop.epochs >= 1 and cfg.agent.target_bounds()[0] < 0
 
 
 def test_paper_defaults():
     cfg = load_config(Path(__file__).parents[1] / "configs" / "ddpg_her.yaml")
     assert cfg == TrainConfig()  # the YAML mirrors the dataclass defaults
-    assert (cfg.cycles, cfg.rollouts_per_worker, cfg.n_batches, cfg.batch_size) == (50, 2, 40, 256)
+    assert (cfg.loop.cycles, cfg.loop.rollouts_per_worker, cfg.loop.n_batches, cfg.loop.batch_size) == (50, 2, 40, 256)
     a = cfg.agent
     assert (a.gamma, a.polyak_tau, a.lr_actor, a.lr_critic) == (0.98, 0.05, 1e-3, 1e-3)
-    assert (a.noise_eps, a.random_eps, cfg.replay_k, cfg.buffer_size) == (0.2, 0.3, 4.0, 1_000_000)
+    assert (a.noise_eps, a.random_eps, cfg.replay.replay_k, cfg.replay.buffer_size) == (0.2, 0.3, 4.0, 1_000_000)
 
 
 @pytest.mark.parametrize("path", sorted(str(p) for p in Path(__file__).parents[1].glob("docs/results/*/config.yaml")))
 def test_saved_run_configs_load_and_stay_flat(path):
-    """A run's flat config.yaml loads into the nested config, and writes back the same flat keys."""
+    """A run's flat config.yaml loads into the nested config, and writes back the same flat keys
+    (``made_by``, the run's record of what made it, is not a config field)."""
     import yaml
 
     flat = yaml.safe_load(Path(path).read_text())
+    flat.pop(MADE_BY, None)
     cfg = load_config(path)
-    assert (cfg.agent.hidden, cfg.agent.precision, cfg.batch_size) == (flat["hidden"], flat["precision"],
-                                                                       flat["batch_size"])
+    assert (cfg.agent.hidden, cfg.agent.precision, cfg.loop.batch_size) == (flat["hidden"], flat["precision"],
+                                                                            flat["batch_size"])
     out = cfg.to_dict()
     assert list(out) == list(TrainConfig().to_dict())  # flat, in the fields' order
     assert {k: out[k] for k in flat} == flat

@@ -2,7 +2,7 @@ import sys, time
 sys.path.insert(0, str(__import__('pathlib').Path(__file__).resolve().parents[3]))
 import numpy as np, torch
 torch.set_num_threads(1)
-from policies.train import make_env, inspect_env
+from policies.rollout import make_env, inspect_env
 from policies.ddpg import DDPGAgent, AgentConfig
 env = make_env("DextGen/ParallelJawCube-v2")
 spec = inspect_env(env)

@@ -1,6 +1,6 @@
 import sys; sys.path.insert(0, str(__import__('pathlib').Path(__file__).resolve().parents[3]))
 import numpy as np, mujoco
-from policies.train import make_env
+from policies.rollout import make_env
 env = make_env("DextGen/ParallelJawCylinder-v2"); u = env.unwrapped
 env.reset(seed=0)
 m, d = u.model, u.data

@@ -3,14 +3,14 @@ import sys, time, json
 sys.path.insert(0, str(__import__('pathlib').Path(__file__).resolve().parents[3]))
 import numpy as np, torch
 torch.set_num_threads(1)
-from policies.train import make_env, inspect_env
+from policies.rollout import make_env, inspect_env
 from policies.ddpg import DDPGAgent, AgentConfig
 from policies.her import HERReplayBuffer, future_p_from_k
 envs = [make_env("DextGen/ParallelJawCube-v2") for _ in range(2)]
 spec = inspect_env(envs[0])
 agent = DDPGAgent(spec.obs_dim, spec.goal_dim, spec.heads, spec.action_low, spec.action_high, AgentConfig(), spec.obs_raw, spec.goal_raw, torch.device("cpu"))
 agent.prepare_update(256)
-from policies.train import rollout
+from policies.rollout import rollout
 buf = HERReplayBuffer(spec.obs_dim, spec.goal_dim, spec.act_dim, spec.T, 1_000_000, future_p_from_k(4), np.random.default_rng(0))
 rng = np.random.default_rng(1)
 rf = envs[0].unwrapped.compute_reward
