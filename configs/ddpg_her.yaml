@@ -1,5 +1,5 @@
 # DDPG + HER, the paper's defaults (Dext-Gen, CoRL 2022, appendix C; HER baselines).
-# Every field of policies.train.TrainConfig may appear here; CLI flags override.
+# Every field of policies.config.TrainConfig (its sections' too) may appear here; CLI flags override.
 name: ddpg_her
 env_id: DextGen/ParallelJawReach-v2
 env_kwargs: {}

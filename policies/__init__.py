@@ -1,7 +1,7 @@
 """DDPG + hindsight experience replay for goal-conditioned Gymnasium envs (Dext-Gen).
 
 The learning side of DextGen; it never imports ``dextgen_ctrl`` and trains any
-Gymnasium goal env (see :mod:`policies.train` for the env contract and the optional
+Gymnasium goal env (see :mod:`policies.rollout` for the env contract and the optional
 attributes ``action_layout``, ``orientation_repr``, ``observation_layout``,
 ``orientation_obs_indices``, ``goal_orientation_indices`` and ``angle_threshold``).
 
@@ -22,9 +22,15 @@ Modules (one concept each):
 * :mod:`policies.checkpoint` — atomic files with ``format_version``
 * :mod:`policies.runlock` — one live training process per run folder
 * :mod:`policies.jsonout` — ``--json`` output without NaN (``null`` instead)
-* :mod:`policies.train` — the training loop and ``python -m policies.train``
+* :mod:`policies.config` — the run's config in sections (:class:`TrainConfig`), YAML and ``--set``
+* :mod:`policies.checks` — the range checks each config section runs on itself
+* :mod:`policies.rollout` — the goal-env contract (:func:`make_env`, :func:`inspect_env`) and episodes
+* :mod:`policies.policy_file` — ``policy.pt``: written by the trainer, read by evaluation
+* :mod:`policies.reports` — ``metrics.csv`` rows, TensorBoard, progress bar, ``config.yaml``
+* :mod:`policies.train` — the run: set-up, the epoch loop, checkpoints (``python -m policies.train``)
 * :mod:`policies.evaluate` — :func:`load_policy` and greedy evaluation
-* :mod:`policies.plot`, :mod:`policies.cli` (the benchmarks: package :mod:`benchmarks`)
+* :mod:`policies.cli` — the ``dextgen train|eval|plot|experiment`` commands and the train flags
+* :mod:`policies.plot` (the benchmarks: package :mod:`benchmarks`)
 * :mod:`policies.toy_env` — tiny goal envs (``policies.toy_env:PointGoal-v0``) for tests
 """
 

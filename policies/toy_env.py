@@ -14,7 +14,7 @@ they exercise every code path of the trainer in seconds::
   orientation (6D) and success also needs the geodesic angle below
   ``angle_threshold`` (settable, for the curriculum; reported in ``info``). 10 steps.
 
-Optional attributes the trainer reads (documented in :mod:`policies.train`):
+Optional attributes the trainer reads (documented in :mod:`policies.rollout`):
 ``action_layout``, ``orientation_repr``, ``observation_layout``,
 ``orientation_obs_indices``, ``goal_orientation_indices``, ``angle_threshold``.
 """
