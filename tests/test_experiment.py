@@ -77,7 +77,7 @@ def _toy(budget: int = 400) -> dict:
     (lambda d: d["arms"][1].update(name="a"), "names must differ"),
     (lambda d: d["scales"]["reduced"].update(budget=0), "budget >= 1"),
     (lambda d: d["scales"]["reduced"].update(budgets={"zz": 5}), "unknown arms ['zz']"),
-    (lambda d: d["arms"][0].pop("env_id"), "arms[0]: field 'env_id' missing"),
+    (lambda d: d["arms"][0].pop("env_id"), "arms[0] 'a': field 'env_id' missing"),
 ])
 def test_bad_experiment_files_are_refused_by_field(tmp_path: Path, change, message: str) -> None:
     spec = _toy()
