@@ -22,6 +22,7 @@ import numpy as np
 from .envs.grasp_env import N_SUBSTEPS
 from .envs.layout import ACTION_SCALE, DISTANCE_THRESHOLD
 from .envs.orientation import matrix_to_action
+from .eigen_grasp import EigenGrasp, eigen_grasp_for
 from .hand_maps import HandCommandMap
 from .pick_machine import ENV_RULES, LIFTED_HEIGHT, GraspSpec, PickInput, PickParams, PickState, decide, postures
 from .pick_machine import count_failures, failure_reason
@@ -57,20 +58,38 @@ def reach_policy(env: gym.Env):
 class EnvPickPolicy:
     """The state machine of :mod:`dextgen_ctrl.pick_machine` as env actions from the observation.
 
-    Per-actuator hand actions only (the postures are per-actuator ctrl values). Without an
-    orientation part in the action (``orientation_control=False``) the palm cannot turn to
-    the object's yaw and the grasp is less reliable.
+    Per-actuator hand actions: the postures of ``spec`` (default :func:`~dextgen_ctrl.scripted.env_grasp_spec`).
+    A hand that acts through eigengrasps: the eigengrasp weights of ``eigen_grasp`` (default
+    :func:`~dextgen_ctrl.eigen_grasp.eigen_grasp_for`, which refuses an eigengrasp file or count
+    it has no grasp for), with its spec unless ``spec`` is given. Without an orientation part in
+    the action (``orientation_control=False``) the palm cannot turn to the object's yaw and the
+    grasp is less reliable.
     """
 
-    def __init__(self, env: gym.Env, spec: GraspSpec | None = None) -> None:
+    def __init__(self, env: gym.Env, spec: GraspSpec | None = None, eigen_grasp: EigenGrasp | None = None) -> None:
         self.u = u = env.unwrapped
-        if u.reach or u.n_eigengrasps is not None:
-            raise ValueError("EnvPickPolicy needs a grasp task with per-actuator hand actions")
-        self.spec = s = spec or env_grasp_spec(u.hand, u.object_name)
-        cmd = HandCommandMap(u.model)
-        opened, closed = postures(s, cmd.names, np.asarray(u.model.key("home").ctrl)[cmd.actuator_ids])
+        if u.reach:
+            raise ValueError("EnvPickPolicy needs a grasp task (a Reach task has no object)")
+        if u.n_eigengrasps is not None:  # the postures are eigengrasp weights (dextgen_ctrl.eigen_grasp)
+            try:
+                if eigen_grasp is None:
+                    eigen_grasp = eigen_grasp_for(u._hand_map, u.hand, u.object_name)
+                else:
+                    eigen_grasp.check(u._hand_map)
+            except ValueError as e:
+                raise ValueError(f"EnvPickPolicy on the {u.hand} hand and the {u.object_name}: {e}") from None
+            self.spec = s = spec or eigen_grasp.spec
+            opened, closed = np.array(eigen_grasp.open, float), np.array(eigen_grasp.closed, float)
+        else:
+            if eigen_grasp is not None:
+                raise ValueError("EnvPickPolicy: eigen_grasp is for a hand that acts through eigengrasps; "
+                                 "this env's hand has per-actuator actions")
+            self.spec = s = spec or env_grasp_spec(u.hand, u.object_name)
+            cmd = HandCommandMap(u.model)
+            o, c = postures(s, cmd.names, np.asarray(u.model.key("home").ctrl)[cmd.actuator_ids])
+            opened, closed = cmd.from_ctrl(o), cmd.from_ctrl(c)
         down = u.home_rotation if s.palm_rotation is None else np.asarray(s.palm_rotation, float)
-        self.params = PickParams(s, ENV_RULES, down, cmd.from_ctrl(opened), cmd.from_ctrl(closed))
+        self.params = PickParams(s, ENV_RULES, down, opened, closed)
         self._period = N_SUBSTEPS * float(u.model.opt.timestep)  # s per env step
         self.n = env.action_space.shape[0]
         self.reset()
@@ -136,11 +155,17 @@ def make_env_policy(env: gym.Env):
     return reach_policy(env) if env.unwrapped.reach else EnvPickPolicy(env)
 
 
+def _rate(flags: list[bool]) -> float | None:
+    return float(np.mean(flags)) if flags else None
+
+
 def evaluate_env_scripted(env_id: str, episodes: int, seed: int, env_kwargs: dict | None = None,
                           progress: bool = True) -> dict:
     """``episodes`` episodes of the scripted policy through ``gymnasium.make(env_id)``
     (seeds ``seed``, ``seed + 1``, ...). Success: ``info["is_success"]`` of the last step, as
-    the trainer's test episodes count it."""
+    the trainer's test episodes count it, also split by high goals (more than the success
+    radius above the object's start) and low ones; the lift rate: the share of episodes in
+    which the object rose :data:`~dextgen_ctrl.pick_machine.LIFTED_HEIGHT` above its start."""
     import dextgen_ctrl  # noqa: F401  (registers the ids)
 
     if episodes < 1:
@@ -183,7 +208,10 @@ def evaluate_env_scripted(env_id: str, episodes: int, seed: int, env_kwargs: dic
                                             DISTANCE_THRESHOLD)
                 else:
                     reason = "goal_missed"
-            results.append({"success": ok, "reason": reason, "steps": steps, "final_distance": d})
+            # a high goal lies more than the success radius above the object's start: only a lift reaches it
+            high = "object_pos" in ol and float(obs["desired_goal"][2]) > z0 + DISTANCE_THRESHOLD
+            results.append({"success": ok, "lifted": lifted, "high": high, "reason": reason, "steps": steps,
+                            "final_distance": d})
     finally:
         env.close()
     failures = count_failures(results)
@@ -192,6 +220,11 @@ def evaluate_env_scripted(env_id: str, episodes: int, seed: int, env_kwargs: dic
         "episodes": episodes,
         "seed": seed,
         "success_rate": float(np.mean([r["success"] for r in results])),
+        # success on high and on low goals, and the share of episodes in which the object rose
+        # LIFTED_HEIGHT above its start (None where there are no such goals, or no object: Reach)
+        "success_high": _rate([r["success"] for r in results if r["high"]]) if "object_pos" in ol else None,
+        "success_low": _rate([r["success"] for r in results if not r["high"]]) if "object_pos" in ol else None,
+        "lift_rate": _rate([r["lifted"] for r in results]) if "object_pos" in ol else None,
         "mean_final_distance": float(np.mean([r["final_distance"] for r in results])),
         "episode_steps": int(max(r["steps"] for r in results)),
         "failures": failures,

@@ -1,0 +1,203 @@
+"""Scripted grasps in eigengrasp coordinates, for envs whose hand acts through eigengrasps.
+
+With ``eigengrasps=<file>`` / ``n_eigengrasps=k`` the hand part of the env's action is ``k``
+eigengrasp weights in ``[-1, 1]``, not one command per actuator. The per-actuator postures of
+:mod:`dextgen_ctrl.scripted` do not carry over: the ShadowHand sphere pinch lies outside the
+human (ContactPose) eigengrasp space (its opposed thumb needs the thumb's distal joint at one
+end of its range; the first 7 real eigengrasps do not move that joint, which stays at the other
+end), and its least-squares projection onto the first 7 lifts the sphere rarely.
+
+An :class:`EigenGrasp` is the pick machine's :class:`~dextgen_ctrl.pick_machine.GraspSpec`
+(approach, grasp pose, timing, speeds) with the hand's open and closed postures as weights of
+one eigengrasp file truncated to ``n_eigengrasps``; :class:`~dextgen_ctrl.scripted_env.EnvPickPolicy`
+sends them as the hand action (the close ramps linearly between them, in weight space). The
+weights mean something only for the eigengrasps they were found for, so :func:`eigen_grasp_for`
+checks the env's hand map against that file and refuses any other.
+
+How the shipped weights were found: :func:`search_closed_weights`, a cross-entropy search over
+the closed weights and the palm's offsets from the sphere, scored by episodes of the env's own
+``step`` (lift, lift of 3 cm, success); see :data:`EIGEN_GRASPS` for what was set by hand after
+it. Its success and lift rates: ``dextgen scripted --env DextGen/ShadowSphere-v2 --env-kwargs
+'{"n_eigengrasps": 7}' --episodes 30 --seed 0 --json``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .hand_maps import EIGENGRASP_DIR, ActuatorMap, load_eigengrasps
+from .pick_machine import LIFTED_HEIGHT, GraspSpec
+from .scripted import env_grasp_spec
+
+__all__ = ["EIGEN_GRASPS", "EigenGrasp", "eigen_grasp_for", "lift_episodes", "search_closed_weights"]
+
+
+@dataclass(frozen=True)
+class EigenGrasp:
+    """How one hand grasps one object when its hand acts through eigengrasps."""
+
+    #: approach, grasp pose, timing and speeds (its per-actuator ``open``/``closed`` are not used)
+    spec: GraspSpec
+    open: tuple[float, ...]  #: eigengrasp weights of the open hand (pregrasp and descent)
+    closed: tuple[float, ...]  #: ... of the closed hand (the end of the close, lift, carry)
+    eigengrasp_file: str  #: the file (in ``robots/eigengrasps/``) whose eigengrasps the weights are of
+    n_eigengrasps: int  #: ... truncated to this many
+
+    def __post_init__(self) -> None:
+        n = self.n_eigengrasps
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise ValueError(f"EigenGrasp.n_eigengrasps: expected an integer >= 1, got {n!r}")
+        for name in ("open", "closed"):
+            w = np.asarray(getattr(self, name), dtype=float)
+            if w.shape != (n,):
+                raise ValueError(f"EigenGrasp.{name}: expected {n} eigengrasp weights (n_eigengrasps={n}), "
+                                 f"got shape {w.shape}")
+            if not np.all(np.isfinite(w)) or np.abs(w).max() > 1.0:
+                raise ValueError(f"EigenGrasp.{name}: expected finite weights in [-1, 1] (the env's hand "
+                                 f"action), got {tuple(float(v) for v in w)}")
+        if not isinstance(self.spec, GraspSpec):
+            raise ValueError(f"EigenGrasp.spec: expected a GraspSpec, got {type(self.spec).__name__}")
+
+    def check(self, hand_map: ActuatorMap) -> None:
+        """Refuse (``ValueError``) a ``hand_map`` whose eigengrasps are not this grasp's (another
+        file, another number of them, or per-actuator commands): the weights would command
+        another posture there."""
+        eg = load_eigengrasps(EIGENGRASP_DIR / self.eigengrasp_file, n_eigengrasps=self.n_eigengrasps)
+        want = ActuatorMap.per_actuator(hand_map.low, hand_map.high).with_eigengrasps(eg)
+        same = (hand_map.eigengrasps is not None and hand_map.basis.shape == want.basis.shape
+                and np.allclose(hand_map.mean, want.mean) and np.allclose(hand_map.basis, want.basis))
+        if not same:
+            src = (f"{hand_map.eigengrasps.path or 'eigengrasps'} with n_eigengrasps={hand_map.n_inputs}"
+                   if hand_map.eigengrasps is not None else "per-actuator commands")
+            raise ValueError(f"the scripted eigengrasp grasp's weights are of robots/eigengrasps/"
+                             f"{self.eigengrasp_file} with n_eigengrasps={self.n_eigengrasps}; this env's hand "
+                             f"acts through {src}")
+
+
+#: ShadowHand sphere, the shipped real (ContactPose) eigengrasps, first 7: the approach and
+#: grasp pose of the env's per-actuator pinch (:data:`dextgen_ctrl.scripted.ENV_GRASPS`: palm
+#: nearly facing down, fingers along world -y, the sphere under the index side of the palm), with
+#: the palm's offsets from the sphere from :func:`search_closed_weights`. The open weights are the
+#: least-squares projection of the per-actuator open hand (the keyframe's), clipped to ``[-1, 1]``.
+#: The closed weights are the search's taken 1.2 times as far from the open ones (a firmer
+#: squeeze: the search's own dropped the sphere after most of its lifts), and the carry and
+#: hold move the palm at 0.02 m a period instead of the pinch's 0.03 (at 0.03 the sphere slid
+#: out of the fingers when the carry stopped at a high goal). Both were chosen on
+#: seeds 100-149, apart from the seeds 0-29 of the measure in the module docstring.
+_SHADOW_SPHERE_EIG7 = EigenGrasp(
+    spec=dataclasses.replace(env_grasp_spec("shadow", "sphere"), palm_offset=(-0.083, 0.039),
+                             palm_normal_offset=-0.053,
+                             speeds={**env_grasp_spec("shadow", "sphere").speeds, "carry": 0.02, "hold": 0.02}),
+    open=(0.736, -0.073, -0.419, -0.442, 0.213, -0.508, -0.939),
+    closed=(-0.112, -0.655, 0.633, 0.102, 0.011, 0.548, 0.07),
+    eigengrasp_file="shadow.json", n_eigengrasps=7)
+
+#: The eigengrasp grasps by (hand, object).
+EIGEN_GRASPS: dict[tuple[str, str], EigenGrasp] = {("shadow", "sphere"): _SHADOW_SPHERE_EIG7}
+
+
+def eigen_grasp_for(hand_map: ActuatorMap, hand: str, obj: str) -> EigenGrasp:
+    """The :class:`EigenGrasp` of ``(hand, obj)`` for an env whose hand map is ``hand_map``.
+
+    Refused (``ValueError``, naming what there is) where no eigengrasp grasp exists for the
+    hand and object, or where ``hand_map``'s eigengrasps are not the ones its weights are of
+    (:meth:`EigenGrasp.check`)."""
+    g = EIGEN_GRASPS.get((hand, obj))
+    if g is None:
+        have = ", ".join(f"the {h} hand and the {o} (robots/eigengrasps/{e.eigengrasp_file}, "
+                         f"n_eigengrasps={e.n_eigengrasps})" for (h, o), e in EIGEN_GRASPS.items())
+        raise ValueError(f"no scripted eigengrasp grasp for the {hand} hand and the {obj}; there is one for {have}")
+    g.check(hand_map)
+    return g
+
+
+# --------------------------------------------------------------------------- the search
+
+
+def lift_episodes(env: Any, grasp: EigenGrasp, seeds: Any) -> list[dict]:
+    """Episodes of :class:`~dextgen_ctrl.scripted_env.EnvPickPolicy` with ``grasp`` through
+    ``env.step`` (an env made with ``grasp``'s eigengrasps), one per seed: the object's highest
+    rise above its start (m), whether it rose :data:`~dextgen_ctrl.pick_machine.LIFTED_HEIGHT`,
+    whether the last step succeeded, and whether the goal was a high one (more than 5 cm above
+    the object's start)."""
+    from .scripted_env import EnvPickPolicy
+
+    u = env.unwrapped
+    ol = u.observation_layout
+    act = EnvPickPolicy(env, eigen_grasp=grasp)
+    out = []
+    for s in seeds:
+        obs, info = env.reset(seed=int(s))
+        act.reset()
+        z0 = float(obs["observation"][ol["object_pos"]][2])
+        rise = 0.0
+        done = False
+        while not done:
+            obs, _, terminated, truncated, info = env.step(act(obs))
+            rise = max(rise, float(obs["observation"][ol["object_pos"]][2]) - z0)
+            done = terminated or truncated
+        out.append({"seed": int(s), "rise": rise, "lifted": rise > LIFTED_HEIGHT,
+                    "success": bool(info.get("is_success", 0.0)),
+                    "high_goal": bool(obs["desired_goal"][2] > z0 + 0.05)})
+    return out
+
+
+def _score(episodes: list[dict]) -> float:
+    """Half a point for the rise (up to 5 cm), one for a 3 cm lift, one for success, averaged."""
+    return float(np.mean([0.5 * min(max(e["rise"], 0.0) / 0.05, 1.0) + e["lifted"] + e["success"]
+                          for e in episodes]))
+
+
+def search_closed_weights(env: Any, start: EigenGrasp, *, iterations: int = 6, population: int = 8,
+                          elite: int = 3, episodes: int = 4, seed: int = 0, sigma: float = 0.35,
+                          offsets: bool = True, log: Any = None) -> EigenGrasp:
+    """A cross-entropy search for the closed weights of ``start`` (and, with ``offsets``, the
+    palm's offsets from the object: ``palm_offset``, ``palm_normal_offset``, within 4 cm of
+    ``start``'s), each candidate scored by :func:`lift_episodes` on ``episodes`` seeds drawn anew
+    each iteration (the same for every candidate of an iteration; the first candidate is the
+    current mean). Returns ``start`` with the final mean (rounded to 3 decimals).
+
+    ``log(record)``, where given, gets a dict per candidate (``iteration``, ``x``: weights then
+    offsets, ``score``, ``lifted``, ``success``) and one per iteration (``iteration``, ``mean``),
+    so that an interrupted search still tells which candidates did well."""
+    if iterations < 1 or population < 2 or not 1 <= elite <= population or episodes < 1:
+        raise ValueError(f"search_closed_weights: expected iterations >= 1, population >= 2, "
+                         f"1 <= elite <= population, episodes >= 1; got {iterations}, {population}, {elite}, {episodes}")
+    rng = np.random.default_rng(seed)
+    k = len(start.closed)
+    sp = start.spec
+    mu = np.array([*start.closed, *sp.palm_offset, sp.palm_normal_offset], dtype=float)
+    if not offsets:
+        mu = mu[:k]
+    m = mu.size
+    sig = np.array([sigma] * k + [0.01] * (m - k))
+    floor = np.array([0.05] * k + [0.002] * (m - k))
+    lo = np.concatenate([np.full(k, -1.0), mu[k:] - 0.04])
+    hi = np.concatenate([np.full(k, 1.0), mu[k:] + 0.04])
+
+    def grasp(x: np.ndarray) -> EigenGrasp:
+        spec = sp if m == k else dataclasses.replace(sp, palm_offset=(float(x[k]), float(x[k + 1])),
+                                                     palm_normal_offset=float(x[k + 2]))
+        return dataclasses.replace(start, spec=spec, closed=tuple(float(v) for v in x[:k]))
+
+    for it in range(iterations):
+        seeds = rng.integers(10**6, 2 * 10**6, episodes)
+        xs = [mu] + [np.clip(mu + sig * rng.standard_normal(m), lo, hi) for _ in range(population - 1)]
+        scores = []
+        for x in xs:
+            eps = lift_episodes(env, grasp(x), seeds)
+            scores.append(_score(eps))
+            if log is not None:
+                log({"iteration": it, "x": [round(float(v), 4) for v in x], "score": scores[-1],
+                     "lifted": float(np.mean([e["lifted"] for e in eps])),
+                     "success": float(np.mean([e["success"] for e in eps]))})
+        best = np.array([xs[i] for i in np.argsort(scores)[::-1][:elite]])
+        mu = best.mean(axis=0)
+        sig = np.maximum(0.7 * sig + 0.3 * best.std(axis=0), floor)
+        if log is not None:
+            log({"iteration": it, "mean": [round(float(v), 4) for v in mu]})
+    return grasp(np.round(mu, 3))
