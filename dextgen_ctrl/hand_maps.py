@@ -17,8 +17,8 @@
 
 File format (JSON, ``format_version`` 1): ``hand``; ``actuators`` (n hand actuator names without
 the scene's ``hand/`` prefix, in env order); ``mean`` (n,); ``components`` (k, n); ``scale`` (k,);
-``explained_variance_ratio`` (k,); optional ``singular_values`` (k,), ``n_samples``, ``source``,
-``created``. Errors name the file, the field and what was expected.
+``explained_variance_ratio`` (k,: shares >= 0, decreasing, sum <= 1); optional ``singular_values``
+(k,), ``n_samples``, ``source``, ``created``. Errors name the file, the field and what was expected.
 """
 
 from __future__ import annotations
@@ -33,7 +33,9 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from .assets import ROBOTS_DIR, atomic_write_bytes
+from dextgen_common.files import atomic_write_bytes
+
+from .assets import ROBOTS_DIR
 from .scene import HAND_PREFIX
 
 __all__ = [
@@ -46,6 +48,7 @@ __all__ = [
     "ORTHONORMAL_TOL",
     "check_eigengrasp_arrays",
     "check_hand_actuators",
+    "check_variance_ratio",
     "default_eigengrasp_file",
     "hand_actuator_map",
     "hand_actuator_names",
@@ -364,10 +367,12 @@ class Eigengrasps:
 
     def save(self, path: str | os.PathLike) -> None:
         """Write the JSON file atomically, after the readers' checks
-        (:func:`check_eigengrasp_arrays`, the hand and its actuators): a file the env would
-        refuse is never written."""
+        (:func:`check_eigengrasp_arrays`, :func:`check_variance_ratio`, the hand and its
+        actuators): a file the env would refuse is never written, and a failed write (a full
+        disk) names the file and leaves an old one whole."""
         where = os.fspath(path)
         check_eigengrasp_arrays(self.mean, self.components, self.scale, where)
+        check_variance_ratio(self.explained_variance_ratio, where)
         check_hand_actuators(self.hand, self.actuators, where)
         text = json.dumps(self.to_dict(), indent=2, sort_keys=False) + "\n"
         atomic_write_bytes(Path(os.path.abspath(where)), text.encode("utf-8"))
@@ -453,6 +458,22 @@ def check_eigengrasp_arrays(mean: np.ndarray, components: np.ndarray, scale: np.
                                   f"(the normalised command range)")
 
 
+def check_variance_ratio(ratio: np.ndarray, where: str = "eigengrasps") -> None:
+    """Refuse an ``explained_variance_ratio`` that is not a share of the variance per component,
+    largest first, as PCA gives it: an entry < 0, entries that grow, or a sum above 1."""
+    r = np.asarray(ratio, dtype=float)
+    for i in np.flatnonzero(~(r >= 0)):
+        raise EigengraspFileError(f"{where}: field 'explained_variance_ratio': entry {i} is {r[i]:g}, "
+                                  f"expected >= 0 (a share of the variance)")
+    for i in np.flatnonzero(np.diff(r) > 0):
+        raise EigengraspFileError(f"{where}: field 'explained_variance_ratio': entry {i + 1} ({r[i + 1]:g}) is "
+                                  f"above entry {i} ({r[i]:g}), expected the components in decreasing order "
+                                  f"of variance")
+    if r.sum() > 1.0 + 1e-9:
+        raise EigengraspFileError(f"{where}: field 'explained_variance_ratio' sums to {r.sum():g}, expected at "
+                                  f"most 1 (shares of the variance)")
+
+
 @lru_cache(maxsize=None)
 def hand_actuator_names(hand: str) -> tuple[str, ...]:
     """The hand's actuator names (no ``hand/`` prefix), in the env's order (from its scene)."""
@@ -497,7 +518,7 @@ def eigengrasps_from_dict(d: Any, where: str = "eigengrasps", hand: str | None =
     missing = [k for k in _REQUIRED if k not in d]
     if missing:
         raise EigengraspFileError(f"{where}: missing field(s) {', '.join(map(repr, missing))}")
-    if d["format_version"] != EIGENGRASP_FORMAT_VERSION:
+    if type(d["format_version"]) is not int or d["format_version"] != EIGENGRASP_FORMAT_VERSION:  # (true == 1)
         raise EigengraspFileError(f"{where}: field 'format_version' is {d['format_version']!r}, "
                                   f"expected {EIGENGRASP_FORMAT_VERSION}")
     if not isinstance(d["hand"], str):
@@ -524,12 +545,14 @@ def eigengrasps_from_dict(d: Any, where: str = "eigengrasps", hand: str | None =
     sv = _array(d, "singular_values", where, (k,), f"one value per component (k = {k})") \
         if "singular_values" in d else None
     check_eigengrasp_arrays(mean, comps, scale, where)
+    check_variance_ratio(evr, where)
     if actuators is None:  # the file's own hand and names must still be a hand of ours
         check_hand_actuators(d["hand"], names, where)
     e = Eigengrasps(d["hand"], tuple(names), mean, comps, scale, evr, sv, int(d.get("n_samples", 0)),
                     dict(d.get("source", {})), str(d.get("created", "")), where)
     if n_eigengrasps is not None:
-        if not isinstance(n_eigengrasps, (int, np.integer)) or not 1 <= n_eigengrasps <= k:
+        if isinstance(n_eigengrasps, bool) or not isinstance(n_eigengrasps, (int, np.integer)) \
+                or not 1 <= n_eigengrasps <= k:
             raise EigengraspFileError(f"{where}: n_eigengrasps = {n_eigengrasps!r}, expected an integer in "
                                       f"[1, {k}] (the file has k = {k} components)")
         e = e.truncated(int(n_eigengrasps))
