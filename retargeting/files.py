@@ -1,39 +1,24 @@
-"""Atomic file writing and input hashing."""
+"""Atomic file writing and input hashing.
+
+The atomic writes are :mod:`dextgen_common.files`' (one copy for every layer): a reader sees the
+old file whole or the new one complete, the file gets the umask's mode, a full disk names the file.
+"""
 
 from __future__ import annotations
 
 import hashlib
 import json
 import os
-import tempfile
-from collections.abc import Callable, Iterable
-from typing import Any, BinaryIO
+from collections.abc import Iterable
+from typing import Any
 
-from dextgen_ctrl.assets import file_mode
+from dextgen_common.files import atomic_write, naming_path
 
-
-def atomic_write(path: str, write: Callable[[BinaryIO], None]) -> None:
-    """Write ``path`` through ``write(f)`` on a temporary file in the same folder, then rename.
-
-    Either the old file stays whole or the new one is complete; never a half-written file.
-    """
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix="." + os.path.basename(path) + ".", suffix=".tmp")
-    try:
-        os.fchmod(fd, file_mode())  # the usual mode, not mkstemp's 0600
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+__all__ = ["atomic_write", "naming_path", "sha256_of_array", "sha256_of_files", "write_json"]
 
 
 def write_json(path: str, obj: Any) -> None:
+    """``obj`` as indented JSON, written atomically (:func:`atomic_write`)."""
     text = json.dumps(obj, indent=2, sort_keys=False) + "\n"
     atomic_write(path, lambda f: f.write(text.encode("utf-8")))
 
@@ -50,6 +35,7 @@ def sha256_of_files(paths: Iterable[str]) -> str:
 
 
 def sha256_of_array(*arrays: Any) -> str:
+    """Hash of the arrays' shapes, dtypes and bytes, in order (the input hash of generated data)."""
     h = hashlib.sha256()
     for a in arrays:
         import numpy as np

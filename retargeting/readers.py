@@ -73,6 +73,9 @@ def read_contactpose(root: str) -> KeypointSet:
 
 def read_keypoints(path: str) -> KeypointSet:
     """(N, 21, 3) keypoints from ``.npy`` / ``.npz`` (see module docstring)."""
+    if os.path.isdir(path):
+        raise ValueError(f"{path}: is a folder, expected an .npy/.npz file of (N, {N_KEYPOINTS}, 3) keypoints "
+                         f"(a ContactPose tree is read by 'dextgen-retarget contactpose')")
     if not os.path.isfile(path):
         raise FileNotFoundError(f"{path}: no such file")
     try:
@@ -89,10 +92,11 @@ def read_keypoints(path: str) -> KeypointSet:
     else:
         arr = np.asarray(data)
         where = path
-    if arr.ndim == 2:
+    if arr.shape == (N_KEYPOINTS, 3):  # one hand
         arr = arr[None]
     if arr.ndim != 3 or arr.shape[1:] != (N_KEYPOINTS, 3):
-        raise ValueError(f"{where}: keypoints have shape {arr.shape}, expected (N, {N_KEYPOINTS}, 3)")
+        raise ValueError(f"{where}: keypoints have shape {arr.shape}, expected (N, {N_KEYPOINTS}, 3) "
+                         f"or ({N_KEYPOINTS}, 3)")
     if not np.issubdtype(arr.dtype, np.number):
         raise ValueError(f"{where}: keypoints must be numbers, got dtype {arr.dtype}")
     arr = arr.astype(float)
