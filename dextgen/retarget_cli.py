@@ -22,9 +22,13 @@ import argparse
 import math
 import os
 import shutil
+import signal
 import sys
 import tempfile
+import threading
 from collections import Counter
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -60,7 +64,12 @@ def _positive_mm(text: str) -> float:
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="dextgen-retarget", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(
+        prog="dextgen-retarget", description=__doc__.split("\n\n")[0].replace("``", ""),
+        epilog="Exit status: 0 done; 2 an input or write error (one line naming what was wrong); 128 + the "
+        "signal's number when SIGINT, SIGTERM or SIGHUP stopped the run: --out is then as it was, as "
+        "the run writes into a temporary folder beside it and moves its files in only at its end (a signal "
+        "during that move waits for it; the message says whether the outputs were written).")
     sub = p.add_subparsers(dest="command", required=True)
 
     def common(sp: argparse.ArgumentParser, out_required: bool = True) -> None:
@@ -118,7 +127,7 @@ def _write_outputs(args, e: Eigengrasps, commands: np.ndarray, robot,
                    covariance: tuple[np.ndarray, list[str], str] | None = None) -> dict[str, Any]:
     """Eigengrasp file and figures; ``covariance`` = (data, names, title) replaces the commands'."""
     path = os.path.join(args.out, "eigengrasps.json")
-    e.save(path)
+    e.save(path)  # (atomic; a full disk names the file)
     info: dict[str, Any] = {"eigengrasps": path}
     if not getattr(args, "no_plots", False):
         from retargeting.plots import plot_covariance, plot_eigengrasps, plot_variance
@@ -269,9 +278,14 @@ def _cmd_joints(args) -> dict[str, Any]:
 
     if args.format == "sh_eigen":
         return _cmd_sh_eigen(args)
-    robot = RobotHand.from_hand(args.hand)
+    if os.path.isdir(args.file):
+        hint = ": pass --format sh_eigen" if os.path.isfile(os.path.join(args.file, "sh_joints.json")) else ""
+        raise ValueError(f"{args.file}: is a folder; --format npz (the default) reads an .npz file, --format "
+                         f"sh_eigen a folder of the authors' ShadowHand fits (sh_joints.json, "
+                         f"joint_verification.json){hint}")
     if not os.path.isfile(args.file):
         raise FileNotFoundError(f"{args.file}: no such file")
+    robot = RobotHand.from_hand(args.hand)
     try:
         data = np.load(args.file, allow_pickle=False)
     except Exception as e:
@@ -388,28 +402,103 @@ def _unstage(value: Any, staging: str, out: str) -> Any:
     return value
 
 
+class Stopped(BaseException):
+    """A signal (SIGINT, SIGTERM, SIGHUP) stopped the run. A BaseException, as KeyboardInterrupt
+    is, so that no ``except Exception`` on the way turns it into an input error."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+_STOP_SIGNALS = tuple(s for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None)
+
+
+class _StopOnSignals:
+    """While installed (:meth:`installed`), SIGINT, SIGTERM and SIGHUP raise :class:`Stopped` in
+    the main thread, so that the run unwinds: the pool's workers are ended
+    (``retargeting.pipeline``) and the temporary folder is removed. Only the first signal
+    counts; later ones are ignored while the run unwinds, so that its clean-up is not cut
+    short. Inside :meth:`held` (moving the run's files in, removing the temporary folder) a
+    signal waits for the block's end."""
+
+    def __init__(self) -> None:
+        self._held = False
+        self._pending: int | None = None
+
+    def _handle(self, signum: int, _frame: Any) -> None:
+        for s in _STOP_SIGNALS:
+            signal.signal(s, signal.SIG_IGN)
+        if self._held:
+            self._pending = signum
+            return
+        raise Stopped(signum)
+
+    @contextmanager
+    def installed(self) -> Iterator[None]:
+        """The handlers for the ``with`` block (outside the main thread, none: Python sets
+        signal handlers there only); the previous ones afterwards."""
+        if threading.current_thread() is not threading.main_thread():
+            yield
+            return
+        old = {s: signal.signal(s, self._handle) for s in _STOP_SIGNALS}
+        try:
+            yield
+        finally:
+            for s, h in old.items():
+                signal.signal(s, h)
+
+    @contextmanager
+    def held(self) -> Iterator[None]:
+        """A block that a signal does not cut in two; :class:`Stopped` is raised at its end."""
+        self._held = True
+        try:
+            yield
+        finally:
+            self._held = False
+            if self._pending is not None:
+                signum, self._pending = self._pending, None
+                raise Stopped(signum)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     args.command_line = "dextgen-retarget " + " ".join(sys.argv[1:] if argv is None else argv)
     out = getattr(args, "out", None)
     staging = None
-    try:
-        if out is not None and args.command != "bench":
-            # Written into a temporary folder, then moved in file by file: a failed run leaves
-            # the folder as it was; a successful one adds or (with --force) replaces its own files.
-            staging = args.out = _stage_out(out)
-        summary = _run(args)
-        if staging is not None:
-            _publish(staging, out, args.force)
-            summary = _unstage(summary, staging, out)
-            shutil.rmtree(staging, ignore_errors=True)  # ours, and empty of files now
-            staging = None
-    except (ValueError, OSError, KeyError, RuntimeError) as e:
-        print(f"dextgen-retarget: error: {e}", file=sys.stderr)
-        return 2
-    finally:
-        if staging is not None:
-            shutil.rmtree(staging, ignore_errors=True)
+    published = False
+    stopper = _StopOnSignals()
+    with stopper.installed():
+        try:
+            try:
+                if out is not None and args.command != "bench":
+                    # Written into a temporary folder, then moved in file by file: a failed or
+                    # stopped run leaves the folder as it was; a successful one adds or (with
+                    # --force) replaces its own files.
+                    with stopper.held():
+                        staging = args.out = _stage_out(out)
+                summary = _run(args)
+                if staging is not None:
+                    with stopper.held():  # all of the run's files, or none of them
+                        _publish(staging, out, args.force)
+                        published = True
+                    summary = _unstage(summary, staging, out)
+            finally:
+                if staging is not None:
+                    with stopper.held():
+                        shutil.rmtree(staging, ignore_errors=True)  # ours (empty of files once published)
+        except Stopped as e:
+            if published:
+                print(f"dextgen-retarget: stopped by {e} after writing its outputs to --out {out}", file=sys.stderr)
+            else:
+                kept = f"--out {out} is as it was" if staging is not None else "nothing was written"
+                print(f"dextgen-retarget: stopped by {e}; {kept}: run the same command again to start over",
+                      file=sys.stderr)
+            return 128 + e.signum
+        except (ValueError, OSError, KeyError, RuntimeError) as e:
+            text = str(e) if staging is None else str(e).replace(staging, os.path.normpath(out))  # (the user's path)
+            print(f"dextgen-retarget: error: {text}", file=sys.stderr)
+            return 2
     if args.json:
         print(finite_json(summary))
     else:

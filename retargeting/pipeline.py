@@ -3,14 +3,20 @@
 :func:`retarget` checks every hand (rejections counted per reason), makes the IK targets, solves
 the IK (warm-started from the previous grasp of the same worker), rejects solutions whose weighted
 RMS keypoint residual exceeds ``residual_threshold`` (reason ``residual``) and converts the kept
-ones to the env's actuator commands. ``jobs > 1`` splits the grasps over worker processes.
+ones to the env's actuator commands. ``jobs > 1`` splits the grasps over worker processes
+(:func:`_worker_pool`): they leave SIGINT to this process and end with the call, also when
+it is interrupted.
 """
 
 from __future__ import annotations
 
+import signal
+import threading
 import time
 from collections import Counter
+from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -114,6 +120,73 @@ def _run_chunk(args: tuple[_Job, np.ndarray, np.ndarray]) -> dict:
     return out
 
 
+_STOP_SIGNALS = tuple(s for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None)
+
+
+def _worker_init() -> None:
+    """A pool worker ignores SIGINT (a Ctrl-C reaches the whole process group: the parent
+    alone handles it and ends its workers) and dies on SIGTERM and SIGHUP (the defaults,
+    whatever handlers it inherited from its parent through fork). It starts with these signals
+    blocked (:func:`_worker_pool`) and unblocks them once its own handlers are set, so that
+    one arriving while it starts never runs the parent's handler in it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for s in _STOP_SIGNALS:
+        if s != signal.SIGINT:
+            signal.signal(s, signal.SIG_DFL)
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
+
+
+@contextmanager
+def _stop_signals_held() -> Iterator[None]:
+    """A block that SIGINT, SIGTERM and SIGHUP do not cut into, for starting the workers. In
+    this thread they are blocked: a worker forked here starts with them blocked and unblocks
+    them in :func:`_worker_init`, its own handlers set. In the main thread a Python handler of
+    them (which runs there whichever thread the signal reached) is deferred to the block's end,
+    so that none raises half-way through the pool's start (a worker started and not yet
+    known to the pool would outlive it)."""
+    pending: list[int] = []
+    old: dict[int, object] = {}
+    if threading.current_thread() is threading.main_thread():
+        for s in _STOP_SIGNALS:
+            if callable(signal.getsignal(s)):  # (an ignored or default signal stays so)
+                old[s] = signal.signal(s, lambda signum, _frame: pending.append(signum))
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS) if hasattr(signal, "pthread_sigmask") else None
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        if mask is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # (one blocked meanwhile runs its handler now)
+        if pending:
+            signal.raise_signal(pending[0])  # (its own handler runs now; later ones count as repeats)
+
+
+@contextmanager
+def _worker_pool(jobs: int) -> Iterator[ProcessPoolExecutor]:
+    """``jobs`` worker processes (:func:`_worker_init`), started at once and whole
+    (:func:`_stop_signals_held`). Whatever ends the ``with`` block early (an error,
+    KeyboardInterrupt, an exception that a signal handler raises) terminates the workers and
+    waits for them, so none outlives it (``ProcessPoolExecutor``'s own shutdown would first
+    let them work through the chunks already handed out)."""
+    ex = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init)
+    try:
+        with _stop_signals_held():
+            for _ in range(jobs):  # (a no-op each: submitting starts the workers)
+                ex.submit(int)
+        yield ex
+    except BaseException:
+        procs = list((getattr(ex, "_processes", None) or {}).values())
+        ex.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            proc.terminate()
+        for proc in procs:
+            proc.join()
+        raise
+    ex.shutdown(wait=True)
+
+
 def retarget(
     points: np.ndarray,
     hand: str,
@@ -140,20 +213,22 @@ def retarget(
 
         bar = tqdm(total=n, unit="grasp", desc=f"retarget {hand}", leave=False)
     results = []
-    if jobs > 1 and len(pieces) > 1:
-        with ProcessPoolExecutor(max_workers=jobs) as ex:
-            for r in ex.map(_run_chunk, pieces):
-                results.append(r)
+    try:
+        if jobs > 1 and len(pieces) > 1:
+            with _worker_pool(jobs) as ex:
+                for r in ex.map(_run_chunk, pieces):
+                    results.append(r)
+                    if bar:
+                        bar.update(chunk)
+        else:
+            _WORKER.clear()
+            for piece in pieces:
+                results.append(_run_chunk(piece))
                 if bar:
-                    bar.update(chunk)
-    else:
-        _WORKER.clear()
-        for piece in pieces:
-            results.append(_run_chunk(piece))
-            if bar:
-                bar.update(len(piece[1]))
-    if bar:
-        bar.close()
+                    bar.update(len(piece[1]))
+    finally:  # (also when interrupted: no half-drawn bar left above the message)
+        if bar:
+            bar.close()
     maker = TargetMaker(robot, table)
     L = len(maker.frame_ids)
     rejected: Counter = Counter()
