@@ -17,7 +17,7 @@ PAPER = ("orientation", "pretraining", "eigengrasps", "shadow_mesh")
 # claim 2 on the parallel jaw: the fallback where the BarrettHand has not learned the sphere
 FALLBACKS = ("pretraining_parallel_jaw",)
 #: experiments beyond the paper's claims
-BEYOND = ("exploration",)
+BEYOND = ("exploration", "orientation_heads")
 FULL = os.environ.get("DEXTGEN_FULL_TESTS", "") not in ("", "0")
 
 
@@ -213,7 +213,7 @@ def test_sigterm_stops_the_experiment_and_its_training_child(tmp_path: Path) -> 
                              "sys.exit(main(sys.argv[1:]))", str(path), "--root", str(root), "--arms", "a",
                              "--seeds", "0"], stderr=subprocess.PIPE, text=True)
     run = root / "toy" / "reduced" / "a_s0"
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 240  # the first epoch of a loaded 2-core machine
     child = None
     while time.monotonic() < deadline and child is None:
         kids = Path(f"/proc/{proc.pid}/task/{proc.pid}/children")
