@@ -366,9 +366,11 @@ CLAIMS: list[Claim] = [
           ttg("batch 512", 0, "amd_min_to_0.75"), B512.first_reach(0.75), ttg_bench("batch 512", "train_env_steps_per_s"),
           ttg("batch 2048 (paper)", 0, "amd_min_to_0.75"), CUBE_S0.first_reach(0.75),
           ttg_bench("batch 2048 (paper)", "train_env_steps_per_s"), B256.final_steps()),
-    claim(README, "the cube reached 0.75 in {42} minutes there, against {83} for the paper's",
+    claim(README, "the cube reached 0.75 in {42} minutes, against {83} for the\npaper's config",
           ttg("batch 512", 0, "amd_min_to_0.75"), ttg("batch 2048 (paper)", 0, "amd_min_to_0.75")),
-    claim(README, "`configs/parallel_jaw_cube.yaml` (0.75 in {43} minutes)",
+    claim(README, "AVX-512 BF16 that is {24} against {34} minutes",
+          ttg("batch 512", 0, "zen5_min_to_0.75"), ttg("batch 2048 (paper)", 0, "zen5_min_to_0.75")),
+    claim(README, "`configs/parallel_jaw_cube.yaml` took {43} minutes",
           ttg("batch 2048 (paper)", 0, "intel_min_to_0.75")),
     claim(README, "| {0.70} at {1.04M} env steps |", FETCH.final(), FETCH.final_steps()),
     claim(README, "| {1.00} at epoch 2 ({4000} env steps) |", REACH.at(4000), REACH.first_reach(1.0)),
@@ -602,6 +604,20 @@ CLAIMS: list[Claim] = [
       for label, b, eps, share, rel in [
           ("2048 (the paper's global 4096, `configs/parallel_jaw_cube.yaml`)", 2048, 316, 87, "1.00"),
           ("1024", 1024, 549, 81, "1.74"), ("512", 512, 927, 71, "2.94"), ("256", 256, 1376, 58, "4.36")]),
+    *(claim(TIME, f"| {label} | {{{bf}}} | {{{fp}}} | {{{rel}}}× |",
+            bench_json(f"time_to_grasp/bench_zen5_b{b}_bf16.json", "env_steps_per_s"),
+            bench_json(f"time_to_grasp/bench_zen5_b{b}_fp32.json", "env_steps_per_s"),
+            ratio(bench_json(f"time_to_grasp/bench_zen5_b{b}_bf16.json", "env_steps_per_s"),
+                  bench_json(f"time_to_grasp/bench_zen5_b{b}_fp32.json", "env_steps_per_s")))
+      for label, b, bf, fp, rel in [("2048 (the paper's)", 2048, 771, 261, "2.95"),
+                                    ("512 (`configs/small_machine.yaml`)", 512, 1612, 791, "2.04")]),
+    claim(TIME, "So with bf16 batch 512 is still {2.1}× the paper config's speed a step",
+          ratio(bench_json("time_to_grasp/bench_zen5_b512_bf16.json", "env_steps_per_s"),
+                bench_json("time_to_grasp/bench_zen5_b2048_bf16.json", "env_steps_per_s"))),
+    claim(TIME, "on the Zen 5 host: batch 512 {23.9} min, the paper's\n  config {34.2}",
+          ttg("batch 512", 0, "zen5_min_to_0.75"), ttg("batch 2048 (paper)", 0, "zen5_min_to_0.75")),
+    claim(TIME, "(on Zen 5 with bf16 too: {23.9} against {34.2} minutes)",
+          ttg("batch 512", 0, "zen5_min_to_0.75"), ttg("batch 2048 (paper)", 0, "zen5_min_to_0.75")),
     claim(TIME, "- **Batch 256 is {4.36}× faster a step",
             ratio(bench_json("time_to_grasp/bench_b256.json", "env_steps_per_s"),
                                                             bench_json("time_to_grasp/bench_b2048.json", "env_steps_per_s"))),
@@ -618,20 +634,23 @@ CLAIMS: list[Claim] = [
           B256.final(), B256.final("success_high"), B512.at(1.8832e6), CUBE_S0.final()),
     claim(TIME, "(batch 512: {49} min to 2.36M)", B512.wall_min_at(2.3632e6)),
     claim(TIME, "| batch 2048, the paper's (`parallel_jaw_cube_s0/`, an earlier session) | {1.60M} | {1.76M} | "
-                "{82.8} | {91.0} | {42.7} (its own clock) | {0.96} at {1.92M} (early stop)",
+                "{82.8} | {91.0} | {34.2} | {37.6} | {42.7} (its own clock) | {0.96} at {1.92M} (early stop)",
           CUBE_S0.first_reach(0.75), CUBE_S0.first_reach(0.9), ttg("batch 2048 (paper)", 0, "amd_min_to_0.75"),
-          ttg("batch 2048 (paper)", 0, "amd_min_to_0.9"), ttg("batch 2048 (paper)", 0, "intel_min_to_0.75"),
+          ttg("batch 2048 (paper)", 0, "amd_min_to_0.9"), ttg("batch 2048 (paper)", 0, "zen5_min_to_0.75"),
+          ttg("batch 2048 (paper)", 0, "zen5_min_to_0.9"), ttg("batch 2048 (paper)", 0, "intel_min_to_0.75"),
           CUBE_S0.final(), CUBE_S0.final_steps()),
-    claim(TIME, "| the same, seed 1 (`parallel_jaw_cube_s1/`) | {1.84M} | — ({0.76} at {2.0M}) | {95.2} | — | {46.5} "
+    claim(TIME, "| the same, seed 1 (`parallel_jaw_cube_s1/`) | {1.84M} | — ({0.76} at {2.0M}) | {95.2} | — | {39.3} | — | {46.5} "
                 "| {0.76} at {2.0M} |",
           CUBE_S1.first_reach(0.75), CUBE_S1.final(), CUBE_S1.final_steps(), ttg("batch 2048 (paper)",
                                                                              1, "amd_min_to_0.75"),
+          ttg("batch 2048 (paper)", 1, "zen5_min_to_0.75"),
           ttg("batch 2048 (paper)", 1, "intel_min_to_0.75"), CUBE_S1.final(), CUBE_S1.final_steps()),
-    claim(TIME, "| **{2.36M}** | — (stopped at {2.37M}) | **{42.2}** | — | not measured | {0.81} at {2.36M} | {0.62} "
+    claim(TIME, "| **{2.36M}** | — (stopped at {2.37M}) | **{42.2}** | — | **{23.9}** | — | not measured | {0.81} at {2.36M} | {0.62} "
                 "| {0.62} |",
           B512.first_reach(0.75), B512.final_steps(), ttg("batch 512", 0, "amd_min_to_0.75"),
+          ttg("batch 512", 0, "zen5_min_to_0.75"),
           B512.best(), B512.best_steps(), B512.at(2.3632e6, "success_high"), B512.at(2.3632e6, "lift_rate")),
-    claim(TIME, "| batch 256 (`cube_b256_s0/`, this session, stopped at {1.92M}) | — | — | — | — | not measured | "
+    claim(TIME, "| batch 256 (`cube_b256_s0/`, the same session, stopped at {1.92M}) | — | — | — | — | not measured | — | not measured | "
                 "{0.39} at {1.92M} | {0.03} | {0.39} |",
           B256.final_steps(), B256.final(), B256.final_steps(), B256.final("success_high"), B256.final("lift_rate")),
 ]

@@ -25,6 +25,10 @@ from policies.checkpoint import atomic_write_bytes, atomic_write_text  # noqa: E
 #: config label -> the quiet 60 s bench of it on the AMD EPYC host (no native bf16), this session
 BENCH_AMD = {"batch 2048 (paper)": "bench_b2048.json", "batch 1024": "bench_b1024.json",
              "batch 512": "bench_b512.json", "batch 256": "bench_b256.json"}
+#: the AMD EPYC Zen 5 host (family 26, AVX-512 BF16: native bf16), session of 2026-12-23: its bench of
+#: each config in the precision `auto` takes there (bf16); the fp32 benches beside them for reference
+BENCH_ZEN5 = {"batch 2048 (paper)": "bench_zen5_b2048_bf16.json", "batch 512": "bench_zen5_b512_bf16.json"}
+BENCH_ZEN5_FP32 = {"batch 2048 (paper)": "bench_zen5_b2048_fp32.json", "batch 512": "bench_zen5_b512_fp32.json"}
 #: the Intel host (AMX-BF16): the paper config's bf16 bench, docs/results/bench_train.jsonl row 1
 INTEL_PAPER_STEPS_PER_S = 901.518
 #: runs: (config label, seed, folder of metrics.csv, host kind the run itself ran on)
@@ -50,6 +54,7 @@ def _rate(bench_file: str) -> tuple[float, float]:
 
 def main() -> int:
     rates = {k: _rate(v) for k, v in BENCH_AMD.items() if (HERE / v).is_file()}
+    zen5 = {k: _rate(v) for k, v in BENCH_ZEN5.items() if (HERE / v).is_file()}
     table, curves = [], []
     for label, seed, folder, ran_on in RUNS:
         if not (folder / "metrics.csv").is_file():
@@ -68,6 +73,13 @@ def main() -> int:
             curves.append(("amd", label, seed, amd_min, succ))
             for lv in LEVELS:
                 entry[f"amd_min_to_{lv}"] = (round(amd_min[steps.index(to[lv])], 1) if to[lv] else None)
+        if label in zen5:
+            r, extra = zen5[label]
+            z_min = [(s / r + (i + 1) * extra) / 60 for i, s in enumerate(steps)]
+            entry["zen5_env_steps_per_s"] = round(r, 1)
+            curves.append(("zen5", label, seed, z_min, succ))
+            for lv in LEVELS:
+                entry[f"zen5_min_to_{lv}"] = (round(z_min[steps.index(to[lv])], 1) if to[lv] else None)
         if ran_on == "intel":
             intel_min = [r["wall_s"] / 60 for r in rows]  # the run's own clock on that host
             curves.append(("intel", label, seed, intel_min, succ))
@@ -78,7 +90,7 @@ def main() -> int:
         table.append(entry)
 
     cols = ["config", "seed", "env_steps_to_0.75", "env_steps_to_0.9", "amd_env_steps_per_s", "amd_min_to_0.75",
-            "amd_min_to_0.9", "intel_min_to_0.75", "intel_min_to_0.9", "best", "last", "last_env_steps",
+            "amd_min_to_0.9", "zen5_env_steps_per_s", "zen5_min_to_0.75", "zen5_min_to_0.9", "intel_min_to_0.75", "intel_min_to_0.9", "best", "last", "last_env_steps",
             "last_success_high", "last_lift_rate"]
     fmt = lambda v: "-" if v is None else (f"{v:.3f}" if isinstance(v, float) and v < 1.5 else str(v))  # noqa: E731
     md = io.StringIO()
@@ -89,6 +101,13 @@ def main() -> int:
     atomic_write_text(HERE / "table.json", json.dumps({"bench_amd": {k: {"train_env_steps_per_s": round(v[0], 1),
                                                                         "test_s_per_epoch": round(v[1], 2)}
                                                                     for k, v in rates.items()},
+                                                       "bench_zen5_bf16": {k: {"train_env_steps_per_s": round(v[0], 1),
+                                                                               "test_s_per_epoch": round(v[1], 2)}
+                                                                           for k, v in zen5.items()},
+                                                       "bench_zen5_fp32": {k: {"train_env_steps_per_s":
+                                                                               round(_rate(v)[0], 1)}
+                                                                           for k, v in BENCH_ZEN5_FP32.items()
+                                                                           if (HERE / v).is_file()},
                                                        "intel_paper_env_steps_per_s": INTEL_PAPER_STEPS_PER_S,
                                                        "runs": table}, indent=1) + "\n")
     print(md.getvalue())
@@ -98,11 +117,12 @@ def main() -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4), sharey=True)
     titles = {"amd": "AMD EPYC, no native bf16 (fp32): run env steps x bench s/step",
+              "zen5": "AMD EPYC Zen 5, AVX-512 BF16 (bf16): run env steps x bench s/step",
               "intel": "Intel with AMX-BF16 (bf16): the run's own clock"}
     colours = {}
-    for ax, host in zip(axes, ("amd", "intel")):
+    for ax, host in zip(axes, ("amd", "zen5", "intel")):
         for h, label, seed, minutes, succ in curves:
             if h != host:
                 continue
