@@ -26,6 +26,7 @@ from dextgen_ctrl.controller import CONTROL_PERIOD, PANDA_VELOCITY_LIMITS, Contr
 from dextgen_ctrl.envs import layout as L
 from dextgen_ctrl.pink_controller import ArmInterface, PinkPalmPoseController, make_controller
 from dextgen_ctrl.rotations import rot6d_from_matrix
+from dextgen_ctrl.scene import ARM_HOME
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_POLICY = ROOT / "docs" / "results" / "parallel_jaw_reach_s0"
@@ -131,7 +132,7 @@ def evaluate(policy_dir: Path = DEFAULT_POLICY, episodes: int = 100, seed: int =
     policy = load_policy(policy_dir)
     if policy.env_id != "DextGen/ParallelJawReach-v2":
         raise ValueError(f"{policy_dir}: a policy of {policy.env_id}; this loop runs DextGen/ParallelJawReach-v2")
-    arm = FakeArm(np.zeros(7))
+    arm = FakeArm(ARM_HOME)  # (in the joint ranges: the controller refuses positions outside them)
     # the env's controller tuning (its posture cost); no servo feed-forward: the arm has no lag
     controller = make_controller("parallel_jaw", "pink", params=ControllerParams(posture_cost=L.POSTURE_COST),
                                  arm=arm)

@@ -460,7 +460,7 @@ def test_bad_eigengrasp_arguments(tmp_path) -> None:
     with pytest.raises(EigengraspFileError, match="'hand'"):
         ge.GraspEnv("parallel_jaw", "cube", eigengrasps=ge.default_eigengrasp_file("shadow"))
     with pytest.raises(ValueError, match="orientation_repr"):
-        ge.GraspEnv("parallel_jaw", "cube", orientation_repr="quat")
+        ge.GraspEnv("parallel_jaw", "cube", orientation_repr="quaternion")
 
 
 # ----------------------------------------------------------------------------- seeding
@@ -542,7 +542,7 @@ def test_step_kernel_action_matches_reference() -> None:
             status = K.apply_action(a, *K.action_params(0.05, ws_lo, ws_hi, 3, 6, 9, hand, act),
                                     pos, rot, quat, ctrl)
             np.testing.assert_allclose(pos, np.clip([0.5, 0.0, 0.3] + 0.05 * x[:3], ws_lo, ws_hi), atol=1e-15)
-            ref = rotations.matrix_from_rot6d(x[3:9])
+            ref = rotations.gram_schmidt(x[3:6], x[6:9])  # (tolerant: the degenerate cases too)
             if status == K.ACTION_OK:
                 np.testing.assert_allclose(rot, ref, atol=1e-12)
                 want = np.zeros(4)
