@@ -317,12 +317,10 @@ def load_experiment(name_or_path: str | Path) -> Experiment:
 
 
 def _load_config():
-    """The trainer's ``load_config``: from :mod:`policies.config` where that module exists (it
-    imports no torch, so reading an experiment stays quick), else from :mod:`policies.train`."""
-    try:
-        from .config import load_config
-    except ImportError:
-        from .train import load_config
+    """The trainer's ``load_config`` (:mod:`policies.config` imports no torch, so reading an
+    experiment stays quick)."""
+    from .config import load_config
+
     return load_config
 
 
