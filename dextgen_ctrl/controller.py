@@ -59,6 +59,7 @@ import mujoco
 import numpy as np
 
 from . import ik_kernel as _k
+from .rotations import _numbers as _float_array  # (the one check: an array of numbers, or TypeError)
 from .rotations import matrix_from_rot6d
 from .scene import ARM_ACTUATORS, ARM_HOME, ARM_JOINTS, HAND_PREFIX, build_scene_spec, hand_info
 
@@ -179,17 +180,6 @@ def _check_dt(dt: object) -> None:
         raise TypeError(f"dt must be a time step in s (a number), got {dt!r}")
     if not (0.0 < float(dt) < math.inf):
         raise ValueError(f"dt must be a finite time step > 0 (s), got {dt!r}")
-
-
-def _float_array(value: object, what: str, expected: str) -> np.ndarray:
-    """``value`` as a float64 array; TypeError naming ``what`` and ``expected`` where it is no
-    array of numbers (a string, ``None``, an object)."""
-    if value is None or isinstance(value, (str, bytes)):
-        raise TypeError(f"{what} must be {expected}, got {value!r}")
-    try:
-        return np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise TypeError(f"{what} must be {expected}, got {value!r}") from None
 
 
 def _param_number(name: str, value: object, positive: bool = False, low: float = 0.0) -> None:
