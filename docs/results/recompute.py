@@ -243,6 +243,7 @@ JOINTS = Run(E + "eigengrasps_reduced/full_joints_s0")
 MESH = Run(E + "shadow_mesh_reduced/eigengrasps_7_s0")
 PAIR = Run(E + "exploration_reduced/grasped_start_demos_bc_s0")
 PAIR_EVAL = E + "exploration_reduced/grasped_start_demos_bc_s0/eval_200.json"
+PAIR1_EVAL = E + "exploration_reduced/grasped_start_demos_bc_s1/eval_200.json"
 DIAG = E + "pretraining_reduced/diagnosis.txt"
 PROBE = E + "orientation_reduced_anyyaw/goal_probe.jsonl"
 PROBE_RUN = "/work/runs/experiments/orientation/reduced/"  # where the probe found the runs then
@@ -360,7 +361,10 @@ CLAIMS: list[Claim] = [
                   "lifted in {57 %}",
           PAIR.final_steps(), json_field(PAIR_EVAL, "success_rate"), json_field(PAIR_EVAL, "success_high"),
           json_field(PAIR_EVAL, "lift_rate")),
-    claim(README, "(the paper's recipe: high goals {0.00} at 4.8M)", diag("pretraining_reduced/sphere_s0", "", "high")),
+    claim(README, "seed 1 at 1.6M: success {0.295}, high goals {0.26}, lifted in {61 %}",
+          json_field(PAIR1_EVAL, "success_rate"), json_field(PAIR1_EVAL, "success_high"),
+          json_field(PAIR1_EVAL, "lift_rate")),
+    claim(README, "(the paper's recipe: high goals {0.00} at 4.8M;", diag("pretraining_reduced/sphere_s0", "", "high")),
     claim(README, "`configs/small_machine.yaml` (batch 512): **{42} min** ({2.36M} env steps at {954}/s); the "
                   "paper's config: {83} min ({1.6M} at {325}/s); batch 256: a pusher at {1.92M}",
           ttg("batch 512", 0, "amd_min_to_0.75"), B512.first_reach(0.75), ttg_bench("batch 512", "train_env_steps_per_s"),
@@ -547,6 +551,14 @@ CLAIMS: list[Claim] = [
                        "the episodes**",
           json_field(PAIR_EVAL, "success_rate"), json_field(PAIR_EVAL, "success_high"), json_field(PAIR_EVAL, "high_goals"),
           json_field(PAIR_EVAL, "success_low"), json_field(PAIR_EVAL, "lift_rate")),
+    claim(EXPLORATION, "**success {0.295}, high goals {0.26}, low goals {0.32}, lifted in {61 %}** (seed 0 at 2.4M: "
+                       "{0.685}, {0.59},\n{0.77}, {57 %})",
+          json_field(PAIR1_EVAL, "success_rate"), json_field(PAIR1_EVAL, "success_high"),
+          json_field(PAIR1_EVAL, "success_low"), json_field(PAIR1_EVAL, "lift_rate"),
+          json_field(PAIR_EVAL, "success_rate"), json_field(PAIR_EVAL, "success_high"),
+          json_field(PAIR_EVAL, "success_low"), json_field(PAIR_EVAL, "lift_rate")),
+    claim(EXPLORATION, "its success is not ({0.36} against\n{0.69} at 1.6M)",
+          Run(E + "exploration_reduced/grasped_start_demos_bc_s1").at(1.6e6), PAIR.at(1.6e6)),
     claim(EXPLORATION, "high-goal success {0.38} at 800k and {0.67} at its best ({1.6M})",
           PAIR.at(8e5, "success_high"), PAIR.best("success_high"), PAIR.best_steps("success_high")),
     claim(EXPLORATION, "(best\ntest epoch {0.69} / {0.67} at {1.6M})",
