@@ -22,8 +22,8 @@ from dextgen_ctrl.envs import ENV_IDS, check_env_request
      r"--env-kwargs: not valid JSON"),
     (["scripted", "--env", "DextGen/ParallelJawCube-v2", "--env-kwargs", "[1]", "--episodes", "1"],
      r"--env-kwargs: expected a JSON object"),
-    (["scripted", "--env", "DextGen/BarrettCube-v2", "--env-kwargs", '{"orientation_repr": "quat"}', "--episodes", "1"],
-     r"orientation_repr: expected '6d' or 'euler', got 'quat'"),
+    (["scripted", "--env", "DextGen/BarrettCube-v2", "--env-kwargs", '{"orientation_repr": "quaternion"}', "--episodes", "1"],
+     r"orientation_repr: expected .*'6d'.*'euler'.*got 'quaternion'"),
     (["scripted", "--env", "DextGen/ShadowReach-v2", "--env-kwargs", '{"n_eigengrasps": 2}', "--episodes", "1"],
      r"ShadowReach-v2: a Reach task has no hand command: n_eigengrasps"),
     (["scripted", "--env", "DextGen/BarrettCube-v2", "--env-kwargs", '{"eigengrasps": "/nonexistent.json"}',
@@ -36,8 +36,10 @@ from dextgen_ctrl.envs import ENV_IDS, check_env_request
     (["train", "--set", "hidden=[1,", "--out", "x.mp4"], r"--set 'hidden=\[1,': the value is not valid YAML at column 4"),
     (["train", "--env", "DextGen/BarrettSphere-v2", "--set", "train_env_kwargs={start_grasped: 2}", "--out", "x.mp4"],
      r"field 'train_env_kwargs' \{\"start_grasped\": 2\}.*start_grasped: expected a probability"),
-    (["demos", "--env", "DextGen/ShadowSphere-v2", "--env-kwargs", '{"n_eigengrasps": 7}', "--episodes", "1",
-      "--out", "x.mp4"], r"dextgen demos: error: EnvPickPolicy needs a grasp task with per-actuator hand actions"),
+    (["demos", "--env", "DextGen/ShadowSphere-v2", "--env-kwargs", '{"n_eigengrasps": 5}', "--episodes", "1",
+          "--out", "x.mp4"], r"dextgen demos: error: EnvPickPolicy on the shadow hand and the sphere: the scripted "
+                             r"eigengrasp grasp's weights are of .*n_eigengrasps=7; this env's hand acts through "
+                             r".*n_eigengrasps=5"),
 ])
 def test_clear_errors(argv: list[str], pattern: str, capsys: pytest.CaptureFixture, tmp_path) -> None:
     argv = [str(tmp_path / a) if a == "x.mp4" else a for a in argv]
