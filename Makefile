@@ -14,7 +14,7 @@ PYTEST_ARGS ?= -n 2 -rs
 .PHONY: setup sysdeps test demo clean-demo help
 
 help:
-	@echo "make demo   - set up, then train a short policy, plot it and record videos ($(DEMO_DIR))"
+	@echo "make demo   - set up, train a short policy, plot it, record videos, then evaluate and render the committed grasping policies ($(DEMO_DIR))"
 	@echo "make test   - set up, then run the test suite"
 	@echo "make setup  - create $(VENV), install torch ($(TORCH_SPEC)) and the project with test extras"
 
@@ -56,11 +56,11 @@ demo: setup
 	$(VENV)/bin/dextgen scripted --hand parallel_jaw --object cube --episodes 2 --seed 0 --video $(DEMO_DIR)/scripted_cube.mp4
 	@echo "the committed policies that grasp: the parallel-jaw cube and the BarrettHand sphere (grasped starts + demonstrations)"
 	$(VENV)/bin/dextgen eval --policy $(CUBE_POLICY) --episodes 20 --json
-	$(VENV)/bin/dextgen render --checkpoint $(CUBE_POLICY) --episodes 1 --seed 0 --out $(DEMO_DIR)/cube_policy.mp4
+	$(VENV)/bin/dextgen render --checkpoint $(CUBE_POLICY) --episodes 1 --seed 4 --out $(DEMO_DIR)/cube_policy.mp4
 	$(VENV)/bin/dextgen eval --policy $(BARRETT_POLICY) --episodes 20 --json
 	$(VENV)/bin/dextgen render --checkpoint $(BARRETT_POLICY) --episodes 1 --seed 4 --out $(DEMO_DIR)/barrett_policy.mp4
 	@echo "demo outputs in $(DEMO_DIR)/:"; ls -1 $(DEMO_DIR)
-	@echo "look at it in the browser: $(VENV)/bin/dextgen view --policy $(CUBE_POLICY)  (then open http://127.0.0.1:8080/)"
+	@echo "look at it in the browser: $(VENV)/bin/dextgen view --policy $(CUBE_POLICY) --seed 4  (then open http://127.0.0.1:8080/)"
 
 clean-demo:
 	rm -rf $(DEMO_DIR)
