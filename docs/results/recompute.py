@@ -871,8 +871,9 @@ def check_summaries(root: Path) -> list[Check]:
                 else:
                     continue
                 where = f"{row['arm']} seed {row['seed']}, {col}"
-                if text == "":  # not reached
-                    checks.append(Check(rel, where, "(empty)", what, value, value is None))
+                if text == "":  # not reached, or a column the env has no measure for (nan: a Reach task lifts nothing)
+                    checks.append(Check(rel, where, "(empty)", what, value,
+                                        value is None or (isinstance(value, float) and math.isnan(value))))
                 else:
                     ok = value is not None and abs(float(text) - value) <= 1e-9 * max(1.0, abs(value))
                     checks.append(Check(rel, where, text, what, value, ok))
