@@ -110,9 +110,19 @@ def test_fp32_update_is_the_autograd_step():
             assert torch.equal(p, r)
 
 
+@pytest.fixture
+def one_thread():
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
 @pytest.mark.parametrize("compile", [False, True], ids=["hand-written", "compiled"])
-def test_bf16_training_follows_fp32(compile):
-    """A few hundred updates on a small fixed data set: the losses move as fp32's do."""
+def test_bf16_training_follows_fp32(compile, one_thread):
+    """A few hundred updates on a small fixed data set: the losses move as fp32's do. On one
+    thread, as each training worker runs: the bf16 sums' order, and so their rounding, changes
+    with the thread count (the regulariser's correlation fell to 0.84 on two threads)."""
     ref, fast = _agent("fp32", hidden=(64, 64)), _agent("bf16", hidden=(64, 64), compile=compile)
     data = _batch(ref, 512, seed=5)
     rng = np.random.default_rng(0)
