@@ -12,13 +12,13 @@ so does ``view`` (the browser viewer, :mod:`dextgen.view_cli`).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any, Sequence
 
 import dextgen_ctrl  # noqa: F401  (as before the move: registers the DextGen/... envs, chooses MUJOCO_GL)
 from policies.jsonout import dumps as finite_json  # (no NaN in printed JSON)
+from dextgen_common.flags import json_dict
 
 __all__ = ["main", "scene_summary", "record_demos"]
 
@@ -302,16 +302,6 @@ def _forwarded_bench(name: str):
     return main
 
 
-def _json_dict(text: str, flag: str) -> dict:
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise ValueError(f"{flag}: not valid JSON ({e})") from None
-    if not isinstance(value, dict):
-        raise ValueError(f"{flag}: expected a JSON object, got {text!r}")
-    return value
-
-
 def _dispatch(args: argparse.Namespace) -> int:
     if args.command == "scene":
         result = scene_summary(args.hand, args.object)
@@ -333,7 +323,7 @@ def _dispatch(args: argparse.Namespace) -> int:
             from dextgen_ctrl.envs import check_env_request
             from dextgen_ctrl.scripted_env import evaluate_env_scripted
 
-            kwargs = _json_dict(args.env_kwargs, "--env-kwargs")
+            kwargs = json_dict(args.env_kwargs, "--env-kwargs")
             check_env_request(args.env, kwargs)
             result = evaluate_env_scripted(args.env, args.episodes, args.seed, kwargs, progress=not args.json)
             _print(result, args.json)
@@ -349,7 +339,7 @@ def _dispatch(args: argparse.Namespace) -> int:
     if args.command == "demos":
         from dextgen_ctrl.envs import check_env_request
 
-        kwargs = _json_dict(args.env_kwargs, "--env-kwargs")
+        kwargs = json_dict(args.env_kwargs, "--env-kwargs")
         check_env_request(args.env, kwargs)
         if args.episodes < 1:
             raise ValueError(f"--episodes: expected an integer >= 1, got {args.episodes}")
@@ -362,7 +352,7 @@ def _dispatch(args: argparse.Namespace) -> int:
         from dextgen_ctrl.envs import check_env_request
         from dextgen_ctrl.render import render_episodes
 
-        kwargs = _json_dict(args.env_kwargs, "--env-kwargs")
+        kwargs = json_dict(args.env_kwargs, "--env-kwargs")
         policy = None
         env_id = args.env
         if args.checkpoint is not None:
