@@ -66,20 +66,15 @@ def main() -> int:
         entry = {"config": label, "seed": seed, "ran_on": ran_on, "epochs": len(rows), "last_env_steps": steps[-1],
                  "best": max(succ), "last": succ[-1],
                  "last_success_high": rows[-1].get("success_high"), "last_lift_rate": rows[-1].get("lift_rate")}
-        if label in rates:
-            r, extra = rates[label]
-            amd_min = [(s / r + (i + 1) * extra) / 60 for i, s in enumerate(steps)]
-            entry["amd_env_steps_per_s"] = round(r, 1)
-            curves.append(("amd", label, seed, amd_min, succ))
+        for host, host_rates in (("amd", rates), ("zen5", zen5)):  # run env steps x that host's bench
+            if label not in host_rates:
+                continue
+            r, extra = host_rates[label]
+            minutes = [(s / r + (i + 1) * extra) / 60 for i, s in enumerate(steps)]
+            entry[f"{host}_env_steps_per_s"] = round(r, 1)
+            curves.append((host, label, seed, minutes, succ))
             for lv in LEVELS:
-                entry[f"amd_min_to_{lv}"] = (round(amd_min[steps.index(to[lv])], 1) if to[lv] else None)
-        if label in zen5:
-            r, extra = zen5[label]
-            z_min = [(s / r + (i + 1) * extra) / 60 for i, s in enumerate(steps)]
-            entry["zen5_env_steps_per_s"] = round(r, 1)
-            curves.append(("zen5", label, seed, z_min, succ))
-            for lv in LEVELS:
-                entry[f"zen5_min_to_{lv}"] = (round(z_min[steps.index(to[lv])], 1) if to[lv] else None)
+                entry[f"{host}_min_to_{lv}"] = (round(minutes[steps.index(to[lv])], 1) if to[lv] else None)
         if ran_on == "intel":
             intel_min = [r["wall_s"] / 60 for r in rows]  # the run's own clock on that host
             curves.append(("intel", label, seed, intel_min, succ))
