@@ -400,6 +400,9 @@ def drawn_seeds(exp: Experiment, scale: str, root: Path, seeds: Sequence[int] | 
     return sorted(found)
 
 
+#: a run's checkpoint, ``policies.checkpoint.CHECKPOINT_NAME`` (not imported: the runner loads no torch)
+_CHECKPOINT = "checkpoint.pt"
+
 #: the columns of a run's ``metrics.csv`` the runner needs (``dextgen train`` writes more)
 METRICS_NEEDED = ("epoch", "env_steps", "success_rate")
 #: those it reads where present (NaN where absent or empty)
@@ -505,16 +508,18 @@ def run_experiment(exp: Experiment, scale: str, root: Path, seeds: Sequence[int]
     """Train what is not done yet (or, with ``dry_run``, print the commands); returns one row a
     run. ``arms``: only these arms (names; an unknown one is a ``ValueError``). Every run's folder
     is checked before the first one trains, as is the run each pre-trained arm starts from: it
-    must have its ``policy.pt`` or be trained earlier in this call."""
+    must have its ``checkpoint.pt`` (what ``--init-from`` reads: the critic too, which a
+    committed ``policy.pt`` lacks) or be trained earlier in this call."""
     for a in arms or ():
         exp.arm(a)  # an unknown arm is an error listing the arms
     todo = [(r, _status(r)) for r in plan(exp, scale, root, seeds, budget) if arms is None or r.arm.name in arms]
     coming = {r.out for r, status in todo if status != "done"}
     for r, status in todo:
         if status != "done" and r.init_from is not None and r.init_from not in coming \
-                and not (r.init_from / "policy.pt").is_file():
+                and not (r.init_from / _CHECKPOINT).is_file():
             raise ValueError(f"arm {r.arm.name!r} seed {r.seed} starts from arm {r.arm.init_from!r}'s run "
-                             f"{r.init_from}, which has no policy.pt; train that arm first (add it to --arms)")
+                             f"{r.init_from}, which has no {_CHECKPOINT} (--init-from reads the networks "
+                             f"and normalisers there); train that arm first (add it to --arms)")
     rows = []
     for r, status in todo:
         cmd = ["dextgen", "train", "--workers", str(r.workers), *r.train_args(resume=status == "resume")]
@@ -522,8 +527,8 @@ def run_experiment(exp: Experiment, scale: str, root: Path, seeds: Sequence[int]
                      "command": shlex.join(cmd)})
         if dry_run or status == "done":
             continue
-        if r.init_from is not None and not (r.init_from / "policy.pt").is_file():  # its run ended without one
-            raise RuntimeError(f"arm {r.arm.name!r} seed {r.seed}: its init_from run {r.init_from} has no policy.pt")
+        if r.init_from is not None and not (r.init_from / _CHECKPOINT).is_file():  # its run ended without one
+            raise RuntimeError(f"arm {r.arm.name!r} seed {r.seed}: its init_from run {r.init_from} has no {_CHECKPOINT}")
         r.out.parent.mkdir(parents=True, exist_ok=True)
         print(f"[{exp.name}/{scale}] {r.arm.name} seed {r.seed}: {status}, {r.epochs} epochs", flush=True)
         code = _train(["--workers", str(r.workers), *r.train_args(resume=status == "resume")])

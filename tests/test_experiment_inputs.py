@@ -244,7 +244,12 @@ def test_a_pretrained_arm_without_its_source_run_is_refused_up_front(tmp_path: P
     assert main([str(_write(tmp_path, spec)), "--root", str(root), "--arms", "c", "b"]) == 2
     line = _error_line(capsys)
     assert f"arm 'b' seed 0 starts from arm 'a''s run {root / 'toy' / 'reduced' / 'a_s0'}, which has no " \
-           "policy.pt; train that arm first" in line, line
+           "checkpoint.pt (--init-from reads the networks and normalisers there); train that arm first" in line, line
+    # a finished source run with its policy.pt only (as docs/results keeps them) has no critic to start from
+    (root / "toy" / "reduced" / "a_s0").mkdir(parents=True)
+    (root / "toy" / "reduced" / "a_s0" / "policy.pt").write_bytes(b"x")
+    assert main([str(_write(tmp_path, spec)), "--root", str(root), "--arms", "c", "b"]) == 2
+    assert "which has no checkpoint.pt" in _error_line(capsys)
 
 
 def test_plot_only_with_no_runs_writes_nothing(tmp_path: Path, capsys) -> None:
