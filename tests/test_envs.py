@@ -298,8 +298,31 @@ def test_start_grasped_starts_with_the_object_held() -> None:
             ge.GraspEnv("barrett", "sphere", start_grasped=bad)
     with pytest.raises(ValueError, match="start_grasped: a Reach task"):
         ge.GraspEnv("parallel_jaw", None, start_grasped=0.5)
-    with pytest.raises(ValueError, match="start_grasped: the scripted grasp needs per-actuator"):
+    with pytest.raises(ValueError, match="start_grasped: no scripted eigengrasp grasp for the barrett hand and the sphere"):
         ge.GraspEnv("barrett", "sphere", n_eigengrasps=2, start_grasped=0.5)
+
+
+def test_start_grasped_on_the_eigengrasp_shadowhand() -> None:
+    """A hand that acts through eigengrasps starts grasped by its scripted grasp in eigengrasp
+    weights (``dextgen_ctrl.eigen_grasp``): the sphere starts risen above where it lay, under the
+    palm, with the goal of the plain start (same seed). A count of eigengrasps that grasp's
+    weights are not of is refused at construction."""
+    plain = _make("DextGen/ShadowSphere-v2", n_eigengrasps=7)
+    grasped = _make("DextGen/ShadowSphere-v2", n_eigengrasps=7, start_grasped=1.0)
+    u = grasped.unwrapped
+    ol, rest = u.observation_layout, u._obj_rest_z
+    risen = []
+    for seed in range(4):
+        o0, _ = plain.reset(seed=seed)
+        o1, _ = grasped.reset(seed=seed)
+        np.testing.assert_array_equal(o0["desired_goal"], o1["desired_goal"])
+        held = o1["observation"][ol["object_pos"]]
+        assert np.linalg.norm(held[:2] - o0["observation"][ol["object_pos"]][:2]) < 0.03, seed
+        assert np.linalg.norm(o1["observation"][ol["palm_pos"]] - held) < 0.12, seed
+        risen.append(held[2] - rest)
+    assert np.mean(np.array(risen) > 0.02) >= 0.75, risen
+    with pytest.raises(ValueError, match="start_grasped: .*n_eigengrasps"):
+        ge.GraspEnv("shadow", "sphere", n_eigengrasps=5, start_grasped=0.5)
 
 
 def test_object_goal_heights() -> None:

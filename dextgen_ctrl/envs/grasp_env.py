@@ -117,7 +117,8 @@ class GraspEnv(gym.Env):
             (:class:`dextgen_ctrl.scripted_env.EnvPickPolicy`, through this env's own steps,
             not counted in the episode) until it starts to carry. An exploration aid for
             training, not the task: the HER paper's pick-and-place started half of its training
-            episodes from a grasped state. Grasp tasks with per-actuator hand actions only.
+            episodes from a grasped state. Grasp tasks only; a hand that acts through
+            eigengrasps needs a scripted grasp in their weights (``dextgen_ctrl.eigen_grasp``).
         render_mode: ``None`` or ``"rgb_array"`` (offscreen, camera ``camera``).
         width, height, camera: of the rendered images.
     """
@@ -132,8 +133,7 @@ class GraspEnv(gym.Env):
                  height: int = 480, camera: str = "front") -> None:
         _check_arguments(hand, object, bool(orient), orientation_repr, render_mode, eigengrasps, n_eigengrasps)
         self.object_yaw_range = _yaw_range(object_yaw_range, object is None)
-        self.start_grasped = _start_grasped(start_grasped, object is None,
-                                            eigengrasps is not None or n_eigengrasps is not None)
+        self.start_grasped = _start_grasped(start_grasped, object is None)
         self.task = L.TaskSpec(hand, object, bool(orient))
         self.hand, self.object_name, self.orient = hand, object, bool(orient)
         self.reach = object is None
@@ -149,6 +149,8 @@ class GraspEnv(gym.Env):
         n_hand = 0 if self._hand_map is None else self._hand_map.n_inputs
         self.n_eigengrasps = None if self._hand_map is None or self._hand_map.eigengrasps is None else n_hand
         self._start_script = None  # the scripted grasp of start_grasped, made at its first use
+        if self.start_grasped and self.n_eigengrasps is not None:
+            self._check_eigen_start()
         self._make_spaces(len(hand_joints), n_hand)
         self._action_bounds()
         self._allocate()
@@ -474,6 +476,17 @@ class GraspEnv(gym.Env):
             self._last_reward = r
         return r
 
+    def _check_eigen_start(self) -> None:
+        """``start_grasped`` on a hand that acts through eigengrasps needs a scripted grasp in
+        those eigengrasps' weights (:data:`dextgen_ctrl.eigen_grasp.EIGEN_GRASPS`); refused
+        before the first reset where there is none."""
+        from ..eigen_grasp import eigen_grasp_for
+
+        try:
+            eigen_grasp_for(self._hand_map, self.hand, self.object_name)
+        except ValueError as e:
+            raise ValueError(f"start_grasped: {e}") from None
+
     def _grasp_at_start(self) -> float:
         """The scripted grasp, stepped until it carries the object (at most
         ``START_GRASP_MAX_STEPS`` steps, fewer on a physics fault); returns the reward there."""
@@ -599,18 +612,17 @@ def _sample_away(rng: np.random.Generator, half_range: np.ndarray, away_from: np
             return xy
 
 
-def _start_grasped(value, reach: bool, eigengrasp_hand: bool) -> float:
-    """``start_grasped`` checked before the model is built: a probability, and above 0 only
-    where the scripted grasp can act (a grasp task with per-actuator hand actions)."""
+def _start_grasped(value, reach: bool) -> float:
+    """``start_grasped`` checked before the model is built: a probability, and above 0 only on
+    a grasp task (an eigengrasp hand is checked once its eigengrasps are loaded)."""
     try:
         p = float(value)
     except (TypeError, ValueError):
         raise ValueError(f"start_grasped: expected a probability in [0, 1], got {value!r}") from None
     if not 0.0 <= p <= 1.0:
         raise ValueError(f"start_grasped: expected a probability in [0, 1], got {p}")
-    if p > 0 and (reach or eigengrasp_hand):
-        why = "a Reach task has no object" if reach else "the scripted grasp needs per-actuator hand actions, not eigengrasps"
-        raise ValueError(f"start_grasped: {why}")
+    if p > 0 and reach:
+        raise ValueError("start_grasped: a Reach task has no object")
     return p
 
 
