@@ -4,6 +4,8 @@ Subcommands (each with ``--hand H --out DIR``; ``--json`` prints one summary obj
 
 * ``contactpose ROOT``: a ContactPose tree;
 * ``keypoints FILE``: an ``.npy`` / ``.npz`` array of (N, 21, 3) right-hand keypoints (metres);
+  with ``--sequence`` the frames are one motion, retargeted in order and smoothly
+  (:mod:`retargeting.sequence`: ``--smooth``, ``--filter-alpha``);
 * ``synthetic --n N --seed S``: grasps of the built-in synthetic human hand;
 * ``joints FILE.npz``: PCA only, of ``commands`` (N, nu) or ``joints`` (N, nq) in the file
   (e.g. a ``retargeted.npz`` written by this tool);
@@ -63,6 +65,39 @@ def _positive_mm(text: str) -> float:
     return v
 
 
+def _weight(text: str) -> float:
+    """An argparse type: a finite weight >= 0."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a weight >= 0, got {text!r}") from None
+    if not math.isfinite(v) or v < 0:
+        raise argparse.ArgumentTypeError(f"expected a finite weight >= 0, got {text}")
+    return v
+
+
+def _positive_rad(text: str) -> float:
+    """An argparse type: a finite angle > 0 (rad)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an angle in rad > 0, got {text!r}") from None
+    if not math.isfinite(v) or v <= 0:
+        raise argparse.ArgumentTypeError(f"expected a finite angle in rad > 0, got {text}")
+    return v
+
+
+def _alpha(text: str) -> float:
+    """An argparse type: a low-pass weight in (0, 1]."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number in (0, 1], got {text!r}") from None
+    if not math.isfinite(v) or not 0 < v <= 1:
+        raise argparse.ArgumentTypeError(f"expected a number in (0, 1] (1 = no filter), got {text}")
+    return v
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="dextgen-retarget", description=__doc__.split("\n\n")[0].replace("``", ""),
@@ -96,6 +131,21 @@ def _parser() -> argparse.ArgumentParser:
     s = sub.add_parser("keypoints", help="retarget an (N, 21, 3) .npy/.npz file")
     s.add_argument("file")
     common(s), ik(s)
+    from retargeting.sequence import SequenceOptions
+
+    d = SequenceOptions()
+    s.add_argument("--sequence", action="store_true",
+                   help="the frames are one motion (video, teleoperation): solved in order, each warm-started from "
+                   "the previous one, with a penalty on the change and an optional low-pass filter")
+    s.add_argument("--smooth", type=_weight, default=None, metavar="W",
+                   help=f"--sequence: weight of |z_t - z_(t-1)|^2 in the IK cost, m^2 per rad^2 (default {d.smooth:g}: "
+                   f"a 0.1 rad change costs as much as {1000 * 0.1 * math.sqrt(d.smooth):.1f} mm of keypoint error)")
+    s.add_argument("--filter-alpha", type=_alpha, default=None, metavar="A",
+                   help=f"--sequence: low-pass filter of the output, y = A x + (1 - A) y_prev (default {d.filter_alpha:g}: "
+                   "no filter)")
+    s.add_argument("--max-step-rad", type=_positive_rad, default=None, metavar="R",
+                   help="--sequence: joint speed limit, every independent joint moves at most R rad per frame "
+                   "(a box of the IK: the bound holds by construction; default: no limit)")
     s = sub.add_parser("synthetic", help="retarget synthetic human grasps")
     s.add_argument("--n", type=_count(1), default=500)
     common(s), ik(s)
@@ -178,15 +228,23 @@ def _retarget_and_fit(args, points: np.ndarray, skipped: Counter, source: dict[s
         points[left] = mirror_hands(points[left])
         source = {**source, "mirrored_left_hands": n_left}
     robot = RobotHand.from_hand(args.hand)
-    result = retarget(
-        points,
-        args.hand,
-        robot=robot,
-        options=_options(args),
-        residual_threshold=args.threshold_mm / 1000.0,
-        jobs=args.jobs,
-        progress=not args.json and len(points) > 50,
-    )
+    seq = _sequence_options(args)
+    if seq is not None:
+        from retargeting.sequence import retarget_sequence
+
+        result = retarget_sequence(points, args.hand, robot=robot, options=_options(args), sequence=seq,
+                                   residual_threshold=args.threshold_mm / 1000.0,
+                                   progress=not args.json and len(points) > 50)
+    else:
+        result = retarget(
+            points,
+            args.hand,
+            robot=robot,
+            options=_options(args),
+            residual_threshold=args.threshold_mm / 1000.0,
+            jobs=args.jobs,
+            progress=not args.json and len(points) > 50,
+        )
     result.rejected.update(skipped)
     os.makedirs(args.out, exist_ok=True)
     result.save_npz(os.path.join(args.out, "retargeted.npz"))
@@ -200,9 +258,39 @@ def _retarget_and_fit(args, points: np.ndarray, skipped: Counter, source: dict[s
         tool="dextgen-retarget (Pinocchio keypoint IK, retargeting/)",
         command=args.command_line,
     )
+    if args.command == "keypoints":
+        from retargeting.correspondence import correspondence
+        from retargeting.sequence import fingertip_rows, joint_jumps
+
+        tips = fingertip_rows(correspondence(args.hand))
+        motion = {"sequence": seq.as_dict() if seq is not None else None, **joint_jumps(result),
+                  "fingertip_mm_median": float(np.median(1000 * result.residuals[:, tips]))}
+        source["sequence"] = motion["sequence"]
     e = fit_pca(result.commands, args.hand, robot.actuator_names, source=source)
     info = _write_outputs(args, e, result.commands, robot)
+    if args.command == "keypoints":
+        info = {**motion, **info}
     return _summary(result, e, info)
+
+
+def _sequence_options(args):
+    """The :class:`retargeting.sequence.SequenceOptions` of ``--sequence`` (``None`` without it);
+    its weights without ``--sequence``, and ``--jobs`` with it, are refused."""
+    from retargeting.sequence import SequenceOptions
+
+    smooth, alpha = getattr(args, "smooth", None), getattr(args, "filter_alpha", None)
+    step = getattr(args, "max_step_rad", None)
+    if not getattr(args, "sequence", False):
+        given = [f for f, v in (("--smooth", smooth), ("--filter-alpha", alpha), ("--max-step-rad", step))
+                 if v is not None]
+        if given:
+            raise ValueError(f"{given[0]} is a weight of --sequence; pass --sequence to retarget the frames as a motion")
+        return None
+    if args.jobs > 1:
+        raise ValueError(f"--sequence solves the frames in order in one process; --jobs {args.jobs} cannot be used with it")
+    d = SequenceOptions()
+    return SequenceOptions(smooth=d.smooth if smooth is None else smooth,
+                           filter_alpha=d.filter_alpha if alpha is None else alpha, max_step=step)
 
 
 def _cmd_sh_eigen(args) -> dict[str, Any]:

@@ -3,9 +3,10 @@
 Cost over the independent coordinates ``z`` (couplings respected: ``q = q_offset + B z``) and,
 optionally, a free rotation ``R`` of the targets about the wrist (``free_wrist``)::
 
-    sum_k w_k |p_k(q(z)) - (o + R (t_k - o))|^2  +  reg |z - z_prior|^2
+    sum_k w_k |p_k(q(z)) - (o + R (t_k - o))|^2  +  reg |z - z_prior|^2  +  smooth |z - z_anchor|^2
 
-minimised by a projected Levenberg-Marquardt over the box ``z_lower <= z <= z_upper`` (joint
+(the last term only when :meth:`Retargeter.solve` is given an ``anchor``: the previous frame's
+solution of a motion, see :mod:`retargeting.sequence`), minimised by a projected Levenberg-Marquardt over the box ``z_lower <= z <= z_upper`` (joint
 limits, intersected with the limits of coupled joints). Jacobians are analytic: Pinocchio's world-frame joint
 Jacobians (``computeJointJacobians``) turned into point Jacobians ``v = v_O + w x p`` of every
 frame, masked by its supporting joints, times ``B``; the frame positions ``p`` are read from
@@ -36,6 +37,13 @@ class IKOptions:
     n_starts: int = 3
     restart_rms: float = 0.008  # m, weighted rms residual above which another start is tried
     seed: int = 0
+    smooth: float = 0.0  # weight of |z - z_anchor|^2 (m^2 per rad^2) when solve() gets an anchor
+
+    def __post_init__(self) -> None:
+        for name in ("reg", "smooth"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0):
+                raise ValueError(f"IKOptions.{name}: expected a finite number >= 0, got {v!r}")
 
 
 @dataclass
@@ -76,8 +84,15 @@ class Retargeter:
         self._local = [model.frames[f].placement.translation.copy() for f in self.frame_ids]
         L, nz = len(self.frame_ids), robot.nz
         self._sreg = np.sqrt(self.options.reg)
-        self._J_template = np.zeros((3 * L + nz, nz + (3 if self.options.free_wrist else 0)))
-        self._J_template[3 * L :, :nz] = self._sreg * np.eye(nz)
+        self._ssmooth = np.sqrt(self.options.smooth)
+        self._anchor: np.ndarray | None = None  # set by solve() for the call
+        ncol = nz + (3 if self.options.free_wrist else 0)
+        self._J_plain = np.zeros((3 * L + nz, ncol))
+        self._J_plain[3 * L :, :nz] = self._sreg * np.eye(nz)
+        self._J_anchored = np.zeros((3 * L + 2 * nz, ncol))
+        self._J_anchored[3 * L : 3 * L + nz, :nz] = self._sreg * np.eye(nz)
+        self._J_anchored[3 * L + nz :, :nz] = self._ssmooth * np.eye(nz)
+        self._J_template = self._J_plain
         self._support = np.zeros((len(self.frame_ids), model.nv))
         for k, j in enumerate(self._parents):
             while j > 0:
@@ -117,13 +132,16 @@ class Retargeter:
             skew[:, 1, 0], skew[:, 1, 2] = rel[:, 2], -rel[:, 0]
             skew[:, 2, 0], skew[:, 2, 1] = -rel[:, 1], rel[:, 0]
             J[: 3 * L, nz:] = self._sw[:, None] * skew.reshape(3 * L, 3)
-        r = np.concatenate([r_kp, self._sreg * (z - self.z_prior)])
+        if self._anchor is None:
+            r = np.concatenate([r_kp, self._sreg * (z - self.z_prior)])
+        else:
+            r = np.concatenate([r_kp, self._sreg * (z - self.z_prior), self._ssmooth * (z - self._anchor)])
         return r, J, np.linalg.norm(diff, axis=1)
 
     # -------------------------------------------------------------- one start
     def _lm(self, targets: np.ndarray, z: np.ndarray) -> IKResult:
         opt, robot = self.options, self.robot
-        lo, hi = robot.z_lower, robot.z_upper
+        lo, hi = self._lo, self._hi
         nz = robot.nz
         z = np.clip(np.asarray(z, dtype=float), lo, hi)
         R = np.eye(3)
@@ -168,18 +186,34 @@ class Retargeter:
         return IKResult(robot.q_from_z(z), z, R, res, cost, converged, it)
 
     # -------------------------------------------------------------- public
-    def solve(self, targets: np.ndarray, z0: np.ndarray | None = None) -> IKResult:
-        """Best of up to ``n_starts`` LM runs (see module docstring)."""
+    def solve(self, targets: np.ndarray, z0: np.ndarray | None = None, anchor: np.ndarray | None = None,
+              max_step: float | None = None) -> IKResult:
+        """Best of up to ``n_starts`` LM runs (see module docstring). ``anchor``: coordinates
+        whose distance the cost penalises with weight ``options.smooth`` (the previous frame of a
+        motion); the cost of every start includes that term, so a start that jumps to another
+        solution wins only if it is that much closer to the targets. ``max_step`` (rad or m, with
+        an anchor): the box is also ``|z - anchor| <= max_step`` (a joint speed limit per frame)."""
         targets = np.asarray(targets, dtype=float)
         if targets.shape != (len(self.frame_ids), 3):
             raise ValueError(f"targets must have shape ({len(self.frame_ids)}, 3), got {targets.shape}")
+        if anchor is not None and self.options.smooth > 0:
+            self._anchor = np.asarray(anchor, dtype=float)
+            if self._anchor.shape != (self.robot.nz,):
+                raise ValueError(f"anchor must have shape ({self.robot.nz},), got {self._anchor.shape}")
+            self._J_template = self._J_anchored
+        else:
+            self._anchor, self._J_template = None, self._J_plain
+        self._lo, self._hi = self.robot.z_lower, self.robot.z_upper
+        if max_step is not None and anchor is not None:
+            a = np.clip(np.asarray(anchor, dtype=float), self._lo, self._hi)
+            self._lo, self._hi = np.maximum(self._lo, a - max_step), np.minimum(self._hi, a + max_step)
         starts = [self.robot.z_ref if z0 is None else np.asarray(z0, dtype=float)]
         if z0 is not None:
             starts.append(self.z_prior)
         best: IKResult | None = None
         wsum = float(self.weights.sum())
         for k in range(max(1, self.options.n_starts)):
-            z_start = starts[k] if k < len(starts) else self.robot.random_z(self._rng)
+            z_start = starts[k] if k < len(starts) else self.robot.random_z(self._rng)  # (_lm clips it into the box)
             result = self._lm(targets, z_start)
             if best is None or result.cost < best.cost:
                 best = result
