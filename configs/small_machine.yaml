@@ -4,11 +4,10 @@
 # epoch on 2 workers).
 #
 # On such a CPU (AMD EPYC, fp32) the update is most of an epoch and its cost scales with the
-# batch: 2 workers train 927 env steps/s against 316 at batch 2048, and this config is ahead of
-# the paper's over the first 45 minutes of wall-clock. It needs more env steps to the same success,
-# though, and neither it nor batch 256 reached 0.75 within 45 minutes: the measurements and what
-# bounds them are in docs/results/time_to_grasp/. On a CPU with AMX-BF16, and for the paper's
-# experiments, use configs/parallel_jaw_cube.yaml.
+# batch: 2 workers train 927 env steps/s against 316 at batch 2048. It needs more env steps to
+# the same success (0.75 at 2.2-2.4M against 1.6-1.8M) but reaches it sooner on the clock, with
+# native bf16 too: the measurements and what bounds them are in docs/results/time_to_grasp/.
+# For the paper's experiments use configs/parallel_jaw_cube.yaml.
 #
 #   dextgen train --workers 2 --config configs/small_machine.yaml --seed 0 --out runs/cube_fast_s0
 name: small_machine

@@ -226,6 +226,7 @@ REACH = Run("parallel_jaw_reach_s0")
 FETCH = Run("fetch_pick_and_place_s0")
 B512 = Run("time_to_grasp/cube_b512_s0")
 B256 = Run("time_to_grasp/cube_b256_s0")
+B512_S1 = Run("time_to_grasp/cube_b512_s1")
 E = "experiments/"
 OR6_0 = Run(E + "orientation_reduced/6d_s0")
 OR6_1 = Run(E + "orientation_reduced/6d_s1")
@@ -626,7 +627,7 @@ CLAIMS: list[Claim] = [
     claim(TIME, "So with bf16 batch 512 is still {2.1}× the paper config's speed a step",
           ratio(bench_json("time_to_grasp/bench_zen5_b512_bf16.json", "env_steps_per_s"),
                 bench_json("time_to_grasp/bench_zen5_b2048_bf16.json", "env_steps_per_s"))),
-    claim(TIME, "on the Zen 5 host: batch 512 {23.9} min, the paper's\n  config {34.2}",
+    claim(TIME, "seed 0's env steps give\n  {23.9} there; the paper's config {34.2} (estimated)",
           ttg("batch 512", 0, "zen5_min_to_0.75"), ttg("batch 2048 (paper)", 0, "zen5_min_to_0.75")),
     claim(TIME, "(on Zen 5 with bf16 too: {23.9} against {34.2} minutes)",
           ttg("batch 512", 0, "zen5_min_to_0.75"), ttg("batch 2048 (paper)", 0, "zen5_min_to_0.75")),
@@ -662,6 +663,26 @@ CLAIMS: list[Claim] = [
           B512.first_reach(0.75), B512.final_steps(), ttg("batch 512", 0, "amd_min_to_0.75"),
           ttg("batch 512", 0, "zen5_min_to_0.75"),
           B512.best(), B512.best_steps(), B512.at(2.3632e6, "success_high"), B512.at(2.3632e6, "lift_rate")),
+    claim(TIME, "| **{2.16M}** | **{2.64M}** | {38.5} | {47.1} | **{21.8} (its own clock: {20.6})** | **{26.7} (own clock: "
+                "{26.0})** | not measured | {0.97} at {2.96M} (early stop at ≥ 0.95) | {0.96} | {0.75} |",
+          B512_S1.first_reach(0.75), B512_S1.first_reach(0.9), ttg("batch 512", 1, "amd_min_to_0.75"),
+          ttg("batch 512", 1, "amd_min_to_0.9"), ttg("batch 512", 1, "zen5_min_to_0.75"),
+          ttg("batch 512", 1, "zen5_own_min_to_0.75"), ttg("batch 512", 1, "zen5_min_to_0.9"),
+          ttg("batch 512", 1, "zen5_own_min_to_0.9"), B512_S1.final(), B512_S1.final_steps(),
+          B512_S1.final("success_high"), B512_S1.final("lift_rate")),
+    claim(TIME, "Its own clock: {0.79} at {2.16M} env steps after **{20.6} minutes**, {0.91} at {2.64M} after **{26.0}**, "
+                "{0.97}\nat {2.96M} after {29.5} (early stop); {0.82} at 2.4M.",
+          B512_S1.value_first_reach(0.75), B512_S1.first_reach(0.75), ttg("batch 512", 1, "zen5_own_min_to_0.75"),
+          B512_S1.at(2.64e6), B512_S1.first_reach(0.9), ttg("batch 512", 1, "zen5_own_min_to_0.9"),
+          B512_S1.final(), B512_S1.final_steps(), B512_S1.wall_min_at(2.96e6), B512_S1.at(2.4e6)),
+    claim(TIME, "**met by batch 512 on both seeds** ({42.2} min seed 0,\n  {38.5} min seed 1",
+          ttg("batch 512", 0, "amd_min_to_0.75"), ttg("batch 512", 1, "amd_min_to_0.75")),
+    claim(TIME, "- 0.9 in ≤ 75 min without native bf16: **met by seed 1** ({47.1} min",
+          ttg("batch 512", 1, "amd_min_to_0.9")),
+    claim(TIME, "batch 512 seed 1 reached {0.79} after\n  {20.6} minutes of its own clock on the Zen 5 host ({0.675} at {18.0})",
+          B512_S1.at(2.16e6), ttg("batch 512", 1, "zen5_own_min_to_0.75"), B512_S1.at(1.92e6), B512_S1.wall_min_at(1.92e6)),
+    claim(TIME, "**not met** ({0.81} at {2.36M} and {0.82} at 2.4M,\n  seeds 0 and 1); seed 1 passes 0.95 at {2.96M}.",
+          B512.best(), B512.best_steps(), B512_S1.at(2.4e6), B512_S1.final_steps()),
     claim(TIME, "| batch 256 (`cube_b256_s0/`, the same session, stopped at {1.92M}) | — | — | — | — | not measured | — | not measured | "
                 "{0.39} at {1.92M} | {0.03} | {0.39} |",
           B256.final_steps(), B256.final(), B256.final_steps(), B256.final("success_high"), B256.final("lift_rate")),

@@ -35,7 +35,8 @@ INTEL_PAPER_STEPS_PER_S = 901.518
 RUNS = [("batch 2048 (paper)", 0, RESULTS / "parallel_jaw_cube_s0", "intel"),
         ("batch 2048 (paper)", 1, RESULTS / "parallel_jaw_cube_s1", "intel"),
         ("batch 512", 0, HERE / "cube_b512_s0", "amd"),
-        ("batch 256", 0, HERE / "cube_b256_s0", "amd")]
+        ("batch 256", 0, HERE / "cube_b256_s0", "amd"),
+        ("batch 512", 1, HERE / "cube_b512_s1", "zen5")]
 LEVELS = (0.75, 0.9)
 
 
@@ -75,17 +76,19 @@ def main() -> int:
             curves.append((host, label, seed, minutes, succ))
             for lv in LEVELS:
                 entry[f"{host}_min_to_{lv}"] = (round(minutes[steps.index(to[lv])], 1) if to[lv] else None)
-        if ran_on == "intel":
-            intel_min = [r["wall_s"] / 60 for r in rows]  # the run's own clock on that host
-            curves.append(("intel", label, seed, intel_min, succ))
+        if ran_on in ("intel", "zen5"):  # the run's own clock on the host it ran on
+            own = [r["wall_s"] / 60 for r in rows]
+            key = "intel_min_to" if ran_on == "intel" else "zen5_own_min_to"
+            curves.append((ran_on, label + " (its own clock)" if ran_on == "zen5" else label, seed, own, succ))
             for lv in LEVELS:
-                entry[f"intel_min_to_{lv}"] = (round(intel_min[steps.index(to[lv])], 1) if to[lv] else None)
+                entry[f"{key}_{lv}"] = (round(own[steps.index(to[lv])], 1) if to[lv] else None)
         for lv in LEVELS:
             entry[f"env_steps_to_{lv}"] = to[lv]
         table.append(entry)
 
     cols = ["config", "seed", "env_steps_to_0.75", "env_steps_to_0.9", "amd_env_steps_per_s", "amd_min_to_0.75",
-            "amd_min_to_0.9", "zen5_env_steps_per_s", "zen5_min_to_0.75", "zen5_min_to_0.9", "intel_min_to_0.75", "intel_min_to_0.9", "best", "last", "last_env_steps",
+            "amd_min_to_0.9", "zen5_env_steps_per_s", "zen5_min_to_0.75", "zen5_min_to_0.9", "zen5_own_min_to_0.75",
+            "zen5_own_min_to_0.9", "intel_min_to_0.75", "intel_min_to_0.9", "best", "last", "last_env_steps",
             "last_success_high", "last_lift_rate"]
     fmt = lambda v: "-" if v is None else (f"{v:.3f}" if isinstance(v, float) and v < 1.5 else str(v))  # noqa: E731
     md = io.StringIO()
@@ -114,7 +117,8 @@ def main() -> int:
 
     fig, axes = plt.subplots(1, 3, figsize=(15, 4), sharey=True)
     titles = {"amd": "AMD EPYC, no native bf16 (fp32): run env steps x bench s/step",
-              "zen5": "AMD EPYC Zen 5, AVX-512 BF16 (bf16): run env steps x bench s/step",
+              "zen5": "AMD EPYC Zen 5, AVX-512 BF16 (bf16): run env steps x bench s/step;\n"
+                      "batch 512 seed 1 ran there: its own clock",
               "intel": "Intel with AMX-BF16 (bf16): the run's own clock"}
     colours = {}
     for ax, host in zip(axes, ("amd", "zen5", "intel")):
