@@ -16,8 +16,9 @@ checks the env's hand map against that file and refuses any other.
 
 How the shipped weights were found: :func:`search_closed_weights`, a cross-entropy search over
 the closed weights and the palm's offsets from the sphere, scored by episodes of the env's own
-``step`` (lift, lift of 3 cm, success); see :data:`EIGEN_GRASPS` for what was set by hand after
-it. Its success and lift rates: ``dextgen scripted --env DextGen/ShadowSphere-v2 --env-kwargs
+``step`` on goals in the air, where the hold counts most (the sphere still 3 cm up 15 steps after
+the carry began: a grasp that only scoops the sphere up between the fingertips drops it by
+then); see :data:`EIGEN_GRASPS` for what was set by hand after it (``docs/results/shadow_eigen_grasp.md``). Its success and lift rates: ``dextgen scripted --env DextGen/ShadowSphere-v2 --env-kwargs
 '{"n_eigengrasps": 7}' --episodes 30 --seed 0 --json``.
 """
 
@@ -33,7 +34,8 @@ from .hand_maps import EIGENGRASP_DIR, ActuatorMap, load_eigengrasps
 from .pick_machine import LIFTED_HEIGHT, GraspSpec
 from .scripted import env_grasp_spec
 
-__all__ = ["EIGEN_GRASPS", "EigenGrasp", "eigen_grasp_for", "lift_episodes", "search_closed_weights"]
+__all__ = ["EIGEN_GRASPS", "HELD_HEIGHT", "HELD_STEPS", "HIGH_GOAL", "EigenGrasp", "eigen_grasp_for", "high_goal_seeds",
+           "lift_episodes", "search_closed_weights"]
 
 
 @dataclass(frozen=True)
@@ -80,20 +82,24 @@ class EigenGrasp:
 
 #: ShadowHand sphere, the shipped real (ContactPose) eigengrasps, first 7: the approach and
 #: grasp pose of the env's per-actuator pinch (:data:`dextgen_ctrl.scripted.ENV_GRASPS`: palm
-#: nearly facing down, fingers along world -y, the sphere under the index side of the palm), with
-#: the palm's offsets from the sphere from :func:`search_closed_weights`. The open weights are the
-#: least-squares projection of the per-actuator open hand (the keyframe's), clipped to ``[-1, 1]``.
-#: The closed weights are the search's taken 1.2 times as far from the open ones (a firmer
-#: squeeze: the search's own dropped the sphere after most of its lifts), and the carry and
-#: hold move the palm at 0.02 m a period instead of the pinch's 0.03 (at 0.03 the sphere slid
-#: out of the fingers when the carry stopped at a high goal). Both were chosen on
-#: seeds 100-149, apart from the seeds 0-29 of the measure in the module docstring.
+#: nearly facing down, fingers along world -y, the sphere under the index side of the palm). The
+#: open weights are the least-squares projection of the per-actuator open hand (the keyframe's),
+#: clipped to ``[-1, 1]``. The closed weights and the palm's offsets (``palm_offset``,
+#: ``palm_normal_offset``, ``grasp_height``) are the mean of :func:`search_closed_weights` with
+#: the hold objective (8 iterations of 10 candidates, 6 high-goal seeds from ``[10**6, 2 * 10**6)``
+#: each, ``seed=1``, started from the earlier lift-scored grasp): the palm 1.7 cm lower and the
+#: thumb's weights (2nd, 3rd, 7th) turned so that the thumb and index distal phalanges press the
+#: sphere below its top; the earlier weights lifted it between the fingertips and let it slide
+#: out within ~7 steps of carry. Set by hand after the search: ``lift_height`` 0.07 m (the sphere
+#: sinks ~2 cm in the hand while the palm rises, so a 5 cm palm lift left it short of 3 cm before
+#: a carry to a goal on the table), and the carry and hold at 0.02 m a period (at the pinch's 0.03
+#: the sphere slid out of the fingers when the carry stopped at a high goal).
 _SHADOW_SPHERE_EIG7 = EigenGrasp(
-    spec=dataclasses.replace(env_grasp_spec("shadow", "sphere"), palm_offset=(-0.083, 0.039),
-                             palm_normal_offset=-0.053,
+    spec=dataclasses.replace(env_grasp_spec("shadow", "sphere"), palm_offset=(-0.076, 0.031),
+                             palm_normal_offset=-0.049, grasp_height=-0.029, lift_height=0.07,
                              speeds={**env_grasp_spec("shadow", "sphere").speeds, "carry": 0.02, "hold": 0.02}),
     open=(0.736, -0.073, -0.419, -0.442, 0.213, -0.508, -0.939),
-    closed=(-0.112, -0.655, 0.633, 0.102, 0.011, 0.548, 0.07),
+    closed=(-0.086, -0.784, 0.185, 0.163, -0.071, 0.37, 0.195),
     eigengrasp_file="shadow.json", n_eigengrasps=7)
 
 #: The eigengrasp grasps by (hand, object).
@@ -118,12 +124,21 @@ def eigen_grasp_for(hand_map: ActuatorMap, hand: str, obj: str) -> EigenGrasp:
 # --------------------------------------------------------------------------- the search
 
 
+#: a held object is still this far above its start (m) ...
+HELD_HEIGHT = LIFTED_HEIGHT
+#: ... this many env steps after the carry began (or at the episode's last step, if sooner)
+HELD_STEPS = 15
+#: a goal more than this above the object's start (m) is a high one: only a held lift reaches it
+HIGH_GOAL = 0.05
+
+
 def lift_episodes(env: Any, grasp: EigenGrasp, seeds: Any) -> list[dict]:
     """Episodes of :class:`~dextgen_ctrl.scripted_env.EnvPickPolicy` with ``grasp`` through
     ``env.step`` (an env made with ``grasp``'s eigengrasps), one per seed: the object's highest
     rise above its start (m), whether it rose :data:`~dextgen_ctrl.pick_machine.LIFTED_HEIGHT`,
-    whether the last step succeeded, and whether the goal was a high one (more than 5 cm above
-    the object's start)."""
+    whether it was still :data:`HELD_HEIGHT` up :data:`HELD_STEPS` steps after the carry began
+    (``held``; a grasp that only scoops the object drops it by then), whether the last step
+    succeeded, and whether the goal was a high one (:data:`HIGH_GOAL` above the object's start)."""
     from .scripted_env import EnvPickPolicy
 
     u = env.unwrapped
@@ -134,58 +149,87 @@ def lift_episodes(env: Any, grasp: EigenGrasp, seeds: Any) -> list[dict]:
         obs, info = env.reset(seed=int(s))
         act.reset()
         z0 = float(obs["observation"][ol["object_pos"]][2])
-        rise = 0.0
+        rise, z, carry_at, z_held = 0.0, z0, None, None
         done = False
         while not done:
             obs, _, terminated, truncated, info = env.step(act(obs))
-            rise = max(rise, float(obs["observation"][ol["object_pos"]][2]) - z0)
+            z = float(obs["observation"][ol["object_pos"]][2])
+            rise = max(rise, z - z0)
+            if carry_at is None and act.phase in ("carry", "hold"):
+                carry_at = 0
+            elif carry_at is not None:
+                carry_at += 1
+                if carry_at == HELD_STEPS:
+                    z_held = z
             done = terminated or truncated
+        if carry_at is not None and z_held is None:
+            z_held = z  # the episode ended sooner
         out.append({"seed": int(s), "rise": rise, "lifted": rise > LIFTED_HEIGHT,
+                    "held": z_held is not None and z_held - z0 > HELD_HEIGHT,
                     "success": bool(info.get("is_success", 0.0)),
-                    "high_goal": bool(obs["desired_goal"][2] > z0 + 0.05)})
+                    "high_goal": bool(obs["desired_goal"][2] > z0 + HIGH_GOAL)})
+    return out
+
+
+def high_goal_seeds(env: Any, n: int, rng: np.random.Generator) -> list[int]:
+    """``n`` reset seeds (from ``[10**6, 2 * 10**6)``, apart from the small seeds of the
+    measures) whose goal lies :data:`HIGH_GOAL` above the object's start: episodes that only a
+    grasp that holds the object in the air succeeds on."""
+    ol = env.unwrapped.observation_layout
+    out: list[int] = []
+    while len(out) < n:
+        s = int(rng.integers(10**6, 2 * 10**6))
+        obs, _ = env.reset(seed=s)
+        if obs["desired_goal"][2] > obs["observation"][ol["object_pos"]][2] + HIGH_GOAL:
+            out.append(s)
     return out
 
 
 def _score(episodes: list[dict]) -> float:
-    """Half a point for the rise (up to 5 cm), one for a 3 cm lift, one for success, averaged."""
-    return float(np.mean([0.5 * min(max(e["rise"], 0.0) / 0.05, 1.0) + e["lifted"] + e["success"]
+    """Half a point for the rise (up to 5 cm), one for a 3 cm lift, two for a hold, one for
+    success, averaged: a grasp that lifts and drops scores less than one that keeps it up."""
+    return float(np.mean([0.5 * min(max(e["rise"], 0.0) / 0.05, 1.0) + e["lifted"] + 2 * e["held"] + e["success"]
                           for e in episodes]))
 
 
 def search_closed_weights(env: Any, start: EigenGrasp, *, iterations: int = 6, population: int = 8,
                           elite: int = 3, episodes: int = 4, seed: int = 0, sigma: float = 0.35,
-                          offsets: bool = True, log: Any = None) -> EigenGrasp:
+                          offsets: bool = True, high_goals: bool = True, log: Any = None) -> EigenGrasp:
     """A cross-entropy search for the closed weights of ``start`` (and, with ``offsets``, the
     palm's offsets from the object: ``palm_offset``, ``palm_normal_offset``, within 4 cm of
-    ``start``'s), each candidate scored by :func:`lift_episodes` on ``episodes`` seeds drawn anew
-    each iteration (the same for every candidate of an iteration; the first candidate is the
-    current mean). Returns ``start`` with the final mean (rounded to 3 decimals).
+    ``start``'s, and ``grasp_height`` within 2 cm), each candidate scored by :func:`_score` of
+    :func:`lift_episodes` (the hold counts most) on ``episodes`` seeds drawn anew each iteration
+    (with ``high_goals``, by :func:`high_goal_seeds`: goals in the air, where the carry must
+    hold the object; the same seeds for every candidate of an iteration; the first candidate is
+    the current mean). Returns ``start`` with the final mean (rounded to 3 decimals).
 
     ``log(record)``, where given, gets a dict per candidate (``iteration``, ``x``: weights then
-    offsets, ``score``, ``lifted``, ``success``) and one per iteration (``iteration``, ``mean``),
-    so that an interrupted search still tells which candidates did well."""
+    offsets, ``score``, ``lifted``, ``held``, ``success``) and one per iteration (``iteration``,
+    ``mean``), so that an interrupted search still tells which candidates did well."""
     if iterations < 1 or population < 2 or not 1 <= elite <= population or episodes < 1:
         raise ValueError(f"search_closed_weights: expected iterations >= 1, population >= 2, "
                          f"1 <= elite <= population, episodes >= 1; got {iterations}, {population}, {elite}, {episodes}")
     rng = np.random.default_rng(seed)
     k = len(start.closed)
     sp = start.spec
-    mu = np.array([*start.closed, *sp.palm_offset, sp.palm_normal_offset], dtype=float)
+    mu = np.array([*start.closed, *sp.palm_offset, sp.palm_normal_offset, sp.grasp_height], dtype=float)
     if not offsets:
         mu = mu[:k]
     m = mu.size
     sig = np.array([sigma] * k + [0.01] * (m - k))
     floor = np.array([0.05] * k + [0.002] * (m - k))
-    lo = np.concatenate([np.full(k, -1.0), mu[k:] - 0.04])
-    hi = np.concatenate([np.full(k, 1.0), mu[k:] + 0.04])
+    reach = np.array([0.04, 0.04, 0.04, 0.02])[: m - k]
+    lo = np.concatenate([np.full(k, -1.0), mu[k:] - reach])
+    hi = np.concatenate([np.full(k, 1.0), mu[k:] + reach])
 
     def grasp(x: np.ndarray) -> EigenGrasp:
         spec = sp if m == k else dataclasses.replace(sp, palm_offset=(float(x[k]), float(x[k + 1])),
-                                                     palm_normal_offset=float(x[k + 2]))
+                                                     palm_normal_offset=float(x[k + 2]), grasp_height=float(x[k + 3]))
         return dataclasses.replace(start, spec=spec, closed=tuple(float(v) for v in x[:k]))
 
     for it in range(iterations):
-        seeds = rng.integers(10**6, 2 * 10**6, episodes)
+        seeds = (high_goal_seeds(env, episodes, rng) if high_goals
+                 else [int(v) for v in rng.integers(10**6, 2 * 10**6, episodes)])
         xs = [mu] + [np.clip(mu + sig * rng.standard_normal(m), lo, hi) for _ in range(population - 1)]
         scores = []
         for x in xs:
@@ -193,8 +237,7 @@ def search_closed_weights(env: Any, start: EigenGrasp, *, iterations: int = 6, p
             scores.append(_score(eps))
             if log is not None:
                 log({"iteration": it, "x": [round(float(v), 4) for v in x], "score": scores[-1],
-                     "lifted": float(np.mean([e["lifted"] for e in eps])),
-                     "success": float(np.mean([e["success"] for e in eps]))})
+                     **{key: float(np.mean([e[key] for e in eps])) for key in ("lifted", "held", "success")}})
         best = np.array([xs[i] for i in np.argsort(scores)[::-1][:elite]])
         mu = best.mean(axis=0)
         sig = np.maximum(0.7 * sig + 0.3 * best.std(axis=0), floor)
