@@ -1,6 +1,9 @@
 """``dextgen-retarget``: human grasps -> robot hand joints -> eigengrasp files.
 
-Subcommands (each with ``--hand H --out DIR``; ``--json`` prints one summary object):
+Subcommands (each with ``--hand H --out DIR``; ``--json`` prints one summary object). The
+retargeting ones (``contactpose``, ``keypoints``, ``synthetic``) also take a hand given by files
+instead of a built-in name: ``--hand-model FILE`` (MJCF or URDF) with ``--correspondence
+FILE.yaml`` (:mod:`retargeting.hand_files`; the built-in hands' are ``robots/<hand>/retarget.yaml``):
 
 * ``contactpose ROOT``: a ContactPose tree;
 * ``keypoints FILE``: an ``.npy`` / ``.npz`` array of (N, 21, 3) right-hand keypoints (metres);
@@ -108,7 +111,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
 
     def common(sp: argparse.ArgumentParser, out_required: bool = True) -> None:
-        sp.add_argument("--hand", default="shadow", choices=hand_names())
+        sp.add_argument("--hand", default=None, choices=hand_names(), help="a built-in hand (default shadow)")
         sp.add_argument("--out", required=out_required,
                         help="output folder (new or existing; other files in it are kept)")
         sp.add_argument("--force", action="store_true",
@@ -117,6 +120,11 @@ def _parser() -> argparse.ArgumentParser:
         sp.add_argument("--seed", type=int, default=0)
 
     def ik(sp: argparse.ArgumentParser) -> None:
+        sp.add_argument("--hand-model", metavar="FILE", help="a hand given by files: its model (MJCF .xml or URDF "
+                        ".urdf), with --correspondence; instead of --hand")
+        sp.add_argument("--correspondence", metavar="FILE",
+                        help="the YAML correspondence of --hand-model: human keypoint -> robot frame, weight, chains, "
+                        "palm site (see robots/<hand>/retarget.yaml)")
         sp.add_argument("--jobs", type=_count(1), default=1, help="worker processes")
         sp.add_argument("--threshold-mm", type=_positive_mm, default=20.0, help="reject grasps whose weighted RMS residual is above this")
         sp.add_argument("--free-wrist", action="store_true", help="let the IK rotate the targets about the wrist")
@@ -177,7 +185,10 @@ def _write_outputs(args, e: Eigengrasps, commands: np.ndarray, robot,
                    covariance: tuple[np.ndarray, list[str], str] | None = None) -> dict[str, Any]:
     """Eigengrasp file and figures; ``covariance`` = (data, names, title) replaces the commands'."""
     path = os.path.join(args.out, "eigengrasps.json")
-    e.save(path)  # (atomic; a full disk names the file)
+    if e.hand in hand_names():
+        e.save(path)  # (atomic; a full disk names the file)
+    else:
+        _save_other_hand(e, path)
     info: dict[str, Any] = {"eigengrasps": path}
     if not getattr(args, "no_plots", False):
         from retargeting.plots import plot_covariance, plot_eigengrasps, plot_variance
@@ -188,6 +199,18 @@ def _write_outputs(args, e: Eigengrasps, commands: np.ndarray, robot,
         info["eigengrasp_plot"] = plot_eigengrasps(e, robot, os.path.join(args.out, "eigengrasps.png"),
                                                    n=getattr(args, "plot_eigengrasps", 3))
     return info
+
+
+def _save_other_hand(e: Eigengrasps, path: str) -> None:
+    """The eigengrasp file of a hand given by files: the checks of ``Eigengrasps.save`` but the
+    one that the hand is an env's (no env knows it; ``load_eigengrasps(path, actuators=...)``
+    reads it with its actuator names)."""
+    from dextgen_ctrl.hand_maps import check_eigengrasp_arrays, check_variance_ratio
+    from retargeting.files import write_json
+
+    check_eigengrasp_arrays(e.mean, e.components, e.scale, path)
+    check_variance_ratio(e.explained_variance_ratio, path)
+    write_json(path, e.to_dict())
 
 
 def _summary(result, e: Eigengrasps | None, extra: dict[str, Any]) -> dict[str, Any]:
@@ -227,12 +250,12 @@ def _retarget_and_fit(args, points: np.ndarray, skipped: Counter, source: dict[s
         points = np.array(points, dtype=float)
         points[left] = mirror_hands(points[left])
         source = {**source, "mirrored_left_hands": n_left}
-    robot = RobotHand.from_hand(args.hand)
+    robot, table = _hand(args)
     seq = _sequence_options(args)
     if seq is not None:
         from retargeting.sequence import retarget_sequence
 
-        result = retarget_sequence(points, args.hand, robot=robot, options=_options(args), sequence=seq,
+        result = retarget_sequence(points, args.hand, robot=robot, table=table, options=_options(args), sequence=seq,
                                    residual_threshold=args.threshold_mm / 1000.0,
                                    progress=not args.json and len(points) > 50)
     else:
@@ -240,6 +263,7 @@ def _retarget_and_fit(args, points: np.ndarray, skipped: Counter, source: dict[s
             points,
             args.hand,
             robot=robot,
+            table=table,
             options=_options(args),
             residual_threshold=args.threshold_mm / 1000.0,
             jobs=args.jobs,
@@ -251,6 +275,7 @@ def _retarget_and_fit(args, points: np.ndarray, skipped: Counter, source: dict[s
     if result.kept < 2:
         raise ValueError(f"only {result.kept} grasp(s) kept out of {result.n_input}; rejected: {dict(result.rejected)}")
     source = dict(source)
+    source.update(getattr(args, "hand_files", {}))
     source.update(
         kept=result.kept,
         rejected=dict(result.rejected),
@@ -259,10 +284,9 @@ def _retarget_and_fit(args, points: np.ndarray, skipped: Counter, source: dict[s
         command=args.command_line,
     )
     if args.command == "keypoints":
-        from retargeting.correspondence import correspondence
         from retargeting.sequence import fingertip_rows, joint_jumps
 
-        tips = fingertip_rows(correspondence(args.hand))
+        tips = fingertip_rows(table)
         motion = {"sequence": seq.as_dict() if seq is not None else None, **joint_jumps(result),
                   "fingertip_mm_median": float(np.median(1000 * result.residuals[:, tips]))}
         source["sequence"] = motion["sequence"]
@@ -270,7 +294,35 @@ def _retarget_and_fit(args, points: np.ndarray, skipped: Counter, source: dict[s
     info = _write_outputs(args, e, result.commands, robot)
     if args.command == "keypoints":
         info = {**motion, **info}
+    info = {**getattr(args, "hand_files", {}), **info}
     return _summary(result, e, info)
+
+
+def _hand(args):
+    """``(robot, correspondence)``: the built-in ``--hand``, or the hand of ``--hand-model`` and
+    ``--correspondence`` (every field and frame checked before anything is written; ``args.hand``
+    becomes the file's hand name)."""
+    from retargeting.correspondence import correspondence
+    from retargeting.robot_hand import RobotHand
+
+    model, corr = getattr(args, "hand_model", None), getattr(args, "correspondence", None)
+    if model is None and corr is None:
+        return RobotHand.from_hand(args.hand), correspondence(args.hand)
+    from retargeting.hand_files import check_frames, read_correspondence, read_hand_model
+
+    if model is None or corr is None:
+        given, missing = ("--hand-model", "--correspondence") if corr is None else ("--correspondence", "--hand-model")
+        raise ValueError(f"{given} needs {missing}: a hand given by files is a model and its correspondence")
+    if args.hand_given:
+        raise ValueError(f"--hand {args.hand} names a built-in hand; with --hand-model and --correspondence "
+                         f"the hand is given by files (leave --hand out)")
+    table = read_correspondence(corr)
+    robot = RobotHand(read_hand_model(model), name=table.hand)
+    check_frames(table, robot, corr)
+    args.hand = table.hand
+    args.hand_files = {"hand_model": os.path.abspath(model), "correspondence": os.path.abspath(corr),
+                       "hand_files_sha256": sha256_of_files([model, corr])}
+    return robot, table
 
 
 def _sequence_options(args):
@@ -551,6 +603,9 @@ class _StopOnSignals:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    args.hand_given = args.hand is not None
+    if args.hand is None and getattr(args, "hand_model", None) is None:
+        args.hand = "shadow"
     args.command_line = "dextgen-retarget " + " ".join(sys.argv[1:] if argv is None else argv)
     out = getattr(args, "out", None)
     staging = None
