@@ -1,6 +1,7 @@
 """The scripted grasp of a hand that acts through eigengrasps (dextgen_ctrl.eigen_grasp): the
 ShadowHand sphere grasp in the weights of the 7 human eigengrasps lifts the sphere through the
-env's own ``step``; the weights are refused for any other eigengrasp file, count or hand."""
+env's own ``step`` and holds it in the air through the carry to a high goal; the weights are
+refused for any other eigengrasp file, count or hand."""
 
 from __future__ import annotations
 
@@ -11,14 +12,16 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from dextgen_ctrl.eigen_grasp import EIGEN_GRASPS, EigenGrasp, eigen_grasp_for, lift_episodes
+from dextgen_ctrl.eigen_grasp import (EIGEN_GRASPS, HIGH_GOAL, EigenGrasp, eigen_grasp_for, high_goal_seeds,
+                                      lift_episodes, search_closed_weights)
 from dextgen_ctrl.hand_maps import EIGENGRASP_DIR
 from dextgen_ctrl.scripted_env import EnvPickPolicy
 
 GRASP = EIGEN_GRASPS[("shadow", "sphere")]
-#: seeds with a high goal (only a lift reaches it) among those of the measure in
-#: dextgen_ctrl.eigen_grasp's docstring (0-29): the shipped grasp lifts the sphere 5-7 cm there
-LIFT_SEEDS = (3, 4, 7)
+#: seeds with a high goal (only a held lift reaches it) among those of the measure in
+#: dextgen_ctrl.eigen_grasp's docstring (0-29); the grasp before the hold search lifted the
+#: sphere on each but dropped it within 15 steps of the carry on most
+LIFT_SEEDS = (3, 4, 7, 8, 11)
 
 
 @pytest.fixture(scope="module")
@@ -28,12 +31,31 @@ def env():
     e.close()
 
 
-def test_eigengrasp_grasp_lifts_the_sphere(env) -> None:
+def test_eigengrasp_grasp_holds_the_sphere(env) -> None:
     """Through the env's own ``step``, the sphere rises more than LIFTED_HEIGHT (3 cm) above
-    its start on each seed."""
+    its start on each seed, is still 3 cm up 15 steps after the carry began (held) on all but
+    at most one, and reaches its goal in the air on all but at most one."""
     eps = lift_episodes(env, GRASP, LIFT_SEEDS)
     assert all(e["high_goal"] for e in eps), eps  # (the seeds still draw high goals)
     assert all(e["lifted"] for e in eps), eps
+    assert sum(e["held"] for e in eps) >= len(eps) - 1, eps
+    assert sum(e["success"] for e in eps) >= len(eps) - 1, eps
+
+
+def test_high_goal_seeds_draw_goals_in_the_air(env) -> None:
+    """The search's seeds: each one's goal lies HIGH_GOAL above the object's start; reproducible."""
+    seeds = high_goal_seeds(env, 3, np.random.default_rng(0))
+    assert seeds == high_goal_seeds(env, 3, np.random.default_rng(0))
+    assert all(10**6 <= s < 2 * 10**6 for s in seeds)
+    ol = env.unwrapped.observation_layout
+    for s in seeds:
+        obs, _ = env.reset(seed=s)
+        assert obs["desired_goal"][2] > obs["observation"][ol["object_pos"]][2] + HIGH_GOAL, s
+
+
+def test_search_refuses_bad_sizes(env) -> None:
+    with pytest.raises(ValueError, match=r"search_closed_weights: expected .* got 2, 3, 4, 1"):
+        search_closed_weights(env, GRASP, iterations=2, population=3, elite=4, episodes=1)
 
 
 def test_hand_that_does_not_close_lifts_nothing(env) -> None:

@@ -305,22 +305,32 @@ def test_start_grasped_starts_with_the_object_held() -> None:
 def test_start_grasped_on_the_eigengrasp_shadowhand() -> None:
     """A hand that acts through eigengrasps starts grasped by its scripted grasp in eigengrasp
     weights (``dextgen_ctrl.eigen_grasp``): the sphere starts risen above where it lay, under the
-    palm, with the goal of the plain start (same seed). A count of eigengrasps that grasp's
-    weights are not of is refused at construction."""
+    palm, with the goal of the plain start (same seed), and on goals in the air it is still held
+    3 cm up after 10 more steps of that script (closed weights commanded). A count of
+    eigengrasps that grasp's weights are not of is refused at construction."""
+    from dextgen_ctrl.eigen_grasp import EIGEN_GRASPS
+
     plain = _make("DextGen/ShadowSphere-v2", n_eigengrasps=7)
     grasped = _make("DextGen/ShadowSphere-v2", n_eigengrasps=7, start_grasped=1.0)
     u = grasped.unwrapped
     ol, rest = u.observation_layout, u._obj_rest_z
-    risen = []
-    for seed in range(4):
+    risen, held = [], []
+    for seed in (0, 1, 2, 3, 4, 7, 8):  # 3, 4, 7, 8: goals more than 5 cm above the table
         o0, _ = plain.reset(seed=seed)
         o1, _ = grasped.reset(seed=seed)
         np.testing.assert_array_equal(o0["desired_goal"], o1["desired_goal"])
-        held = o1["observation"][ol["object_pos"]]
-        assert np.linalg.norm(held[:2] - o0["observation"][ol["object_pos"]][:2]) < 0.03, seed
-        assert np.linalg.norm(o1["observation"][ol["palm_pos"]] - held) < 0.12, seed
-        risen.append(held[2] - rest)
-    assert np.mean(np.array(risen) > 0.02) >= 0.75, risen
+        held_at = o1["observation"][ol["object_pos"]]
+        assert np.linalg.norm(held_at[:2] - o0["observation"][ol["object_pos"]][:2]) < 0.03, seed
+        assert np.linalg.norm(o1["observation"][ol["palm_pos"]] - held_at) < 0.12, seed
+        risen.append(held_at[2] - rest)
+        if o1["desired_goal"][2] > rest + 0.05:
+            script, obs = u._start_script, o1
+            assert np.allclose(script.params.closed, EIGEN_GRASPS[("shadow", "sphere")].closed)
+            for _ in range(10):
+                obs, *_ = grasped.step(script(obs))
+            held.append(obs["observation"][ol["object_pos"]][2] - rest)
+    assert np.mean(np.array(risen) > 0.03) >= 0.7, risen
+    assert len(held) == 4 and np.sum(np.array(held) > 0.03) >= 3, held
     with pytest.raises(ValueError, match="start_grasped: .*n_eigengrasps"):
         ge.GraspEnv("shadow", "sphere", n_eigengrasps=5, start_grasped=0.5)
 
