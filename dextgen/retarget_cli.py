@@ -144,13 +144,14 @@ def _parser() -> argparse.ArgumentParser:
     d = SequenceOptions()
     s.add_argument("--sequence", action="store_true",
                    help="the frames are one motion (video, teleoperation): solved in order, each warm-started from "
-                   "the previous one, with a penalty on the change and an optional low-pass filter")
+                   "the previous one, with a penalty on the change, an optional speed limit and an optional "
+                   "low-pass filter")
     s.add_argument("--smooth", type=_weight, default=None, metavar="W",
                    help=f"--sequence: weight of |z_t - z_(t-1)|^2 in the IK cost, m^2 per rad^2 (default {d.smooth:g}: "
                    f"a 0.1 rad change costs as much as {1000 * 0.1 * math.sqrt(d.smooth):.1f} mm of keypoint error)")
     s.add_argument("--filter-alpha", type=_alpha, default=None, metavar="A",
-                   help=f"--sequence: low-pass filter of the output, y = A x + (1 - A) y_prev (default {d.filter_alpha:g}: "
-                   "no filter)")
+                   help="--sequence: low-pass filter of the output, y = A x + (1 - A) y_prev "
+                   f"(default {d.filter_alpha:g}: no filter)")
     s.add_argument("--max-step-rad", type=_positive_rad, default=None, metavar="R",
                    help="--sequence: joint speed limit, every independent joint moves at most R rad per frame "
                    "(a box of the IK: the bound holds by construction; default: no limit)")
