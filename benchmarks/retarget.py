@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from retargeting.correspondence import correspondence
+from retargeting.hand_files import correspondence
 from retargeting.human_hand import synthetic_grasps
 from retargeting.ik import IKOptions, Retargeter
 from retargeting.preprocess import TargetMaker

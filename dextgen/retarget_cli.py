@@ -154,7 +154,7 @@ def _parser() -> argparse.ArgumentParser:
                    f"(default {d.filter_alpha:g}: no filter)")
     s.add_argument("--max-step-rad", type=_positive_rad, default=None, metavar="R",
                    help="--sequence: joint speed limit, every independent joint moves at most R rad per frame "
-                   "(a box of the IK: the bound holds by construction; default: no limit)")
+                   f"(a box of the IK: the bound holds by construction; default {SEQUENCE_MAX_STEP:g})")
     s = sub.add_parser("synthetic", help="retarget synthetic human grasps")
     s.add_argument("--n", type=_count(1), default=500)
     common(s), ik(s)
@@ -303,7 +303,7 @@ def _hand(args):
     """``(robot, correspondence)``: the built-in ``--hand``, or the hand of ``--hand-model`` and
     ``--correspondence`` (every field and frame checked before anything is written; ``args.hand``
     becomes the file's hand name)."""
-    from retargeting.correspondence import correspondence
+    from retargeting.hand_files import correspondence
     from retargeting.robot_hand import RobotHand
 
     model, corr = getattr(args, "hand_model", None), getattr(args, "correspondence", None)
@@ -326,6 +326,12 @@ def _hand(args):
     return robot, table
 
 
+#: ``--sequence``'s joint speed limit (rad per frame) where ``--max-step-rad`` is not given: under
+#: the 0.3 rad jump bound that the penalty alone misses by a little on some motions
+#: (docs/results/retarget_sequence.md)
+SEQUENCE_MAX_STEP = 0.25
+
+
 def _sequence_options(args):
     """The :class:`retargeting.sequence.SequenceOptions` of ``--sequence`` (``None`` without it);
     its weights without ``--sequence``, and ``--jobs`` with it, are refused."""
@@ -343,7 +349,8 @@ def _sequence_options(args):
         raise ValueError(f"--sequence solves the frames in order in one process; --jobs {args.jobs} cannot be used with it")
     d = SequenceOptions()
     return SequenceOptions(smooth=d.smooth if smooth is None else smooth,
-                           filter_alpha=d.filter_alpha if alpha is None else alpha, max_step=step)
+                           filter_alpha=d.filter_alpha if alpha is None else alpha,
+                           max_step=SEQUENCE_MAX_STEP if step is None else step)
 
 
 def _cmd_sh_eigen(args) -> dict[str, Any]:

@@ -14,7 +14,8 @@ import os as _os
 if "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY"):
     _os.environ["MUJOCO_GL"] = "egl"
 
-from retargeting.correspondence import Correspondence, Link, correspondence
+from retargeting.correspondence import Correspondence, Link
+from retargeting.hand_files import correspondence
 from retargeting.human_hand import HumanHand, Posture, synthetic_grasps
 from retargeting.ik import IKOptions, IKResult, Retargeter
 from retargeting.pca import Eigengrasps, fit_pca

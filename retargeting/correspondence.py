@@ -1,7 +1,7 @@
 """Which robot frame stands for which human keypoint, per hand.
 
-A hand's table is a file (:mod:`retargeting.hand_files`); the built-in hands ship theirs as
-``robots/<hand>/retarget.yaml`` (:func:`correspondence`).
+A hand's table is a file, read by :mod:`retargeting.hand_files`; the built-in hands ship theirs
+as ``robots/<hand>/retarget.yaml`` (:func:`retargeting.hand_files.correspondence`).
 
 Each :class:`Link` pairs a human keypoint (MANO order, see :mod:`retargeting.keypoints`) with a
 robot body or site, looked up by name without its namespace prefix (``robot0:S_fftip`` is found
@@ -44,20 +44,3 @@ class Correspondence:
     @property
     def keypoints(self) -> list[int]:
         return [lk.keypoint for lk in self.links]
-
-
-def correspondence(hand: str) -> Correspondence:
-    """The correspondence of a built-in hand: its file ``robots/<hand>/retarget.yaml``
-    (:mod:`retargeting.hand_files`), read once."""
-    from retargeting.hand_files import builtin_path, read_correspondence
-    from retargeting.hand_source import hand_names
-
-    if hand not in hand_names():
-        raise ValueError(f"no correspondence table for hand {hand!r}; known: {', '.join(hand_names())} "
-                         f"(another hand: a model file and a correspondence file, see retargeting/hand_files.py)")
-    if hand not in _TABLES:
-        _TABLES[hand] = read_correspondence(builtin_path(hand))
-    return _TABLES[hand]
-
-
-_TABLES: dict[str, Correspondence] = {}

@@ -229,3 +229,19 @@ def _urdf_to_mjcf(path: str) -> str:
     except Exception as e:
         raise ValueError(f"{path}: MuJoCo cannot compile the converted URDF ({e})") from None
     return spec.to_xml()
+
+
+def correspondence(hand: str) -> Correspondence:
+    """The correspondence of a built-in hand: its file ``robots/<hand>/retarget.yaml``
+    (:mod:`retargeting.hand_files`), read once."""
+    from retargeting.hand_source import hand_names
+
+    if hand not in hand_names():
+        raise ValueError(f"no correspondence table for hand {hand!r}; known: {', '.join(hand_names())} "
+                         f"(another hand: a model file and a correspondence file, see retargeting/hand_files.py)")
+    if hand not in _TABLES:
+        _TABLES[hand] = read_correspondence(builtin_path(hand))
+    return _TABLES[hand]
+
+
+_TABLES: dict[str, Correspondence] = {}

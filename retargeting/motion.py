@@ -71,7 +71,7 @@ def contactpose_motion(folder: str, n_frames: int = 621, n_keyframes: int = 21, 
                        drift_rad: float = 0.5) -> np.ndarray:
     """(n_frames, 21, 3) keypoints moving between ``n_keyframes`` ContactPose grasps chosen by
     ``seed`` from the verified fits in ``folder`` (see module docstring)."""
-    from retargeting.correspondence import correspondence
+    from retargeting.hand_files import correspondence
     from retargeting.robot_hand import RobotHand
     from retargeting.sh_eigen import WRIST_COLUMNS, ShadowColumnMap, read_sh_eigen
 

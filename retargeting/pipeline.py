@@ -21,7 +21,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from retargeting.correspondence import Correspondence, correspondence
+from retargeting.correspondence import Correspondence
+from retargeting.hand_files import correspondence
 from retargeting.ik import IKOptions, Retargeter
 from retargeting.preprocess import TargetMaker, check_hand
 from retargeting.robot_hand import RobotHand

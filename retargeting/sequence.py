@@ -72,7 +72,7 @@ def retarget_sequence(
     progress: bool = False,
 ) -> RetargetResult:
     """Retarget the (N, 21, 3) frames of a motion, in order (see module docstring)."""
-    from retargeting.correspondence import correspondence
+    from retargeting.hand_files import correspondence
     from retargeting.ik import IKOptions, Retargeter
     from retargeting.pipeline import RetargetResult
     from retargeting.preprocess import TargetMaker, check_hand

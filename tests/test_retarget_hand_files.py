@@ -16,7 +16,7 @@ import yaml
 from dextgen.retarget_cli import main
 from dextgen_ctrl.hand_maps import load_eigengrasps
 from dextgen_ctrl.scene import hand_xml
-from retargeting.correspondence import correspondence
+from retargeting.hand_files import correspondence
 from retargeting.hand_files import builtin_path, read_correspondence, read_hand_model
 from retargeting.hand_source import hand_names
 from retargeting.robot_hand import RobotHand

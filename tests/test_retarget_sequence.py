@@ -16,7 +16,7 @@ from retargeting.ik import IKOptions
 from retargeting.motion import synthetic_motion
 from retargeting.pipeline import retarget
 from retargeting.preprocess import TargetMaker
-from retargeting.correspondence import correspondence
+from retargeting.hand_files import correspondence
 from retargeting.robot_hand import RobotHand
 from retargeting.sequence import SequenceOptions, fingertip_rows, joint_jumps, retarget_sequence
 
@@ -49,7 +49,7 @@ def test_sequence_bounds_the_jumps_that_frame_by_frame_has(tmp_path, capsys, mot
     assert frames["sequence"] is None
     assert frames["jump_rad_max"] > LIMIT  # frame by frame the motion jumps
     rc, out, err = _run(capsys, ["keypoints", str(f), "--hand", "shadow", "--out", str(tmp_path / "seq"),
-                                 "--no-plots", "--json", "--sequence", "--max-step-rad", "0.25"])
+                                 "--no-plots", "--json", "--sequence"])  # the speed limit by default: 0.25
     assert rc == 0, err
     seq = json.loads(out)
     assert seq["sequence"] == {"warm_start": "previous frame", "smooth": SequenceOptions().smooth,

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from benchmarks.retarget import self_consistency
-from retargeting.correspondence import correspondence
+from retargeting.hand_files import correspondence
 from retargeting.human_hand import synthetic_grasps
 from retargeting.ik import IKOptions, Retargeter
 from retargeting.pipeline import retarget
