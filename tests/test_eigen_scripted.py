@@ -12,8 +12,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from dextgen_ctrl.eigen_grasp import (EIGEN_GRASPS, HIGH_GOAL, EigenGrasp, eigen_grasp_for, high_goal_seeds,
-                                      lift_episodes, search_closed_weights)
+from dextgen_ctrl.eigen_grasp import EIGEN_GRASPS, EigenGrasp, eigen_grasp_for
+from dextgen_ctrl.eigen_grasp_search import HIGH_GOAL, high_goal_seeds, lift_episodes, search_closed_weights
 from dextgen_ctrl.hand_maps import EIGENGRASP_DIR
 from dextgen_ctrl.scripted_env import EnvPickPolicy
 
