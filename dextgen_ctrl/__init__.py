@@ -18,4 +18,10 @@ try:  # the envs module is optional while the package is being assembled
 except ImportError:  # pragma: no cover
     _register_envs = None
 if _register_envs is not None:
+    from .envs import set_default_start_policy as _set_default_start_policy
+    from .grasped_start import scripted_start_policy as _scripted_start_policy
+
+    # the envs take the grasp of ``start_grasped`` as an argument; this package, above both the
+    # envs and the scripted policies, supplies the default
+    _set_default_start_policy(_scripted_start_policy)
     _register_envs()

@@ -61,7 +61,7 @@ import numpy as np
 from . import ik_kernel as _k
 from .rotations import _numbers as _float_array  # (the one check: an array of numbers, or TypeError)
 from .rotations import matrix_from_rot6d
-from .scene import ARM_ACTUATORS, ARM_HOME, ARM_JOINTS, HAND_PREFIX, build_scene_spec, hand_info
+from .scene import ARM_ACTUATORS, ARM_HOME, ARM_JOINTS, CONTROL_PERIOD, HAND_PREFIX, build_scene_spec, hand_info
 
 __all__ = [
     "CONTROL_PERIOD",
@@ -74,7 +74,6 @@ __all__ = [
     "build_ik_model",
 ]
 
-CONTROL_PERIOD = 0.04  #: one control period (s) = 20 physics steps of 0.002 s
 #: The Panda's joint velocity limits (rad/s), joints 1..7 (Franka datasheet).
 PANDA_VELOCITY_LIMITS = np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])
 #: Lowest palm-site height (m above the table) a target may ask for, per hand. The palm site of

@@ -39,15 +39,18 @@ __all__ = [
     "ARM_JOINTS",
     "ARM_ACTUATORS",
     "ARM_TORQUE_LIMITED",
+    "CONTROL_PERIOD",
     "ELLIPTIC_CONE",
     "END_STOP_MARGIN",
     "HANDS",
     "HAND_PREFIX",
     "OBJECTS",
     "HandInfo",
+    "N_SUBSTEPS",
     "ObjectInfo",
     "TABLE_HEIGHT",
     "TABLE_TOP_Z",
+    "TIMESTEP",
     "build_scene_spec",
     "hand_info",
     "hand_spec",
@@ -55,6 +58,12 @@ __all__ = [
     "load_scene",
     "object_info",
 ]
+
+#: The control period, owned here and imported by the env, the controller and the scripts:
+#: one env step (one controller period) is ``N_SUBSTEPS`` physics steps of ``TIMESTEP``.
+TIMESTEP = 0.002  #: physics step (s), the scenes' ``opt.timestep``
+N_SUBSTEPS = 20  #: physics steps per env step / control period
+CONTROL_PERIOD = N_SUBSTEPS * TIMESTEP  #: one env step / control period (s): 0.04
 
 TABLE_HEIGHT = 0.75  #: floor to table top (m); the world origin is on the table top
 TABLE_TOP_Z = 0.0  #: table surface height in the world frame
@@ -335,7 +344,7 @@ def _add_object(spec: mujoco.MjSpec, obj: str, hand: str) -> None:
 
 
 def _world(spec: mujoco.MjSpec) -> None:
-    spec.option.timestep = 0.002
+    spec.option.timestep = TIMESTEP
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
     spec.visual.global_.offwidth = 1280

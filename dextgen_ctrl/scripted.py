@@ -27,13 +27,12 @@ import mujoco
 import numpy as np
 
 from .controller import PalmPoseController
-from .envs.grasp_env import N_SUBSTEPS
 from .envs.layout import DISTANCE_THRESHOLD, GOAL_HEIGHT_MAX, GOAL_IN_AIR_PROB
 from .hand_maps import HandCommandMap
 from .pick_machine import CONTROLLER_RULES, LIFTED_HEIGHT, GraspSpec, PickInput, PickParams, PickState
 from .pick_machine import count_failures, decide, failure_reason, finished, postures
 from .rotations import rotation_about
-from .scene import HAND_PREFIX, load_scene, object_info
+from .scene import HAND_PREFIX, N_SUBSTEPS, load_scene, object_info
 from .video import make_renderer, write_video
 
 __all__ = [

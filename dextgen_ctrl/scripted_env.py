@@ -19,7 +19,6 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from .envs.grasp_env import N_SUBSTEPS
 from .envs.layout import ACTION_SCALE, DISTANCE_THRESHOLD
 from .envs.orientation import matrix_to_action
 from .eigen_grasp import EigenGrasp, eigen_grasp_for
@@ -27,6 +26,7 @@ from .hand_maps import HandCommandMap
 from .pick_machine import ENV_RULES, LIFTED_HEIGHT, GraspSpec, PickInput, PickParams, PickState, decide, postures
 from .pick_machine import count_failures, failure_reason
 from .rotations import matrix_from_rot6d
+from .scene import N_SUBSTEPS
 from .scripted import env_grasp_spec
 
 __all__ = ["EnvPickPolicy", "evaluate_env_scripted", "make_env_policy", "reach_policy"]

@@ -11,13 +11,21 @@ Keyword arguments of ``gymnasium.make``: ``orientation_repr`` (``"6d"`` / ``"eul
 :mod:`dextgen_ctrl` does it. Without that import, ``gymnasium.make("dextgen_ctrl:DextGen/ParallelJawCube-v2")``
 imports it first (Gymnasium >= 1.0 no longer loads the ``gymnasium.envs`` entry point that
 ``pyproject.toml`` declares; it is kept for older versions).
+
+``start_grasped`` (an exploration aid, see :class:`~.grasp_env.GraspEnv`) runs a start policy
+that the env takes as its ``start_policy`` argument; the default is the one installed here with
+:func:`set_default_start_policy` (``import dextgen_ctrl`` installs the env's scripted grasp), so
+that the env package imports no policy.
 """
 
 from __future__ import annotations
 
+from typing import Any, Callable
+
 from .layout import HAND_NAMES, OBJECT_NAMES, env_id
 
-__all__ = ["ENV_IDS", "ENV_KWARGS", "check_env_request", "register_envs"]
+__all__ = ["ENV_IDS", "ENV_KWARGS", "check_env_request", "default_start_policy", "register_envs",
+           "set_default_start_policy"]
 
 MAX_EPISODE_STEPS = 50
 
@@ -71,3 +79,21 @@ def register_envs() -> None:
             continue
         gym.register(name, entry_point="dextgen_ctrl.envs.grasp_env:GraspEnv", kwargs=dict(kwargs),
                      max_episode_steps=MAX_EPISODE_STEPS)
+
+
+_start_policy: Callable[[Any], Any] | None = None
+
+
+def set_default_start_policy(factory: Callable[[Any], Any] | None) -> None:
+    """Install ``factory`` (``factory(env)`` -> a :class:`~.grasp_env.StartPolicy`) as the start
+    policy of every env built afterwards without ``start_policy=`` (``None`` removes it). The
+    package above the envs and the scripted policies installs its scripted grasp at import."""
+    global _start_policy
+    if factory is not None and not callable(factory):
+        raise ValueError(f"set_default_start_policy: expected a callable env -> policy or None, got {factory!r}")
+    _start_policy = factory
+
+
+def default_start_policy() -> Callable[[Any], Any] | None:
+    """The start policy installed with :func:`set_default_start_policy` (``None`` if none)."""
+    return _start_policy

@@ -49,7 +49,7 @@ import hashlib
 import math
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, Protocol
 
 import gymnasium as gym
 import mujoco
@@ -59,14 +59,14 @@ from gymnasium import spaces
 from .. import rotations
 from ..controller import MIN_PALM_HEIGHT, ControllerParams, PalmPoseController
 from ..hand_maps import default_eigengrasp_file, hand_actuator_map
-from ..scene import ARM_JOINTS, HAND_PREFIX, hand_info, load_scene, object_info
+from ..scene import ARM_JOINTS, HAND_PREFIX, N_SUBSTEPS, hand_info, load_scene, object_info
+from . import default_start_policy
 from . import layout as L
 from . import step_kernel as K
 
-__all__ = ["GraspEnv", "default_eigengrasp_file"]
+__all__ = ["GraspEnv", "StartPolicy", "default_eigengrasp_file"]
 
-N_SUBSTEPS = 20  #: physics steps per env step (0.002 s each)
-#: the most env steps the scripted grasp of ``start_grasped`` takes before the episode starts
+#: the most env steps the start policy of ``start_grasped`` takes before the episode starts
 #: (it reaches its carry phase after about 22 on the BarrettHand sphere)
 START_GRASP_MAX_STEPS = 40
 _WATCHED_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
@@ -82,6 +82,18 @@ def _scene(hand: str, obj: str | None) -> mujoco.MjModel:
 def _model(hand: str, obj: str | None) -> mujoco.MjModel:
     """A private copy of the (cached) compiled scene."""
     return copy.copy(_scene(hand, obj))
+
+
+class StartPolicy(Protocol):
+    """What ``start_policy(env)`` returns: a policy that grasps and lifts the object through
+    the env's own steps; :meth:`GraspEnv.reset` stops it once its phase is ``carry`` or ``hold``."""
+
+    @property
+    def phase(self) -> str: ...
+
+    def reset(self) -> None: ...
+
+    def __call__(self, obs: dict) -> np.ndarray: ...
 
 
 # --------------------------------------------------------------------------- the env
@@ -113,12 +125,17 @@ class GraspEnv(gym.Env):
             Default ``pi`` (any yaw). The authors' Orient envs use ``0.05``: the relabelled
             goals' orientation then stays near the rest one until the policy turns the object.
         start_grasped: the probability (``0..1``, default ``0``) that an episode starts with the
-            object already grasped and lifted: :meth:`reset` runs the env's scripted grasp
-            (:class:`dextgen_ctrl.scripted_env.EnvPickPolicy`, through this env's own steps,
-            not counted in the episode) until it starts to carry. An exploration aid for
-            training, not the task: the HER paper's pick-and-place started half of its training
-            episodes from a grasped state. Grasp tasks only; a hand that acts through
-            eigengrasps needs a scripted grasp in their weights (``dextgen_ctrl.eigen_grasp``).
+            object already grasped and lifted: :meth:`reset` runs the policy of ``start_policy``
+            (through this env's own steps, not counted in the episode) until it starts to carry.
+            An exploration aid for training, not the task: the HER paper's pick-and-place
+            started half of its training episodes from a grasped state. Grasp tasks only.
+        start_policy: ``start_policy(env)`` makes the grasp of ``start_grasped`` (a
+            :class:`StartPolicy`), called once at construction when ``start_grasped > 0``; a
+            ``ValueError`` it raises is refused as ``start_grasped: ...``. Default (``None``):
+            the one ``import dextgen_ctrl`` installs (:func:`.set_default_start_policy`), the
+            env's scripted grasp :func:`dextgen_ctrl.grasped_start.scripted_start_policy` (a hand
+            that acts through eigengrasps needs a scripted grasp in their weights). The env
+            takes it as an argument so that it imports no policy.
         render_mode: ``None`` or ``"rgb_array"`` (offscreen, camera ``camera``).
         width, height, camera: of the rendered images.
     """
@@ -129,11 +146,14 @@ class GraspEnv(gym.Env):
                  orientation_repr: str = "6d", orientation_control: bool | None = None,
                  eigengrasps: str | Path | None = None, n_eigengrasps: int | None = None,
                  object_yaw_range: float = np.pi, start_grasped: float = 0.0,
+                 start_policy: Callable[[GraspEnv], StartPolicy] | None = None,
                  render_mode: str | None = None, width: int = 640,
                  height: int = 480, camera: str = "front") -> None:
         _check_arguments(hand, object, bool(orient), orientation_repr, render_mode, eigengrasps, n_eigengrasps)
         self.object_yaw_range = _yaw_range(object_yaw_range, object is None)
         self.start_grasped = _start_grasped(start_grasped, object is None)
+        if start_policy is not None and not callable(start_policy):
+            raise ValueError(f"start_policy: expected a callable env -> policy (or None), got {start_policy!r}")
         self.task = L.TaskSpec(hand, object, bool(orient))
         self.hand, self.object_name, self.orient = hand, object, bool(orient)
         self.reach = object is None
@@ -148,14 +168,13 @@ class GraspEnv(gym.Env):
         self._hand_map = None if self.reach else hand_actuator_map(self.model, hand, eigengrasps, n_eigengrasps)
         n_hand = 0 if self._hand_map is None else self._hand_map.n_inputs
         self.n_eigengrasps = None if self._hand_map is None or self._hand_map.eigengrasps is None else n_hand
-        self._start_script = None  # the scripted grasp of start_grasped, made at its first use
-        if self.start_grasped and self.n_eigengrasps is not None:
-            self._check_eigen_start()
         self._make_spaces(len(hand_joints), n_hand)
         self._action_bounds()
         self._allocate()
         self._make_controller()
         self._pack_step_constants(hand_joints)
+        self.start_policy = start_policy if start_policy is not None else default_start_policy()
+        self._start_script = self._make_start_script() if self.start_grasped else None
 
     # ------------------------------------------------------------------ set-up steps
 
@@ -476,24 +495,22 @@ class GraspEnv(gym.Env):
             self._last_reward = r
         return r
 
-    def _check_eigen_start(self) -> None:
-        """``start_grasped`` on a hand that acts through eigengrasps needs a scripted grasp in
-        those eigengrasps' weights (:data:`dextgen_ctrl.eigen_grasp.EIGEN_GRASPS`); refused
-        before the first reset where there is none."""
-        from ..eigen_grasp import eigen_grasp_for
-
+    def _make_start_script(self) -> StartPolicy:
+        """The grasp of ``start_grasped``, made by ``start_policy`` before the first reset, so
+        that a task it cannot act on (such as an eigengrasp hand without a scripted grasp in
+        those weights) is refused at construction."""
+        if self.start_policy is None:
+            raise ValueError("start_grasped: no start_policy given and none installed; pass "
+                             "start_policy=(a callable env -> policy), or import dextgen_ctrl, which installs "
+                             "the scripted grasp")
         try:
-            eigen_grasp_for(self._hand_map, self.hand, self.object_name)
+            return self.start_policy(self)
         except ValueError as e:
             raise ValueError(f"start_grasped: {e}") from None
 
     def _grasp_at_start(self) -> float:
-        """The scripted grasp, stepped until it carries the object (at most
+        """The start policy, stepped until it carries the object (at most
         ``START_GRASP_MAX_STEPS`` steps, fewer on a physics fault); returns the reward there."""
-        from ..scripted_env import EnvPickPolicy
-
-        if self._start_script is None:
-            self._start_script = EnvPickPolicy(self)
         script = self._start_script
         script.reset()
         obs, r = self._obs_dict(), self._last_reward
@@ -614,7 +631,7 @@ def _sample_away(rng: np.random.Generator, half_range: np.ndarray, away_from: np
 
 def _start_grasped(value, reach: bool) -> float:
     """``start_grasped`` checked before the model is built: a probability, and above 0 only on
-    a grasp task (an eigengrasp hand is checked once its eigengrasps are loaded)."""
+    a grasp task (whether the start policy can act on the task is checked once the env is built)."""
     try:
         p = float(value)
     except (TypeError, ValueError):
