@@ -18,12 +18,14 @@ PAPER = ("orientation", "pretraining", "eigengrasps", "shadow_mesh")
 FALLBACKS = ("pretraining_parallel_jaw",)
 #: experiments beyond the paper's claims
 BEYOND = ("exploration", "orientation_heads")
+#: claims 2 and 3 again, every arm with the exploration aid that made the hands lift
+WITH_AIDS = ("pretraining_grasp", "eigengrasps_grasp")
 FULL = os.environ.get("DEXTGEN_FULL_TESTS", "") not in ("", "0")
 
 
 def test_the_paper_experiments_load_and_plan(tmp_path: Path) -> None:
-    assert sorted(p.stem for p in EXPERIMENTS_DIR.glob("*.yaml")) == sorted((*PAPER, *FALLBACKS, *BEYOND))
-    for name in PAPER + FALLBACKS:
+    assert sorted(p.stem for p in EXPERIMENTS_DIR.glob("*.yaml")) == sorted((*PAPER, *FALLBACKS, *BEYOND, *WITH_AIDS))
+    for name in PAPER + FALLBACKS + WITH_AIDS:
         exp = load_experiment(name)
         assert set(exp.scales) == {"reduced", "full"}
         full = exp.scales["full"]
@@ -48,6 +50,16 @@ def test_the_paper_experiments_load_and_plan(tmp_path: Path) -> None:
     assert all(r.epochs == 10 for r in runs if r.arm.name != "grasped_start_demos_bc")
     demo = exp.arm("demos_bc").set["demos"]
     assert Path(demo).is_file() or (EXPERIMENTS_DIR.parent / demo).is_file()
+    # claims 2 and 3 with the aid: every arm starts half of its training episodes grasped and
+    # clones demonstrations of its own env (the file's env id and, for eigengrasps, its action size)
+    for name in WITH_AIDS:
+        for arm in load_experiment(name).arms:
+            assert arm.set["train_env_kwargs"] == {"start_grasped": 0.5}, (name, arm.name)
+            with np.load(EXPERIMENTS_DIR.parent / arm.set["demos"]) as d:
+                assert str(d["env_id"]) == arm.env_id, (name, arm.name)
+                n_hand = arm.env_kwargs.get("n_eigengrasps")
+                if n_hand:  # translation, the 6D orientation, the eigengrasp weights
+                    assert d["actions"].shape[-1] == 3 + 6 + n_hand, (name, arm.name)
 
 
 def test_torchrun_command_for_several_machines(tmp_path: Path) -> None:
