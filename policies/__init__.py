@@ -27,7 +27,7 @@ Modules (one concept each):
 * :mod:`policies.rollout` — the goal-env contract (:func:`make_env`, :func:`inspect_env`) and episodes
 * :mod:`policies.policy_file` — ``policy.pt``: written by the trainer, read by evaluation
 * :mod:`policies.reports` — ``metrics.csv`` rows, TensorBoard, progress bar, ``config.yaml``
-* :mod:`policies.train` — the run: set-up, the epoch loop, checkpoints (``python -m policies.train``)
+* :mod:`policies.train` — the run: set-up, the epoch loop, checkpoints (one worker process: :mod:`policies.worker`)
 * :mod:`policies.evaluate` — :func:`load_policy` and greedy evaluation
 * :mod:`policies.cli` — the ``dextgen train|eval|plot|experiment`` commands and the train flags
 * :mod:`policies.plot` (the benchmarks: package :mod:`benchmarks`)

@@ -2,10 +2,10 @@
 train command's flags.
 
 Each entry point takes the remaining ``argv`` (a list of strings) and returns an exit status.
-``dextgen train`` and ``python -m policies.train`` are :func:`train_main`: its flags set config
+``dextgen train`` and ``python -m policies.worker`` are :func:`train_main`: its flags set config
 fields (:mod:`policies.config`; ``--set KEY=VALUE`` any of them), ``--resume`` and
 ``--init-from`` name earlier runs, and ``--workers N`` with ``N > 1`` (outside torchrun)
-launches ``python -m torch.distributed.run --standalone --nproc-per-node N -m policies.train
+launches ``python -m torch.distributed.run --standalone --nproc-per-node N -m policies.worker
 ...`` with the other arguments, which is what ``torchrun`` does
 (:func:`policies.launch.launch_workers`: the workers end with this process, however it ends).
 """
@@ -59,7 +59,7 @@ def _field_flags() -> tuple[tuple[str, str, dict[str, Any]], ...]:
 
 
 def train_parser(prog: str = "dextgen train") -> argparse.ArgumentParser:
-    """The flags of ``dextgen train`` (and ``python -m policies.train``)."""
+    """The flags of ``dextgen train`` (and ``python -m policies.worker``)."""
     from .config import TrainConfig
 
     defaults = TrainConfig().to_dict()
@@ -75,7 +75,7 @@ def train_parser(prog: str = "dextgen train") -> argparse.ArgumentParser:
                    help="override any config field (value parsed as YAML); repeatable")
     p.add_argument("--workers", type=int, metavar="N",
                    help="worker processes (default 1): N > 1 launches `python -m torch.distributed.run "
-                        "--standalone --nproc-per-node N -m policies.train ...` with the other arguments; the "
+                        "--standalone --nproc-per-node N -m policies.worker ...` with the other arguments; the "
                         "workers end with the launcher (SIGINT, SIGTERM, even kill -9)")
     p.add_argument("--json", action="store_true", help="print the run summary as one JSON object")
     return p

@@ -1,6 +1,6 @@
 """Thin torch.distributed helpers; every function is a no-op in a single process.
 
-Start a multi-worker run with ``torchrun --nproc-per-node N -m policies.train ...`` (or
+Start a multi-worker run with ``torchrun --nproc-per-node N -m policies.worker ...`` (or
 ``dextgen train --workers N``). :func:`init_from_env` reads torchrun's environment
 variables (``RANK``, ``WORLD_SIZE``, ``LOCAL_RANK``, ``MASTER_ADDR``, ``MASTER_PORT``)
 and initialises a process group: gloo on CPU, nccl on CUDA.

@@ -177,7 +177,7 @@ def torchrun_command(exp: Experiment, scale: str, arm: str, seed: int, root: Pat
     per_host = sc.workers // sc.hosts
     head = ["torchrun", "--nnodes", str(sc.hosts), "--nproc-per-node", str(per_host)]
     head += ["--rdzv-backend", "c10d", "--rdzv-endpoint", "$MASTER_ADDR:29500"] if sc.hosts > 1 else ["--standalone"]
-    return " ".join(head + ["-m", "policies.train"] + [shlex.quote(a) for a in r.train_args(resume=False)])
+    return " ".join(head + ["-m", "policies.worker"] + [shlex.quote(a) for a in r.train_args(resume=False)])
 
 
 def build_parser(prog: str = "dextgen experiment") -> argparse.ArgumentParser:

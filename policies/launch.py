@@ -77,7 +77,7 @@ def wait_forwarding_signals(proc: subprocess.Popen, kill_after_s: float | None =
 
 
 def launch_workers(workers: int, argv: Sequence[str]) -> int:
-    """Run ``python -m torch.distributed.run --standalone --nproc-per-node N -m policies.train
+    """Run ``python -m torch.distributed.run --standalone --nproc-per-node N -m policies.worker
     ARGV`` and wait for it; returns its exit status.
 
     The run ends with this process: SIGINT / SIGTERM (and SIGHUP) are passed on to the
@@ -89,7 +89,7 @@ def launch_workers(workers: int, argv: Sequence[str]) -> int:
     from .liveness import LAUNCHER_PID_ENV, pdeathsig_preexec
 
     cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone",
-           f"--nproc-per-node={workers}", "-m", "policies.train", *argv]
+           f"--nproc-per-node={workers}", "-m", "policies.worker", *argv]
     env = dict(os.environ)
     env.setdefault("OMP_NUM_THREADS", "1")
     env[LAUNCHER_PID_ENV] = str(os.getpid())

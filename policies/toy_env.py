@@ -4,7 +4,7 @@ Not a grasping task: a point in the plane (optionally carrying an orientation) t
 to reach a goal. They follow the same contract as the real ``DextGen/...`` envs, so
 they exercise every code path of the trainer in seconds::
 
-    python -m policies.train --env policies.toy_env:PointGoal-v0 --config configs/toy_point.yaml --out runs/toy
+    python -m policies.worker --env policies.toy_env:PointGoal-v0 --config configs/toy_point.yaml --out runs/toy
 
 * ``PointGoal-v0`` — observation = position (2), goal = target position (2); action in
   ``[-1, 1]^2`` moves the point by ``0.3 * a``; success within 0.1; 10 steps.

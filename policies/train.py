@@ -1,10 +1,11 @@
-"""DDPG + HER training: the run, top to bottom (``python -m policies.train``, ``dextgen train``).
+"""DDPG + HER training: the run, top to bottom (``dextgen train``; one worker process:
+``python -m policies.worker``).
 
 Usage::
 
-    python -m policies.train --env DextGen/ParallelJawReach-v2 --config configs/reach_small.yaml --out runs/reach
-    torchrun --nproc-per-node 2 -m policies.train --env ... --out runs/reach2   # 2 workers
-    python -m policies.train --resume runs/reach                                  # continue a killed run
+    dextgen train --env DextGen/ParallelJawReach-v2 --config configs/reach_small.yaml --out runs/reach
+    dextgen train --workers 2 --env ... --out runs/reach2    # 2 workers (torchrun -m policies.worker)
+    dextgen train --resume runs/reach                        # continue a killed run
 
 :func:`train` runs a :class:`~policies.config.TrainConfig` on any Gymnasium goal env (the
 contract: :mod:`policies.rollout`; the flags: :mod:`policies.cli`). Set-up: the workers, the
@@ -436,12 +437,6 @@ def _train(cfg: TrainConfig, out, resume, init_from, stop_after_epochs, lock: Ru
     }
 
 
-def main(argv: Sequence[str] | None = None, prog: str = "python -m policies.train") -> int:
-    """``python -m policies.train``: :func:`policies.cli.train_main` under that name."""
-    from .cli import train_main
-
-    return train_main(argv, prog=prog)
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":  # the command line is policies.worker's (policies.cli's flags)
+    sys.exit("python -m policies.train: this module is the run, not a command; "
+             "use dextgen train or python -m policies.worker (the same flags)")

@@ -66,7 +66,7 @@ def test_torchrun_command_for_several_machines(tmp_path: Path) -> None:
     exp = load_experiment("pretraining")
     cmd = torchrun_command(exp, "full", "pretrained", 50, tmp_path)
     assert cmd.startswith("torchrun --nnodes 2 --nproc-per-node 8 --rdzv-backend c10d")
-    assert "-m policies.train" in cmd and "--seed 50" in cmd and "--init-from" in cmd
+    assert "-m policies.worker" in cmd and "--seed 50" in cmd and "--init-from" in cmd
     assert "rollouts_per_worker=2" in cmd and "batch_size=256" in cmd and "--epochs 300" in cmd
 
 

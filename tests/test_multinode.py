@@ -26,7 +26,7 @@ def _agent(node_rank: int, port: int, out: Path, join_timeout: int) -> subproces
     cmd = [sys.executable, "-m", "torch.distributed.run", "--nnodes", "2", "--nproc-per-node", "1",
            "--node-rank", str(node_rank), "--rdzv-backend", "c10d", "--rdzv-endpoint", f"127.0.0.1:{port}",
            "--rdzv-id", f"dextgen-test-{port}", "--rdzv-conf", f"join_timeout={join_timeout}",
-           "-m", "policies.train", "--env", POINT, "--seed", "0", "--out", str(out), "--no-progress",
+           "-m", "policies.worker", "--env", POINT, "--seed", "0", "--out", str(out), "--no-progress",
            "--no-tensorboard", "--threads", "1"]
     for kv in ("epochs=1", "cycles=2", "rollouts_per_worker=2", "envs_per_worker=2", "n_batches=3", "batch_size=16",
                "test_episodes=4", "buffer_size=1000", "hidden=[16, 16]", "early_stop_success=null"):

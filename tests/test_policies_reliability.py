@@ -341,7 +341,7 @@ def _kill_all(pids):
 def test_killing_the_launcher_ends_its_workers(tmp_path, sig):
     out = tmp_path / "run"
     p = _start(out, 2)
-    _wait_for(lambda: sum("policies.train" in _cmdline(d) for d in _descendants(p.pid)) >= 2, 60, "2 workers")
+    _wait_for(lambda: sum("policies.worker" in _cmdline(d) for d in _descendants(p.pid)) >= 2, 60, "2 workers")
     tree = _descendants(p.pid)
     try:
         os.kill(p.pid, sig)
@@ -368,9 +368,9 @@ def test_stopped_worker_ends_the_run_within_60_s(tmp_path):
     p = _start(out, 2)
     tree = []
     try:
-        _wait_for(lambda: sum("policies.train" in _cmdline(d) for d in _descendants(p.pid)) >= 2, 60, "2 workers")
+        _wait_for(lambda: sum("policies.worker" in _cmdline(d) for d in _descendants(p.pid)) >= 2, 60, "2 workers")
         tree = _descendants(p.pid)
-        workers = [d for d in tree if "policies.train" in _cmdline(d) and "torch.distributed.run" not in _cmdline(d)]
+        workers = [d for d in tree if "policies.worker" in _cmdline(d) and "torch.distributed.run" not in _cmdline(d)]
         t0 = time.monotonic()
         os.kill(workers[-1], signal.SIGSTOP)
         _, err = p.communicate(timeout=90)

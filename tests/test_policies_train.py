@@ -157,7 +157,7 @@ def test_cli_train_eval_plot(tmp_path, capsys):
 
 
 def test_two_workers_with_torchrun(tmp_path):
-    """`dextgen train --workers 2` launches torch.distributed.run with policies.train."""
+    """`dextgen train --workers 2` launches torch.distributed.run with policies.worker."""
     run = tmp_path / "w2"
     env = dict(os.environ, OMP_NUM_THREADS="1")
     env.pop("WORLD_SIZE", None)
