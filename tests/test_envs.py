@@ -302,6 +302,47 @@ def test_start_grasped_starts_with_the_object_held() -> None:
         ge.GraspEnv("barrett", "sphere", n_eigengrasps=2, start_grasped=0.5)
 
 
+def test_start_grasped_runs_the_given_start_policy() -> None:
+    """``start_policy``: the env builds its grasped starts from the callable it is given (here a
+    policy that only raises the open hand, "carrying" from its third step), not from the
+    scripted grasp; a factory's ``ValueError`` is the env's, named ``start_grasped``; a value that
+    is not callable is refused."""
+
+    class RaiseHand:
+        def __init__(self, env):
+            self.env, self.phase, self.calls = env.unwrapped if hasattr(env, "unwrapped") else env, "approach", 0
+
+        def reset(self):
+            self.phase, self.calls = "approach", 0
+
+        def __call__(self, obs):
+            u = self.env
+            self.calls += 1
+            self.phase = "carry" if self.calls >= 3 else "approach"
+            a = np.zeros(u.action_space.shape, np.float32)
+            a[u.action_layout["translation"]] = (0.0, 0.0, 1.0)
+            a[u.action_layout["orientation"]] = np.concatenate([u.home_rotation[:, 0], u.home_rotation[:, 1]])
+            return a
+
+    plain = ge.GraspEnv("barrett", "sphere")
+    raised = ge.GraspEnv("barrett", "sphere", start_grasped=1.0, start_policy=RaiseHand)
+    ol = plain.observation_layout
+    o0, _ = plain.reset(seed=0)
+    o1, _ = raised.reset(seed=0)
+    assert isinstance(raised._start_script, RaiseHand) and raised._start_script.calls == 3
+    lift = o1["observation"][ol["palm_pos"]][2] - o0["observation"][ol["palm_pos"]][2]
+    assert lift > 0.01, lift  # three steps up before the episode began
+    np.testing.assert_allclose(o1["observation"][ol["object_pos"]], o0["observation"][ol["object_pos"]], atol=2e-3)
+
+    def refuses(env):
+        raise ValueError("no grasp for this hand")
+
+    with pytest.raises(ValueError, match="start_grasped: no grasp for this hand"):
+        ge.GraspEnv("barrett", "sphere", start_grasped=0.5, start_policy=refuses)
+    with pytest.raises(ValueError, match="start_policy: expected a callable"):
+        ge.GraspEnv("barrett", "sphere", start_grasped=0.5, start_policy="scripted")
+
+
 def test_start_grasped_on_the_eigengrasp_shadowhand() -> None:
     """A hand that acts through eigengrasps starts grasped by its scripted grasp in eigengrasp
     weights (``dextgen_ctrl.eigen_grasp``): the sphere starts risen above where it lay, under the
