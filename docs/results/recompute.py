@@ -250,6 +250,7 @@ PROBE = E + "orientation_reduced_anyyaw/goal_probe.jsonl"
 PROBE_RUN = "/work/runs/experiments/orientation/reduced/"  # where the probe found the runs then
 TRANSFER = E + "pretraining_parallel_jaw_reduced/transfer_eval.jsonl"
 TTG = "time_to_grasp/table.json"
+PG = E + "pretraining_grasp_reduced/"
 
 
 DIAG_COLUMNS = ("success", "low", "high", "lifted", "closest", "facing")
@@ -616,6 +617,18 @@ CLAIMS: list[Claim] = [
           jsonl_failures("DextGen/ParallelJawCylinder-v2", "not_lifted"),
           jsonl_failures("DextGen/ParallelJawCylinder-v2", "goal_missed"),
           jsonl_failures("DextGen/ParallelJawCylinder-v2", "dropped")),
+
+    # ---- paper.md: experiment 2 with grasps that lift
+    *(claim(PAPER, f"| {label} | {{{a}}} | {{{b}}} | {{{c}}} | {{{d}}} |",
+            json_field(PG + f, "success_rate"), json_field(PG + f, "success_high"), json_field(PG + f, "success_low"),
+            json_field(PG + f, "lift_rate"))
+      for label, f, a, b, c, d in [
+          ("the sphere policy on the cylinder (no cylinder training)", "sphere_s0/eval_cylinder_200.json", "0.530",
+           "0.305", "0.733", "0.505"),
+          ("pre-trained, 800k on the cylinder", "pretrained_s0/eval_200.json", "0.565", "0.474", "0.648", "0.575"),
+          ("from scratch, 800k on the cylinder", "scratch_s0/eval_200.json", "0.620", "0.547", "0.686", "0.600")]),
+    claim(PAPER, "wall\ntime {31}, {23} and {21} minutes.", Run(PG + "sphere_s0").wall_min(),
+          Run(PG + "pretrained_s0").wall_min(), Run(PG + "scratch_s0").wall_min()),
 
     # ---- time_to_grasp/README.md
     *(claim(TIME, f"| {label} | {{{eps}}} | {{{share} %}} | {{{rel}}}× |",
