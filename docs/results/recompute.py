@@ -388,6 +388,11 @@ CLAIMS: list[Claim] = [
           ttg("batch 2048 (paper)", 0, "intel_min_to_0.75")),
     claim(README, "| {0.70} at {1.04M} env steps |", FETCH.final(), FETCH.final_steps()),
     claim(README, "| {1.00} at epoch 2 ({4000} env steps) |", REACH.at(4000), REACH.first_reach(1.0)),
+    claim(README, "the lifting sphere policy on the cylinder: {0.53} untrained; pre-trained {0.66} after the first cylinder "
+                  "epoch, from scratch {0.000}; level at 0.8M ({0.565} and {0.62} over 200 episodes)",
+          json_field(PG + "sphere_s0/eval_cylinder_200.json", "success_rate"), Run(PG + "pretrained_s0").at(8e4),
+          Run(PG + "scratch_s0").at(8e4), json_field(PG + "pretrained_s0/eval_200.json", "success_rate"),
+          json_field(PG + "scratch_s0/eval_200.json", "success_rate")),
     claim(README, "cube {100 %}, Barrett sphere {100 %}, Shadow sphere {87 %}",
           jsonl_field("bench_scripted_env.jsonl", {"env_id": "DextGen/ParallelJawCube-v2"}, "success_rate"),
           jsonl_field("bench_scripted_env.jsonl", {"env_id": "DextGen/BarrettSphere-v2"}, "success_rate"),
