@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 
 from dextgen_ctrl.envs import grasp_env
-from dextgen_ctrl.envs.grasp_env import N_SUBSTEPS
+from dextgen_ctrl.scene import N_SUBSTEPS
 
 __all__ = ["STALL_FACTOR", "bench_env"]
 
