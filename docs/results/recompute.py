@@ -635,6 +635,18 @@ CLAIMS: list[Claim] = [
     claim(PAPER, "wall\ntime {31}, {23} and {21} minutes.", Run(PG + "sphere_s0").wall_min(),
           Run(PG + "pretrained_s0").wall_min(), Run(PG + "scratch_s0").wall_min()),
 
+    claim(PAPER, "**It did not learn within 800k:** test success {0.013} after the first epoch, {0.025} at its best\n({720k}), "
+                 "{0.000} at 800k, the lift rate never above {0.025}",
+          Run(E + "eigengrasps_grasp_reduced/eigengrasps_7_s0").at(8e4),
+          Run(E + "eigengrasps_grasp_reduced/eigengrasps_7_s0").best(),
+          Run(E + "eigengrasps_grasp_reduced/eigengrasps_7_s0").best_steps(),
+          Run(E + "eigengrasps_grasp_reduced/eigengrasps_7_s0").final(),
+          Run(E + "eigengrasps_grasp_reduced/eigengrasps_7_s0").best("lift_rate")),
+    claim(PAPER, "low goals ({0.53} of them)", json_field(E + "eigengrasps_grasp_reduced/eigengrasps_7_s0/eval_grasped_start_50.json",
+                                                    "success_low")),
+    claim(PAPER, "seed 0, 800k env steps; host AMD EPYC Zen 5, session of 2026-12-23, {25} minutes",
+          Run(E + "eigengrasps_grasp_reduced/eigengrasps_7_s0").wall_min()),
+
     # ---- time_to_grasp/README.md
     *(claim(TIME, f"| {label} | {{{eps}}} | {{{share} %}} | {{{rel}}}× |",
             bench_json(f"time_to_grasp/bench_b{b}.json", "env_steps_per_s"), bench_share(b),
