@@ -417,7 +417,7 @@ CLAIMS: list[Claim] = [
                   "{4.08M}, {0.92} at best |",
           PJ_SPH.at(1.6e6), PJ_PRE.at(80e3), PJ_PRE.first_reach(0.75), PJ_PRE.final(), PJ_PRE.final_steps(),
           PJ_SCR.at(80e3), PJ_SCR.first_reach(0.75), PJ_SCR.best()),
-    claim(README, "| 7 human eigengrasps {0.43} (best {0.51}), 20 joints {0.04} |",
+    claim(README, "| 7 human eigengrasps {0.43} (best {0.51}), 20 joints {0.04}; with grasped starts",
           EIG7.at(1.6e6), EIG7.best(), JOINTS.at(1.6e6)),
     claim(README, "| {0.18} (best {0.21} at {2.24M}), still rising; tolerance still π |",
           MESH.final(), MESH.best(), MESH.best_steps()),
