@@ -57,48 +57,24 @@ def _count(minimum: int):
     return parse
 
 
-def _positive_mm(text: str) -> float:
-    """An argparse type: a finite distance > 0 (mm)."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a distance in mm > 0, got {text!r}") from None
-    if not math.isfinite(v) or v <= 0:
-        raise argparse.ArgumentTypeError(f"expected a finite distance in mm > 0, got {text}")
-    return v
+def _number(what: str, ok, finite_what: str):
+    """An argparse type: a finite number for which ``ok(v)`` holds; ``what`` and ``finite_what``
+    name it in the error of an unreadable and of an out-of-range value."""
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+        if not math.isfinite(v) or not ok(v):
+            raise argparse.ArgumentTypeError(f"expected {finite_what}, got {text}")
+        return v
+    return parse
 
 
-def _weight(text: str) -> float:
-    """An argparse type: a finite weight >= 0."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a weight >= 0, got {text!r}") from None
-    if not math.isfinite(v) or v < 0:
-        raise argparse.ArgumentTypeError(f"expected a finite weight >= 0, got {text}")
-    return v
-
-
-def _positive_rad(text: str) -> float:
-    """An argparse type: a finite angle > 0 (rad)."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an angle in rad > 0, got {text!r}") from None
-    if not math.isfinite(v) or v <= 0:
-        raise argparse.ArgumentTypeError(f"expected a finite angle in rad > 0, got {text}")
-    return v
-
-
-def _alpha(text: str) -> float:
-    """An argparse type: a low-pass weight in (0, 1]."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number in (0, 1], got {text!r}") from None
-    if not math.isfinite(v) or not 0 < v <= 1:
-        raise argparse.ArgumentTypeError(f"expected a number in (0, 1] (1 = no filter), got {text}")
-    return v
+_positive_mm = _number("a distance in mm > 0", lambda v: v > 0, "a finite distance in mm > 0")
+_weight = _number("a weight >= 0", lambda v: v >= 0, "a finite weight >= 0")
+_positive_rad = _number("an angle in rad > 0", lambda v: v > 0, "a finite angle in rad > 0")
+_alpha = _number("a number in (0, 1]", lambda v: 0 < v <= 1, "a number in (0, 1] (1 = no filter)")
 
 
 def _parser() -> argparse.ArgumentParser:
