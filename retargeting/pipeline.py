@@ -170,7 +170,10 @@ def _worker_pool(jobs: int) -> Iterator[ProcessPoolExecutor]:
     (:func:`_stop_signals_held`). Whatever ends the ``with`` block early (an error,
     KeyboardInterrupt, an exception that a signal handler raises) terminates the workers and
     waits for them, so none outlives it (``ProcessPoolExecutor``'s own shutdown would first
-    let them work through the chunks already handed out)."""
+    let them work through the chunks already handed out). It also waits for the pool's manager
+    thread, which closes the pool's wake-up pipe once it sees its workers gone: on Python 3.11
+    the interpreter's exit hook writes to that pipe unlocked, and a manager thread still closing
+    it then makes the exit print an ``OSError`` traceback."""
     ex = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init)
     try:
         with _stop_signals_held():
@@ -179,11 +182,14 @@ def _worker_pool(jobs: int) -> Iterator[ProcessPoolExecutor]:
         yield ex
     except BaseException:
         procs = list((getattr(ex, "_processes", None) or {}).values())
+        manager = getattr(ex, "_executor_manager_thread", None)  # (shutdown forgets it)
         ex.shutdown(wait=False, cancel_futures=True)
         for proc in procs:
             proc.terminate()
         for proc in procs:
             proc.join()
+        if manager is not None and manager is not threading.current_thread():
+            manager.join(timeout=30)
         raise
     ex.shutdown(wait=True)
 

@@ -113,6 +113,21 @@ def test_a_stopped_run_leaves_no_worker_and_no_temporary_folder(tmp_path, sig, g
     assert os.listdir(beside) == [], "the run left files behind"
 
 
+def test_a_pool_ended_by_an_error_leaves_no_worker_and_no_manager_thread():
+    """The pool's manager thread must be gone too: on Python 3.11 one still closing its wake-up
+    pipe at interpreter exit made a stopped run print an OSError traceback after its message."""
+    from retargeting.pipeline import _worker_pool
+
+    with pytest.raises(RuntimeError, match="stop here"):
+        with _worker_pool(2) as ex:
+            ex.submit(time.sleep, 30)
+            procs = list(ex._processes.values())
+            manager = ex._executor_manager_thread
+            raise RuntimeError("stop here")
+    assert len(procs) == 2 and not any(p.is_alive() for p in procs)
+    assert manager is not None and not manager.is_alive()
+
+
 # --------------------------------------------------------------------------- eigengrasp files and the env
 
 
