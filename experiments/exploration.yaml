@@ -38,6 +38,12 @@ arms:
     config: configs/parallel_jaw_cube.yaml
     env_id: DextGen/BarrettSphere-v2
     set: {train_env_kwargs: {start_grasped: 0.5}, demos: experiments/demos/barrett_sphere_100.npz, precision: fp32}
+  # the pair, its hand left out of the exploration (head_noise): the trainer's noise makes a held
+  # grasp let go (docs/results/grasp_noise_probe/); bf16 where the CPU has it (the BC loss has it too)
+  - name: grasped_start_demos_bc_hand_still
+    config: configs/parallel_jaw_cube.yaml
+    env_id: DextGen/BarrettSphere-v2
+    set: {train_env_kwargs: {start_grasped: 0.5}, demos: experiments/demos/barrett_sphere_100.npz, head_noise: {hand: 0.0}}
 scales:
   reduced:
     workers: 2

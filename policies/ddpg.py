@@ -27,7 +27,10 @@ Target networks follow with a Polyak update ``theta' <- (1 - tau) theta' + tau t
 
 Exploration (:meth:`DDPGAgent.act`): with probability ``random_eps`` a uniform random
 action in ``[-1, 1]``, otherwise ``pi`` plus noise of size ``noise_eps`` (``noise_type``:
-Gaussian by default, uniform or Ornstein–Uhlenbeck, :mod:`policies.noise`), clipped to ``[-1, 1]``. For a
+Gaussian by default, uniform or Ornstein–Uhlenbeck, :mod:`policies.noise`), clipped to ``[-1, 1]``.
+``head_noise`` scales both for the named heads: a head with scale ``s`` gets ``s`` times the
+noise, and in a random action moves the share ``s`` of the way from ``pi`` to the random values
+(``{"hand": 0}`` explores with the arm alone and keeps the hand's command). For a
 6D orientation head the noisy (or random) 6D vector is re-orthonormalised by
 Gram–Schmidt so the env always receives a valid rotation.
 
@@ -81,6 +84,9 @@ class AgentConfig:
     noise_type: str = "gaussian"
     ou_theta: float = 0.15
     random_eps: float = 0.3
+    #: head name -> share of the exploration it gets, in [0, 1] (default 1 for every head):
+    #: the noise times it, a random action's values blended by it with the actor's
+    head_noise: dict = field(default_factory=dict)
     #: the weight of the behaviour-cloning loss on demonstration rows (Nair et al. 2018; only
     #: where a batch carries demonstrations, :mod:`policies.demos`)
     bc_weight: float = 1.0
@@ -103,6 +109,11 @@ class AgentConfig:
         c.numbers(["polyak_tau"], lambda v: 0 < v <= 1, "a number with 0 < polyak_tau <= 1")
         c.numbers(["ou_theta"], lambda v: 0 < v <= 1, "a number with 0 < ou_theta <= 1")
         c.probability("random_eps")
+        hn = self.head_noise
+        if not isinstance(hn, dict) or any(
+                not isinstance(k, str) or isinstance(v, bool) or not isinstance(v, (int, float))
+                or not 0.0 <= float(v) <= 1.0 for k, v in hn.items()):
+            c.bad("head_noise", "a mapping of head names to shares in [0, 1], e.g. {hand: 0.0}")
         c.one_of("precision", PRECISIONS)
         c.one_of("noise_type", NOISE_TYPES)
         c.flags("q_filter", "compile")
@@ -145,6 +156,23 @@ def bc_loss(pi: torch.Tensor, a_demo: torch.Tensor, q_demo: torch.Tensor, q_pi: 
     return err.mean()
 
 
+def head_noise_scale(heads: Sequence[HeadSpec], shares: dict) -> np.ndarray | None:
+    """Per action entry, the share of the exploration ``shares`` gives its head (1 where it
+    names none); ``None`` where every share is 1 (exploration as without ``head_noise``). A
+    name that is no head of the actor is refused, naming the heads."""
+    names = [h.name for h in heads]
+    unknown = sorted(set(shares) - set(names))
+    if unknown:
+        raise ValueError(f"head_noise: {', '.join(map(repr, unknown))} is no head of this env's action; "
+                         f"its heads: {', '.join(names)}")
+    if all(float(v) == 1.0 for v in shares.values()):
+        return None
+    scale = np.ones(heads[-1].stop, np.float32)
+    for h in heads:
+        scale[h.start:h.stop] = float(shares.get(h.name, 1.0))
+    return scale
+
+
 def _make_adam(groups: list[dict]) -> torch.optim.Optimizer:
     try:
         return torch.optim.Adam(groups, fused=True)
@@ -185,7 +213,8 @@ class DDPGAgent:
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         # One Adam with two parameter groups (one fused kernel call per step).
-        self._params = list(self.actor.parameters()) + list(self.critic.parameters())
+        #: the actor's then the critic's parameters: the optimiser's order, and the update's
+        self.params = list(self.actor.parameters()) + list(self.critic.parameters())
         self.opt = _make_adam(
             [
                 {"params": list(self.actor.parameters()), "lr": self.cfg.lr_actor},
@@ -196,8 +225,9 @@ class DDPGAgent:
         self.g_norm = Normalizer(goal_dim, self.cfg.norm_eps, self.cfg.clip_obs, goal_raw_indices, self.device)
         self._host = HostActor(self.actor, self.o_norm, self.g_norm) if self.device.type == "cpu" else None
         self.noise = make_noise(self.cfg.noise_type, self.cfg.noise_eps, self.cfg.ou_theta)
+        self.noise_scale = head_noise_scale(self.heads, self.cfg.head_noise)
         self._set_action_bounds(action_low, action_high)
-        self._tlo, self._thi = self.cfg.target_bounds()
+        self.target_low, self.target_high = self.cfg.target_bounds()  #: the TD target's clip
         self.precision = resolve_precision(self.cfg.precision, self.device)
         self._fast = (BF16Update(self, compile=bool(self.cfg.compile))
                       if self.precision == "bf16" and self.device.type == "cpu" else None)
@@ -244,7 +274,8 @@ class DDPGAgent:
             if not explore:
                 return a
             noise = self.noise.sample(rng, a.shape[0], self.act_dim)
-            return self._host.explore(a, self.cfg.noise_eps, self.cfg.random_eps, rng, noise=noise)
+            return self._host.explore(a, self.cfg.noise_eps, self.cfg.random_eps, rng, noise=noise,
+                                      scale=self.noise_scale)
         o = torch.as_tensor(np.asarray(obs, np.float32), device=self.device)
         g = torch.as_tensor(np.asarray(goal, np.float32), device=self.device)
         a = self.actor(self._input(o, g))
@@ -253,6 +284,9 @@ class DDPGAgent:
             noise = torch.as_tensor(self.noise.sample(rng, n, self.act_dim), dtype=a.dtype, device=a.device)
             rand = torch.as_tensor(rng.uniform(-1.0, 1.0, (n, self.act_dim)), dtype=a.dtype, device=a.device)
             use_rand = torch.as_tensor(rng.random(n) < self.cfg.random_eps, device=a.device)
+            if self.noise_scale is not None:
+                s = torch.as_tensor(self.noise_scale, dtype=a.dtype, device=a.device)
+                noise, rand = s * noise, a + s * (rand - a)
             a = torch.where(use_rand[:, None], rand, a + noise)
             a = self.actor.project(a)
         return a.cpu().numpy()
@@ -294,10 +328,7 @@ class DDPGAgent:
             timer.mark()
             lap = timer.lap
         n_demo = int(batch.get("n_demo", 0))
-        if self._fast is not None:
-            if n_demo:
-                raise ValueError("demonstrations: the behaviour-cloning loss runs on the fp32 update, not the CPU "
-                                 "bf16 one; set precision: fp32")
+        if self._fast is not None:  # (with demonstrations: its hand-written passes, which add the BC term)
             return self._fast(batch, lap)
         cfg = self.cfg
         mixed = torch.autocast(self.device.type, dtype=torch.bfloat16) if self.precision == "bf16" else nullcontext()
@@ -308,7 +339,7 @@ class DDPGAgent:
 
             with torch.no_grad():
                 q2 = self.critic_target(x2, self.actor_target(x2))
-                y = (batch["rewards"] + cfg.gamma * q2).clamp_(self._tlo, self._thi)
+                y = (batch["rewards"] + cfg.gamma * q2).clamp_(self.target_low, self.target_high)
 
             # Critic and actor losses on the same (pre-update) networks, as in HER baselines;
             # the actor's path through the critic uses detached critic weights, so one
@@ -318,10 +349,10 @@ class DDPGAgent:
             demo = (batch["actions"][-n_demo:], q[-n_demo:].detach()) if n_demo else None
             actor_loss, reg = self.actor_loss(x, demo)
         lap("update_forward")
-        grads = torch.autograd.grad(critic_loss + actor_loss, self._params)
-        for p, gr in zip(self._params, grads):
+        grads = torch.autograd.grad(critic_loss + actor_loss, self.params)
+        for p, gr in zip(self.params, grads):
             p.grad = gr
-        reduce_and_step(self._params, self.reduce_grads, self.opt.step, lap)
+        reduce_and_step(self.params, self.reduce_grads, self.opt.step, lap)
         return torch.stack((critic_loss.detach(), actor_loss.detach(), q.detach().mean(), reg.detach())).float()
 
     def actor_loss(self, x: torch.Tensor, demo: tuple[torch.Tensor, torch.Tensor] | None = None

@@ -254,9 +254,9 @@ class UpdatedAgent(Protocol):
     o_norm: Normalizer
     g_norm: Normalizer
     reduce_grads: GradReduce  # averages gradients over the workers
-    _params: list[torch.Tensor]  # the actor's then the critic's parameters (the optimiser's order)
-    _tlo: float  # the bounds of the TD target y
-    _thi: float
+    params: list[torch.Tensor]  # the actor's then the critic's parameters (the optimiser's order)
+    target_low: float  # the bounds of the TD target y
+    target_high: float
 
 
 class _ActorPass(NamedTuple):
@@ -279,14 +279,14 @@ class BF16Update:
     def __init__(self, agent: UpdatedAgent, compile: bool = False):
         self.agent = agent
         dev = agent.device
-        n = sum(p.numel() for p in agent._params)
+        n = sum(p.numel() for p in agent.params)
         self._w16 = torch.zeros(n + _SLACK, dtype=_BF16, device=dev)
         self._g16 = torch.zeros(n + _SLACK, dtype=_BF16, device=dev)
         flat_buffer = getattr(agent.reduce_grads, "flat_buffer", None)  # (the shared row, where there is one)
         self._g32 = flat_buffer(n, dev) if flat_buffer is not None else torch.zeros(n, dtype=torch.float32, device=dev)
         self.actor = _Net(agent.actor.net, self._w16, self._g32, self._g16, 0)
         self.critic = _Net(agent.critic.net, self._w16, self._g32, self._g16, self.actor.end)
-        assert self.actor.params + self.critic.params == agent._params
+        assert self.actor.params + self.critic.params == agent.params
         self._t16 = torch.zeros(n + _SLACK, dtype=_BF16, device=dev)
         self._actor_t = _Net(agent.actor_target.net, self._t16, self._g32, self._g16, 0)
         self._critic_t = _Net(agent.critic_target.net, self._t16, self._g32, self._g16, self.actor.end)
@@ -322,7 +322,7 @@ class BF16Update:
         self._compile = False
         ag, o = self.agent, self.agent.actor._orient
         spec = StepSpec(ag.obs_dim, ag.goal_dim, self._rot6d,
-                        (o.start, o.stop) if o is not None else None, ag.cfg.gamma, ag._tlo, ag._thi,
+                        (o.start, o.stop) if o is not None else None, ag.cfg.gamma, ag.target_low, ag.target_high,
                         ag.cfg.action_l2, ag.cfg.preact_reg)
         dev = ag.device
         z = lambda *shape: torch.zeros(shape, dtype=torch.float32, device=dev)  # noqa: E731
@@ -417,14 +417,15 @@ class BF16Update:
         :meth:`policies.ddpg.DDPGAgent.update`. The compiled graph does both passes at once
         (timed as ``update_forward``)."""
         B = batch["obs"].shape[0]
+        n_demo = int(batch.get("n_demo", 0))
         self.prepare(B)
-        if B == self._graph_B:
+        if B == self._graph_B and not n_demo:  # (the graph has no behaviour-cloning term)
             self._refresh()
             flat, stats = self._graph(*self._graph_args(batch))
             self._g32.copy_(flat)
             self._point_grads()
             lap("update_forward")
-            reduce_and_step(self.agent._params, self.agent.reduce_grads, self._adam.step, lap)
+            reduce_and_step(self.agent.params, self.agent.reduce_grads, self._adam.step, lap)
             return stats
         b = self._buffers(B)
         self._refresh()
@@ -432,11 +433,16 @@ class BF16Update:
         act = self._actor_forward(batch["actions"], b, B)
         hs_c, q_a, q_pi, y = self._critic_forward(batch["rewards"], b, B)
         critic_loss, actor_loss, reg = self._losses(q_a, q_pi, y, act)
+        if n_demo and self.agent.cfg.bc_weight > 0:
+            bc, d_bc = self._bc(act.pi[-n_demo:], batch["actions"][-n_demo:], q_a[-n_demo:], q_pi[-n_demo:])
+            actor_loss = actor_loss + bc
         lap("update_forward")
         d_pi = self._critic_backward(q_a, y, hs_c, b, B)
+        if n_demo and self.agent.cfg.bc_weight > 0:
+            d_pi[-n_demo:] += d_bc
         self._actor_backward(act, d_pi, b, B)
         self._set_grads()
-        reduce_and_step(self.agent._params, self.agent.reduce_grads, self._adam.step, lap)
+        reduce_and_step(self.agent.params, self.agent.reduce_grads, self._adam.step, lap)
         return torch.stack((critic_loss, actor_loss, q_a.mean(), reg))
 
     def _refresh(self) -> None:
@@ -485,7 +491,7 @@ class BF16Update:
         self._hidden_forward(self._critic_t.w16, b["xt"], top)
         last = ag.critic_target.net[-1]
         q2 = torch.addmm(last.bias, top, last.weight.t()).squeeze_(-1)
-        y = (rewards + ag.cfg.gamma * q2).clamp_(ag._tlo, ag._thi)
+        y = (rewards + ag.cfg.gamma * q2).clamp_(ag.target_low, ag.target_high)
         top_c = b["ctop"]
         hs_c = self._hidden_forward(C.w16, b["xc"], top_c)
         q = torch.addmm(C.params[-1], top_c, C.params[-2].t())
@@ -500,6 +506,17 @@ class BF16Update:
         if o is not None and cfg.preact_reg:
             reg = reg + cfg.preact_reg * act.pre[:, o.start : o.stop].square().mean()
         return critic_loss, -q_pi.mean() + reg, reg
+
+    def _bc(self, pi: torch.Tensor, a_demo: torch.Tensor, q_demo: torch.Tensor,
+            q_pi: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The behaviour-cloning term on the demonstration rows and its gradient in ``pi``:
+        ``bc_weight * mean(|pi - a|^2 * [q_demo > q_pi])``, as :func:`policies.ddpg.bc_loss`."""
+        cfg = self.agent.cfg
+        diff = pi.float() - a_demo.float()
+        keep = (q_demo.float() > q_pi.float()).float() if cfg.q_filter else torch.ones_like(q_demo, dtype=torch.float32)
+        n = pi.shape[0]
+        loss = cfg.bc_weight * (diff.square().sum(-1) * keep).mean()
+        return loss, (2.0 * cfg.bc_weight / n) * diff * keep[:, None]
 
     def _critic_backward(self, q_a: torch.Tensor, y: torch.Tensor, hs_c: list[torch.Tensor], b: dict,
                          B: int) -> torch.Tensor:
@@ -536,6 +553,6 @@ class BF16Update:
 
     def _point_grads(self) -> None:
         """The parameters' ``.grad`` as their views of the flat fp32 gradients."""
-        for p, g in zip(self.agent._params, self.actor.g32 + self.critic.g32):
+        for p, g in zip(self.agent.params, self.actor.g32 + self.critic.g32):
             if p.grad is not g:
                 p.grad = g

@@ -59,15 +59,18 @@ class HostActor:
         return self._orthonormalise(np.tanh(h))
 
     def explore(self, a: np.ndarray, noise_eps: float, random_eps: float, rng: np.random.Generator,
-                noise: np.ndarray | None = None) -> np.ndarray:
+                noise: np.ndarray | None = None, scale: np.ndarray | None = None) -> np.ndarray:
         """``a`` plus ``noise`` (default: Gaussian, std ``noise_eps``, drawn here), each row
         replaced by a uniform random action with probability ``random_eps``; clipped to [-1, 1]
-        and re-orthonormalised. Draws from ``rng`` in the order the torch path does."""
+        and re-orthonormalised. ``scale`` (per entry, ``head_noise``): the noise times it, and a
+        random row ``a + scale * (random - a)``. Draws from ``rng`` in the order the torch path does."""
         n, d = a.shape
         if noise is None:
             noise = (noise_eps * rng.standard_normal((n, d))).astype(np.float32)
         rand = rng.uniform(-1.0, 1.0, (n, d)).astype(np.float32)
         use_rand = rng.random(n) < random_eps
+        if scale is not None:
+            noise, rand = scale * noise, a + scale * (rand - a)
         a = np.where(use_rand[:, None], rand, a + noise)
         return self._orthonormalise(np.clip(a, -1.0, 1.0))
 

@@ -45,7 +45,6 @@ from .config import TrainConfig, load_config, validate_config
 from .curriculum import Curriculum
 from .ddpg import DDPGAgent
 from .demos import Demos, load_demos
-from .fast_update import resolve_precision
 from .grasp_metrics import GraspCounts, count_episodes, height_probe
 from .her import EnergyPriority, HERReplayBuffer, future_p_from_k
 from .host import precision_reason
@@ -131,14 +130,12 @@ def _energy_priority(cfg: TrainConfig, env: gym.Env) -> EnergyPriority | None:
     return EnergyPriority(probe[0], float(dt), cfg.replay.energy_clip)
 
 
-def _load_demos(cfg: TrainConfig, spec: EnvSpec, device: torch.device) -> Demos | None:
-    """The run's demonstrations (``demos``), checked against the env's sizes and the update's
-    precision (the behaviour-cloning loss needs the fp32 or autocast update, not the CPU bf16 one)."""
+def _load_demos(cfg: TrainConfig, spec: EnvSpec) -> Demos | None:
+    """The run's demonstrations (``demos``), checked against the env's sizes. (Every update
+    path has the behaviour-cloning loss; on a CPU's bf16 update a batch with demonstrations
+    takes the hand-written passes, not the compiled graph.)"""
     if cfg.replay.demos is None:
         return None
-    if device.type == "cpu" and resolve_precision(cfg.agent.precision, device) == "bf16":
-        raise ValueError("config: field 'demos': the behaviour-cloning loss runs on the fp32 update, and precision "
-                         f"{cfg.agent.precision!r} takes the bf16 one on this CPU; set precision: fp32")
     return load_demos(cfg.replay.demos, spec.obs_dim, spec.goal_dim, spec.act_dim, spec.T)
 
 
@@ -233,7 +230,7 @@ def _set_up(cfg: TrainConfig, out, resume, init_from, lock: RunLock | None, envs
     buffer_rng = np.random.default_rng([cfg.seed, rank, 2])
     train_envs, test_envs, spec = _make_envs(cfg, envs)
     energy = _energy_priority(cfg, train_envs[0])  # (checked before anything is written)
-    demos = _load_demos(cfg, spec, device)
+    demos = _load_demos(cfg, spec)
     all_envs = train_envs + test_envs
     _refuse_on_problem(_claim_folder(out_dir, resume, lock) if is_main else None)
     agent = DDPGAgent(spec.obs_dim, spec.goal_dim, spec.heads, spec.action_low, spec.action_high,

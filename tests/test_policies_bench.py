@@ -46,7 +46,7 @@ def test_allreduce_bench_counts_the_agents_gradients():
     for hidden in ([256] * 4, [16, 32]):
         agent = DDPGAgent(40, 3, parse_action_layout(layout, 10), -np.ones(10), np.ones(10),
                           AgentConfig(hidden=hidden))
-        n = sum(p.numel() for p in agent._params)
+        n = sum(p.numel() for p in agent.params)
         assert gradient_numel(40, 3, 10, hidden) == n
 
 

@@ -71,8 +71,8 @@ def test_bf16_gradients_match_fp32_autograd(layout, action_l2, B, compile):
     s_ref, s_fast = ref.update(batch), fast.update(batch)
     assert torch.isfinite(s_fast).all()
     assert torch.allclose(s_fast, s_ref, rtol=3e-2, atol=3e-3), (s_fast, s_ref)
-    g_ref = [p.grad for p in ref._params]
-    g_fast = [p.grad for p in fast._params]
+    g_ref = [p.grad for p in ref.params]
+    g_fast = [p.grad for p in fast.params]
     for i, (gf, gr) in enumerate(zip(g_fast, g_ref)):
         assert gf.dtype == torch.float32 and gf.shape == gr.shape
         assert _rel(gf, gr) < 0.15, (i, tuple(gr.shape), _rel(gf, gr))  # bf16: 8-bit mantissas
@@ -82,8 +82,58 @@ def test_bf16_gradients_match_fp32_autograd(layout, action_l2, B, compile):
     auto = _agent("fp32", layout, action_l2=action_l2)
     auto.precision = "bf16"  # the autograd update under autocast
     auto.update(batch)
-    flat_a = torch.cat([p.grad.reshape(-1) for p in auto._params])
+    flat_a = torch.cat([p.grad.reshape(-1) for p in auto.params])
     assert _rel(flat_f, flat_r) < 1.5 * _rel(flat_a, flat_r) + 1e-3
+
+
+@pytest.mark.parametrize("compile", [False, True], ids=["hand-written", "compiled"])
+def test_bf16_update_with_demonstrations_matches_fp32(compile):
+    """A batch ending in demonstration rows adds the behaviour-cloning term on the bf16 update
+    as on the fp32 one; the compiled agent runs such a batch on its hand-written passes, even at
+    the compiled batch size. (Without the Q-filter here: its comparisons flip on near-ties in
+    bf16; the filter itself is the next test's.)"""
+    B, n_demo = 128, 32
+    ref = _agent("fp32", bc_weight=2.0, q_filter=False)
+    fast = _agent("bf16", bc_weight=2.0, q_filter=False, compile=compile)
+    plain = _agent("bf16", bc_weight=2.0, q_filter=False, compile=False)
+    batch = _batch(ref, B)
+    if compile:
+        fast.prepare_update(B)
+    s_plain = plain.update(dict(batch))
+    batch["n_demo"] = n_demo
+    s_ref, s_fast = ref.update(batch), fast.update(batch)
+    assert torch.allclose(s_fast, s_ref, rtol=3e-2, atol=3e-3), (s_fast, s_ref)
+    assert s_fast[1] > s_plain[1] + 0.05  # the actor loss carries the BC term (not the plain step's)
+    flat_f = torch.cat([p.grad.reshape(-1) for p in fast.params])
+    flat_r = torch.cat([p.grad.reshape(-1) for p in ref.params])
+    auto = _agent("fp32", bc_weight=2.0, q_filter=False)
+    auto.precision = "bf16"  # autograd under bf16 autocast, the same batch: the closeness bf16 allows
+    auto.update(batch)
+    flat_a = torch.cat([p.grad.reshape(-1) for p in auto.params])
+    assert _rel(flat_f, flat_r) < 1.5 * _rel(flat_a, flat_r) + 1e-3, (_rel(flat_f, flat_r), _rel(flat_a, flat_r))
+    n_actor = sum(p.numel() for p in ref.actor.parameters())
+    flat_p = torch.cat([p.grad.reshape(-1) for p in plain.params])
+    assert _rel(flat_p[:n_actor], flat_r[:n_actor]) > 0.1  # (so the match above is the BC term's)
+
+
+@pytest.mark.parametrize("q_filter", [True, False])
+def test_bf16_bc_term_is_the_fp32_bc_loss_and_its_gradient(q_filter):
+    """The bf16 update's BC term and its gradient in pi are :func:`policies.ddpg.bc_loss` and
+    its autograd gradient, the Q-filter dropping the rows where the critic prefers the actor."""
+    from policies.ddpg import bc_loss
+
+    fast = _agent("bf16", bc_weight=1.5, q_filter=q_filter, compile=False)
+    rng = np.random.default_rng(4)
+    pi = torch.tensor(rng.uniform(-1, 1, (24, 10)), dtype=torch.float32, requires_grad=True)
+    a = torch.tensor(rng.uniform(-1, 1, (24, 10)), dtype=torch.float32)
+    q_demo, q_pi = torch.tensor(rng.normal(size=24), dtype=torch.float32), torch.tensor(rng.normal(size=24), dtype=torch.float32)
+    loss, grad = fast._fast._bc(pi.detach(), a, q_demo, q_pi)
+    ref = 1.5 * bc_loss(pi, a, q_demo, q_pi, q_filter)
+    (ref_grad,) = torch.autograd.grad(ref, pi)
+    assert torch.allclose(loss, ref.detach(), rtol=1e-6) and torch.allclose(grad, ref_grad, atol=1e-7)
+    dropped = q_demo <= q_pi
+    assert bool(dropped.any()) and bool((~dropped).any())
+    assert (grad[dropped].abs().max() == 0) == q_filter
 
 
 def test_fp32_update_is_the_autograd_step():
@@ -98,15 +148,15 @@ def test_fp32_update_is_the_autograd_step():
         x = torch.cat((t.o_norm.normalize_torch(batch["obs"]), g), dim=-1)
         x2 = torch.cat((t.o_norm.normalize_torch(batch["obs_next"]), g), dim=-1)
         with torch.no_grad():
-            y = (batch["rewards"] + t.cfg.gamma * t.critic_target(x2, t.actor_target(x2))).clamp_(t._tlo, t._thi)
+            y = (batch["rewards"] + t.cfg.gamma * t.critic_target(x2, t.actor_target(x2))).clamp_(t.target_low, t.target_high)
         q = t.critic(x, batch["actions"])
         critic_loss = (q - y).square().mean()
         actor_loss, reg = t.actor_loss(x)
-        for p, gr in zip(t._params, torch.autograd.grad(critic_loss + actor_loss, t._params)):
+        for p, gr in zip(t.params, torch.autograd.grad(critic_loss + actor_loss, t.params)):
             p.grad = gr
         t.opt.step()
         assert torch.equal(stats, torch.stack((critic_loss, actor_loss, q.mean(), reg)).detach())
-        for p, r in zip(agent._params, t._params):
+        for p, r in zip(agent.params, t.params):
             assert torch.equal(p, r)
 
 
@@ -178,10 +228,10 @@ def test_compiled_step_is_the_hand_written_step(layout, action_l2):
         batch = _batch(hand, 64, seed=step)
         s_hand, s_comp = hand.update(batch), comp.update(batch)
         assert torch.allclose(s_comp, s_hand, rtol=1e-2, atol=1e-3), (step, s_comp, s_hand)
-        g_hand = torch.cat([p.grad.reshape(-1) for p in hand._params])
-        g_comp = torch.cat([p.grad.reshape(-1) for p in comp._params])
+        g_hand = torch.cat([p.grad.reshape(-1) for p in hand.params])
+        g_comp = torch.cat([p.grad.reshape(-1) for p in comp.params])
         assert _rel(g_comp, g_hand) < 1e-2, (step, _rel(g_comp, g_hand))
-    for p, q in zip(hand._params, comp._params):
+    for p, q in zip(hand.params, comp.params):
         assert _rel(q.detach(), p.detach()) < 1e-2
     other = _batch(hand, 40, seed=9)  # not the compiled size: the hand-written passes, same numbers
     s_hand, s_comp = hand.update(other), comp.update(other)
@@ -215,7 +265,7 @@ def test_compile_falls_back_to_the_hand_written_step(monkeypatch):
         s = agent.update(batch)
     assert not agent.update_compiled
     assert torch.equal(s, hand.update(batch))  # the same hand-written step, bit for bit
-    for p, q in zip(agent._params, hand._params):
+    for p, q in zip(agent.params, hand.params):
         assert torch.equal(p, q)
 
 
@@ -257,8 +307,8 @@ def test_update_averages_once_with_the_agents_reducer(precision):
     assert agent.reduce_grads is D.all_reduce_grads  # the default: the process group's all_reduce
     agent.reduce_grads = lambda params: calls.append(list(params))
     agent.update(_batch(agent, 16))
-    assert len(calls) == 1 and calls[0] == agent._params
-    assert all(p.grad is not None and p.grad.dtype == torch.float32 for p in agent._params)
+    assert len(calls) == 1 and calls[0] == agent.params
+    assert all(p.grad is not None and p.grad.dtype == torch.float32 for p in agent.params)
 
 
 def test_subnormals_flushed_only_inside_the_update():

@@ -62,3 +62,41 @@ def test_bad_noise_settings_are_refused() -> None:
         validate_config(TrainConfig.from_dict({"noise_type": "pink"}))
     with pytest.raises(ValueError, match="ou_theta"):
         validate_config(TrainConfig.from_dict({"noise_type": "ou", "ou_theta": 0.0}))
+
+
+def _two_head_agent(head_noise: dict, random_eps: float, device_host: bool = True) -> DDPGAgent:
+    heads = [HeadSpec("translation", 0, 3, "tanh"), HeadSpec("hand", 3, 5, "tanh")]
+    a = DDPGAgent(4, 3, heads, -np.ones(5), np.ones(5),
+                  AgentConfig(hidden=[8], random_eps=random_eps, head_noise=head_noise), device="cpu")
+    if not device_host:
+        a._host = None  # the torch path of act()
+    return a
+
+
+@pytest.mark.parametrize("host", [True, False])
+@pytest.mark.parametrize("random_eps", [0.0, 1.0])
+def test_head_noise_zero_keeps_that_heads_command_and_explores_the_rest(host, random_eps) -> None:
+    obs, goal = np.random.default_rng(0).normal(size=(64, 4)).astype(np.float32), np.zeros((64, 3), np.float32)
+    a = _two_head_agent({"hand": 0.0}, random_eps, host)
+    greedy = a.act(obs, goal)
+    noisy = a.act(obs, goal, explore=True, rng=np.random.default_rng(1))
+    np.testing.assert_allclose(noisy[:, 3:], greedy[:, 3:], atol=1e-6)  # the hand: the actor's command
+    assert np.abs(noisy[:, :3] - greedy[:, :3]).mean() > 0.1  # the arm: explored
+    half = _two_head_agent({"hand": 0.5}, random_eps, host)
+    half.actor.load_state_dict(a.actor.state_dict())
+    full = _two_head_agent({}, random_eps, host)
+    full.actor.load_state_dict(a.actor.state_dict())
+    d_half = half.act(obs, goal, explore=True, rng=np.random.default_rng(1)) - greedy
+    d_full = full.act(obs, goal, explore=True, rng=np.random.default_rng(1)) - greedy
+    np.testing.assert_allclose(d_half[:, :3], d_full[:, :3], atol=1e-6)  # the same draws elsewhere
+    inside = np.abs(greedy[:, 3:] + d_full[:, 3:]) < 1  # (where the clip to [-1, 1] did not cut)
+    np.testing.assert_allclose(d_half[:, 3:][inside], 0.5 * d_full[:, 3:][inside], atol=1e-5)
+
+
+def test_head_noise_names_a_head_of_the_action() -> None:
+    with pytest.raises(ValueError, match=r"head_noise: 'fingers' is no head.*translation, hand"):
+        _two_head_agent({"fingers": 0.0}, 0.3)
+    with pytest.raises(ValueError, match="head_noise"):
+        validate_config(TrainConfig.from_dict({"head_noise": {"hand": 1.5}}))
+    with pytest.raises(ValueError, match="head_noise"):
+        validate_config(TrainConfig.from_dict({"head_noise": {"hand": True}}))

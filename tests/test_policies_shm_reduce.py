@@ -125,8 +125,8 @@ def _agent_worker(rank: int, world: int, out_dir: str) -> None:
                     "rewards": -(rng.random(B) < 0.6).astype(np.float32)})
                 agent.update(batch)
             if mode == "shm":  # the update wrote its gradients into the shared row
-                assert agent.reduce_grads.shm.holds([p.grad for p in agent._params])
-            weights[mode] = torch.cat([p.detach().reshape(-1) for p in agent._params]).numpy().copy()
+                assert agent.reduce_grads.shm.holds([p.grad for p in agent.params])
+            weights[mode] = torch.cat([p.detach().reshape(-1) for p in agent.params]).numpy().copy()
         np.savez(os.path.join(out_dir, f"a{rank}.npz"), **weights)
 
 
