@@ -44,6 +44,13 @@ arms:
     config: configs/parallel_jaw_cube.yaml
     env_id: DextGen/BarrettSphere-v2
     set: {train_env_kwargs: {start_grasped: 0.5}, demos: experiments/demos/barrett_sphere_100.npz, head_noise: {hand: 0.0}}
+  # and gentler noise on the palm (Gaussian 0.1, random actions 0.1 of the steps): with it the
+  # scripted carry keeps every high-goal grasp (0.82 success) where the trainer's 0.2 / 0.3 keeps
+  # 44 % of them (docs/results/grasp_noise_probe/)
+  - name: grasped_start_demos_bc_gentle
+    config: configs/parallel_jaw_cube.yaml
+    env_id: DextGen/BarrettSphere-v2
+    set: {train_env_kwargs: {start_grasped: 0.5}, demos: experiments/demos/barrett_sphere_100.npz, head_noise: {hand: 0.0}, noise_eps: 0.1, random_eps: 0.1}
 scales:
   reduced:
     workers: 2

@@ -35,7 +35,11 @@ NOISES = {"none": (0.0, 0.0, {}),
           "training (0.2, random 0.3)": (0.2, 0.3, {}),
           "training, head_noise hand 0": (0.2, 0.3, {"hand": 0.0}),
           "training, head_noise hand 0, orientation 0": (0.2, 0.3, {"hand": 0.0, "orientation": 0.0}),
-          "training, head_noise hand 0.25": (0.2, 0.3, {"hand": 0.25})}
+          "training, head_noise hand 0.25": (0.2, 0.3, {"hand": 0.25}),
+          "gaussian 0.2, random 0.1, head_noise hand 0": (0.2, 0.1, {"hand": 0.0}),
+          "gaussian 0.1, random 0.1, head_noise hand 0": (0.1, 0.1, {"hand": 0.0}),
+          "gaussian 0.1, random 0.0, head_noise hand 0": (0.1, 0.0, {"hand": 0.0}),
+          "gaussian 0.1, random 0.1": (0.1, 0.1, {})}
 
 
 def probe(name: str, episodes: int, seed: int, noise_eps: float, random_eps: float, shares: dict) -> dict:
