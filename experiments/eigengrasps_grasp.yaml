@@ -18,6 +18,14 @@ arms:
     env_id: DextGen/ShadowSphere-v2
     env_kwargs: {n_eigengrasps: 7}
     set: {train_env_kwargs: {start_grasped: 0.5}, demos: experiments/demos/shadow_sphere_eig7.npz, precision: fp32}
+  # the eigengrasp arm with the palm's noise cut to what the scripted pinch survives (Gaussian
+  # 0.05, no random actions: 0.575 success, half the high goals held, where the trainer's 0.2 /
+  # 0.3 holds none; docs/results/grasp_noise_probe/), the hand's noise off
+  - name: eigengrasps_7_gentle
+    config: configs/parallel_jaw_cube.yaml
+    env_id: DextGen/ShadowSphere-v2
+    env_kwargs: {n_eigengrasps: 7}
+    set: {train_env_kwargs: {start_grasped: 0.5}, demos: experiments/demos/shadow_sphere_eig7.npz, head_noise: {hand: 0.0}, noise_eps: 0.05, random_eps: 0.0}
   - name: full_joints
     config: configs/parallel_jaw_cube.yaml
     env_id: DextGen/ShadowSphere-v2

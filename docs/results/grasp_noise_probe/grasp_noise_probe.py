@@ -39,7 +39,10 @@ NOISES = {"none": (0.0, 0.0, {}),
           "gaussian 0.2, random 0.1, head_noise hand 0": (0.2, 0.1, {"hand": 0.0}),
           "gaussian 0.1, random 0.1, head_noise hand 0": (0.1, 0.1, {"hand": 0.0}),
           "gaussian 0.1, random 0.0, head_noise hand 0": (0.1, 0.0, {"hand": 0.0}),
-          "gaussian 0.1, random 0.1": (0.1, 0.1, {})}
+          "gaussian 0.1, random 0.1": (0.1, 0.1, {}),
+          "gaussian 0.05, random 0.0, head_noise hand 0": (0.05, 0.0, {"hand": 0.0}),
+          "gaussian 0.05, random 0.0": (0.05, 0.0, {}),
+          "gaussian 0.05, random 0.05, head_noise hand 0": (0.05, 0.05, {"hand": 0.0})}
 
 
 def probe(name: str, episodes: int, seed: int, noise_eps: float, random_eps: float, shares: dict) -> dict:
