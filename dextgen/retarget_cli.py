@@ -19,21 +19,18 @@ FILE.yaml`` (:mod:`retargeting.hand_files`; the built-in hands' are ``robots/<ha
 
 Outputs in ``DIR``: ``eigengrasps.json``, ``retargeted.npz`` (joints, commands, residuals,
 source index), ``covariance.png``, ``variance.png``, ``eigengrasps.png``.
+
+Here: the subcommands' runs and their outputs; the parser and the flags' meaning are in
+:mod:`.retarget_args`, the all-or-none writing into ``--out`` in :mod:`.retarget_staging`.
 """
 
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import shutil
-import signal
 import sys
-import tempfile
-import threading
 from collections import Counter
-from collections.abc import Iterator
-from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -43,119 +40,15 @@ from retargeting.hand_source import hand_names
 from retargeting.files import sha256_of_array, sha256_of_files
 from retargeting.pca import Eigengrasps, fit_pca, variance_explained
 
-
-def _count(minimum: int):
-    """An argparse type: an integer >= ``minimum`` (the error names what was given)."""
-    def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {text!r}") from None
-        if v < minimum:
-            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {v}")
-        return v
-    return parse
-
-
-def _number(what: str, ok, finite_what: str):
-    """An argparse type: a finite number for which ``ok(v)`` holds; ``what`` and ``finite_what``
-    name it in the error of an unreadable and of an out-of-range value."""
-    def parse(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
-        if not math.isfinite(v) or not ok(v):
-            raise argparse.ArgumentTypeError(f"expected {finite_what}, got {text}")
-        return v
-    return parse
-
-
-_positive_mm = _number("a distance in mm > 0", lambda v: v > 0, "a finite distance in mm > 0")
-_weight = _number("a weight >= 0", lambda v: v >= 0, "a finite weight >= 0")
-_positive_rad = _number("an angle in rad > 0", lambda v: v > 0, "a finite angle in rad > 0")
-_alpha = _number("a number in (0, 1]", lambda v: 0 < v <= 1, "a number in (0, 1] (1 = no filter)")
+from .retarget_args import SEQUENCE_MAX_STEP, build_parser, ik_options, sequence_options  # noqa: F401
+# main calls the staging steps by these names, through this module (where a test may replace one)
+from .retarget_staging import Stopped, StopOnSignals as _StopOnSignals
+from .retarget_staging import publish as _publish, stage_out as _stage_out, unstage as _unstage
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="dextgen-retarget", description=__doc__.split("\n\n")[0].replace("``", ""),
-        epilog="Exit status: 0 done; 2 an input or write error (one line naming what was wrong); 128 + the "
-        "signal's number when SIGINT, SIGTERM or SIGHUP stopped the run: --out is then as it was, as "
-        "the run writes into a temporary folder beside it and moves its files in only at its end (a signal "
-        "during that move waits for it; the message says whether the outputs were written).")
-    sub = p.add_subparsers(dest="command", required=True)
-
-    def common(sp: argparse.ArgumentParser, out_required: bool = True) -> None:
-        sp.add_argument("--hand", default=None, choices=hand_names(), help="a built-in hand (default shadow)")
-        sp.add_argument("--out", required=out_required,
-                        help="output folder (new or existing; other files in it are kept)")
-        sp.add_argument("--force", action="store_true",
-                        help="overwrite this tool's outputs (eigengrasps.json, ...) where --out has them")
-        sp.add_argument("--json", action="store_true", help="print one JSON summary")
-        sp.add_argument("--seed", type=int, default=0)
-
-    def ik(sp: argparse.ArgumentParser) -> None:
-        sp.add_argument("--hand-model", metavar="FILE", help="a hand given by files: its model (MJCF .xml or URDF "
-                        ".urdf), with --correspondence; instead of --hand")
-        sp.add_argument("--correspondence", metavar="FILE",
-                        help="the YAML correspondence of --hand-model: human keypoint -> robot frame, weight, chains, "
-                        "palm site (see robots/<hand>/retarget.yaml)")
-        sp.add_argument("--jobs", type=_count(1), default=1, help="worker processes")
-        sp.add_argument("--threshold-mm", type=_positive_mm, default=20.0, help="reject grasps whose weighted RMS residual is above this")
-        sp.add_argument("--free-wrist", action="store_true", help="let the IK rotate the targets about the wrist")
-        sp.add_argument("--starts", type=_count(1), default=3, help="IK starts per grasp (at most)")
-        sp.add_argument("--no-plots", action="store_true")
-        sp.add_argument("--mirror", action="store_true",
-                        help="mirror left hands into right hands (without it, left hands are refused)")
-
-    s = sub.add_parser("contactpose", help="retarget a ContactPose tree")
-    s.add_argument("root")
-    common(s), ik(s)
-    s = sub.add_parser("keypoints", help="retarget an (N, 21, 3) .npy/.npz file")
-    s.add_argument("file")
-    common(s), ik(s)
-    from retargeting.sequence import SequenceOptions
-
-    d = SequenceOptions()
-    s.add_argument("--sequence", action="store_true",
-                   help="the frames are one motion (video, teleoperation): solved in order, each warm-started from "
-                   "the previous one, with a penalty on the change, an optional speed limit and an optional "
-                   "low-pass filter")
-    s.add_argument("--smooth", type=_weight, default=None, metavar="W",
-                   help=f"--sequence: weight of |z_t - z_(t-1)|^2 in the IK cost, m^2 per rad^2 (default {d.smooth:g}: "
-                   f"a 0.1 rad change costs as much as {1000 * 0.1 * math.sqrt(d.smooth):.1f} mm of keypoint error)")
-    s.add_argument("--filter-alpha", type=_alpha, default=None, metavar="A",
-                   help="--sequence: low-pass filter of the output, y = A x + (1 - A) y_prev "
-                   f"(default {d.filter_alpha:g}: no filter)")
-    s.add_argument("--max-step-rad", type=_positive_rad, default=None, metavar="R",
-                   help="--sequence: joint speed limit, every independent joint moves at most R rad per frame "
-                   f"(a box of the IK: the bound holds by construction; default {SEQUENCE_MAX_STEP:g})")
-    s = sub.add_parser("synthetic", help="retarget synthetic human grasps")
-    s.add_argument("--n", type=_count(1), default=500)
-    common(s), ik(s)
-    s = sub.add_parser("joints", help="PCA of a joint / command dataset")
-    s.add_argument("file", help="an .npz file (--format npz) or an sh_eigen folder (--format sh_eigen)")
-    common(s)
-    s.add_argument("--format", default="npz", choices=("npz", "sh_eigen"),
-                   help="npz: 'commands' or 'joints' arrays; sh_eigen: the authors' ShadowHand fits of ContactPose")
-    s.add_argument("--wrist", default="hold", choices=("hold", "data"),
-                   help="sh_eigen: hold the wrist at 0 rad (default: the fit leaves it unconstrained) or use its columns")
-    s.add_argument("--plot-eigengrasps", type=_count(1), default=3, metavar="K", help="eigengrasps shown in eigengrasps.png")
-    s.add_argument("--no-plots", action="store_true")
-    s = sub.add_parser("designed", help="hand-designed eigengrasps from named postures")
-    common(s)
-    s.add_argument("--no-plots", action="store_true")
-    s = sub.add_parser("bench", help="IK speed and accuracy")
-    s.add_argument("--n", type=_count(1), default=200)
-    common(s, out_required=False)
-    return p
-
-
-def _options(args: argparse.Namespace):
-    from retargeting.ik import IKOptions
-
-    return IKOptions(free_wrist=args.free_wrist, n_starts=args.starts, seed=args.seed)
+    """The parser (:mod:`.retarget_args`), described by this module's first line."""
+    return build_parser(__doc__.split("\n\n")[0].replace("``", ""))
 
 
 def _write_outputs(args, e: Eigengrasps, commands: np.ndarray, robot,
@@ -228,11 +121,11 @@ def _retarget_and_fit(args, points: np.ndarray, skipped: Counter, source: dict[s
         points[left] = mirror_hands(points[left])
         source = {**source, "mirrored_left_hands": n_left}
     robot, table = _hand(args)
-    seq = _sequence_options(args)
+    seq = sequence_options(args)
     if seq is not None:
         from retargeting.sequence import retarget_sequence
 
-        result = retarget_sequence(points, args.hand, robot=robot, table=table, options=_options(args), sequence=seq,
+        result = retarget_sequence(points, args.hand, robot=robot, table=table, options=ik_options(args), sequence=seq,
                                    residual_threshold=args.threshold_mm / 1000.0,
                                    progress=not args.json and len(points) > 50)
     else:
@@ -241,7 +134,7 @@ def _retarget_and_fit(args, points: np.ndarray, skipped: Counter, source: dict[s
             args.hand,
             robot=robot,
             table=table,
-            options=_options(args),
+            options=ik_options(args),
             residual_threshold=args.threshold_mm / 1000.0,
             jobs=args.jobs,
             progress=not args.json and len(points) > 50,
@@ -300,33 +193,6 @@ def _hand(args):
     args.hand_files = {"hand_model": os.path.abspath(model), "correspondence": os.path.abspath(corr),
                        "hand_files_sha256": sha256_of_files([model, corr])}
     return robot, table
-
-
-#: ``--sequence``'s joint speed limit (rad per frame) where ``--max-step-rad`` is not given: under
-#: the 0.3 rad jump bound that the penalty alone misses by a little on some motions
-#: (docs/results/retarget_sequence.md)
-SEQUENCE_MAX_STEP = 0.25
-
-
-def _sequence_options(args):
-    """The :class:`retargeting.sequence.SequenceOptions` of ``--sequence`` (``None`` without it);
-    its weights without ``--sequence``, and ``--jobs`` with it, are refused."""
-    from retargeting.sequence import SequenceOptions
-
-    smooth, alpha = getattr(args, "smooth", None), getattr(args, "filter_alpha", None)
-    step = getattr(args, "max_step_rad", None)
-    if not getattr(args, "sequence", False):
-        given = [f for f, v in (("--smooth", smooth), ("--filter-alpha", alpha), ("--max-step-rad", step))
-                 if v is not None]
-        if given:
-            raise ValueError(f"{given[0]} is a weight of --sequence; pass --sequence to retarget the frames as a motion")
-        return None
-    if args.jobs > 1:
-        raise ValueError(f"--sequence solves the frames in order in one process; --jobs {args.jobs} cannot be used with it")
-    d = SequenceOptions()
-    return SequenceOptions(smooth=d.smooth if smooth is None else smooth,
-                           filter_alpha=d.filter_alpha if alpha is None else alpha,
-                           max_step=SEQUENCE_MAX_STEP if step is None else step)
 
 
 def _cmd_sh_eigen(args) -> dict[str, Any]:
@@ -471,118 +337,6 @@ def _cmd_bench(args) -> dict[str, Any]:
     from benchmarks.retarget import run_bench
 
     return run_bench(args.hand, n=args.n, seed=args.seed)
-
-
-def _stage_out(out: str) -> str:
-    """A fresh temporary folder beside the output folder ``out``, into which a run writes (then
-    :func:`_publish`). ``out`` that is a file (or a link to one) is refused."""
-    final = os.path.abspath(out)
-    if os.path.exists(final) and not os.path.isdir(final):
-        raise ValueError(f"--out {out}: is a file, expected a folder (existing or new)")
-    parent = os.path.dirname(final)
-    try:
-        os.makedirs(parent, exist_ok=True)
-    except (FileExistsError, NotADirectoryError):
-        raise ValueError(f"--out {out}: its parent {parent} is not a folder") from None
-    return tempfile.mkdtemp(dir=parent, prefix=f".{os.path.basename(final)}.tmp-")
-
-
-def _staged_files(staging: str) -> list[str]:
-    """The files written under ``staging``, relative to it, sorted."""
-    return sorted(os.path.relpath(os.path.join(d, f), staging)
-                  for d, _, files in os.walk(staging) for f in files)
-
-
-def _publish(staging: str, out: str, force: bool) -> None:
-    """Move the run's files from ``staging`` into the folder ``out``, one by one (each an atomic
-    rename). Nothing else in ``out`` is touched: a user's own files stay, and so does the
-    folder's mode. Where one of the run's files exists in ``out`` already, nothing is moved
-    unless ``force`` (the error names the file)."""
-    final = os.path.abspath(out)
-    files = _staged_files(staging)
-    taken = [f for f in files if os.path.lexists(os.path.join(final, f))]
-    if taken and not force:
-        more = f" (and {len(taken) - 1} more of this run's outputs)" if len(taken) > 1 else ""
-        raise ValueError(f"--out {out}: {os.path.join(out, taken[0])} exists{more}; "
-                         f"pass --force to overwrite the tool's outputs (other files in the folder are kept)")
-    for rel in taken:
-        if os.path.isdir(os.path.join(final, rel)) and not os.path.islink(os.path.join(final, rel)):
-            raise ValueError(f"--out {out}: {os.path.join(out, rel)} is a folder; the run writes a file there")
-    os.makedirs(final, exist_ok=True)  # a new folder gets the usual mode (umask)
-    for rel in files:
-        dest = os.path.join(final, rel)
-        os.makedirs(os.path.dirname(dest), exist_ok=True)
-        os.replace(os.path.join(staging, rel), dest)
-
-
-def _unstage(value: Any, staging: str, out: str) -> Any:
-    """``value`` (a summary) with the paths under ``staging`` pointing into ``out``."""
-    if isinstance(value, str) and value.startswith(staging):
-        return os.path.join(out, os.path.relpath(value, staging))
-    if isinstance(value, dict):
-        return {k: _unstage(v, staging, out) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_unstage(v, staging, out) for v in value]
-    return value
-
-
-class Stopped(BaseException):
-    """A signal (SIGINT, SIGTERM, SIGHUP) stopped the run. A BaseException, as KeyboardInterrupt
-    is, so that no ``except Exception`` on the way turns it into an input error."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
-
-
-_STOP_SIGNALS = tuple(s for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None)
-
-
-class _StopOnSignals:
-    """While installed (:meth:`installed`), SIGINT, SIGTERM and SIGHUP raise :class:`Stopped` in
-    the main thread, so that the run unwinds: the pool's workers are ended
-    (``retargeting.pipeline``) and the temporary folder is removed. Only the first signal
-    counts; later ones are ignored while the run unwinds, so that its clean-up is not cut
-    short. Inside :meth:`held` (moving the run's files in, removing the temporary folder) a
-    signal waits for the block's end."""
-
-    def __init__(self) -> None:
-        self._held = False
-        self._pending: int | None = None
-
-    def _handle(self, signum: int, _frame: Any) -> None:
-        for s in _STOP_SIGNALS:
-            signal.signal(s, signal.SIG_IGN)
-        if self._held:
-            self._pending = signum
-            return
-        raise Stopped(signum)
-
-    @contextmanager
-    def installed(self) -> Iterator[None]:
-        """The handlers for the ``with`` block (outside the main thread, none: Python sets
-        signal handlers there only); the previous ones afterwards."""
-        if threading.current_thread() is not threading.main_thread():
-            yield
-            return
-        old = {s: signal.signal(s, self._handle) for s in _STOP_SIGNALS}
-        try:
-            yield
-        finally:
-            for s, h in old.items():
-                signal.signal(s, h)
-
-    @contextmanager
-    def held(self) -> Iterator[None]:
-        """A block that a signal does not cut in two; :class:`Stopped` is raised at its end."""
-        self._held = True
-        try:
-            yield
-        finally:
-            self._held = False
-            if self._pending is not None:
-                signum, self._pending = self._pending, None
-                raise Stopped(signum)
 
 
 def main(argv: list[str] | None = None) -> int:

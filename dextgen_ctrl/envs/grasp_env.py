@@ -25,15 +25,7 @@ between the two orientations ``< angle_threshold``), else ``-1``. ``angle_thresh
 settable attribute (default ``pi``, i.e. any orientation) for the paper's curriculum; it is
 reported in ``info["angle_threshold"]`` on Orient tasks and used by :meth:`compute_reward`.
 
-Reset: the arm is placed (by a few damped least-squares IK iterations from the home posture,
-no physics) with the palm facing down; the hand open; the object at rest on the table, turned
-about the vertical by a yaw uniform in ``+-object_yaw_range`` (default ``pi``: any yaw; the
-authors' Orient envs start it within ``+-0.05`` rad); the goal on the table (probability 0.5) or up to 0.3 m above it. Where: the
-authors' regions and minimum distances (:mod:`.layout`; Reach: the ``PALM_START`` and
-``REACH_GOAL`` boxes). Orient goals:
-the object's rest orientation (Reach: the palm facing down) turned by a random yaw in
-``+-pi/2`` and roll and pitch in ``+-pi/10`` (world axes). ``reset(options={"goal": g})``
-sets the desired goal explicitly (a (3,) or (9,) array like ``desired_goal``).
+Reset (the start state, the goal, ``options["goal"]``, the grasped start): :mod:`.episode_start`.
 
 Faults: a NaN or inf action raises ``ValueError`` naming the entry; a wrong shape raises
 ``ValueError``. A physics blow-up (MuJoCo's bad-state auto-reset, a warning counter going
@@ -46,10 +38,9 @@ from __future__ import annotations
 
 import copy
 import hashlib
-import math
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Callable, Protocol
+from typing import Any, Callable
 
 import gymnasium as gym
 import mujoco
@@ -59,16 +50,15 @@ from gymnasium import spaces
 from .. import rotations
 from ..controller import MIN_PALM_HEIGHT, ControllerParams, PalmPoseController
 from ..hand_maps import default_eigengrasp_file, hand_actuator_map
-from ..scene import ARM_JOINTS, HAND_PREFIX, N_SUBSTEPS, hand_info, load_scene, object_info
+from ..scene import HAND_PREFIX, N_SUBSTEPS, hand_info, load_scene, object_info
 from . import default_start_policy
+from . import episode_start as S
 from . import layout as L
 from . import step_kernel as K
+from .episode_start import START_GRASP_MAX_STEPS, StartPolicy  # noqa: F401 (also importable from here)
 
 __all__ = ["GraspEnv", "StartPolicy", "default_eigengrasp_file"]
 
-#: the most env steps the start policy of ``start_grasped`` takes before the episode starts
-#: (it reaches its carry phase after about 22 on the BarrettHand sphere)
-START_GRASP_MAX_STEPS = 40
 _WATCHED_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
                      mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_CONTACTFULL,
                      mujoco.mjtWarning.mjWARN_CNSTRFULL)
@@ -82,18 +72,6 @@ def _scene(hand: str, obj: str | None) -> mujoco.MjModel:
 def _model(hand: str, obj: str | None) -> mujoco.MjModel:
     """A private copy of the (cached) compiled scene."""
     return copy.copy(_scene(hand, obj))
-
-
-class StartPolicy(Protocol):
-    """What ``start_policy(env)`` returns: a policy that grasps and lifts the object through
-    the env's own steps; :meth:`GraspEnv.reset` stops it once its phase is ``carry`` or ``hold``."""
-
-    @property
-    def phase(self) -> str: ...
-
-    def reset(self) -> None: ...
-
-    def __call__(self, obs: dict) -> np.ndarray: ...
 
 
 # --------------------------------------------------------------------------- the env
@@ -150,8 +128,8 @@ class GraspEnv(gym.Env):
                  render_mode: str | None = None, width: int = 640,
                  height: int = 480, camera: str = "front") -> None:
         _check_arguments(hand, object, bool(orient), orientation_repr, render_mode, eigengrasps, n_eigengrasps)
-        self.object_yaw_range = _yaw_range(object_yaw_range, object is None)
-        self.start_grasped = _start_grasped(start_grasped, object is None)
+        self.object_yaw_range = S.check_yaw_range(object_yaw_range, object is None)
+        self.start_grasped = S.check_start_grasped(start_grasped, object is None)
         if start_policy is not None and not callable(start_policy):
             raise ValueError(f"start_policy: expected a callable env -> policy (or None), got {start_policy!r}")
         self.task = L.TaskSpec(hand, object, bool(orient))
@@ -174,23 +152,22 @@ class GraspEnv(gym.Env):
         self._make_controller()
         self._pack_step_constants(hand_joints)
         self.start_policy = start_policy if start_policy is not None else default_start_policy()
-        self._start_script = self._make_start_script() if self.start_grasped else None
+        self._start_script = S.make_start_script(self.start_policy, self) if self.start_grasped else None
 
     # ------------------------------------------------------------------ set-up steps
 
     def _index_model(self) -> list[int]:
         """The env's own copy of the scene and its data, and the ids that reset and step use:
-        the palm site, the arm joints (qpos and dof addresses, ranges), the hand actuators and,
-        on grasp tasks, the object. Returns the hand's hinge and slide joints (observed)."""
+        the palm site, the arm joints (and the start's arm IK, :class:`.episode_start.ArmIK`),
+        the hand actuators and, on grasp tasks, the object. Returns the hand's hinge and slide
+        joints (observed)."""
         self.model = m = _model(self.hand, self.object_name)
         self.data = mujoco.MjData(m)
         self._dt = m.opt.timestep
         self._key = m.key("home").id
         self._palm = m.site("palm").id
-        arm_j = [m.joint(j).id for j in ARM_JOINTS]
-        self._arm_qadr = m.jnt_qposadr[arm_j].copy()
-        self._arm_dof = m.jnt_dofadr[arm_j].copy()
-        self._arm_lo, self._arm_hi = m.jnt_range[arm_j, 0].copy(), m.jnt_range[arm_j, 1].copy()
+        self._arm_ik = S.ArmIK(m, self.data, self._palm)
+        self._arm_qadr = self._arm_ik.qadr
         hand_j = [j for j in range(m.njnt) if m.joint(j).name.startswith(HAND_PREFIX)
                   and int(m.jnt_type[j]) in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))]
         self._hand_act = [a for a in range(m.nu) if m.actuator(a).name.startswith(HAND_PREFIX)]
@@ -248,7 +225,6 @@ class GraspEnv(gym.Env):
         self._dead: str | None = None  # physics error message of this episode
         self._warn0 = 0
         self._t_next = 0.0
-        self._jac = np.zeros((6, self.model.nv))
 
     def _make_controller(self) -> None:
         """The home palm orientation (facing down, from the keyframe) and the palm-pose
@@ -288,23 +264,17 @@ class GraspEnv(gym.Env):
         mujoco.mj_resetDataKeyframe(m, d, self._key)
         self._dead = None
 
-        if self.reach:
-            palm_pos = rng.uniform(L.PALM_START[:, 0], L.PALM_START[:, 1])
-        else:
-            xy = L.TABLE_CENTER + rng.uniform(-L.PALM_START_RANGE, L.PALM_START_RANGE)
-            palm_pos = np.array([xy[0], xy[1], L.PALM_START_HEIGHT[self.hand]])
+        palm_pos = S.sample_palm_start(rng, self.hand, self.reach)
         q_arm = self._arm_ik(palm_pos, self.home_rotation)
         d.qpos[self._arm_qadr] = q_arm  # (the controller's reset places it again and forwards)
         obj_xy = None
         if not self.reach:
-            obj_xy = _sample_away(rng, L.OBJECT_RANGE, palm_pos[:2], L.MIN_OBJECT_PALM_DISTANCE)
-            yaw = rng.uniform(-self.object_yaw_range, self.object_yaw_range)
-            a = self._obj_qadr
-            d.qpos[a:a + 3] = (obj_xy[0], obj_xy[1], self._obj_rest_z)
-            d.qpos[a + 3:a + 7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
-        self._sample_goal(rng, obj_xy)
+            obj_xy = S.place_object(rng, d.qpos, self._obj_qadr, palm_pos[:2], self._obj_rest_z,
+                                    self.object_yaw_range)
+        S.sample_goal(rng, self._goal, self._goal_mat, self.orient, self.home_rotation, obj_xy,
+                      0.0 if self.reach else self._obj_rest_z)
         if options and options.get("goal") is not None:
-            self._set_goal(np.asarray(options["goal"], dtype=np.float64))
+            S.set_goal(self._goal, self._goal_mat, self.orient, np.asarray(options["goal"], dtype=np.float64))
 
         self.controller.reset(q_arm)  # arm qpos, zero arm qvel, mj_forward, arm ctrl
         self._target_rot[:] = self.home_rotation
@@ -313,7 +283,7 @@ class GraspEnv(gym.Env):
         self._t_next = d.time
         r = self._observe()
         if self.start_grasped and rng.uniform() < self.start_grasped:
-            r = self._grasp_at_start()
+            r = S.run_start_policy(self.step, self._start_script, self._obs_dict(), self._last_reward)
         info: dict[str, Any] = {"is_success": float(r == 0.0)}
         if self.orient:
             info["angle_threshold"] = self.angle_threshold
@@ -495,82 +465,6 @@ class GraspEnv(gym.Env):
             self._last_reward = r
         return r
 
-    def _make_start_script(self) -> StartPolicy:
-        """The grasp of ``start_grasped``, made by ``start_policy`` before the first reset, so
-        that a task it cannot act on (such as an eigengrasp hand without a scripted grasp in
-        those weights) is refused at construction."""
-        if self.start_policy is None:
-            raise ValueError("start_grasped: no start_policy given and none installed; pass "
-                             "start_policy=(a callable env -> policy), or import dextgen_ctrl, which installs "
-                             "the scripted grasp")
-        try:
-            return self.start_policy(self)
-        except ValueError as e:
-            raise ValueError(f"start_grasped: {e}") from None
-
-    def _grasp_at_start(self) -> float:
-        """The start policy, stepped until it carries the object (at most
-        ``START_GRASP_MAX_STEPS`` steps, fewer on a physics fault); returns the reward there."""
-        script = self._start_script
-        script.reset()
-        obs, r = self._obs_dict(), self._last_reward
-        for _ in range(START_GRASP_MAX_STEPS):
-            obs, r, _, truncated, _ = self.step(script(obs))
-            if truncated or script.phase in ("carry", "hold"):
-                break
-        return float(r)
-
-    def _sample_goal(self, rng: np.random.Generator, obj_xy: np.ndarray | None) -> None:
-        g = self._goal
-        if self.reach:
-            g[:3] = rng.uniform(L.REACH_GOAL[:, 0], L.REACH_GOAL[:, 1])
-            base = self.home_rotation
-        else:
-            xy = _sample_away(rng, L.GOAL_RANGE, obj_xy, L.MIN_GOAL_OBJECT_DISTANCE)
-            z = self._obj_rest_z
-            if rng.uniform() < L.GOAL_IN_AIR_PROB:
-                z += rng.uniform(0.0, L.GOAL_HEIGHT_MAX)
-            g[:3] = (xy[0], xy[1], z)
-            base = np.eye(3)
-        if self.orient:
-            yaw = rng.uniform(-L.ORIENT_GOAL_YAW, L.ORIENT_GOAL_YAW)
-            roll, pitch = rng.uniform(-L.ORIENT_GOAL_ROLL_PITCH, L.ORIENT_GOAL_ROLL_PITCH, 2)
-            turn = rotations.euler_to_matrix(np.array([roll, pitch, yaw]))
-            self._goal_mat[:] = turn @ base
-            g[3:9] = rotations.rot6d_from_matrix(self._goal_mat)
-
-    def _set_goal(self, goal: np.ndarray) -> None:
-        if goal.shape != self._goal.shape or not np.isfinite(goal).all():
-            raise ValueError(f"options['goal']: expected {self._goal.shape[0]} finite numbers "
-                             f"(desired_goal), got shape {goal.shape}")
-        self._goal[:] = goal
-        if self.orient:
-            self._goal_mat[:] = rotations.matrix_from_rot6d(goal[3:9])
-            self._goal[3:9] = rotations.rot6d_from_matrix(self._goal_mat)
-
-    def _arm_ik(self, pos: np.ndarray, rot: np.ndarray, iters: int = 30, tol: float = 1e-4) -> np.ndarray:
-        """Arm joints placing the palm at (pos, rot): damped least squares from the home
-        posture, on ``self.data`` (kinematics only)."""
-        m, d = self.model, self.data
-        q = d.qpos[self._arm_qadr].copy()
-        jac = self._jac
-        err = np.zeros(6)
-        lam2 = 1e-4
-        for _ in range(iters):
-            d.qpos[self._arm_qadr] = q
-            mujoco.mj_kinematics(m, d)
-            cur = d.site_xmat[self._palm].reshape(3, 3)
-            err[:3] = pos - d.site_xpos[self._palm]
-            err[3:] = 0.5 * np.cross(cur.T, rot.T).sum(axis=0)
-            if np.abs(err).max() < tol:
-                break
-            mujoco.mj_comPos(m, d)
-            mujoco.mj_jacSite(m, d, jac[:3], jac[3:], self._palm)
-            J = jac[:, self._arm_dof]
-            q += J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(6), err)
-            np.clip(q, self._arm_lo, self._arm_hi, out=q)
-        return q
-
     def _warnings(self) -> int:
         a, b, c, e, f = self._warn_stats
         return a.number + b.number + c.number + e.number + f.number
@@ -617,43 +511,6 @@ def _check_arguments(hand: str, obj: str | None, orient: bool, orientation_repr:
 def _size(layout: dict[str, slice]) -> int:
     """The length of the vector a layout (name -> slice) describes."""
     return max(s.stop for s in layout.values())
-
-
-def _sample_away(rng: np.random.Generator, half_range: np.ndarray, away_from: np.ndarray,
-                 min_distance: float) -> np.ndarray:
-    """``TABLE_CENTER + U(+-half_range)`` (x, y), resampled until at least ``min_distance``
-    from ``away_from`` (the authors' rejection sampling; the regions make it end quickly)."""
-    while True:
-        xy = L.TABLE_CENTER + rng.uniform(-half_range, half_range)
-        if float(np.hypot(*(xy - away_from))) >= min_distance:
-            return xy
-
-
-def _start_grasped(value, reach: bool) -> float:
-    """``start_grasped`` checked before the model is built: a probability, and above 0 only on
-    a grasp task (whether the start policy can act on the task is checked once the env is built)."""
-    try:
-        p = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"start_grasped: expected a probability in [0, 1], got {value!r}") from None
-    if not 0.0 <= p <= 1.0:
-        raise ValueError(f"start_grasped: expected a probability in [0, 1], got {p}")
-    if p > 0 and reach:
-        raise ValueError("start_grasped: a Reach task has no object")
-    return p
-
-
-def _yaw_range(value, reach: bool) -> float:
-    """``object_yaw_range`` checked: a number in ``[0, pi]``, and only the default on a Reach task."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"object_yaw_range: expected a number of radians in [0, pi], got {value!r}") from None
-    if not 0.0 <= v <= np.pi + 1e-12:
-        raise ValueError(f"object_yaw_range: expected radians in [0, pi], got {v}")
-    if reach and v != np.pi:
-        raise ValueError("object_yaw_range: a Reach task has no object")
-    return min(v, np.pi)
 
 
 def _positive(name: str, value: float, what: str) -> float:
