@@ -12,6 +12,7 @@ Modules (one concept each):
 * :mod:`policies.normalizer` — running mean / std, orientation entries raw
 * :mod:`policies.her` — episode replay buffer, HER "future" relabelling
 * :mod:`policies.ddpg` — the agent: update step, targets, Polyak, exploration
+* :mod:`policies.ddpg_loss` — the DDPG losses and their derivatives, written once for every update path
 * :mod:`policies.update_step` — the end of an update (gradient average, optimiser), shared by both
 * :mod:`policies.host_actor` — the actor's forward and exploration in numpy (rollouts on the CPU)
 * :mod:`policies.fast_update` — the same update hand-written in bf16 (``precision``)

@@ -11,6 +11,8 @@ One optimisation step (:meth:`DDPGAgent.update`), on a HER batch:
    orientation head's pre-activations (keeps ``tanh`` out of saturation, paper
    appendix C). As in HER baselines both losses use the same networks; the actor's
    path through the critic treats the critic's weights as constants.
+   The losses are :mod:`policies.ddpg_loss`'s functions (with their constants in
+   :class:`~policies.ddpg_loss.LossSettings`, :attr:`DDPGAgent.loss`), which the bf16 steps share.
 4. One backward pass, gradients averaged over workers (one call of the agent's gradient
    reducer, ``grad_reducer``: the trainer's :class:`policies.distributed.GradReducer`), one
    Adam step (two parameter groups: ``lr_actor``, ``lr_critic``).
@@ -51,6 +53,7 @@ import torch
 
 from . import distributed as D
 from .checks import FieldChecks
+from .ddpg_loss import LossSettings, actor_loss, bc_loss, critic_loss, regulariser, td_target
 from .fast_update import PRECISIONS, BF16Update, resolve_precision
 from .noise import NOISE_TYPES, make_noise
 from .host_actor import HostActor
@@ -145,15 +148,12 @@ class AgentConfig:
         lo, hi = tc
         return (float(lo), float(hi))
 
-
-def bc_loss(pi: torch.Tensor, a_demo: torch.Tensor, q_demo: torch.Tensor, q_pi: torch.Tensor,
-            q_filter: bool = True) -> torch.Tensor:
-    """Behaviour cloning behind a Q-filter (Nair et al. 2018): the mean over demonstration rows
-    of ``|pi - a_demo|^2``, counted only where ``q_demo > q_pi`` (with ``q_filter``)."""
-    err = (pi - a_demo).square().sum(-1)
-    if q_filter:
-        err = err * (q_demo.reshape(-1) > q_pi.reshape(-1)).to(err.dtype)
-    return err.mean()
+    def loss_settings(self) -> LossSettings:
+        """The constants of the update's losses (:mod:`policies.ddpg_loss`)."""
+        lo, hi = self.target_bounds()
+        return LossSettings(gamma=float(self.gamma), target_low=lo, target_high=hi,
+                            action_l2=float(self.action_l2), preact_reg=float(self.preact_reg),
+                            bc_weight=float(self.bc_weight), q_filter=bool(self.q_filter))
 
 
 def head_noise_scale(heads: Sequence[HeadSpec], shares: dict) -> np.ndarray | None:
@@ -227,10 +227,16 @@ class DDPGAgent:
         self.noise = make_noise(self.cfg.noise_type, self.cfg.noise_eps, self.cfg.ou_theta)
         self.noise_scale = head_noise_scale(self.heads, self.cfg.head_noise)
         self._set_action_bounds(action_low, action_high)
-        self.target_low, self.target_high = self.cfg.target_bounds()  #: the TD target's clip
+        #: the losses' constants (both updates read these, not ``cfg``)
+        self.loss = self.cfg.loss_settings()
+        self.target_low, self.target_high = self.loss.target_low, self.loss.target_high  #: the TD target's clip
         self.precision = resolve_precision(self.cfg.precision, self.device)
-        self._fast = (BF16Update(self, compile=bool(self.cfg.compile))
-                      if self.precision == "bf16" and self.device.type == "cpu" else None)
+        self._fast = None
+        if self.precision == "bf16" and self.device.type == "cpu":
+            self._fast = BF16Update(self.actor, self.critic, self.actor_target, self.critic_target, self.opt,
+                                    self.o_norm, self.g_norm, self.loss,
+                                    grad_buffer=getattr(self.reduce_grads, "flat_buffer", None),
+                                    compile=bool(self.cfg.compile))
 
     # -- actions ----------------------------------------------------------------------
     def _set_action_bounds(self, low: np.ndarray, high: np.ndarray) -> None:
@@ -329,8 +335,8 @@ class DDPGAgent:
             lap = timer.lap
         n_demo = int(batch.get("n_demo", 0))
         if self._fast is not None:  # (with demonstrations: its hand-written passes, which add the BC term)
-            return self._fast(batch, lap)
-        cfg = self.cfg
+            return self._fast(batch, self.reduce_grads, lap)
+        L = self.loss
         mixed = torch.autocast(self.device.type, dtype=torch.bfloat16) if self.precision == "bf16" else nullcontext()
         with mixed:  # bf16 autocast on CUDA (on a CPU the bf16 update is self._fast)
             g = self.g_norm.normalize_torch(batch["g"])
@@ -339,21 +345,21 @@ class DDPGAgent:
 
             with torch.no_grad():
                 q2 = self.critic_target(x2, self.actor_target(x2))
-                y = (batch["rewards"] + cfg.gamma * q2).clamp_(self.target_low, self.target_high)
+                y = td_target(batch["rewards"], q2, L.gamma, L.target_low, L.target_high)
 
             # Critic and actor losses on the same (pre-update) networks, as in HER baselines;
             # the actor's path through the critic uses detached critic weights, so one
             # backward pass gives each network exactly the gradient of its own loss.
             q = self.critic(x, batch["actions"])
-            critic_loss = (q - y).square().mean()
+            c_loss = critic_loss(q, y)
             demo = (batch["actions"][-n_demo:], q[-n_demo:].detach()) if n_demo else None
-            actor_loss, reg = self.actor_loss(x, demo)
+            a_loss, reg = self.actor_loss(x, demo)
         lap("update_forward")
-        grads = torch.autograd.grad(critic_loss + actor_loss, self.params)
+        grads = torch.autograd.grad(c_loss + a_loss, self.params)
         for p, gr in zip(self.params, grads):
             p.grad = gr
         reduce_and_step(self.params, self.reduce_grads, self.opt.step, lap)
-        return torch.stack((critic_loss.detach(), actor_loss.detach(), q.detach().mean(), reg.detach())).float()
+        return torch.stack((c_loss.detach(), a_loss.detach(), q.detach().mean(), reg.detach())).float()
 
     def actor_loss(self, x: torch.Tensor, demo: tuple[torch.Tensor, torch.Tensor] | None = None
                    ) -> tuple[torch.Tensor, torch.Tensor]:
@@ -362,19 +368,17 @@ class DDPGAgent:
         ``regulariser = action_l2 * mean(pi^2) + preact_reg * mean(z^2)``, ``z`` the
         orientation head's pre-activations (absent without an orientation head). ``demo``:
         ``(actions, Q(s, actions))`` of the last rows of ``x``, demonstrations; the loss then adds
-        ``bc_weight * mean(|pi - a|^2 * [Q(s, a) > Q(s, pi)])`` (:func:`bc_loss`).
+        ``bc_weight * mean(|pi - a|^2 * [Q(s, a) > Q(s, pi)])`` (:func:`policies.ddpg_loss.bc_loss`).
         """
-        cfg = self.cfg
+        L = self.loss
         pi, pre = self.actor.forward_with_preact(x)
         q_pi = self.critic(x, pi, detach_params=True)
-        reg = cfg.action_l2 * pi.square().mean()
-        if pre is not None and cfg.preact_reg:
-            reg = reg + cfg.preact_reg * pre.square().mean()
-        loss = -q_pi.mean() + reg
-        if demo is not None and cfg.bc_weight > 0:
+        reg = regulariser(pi, pre, L.action_l2, L.preact_reg)
+        loss = actor_loss(q_pi, reg)
+        if demo is not None and L.bc_weight > 0:
             a_demo, q_demo = demo
             n = a_demo.shape[0]
-            loss = loss + cfg.bc_weight * bc_loss(pi[-n:], a_demo, q_demo, q_pi[-n:].detach(), cfg.q_filter)
+            loss = loss + bc_loss(pi[-n:], a_demo, q_demo, q_pi[-n:].detach(), L.q_filter, L.bc_weight)
         return loss, reg
 
     @torch.no_grad()

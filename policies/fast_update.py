@@ -2,10 +2,11 @@
 
 It computes :meth:`policies.ddpg.DDPGAgent.update`'s step (the same target, losses, one
 gradient all-reduce over both networks, one Adam step on the fp32 weights), with the
-matrix products in bf16. At the trainer's sizes (batch 256, 4x256 networks, one thread)
-the update is a few dozen small products plus many tiny element-wise kernels; autocast
-speeds up the products but adds a cast per product and keeps every autograd kernel, so
-the step is written out by hand instead:
+matrix products in bf16. The losses, and the gradients its backward passes start from,
+are :mod:`policies.ddpg_loss`'s functions, the ones the fp32 step differentiates. At the
+trainer's sizes (batch 256, 4x256 networks, one thread) the update is a few dozen small
+products plus many tiny element-wise kernels; autocast speeds up the products but adds a
+cast per product and keeps every autograd kernel, so the step is written out by hand instead:
 
 * bf16 copies of the weights, refreshed from the fp32 master weights once per update (the
   targets' copies after each Polyak update or load); fp32 Adam on the fp32 weights.
@@ -44,16 +45,18 @@ the step is written out by hand instead:
 from __future__ import annotations
 
 import functools
-from typing import Callable, NamedTuple, Protocol, Sequence
+from typing import Callable, NamedTuple
 
 import torch
 
-from .networks import Actor, Critic, HeadSpec
+from .ddpg_loss import (LossSettings, actor_loss, actor_loss_grad, bc_loss, bc_loss_grad, critic_loss,
+                        critic_loss_grad, regulariser, regulariser_grad, td_target)
+from .networks import Actor, Critic
 from .normalizer import Normalizer
 from .update_graph import StepSpec, compile_step, heads_backward, heads_forward
 from .update_step import GradReduce, Lap, no_lap, reduce_and_step
 
-__all__ = ["PRECISIONS", "cpu_has_fast_bf16", "resolve_precision", "FusedAdamStep", "BF16Update", "UpdatedAgent"]
+__all__ = ["PRECISIONS", "cpu_has_fast_bf16", "resolve_precision", "FusedAdamStep", "BF16Update"]
 
 PRECISIONS = ("fp32", "bf16", "auto")
 _BF16 = torch.bfloat16
@@ -227,38 +230,6 @@ class _Net:
         torch._foreach_copy_(self.w16, [p.detach() for p in self.params])
 
 
-class LossConfig(Protocol):
-    """The hyper-parameters the update reads (:class:`policies.ddpg.AgentConfig` has them)."""
-
-    gamma: float
-    action_l2: float
-    preact_reg: float
-
-
-class UpdatedAgent(Protocol):
-    """What :class:`BF16Update` reads of the agent it updates (:class:`policies.ddpg.DDPGAgent`
-    is one): its networks, optimiser, normalisers and the step's constants. A protocol, so this
-    module does not import the agent's (which imports this one)."""
-
-    device: torch.device
-    obs_dim: int
-    goal_dim: int
-    act_dim: int
-    heads: Sequence[HeadSpec]
-    cfg: LossConfig
-    actor: Actor
-    critic: Critic
-    actor_target: Actor
-    critic_target: Critic
-    opt: torch.optim.Optimizer
-    o_norm: Normalizer
-    g_norm: Normalizer
-    reduce_grads: GradReduce  # averages gradients over the workers
-    params: list[torch.Tensor]  # the actor's then the critic's parameters (the optimiser's order)
-    target_low: float  # the bounds of the TD target y
-    target_high: float
-
-
 class _ActorPass(NamedTuple):
     """What the actor's forward pass keeps for its backward pass (the actor's rows only)."""
 
@@ -270,41 +241,52 @@ class _ActorPass(NamedTuple):
 
 
 class BF16Update:
-    """The bf16 update of one agent (see the module doc and :class:`UpdatedAgent`).
+    """The bf16 update of one agent's networks (see the module doc).
 
-    :meth:`mark_targets_stale` must follow every change of the target networks' weights
-    (the agent calls it after its Polyak update and after loading).
+    ``actor``, ``critic`` and their targets are updated with ``opt`` (an Adam over the actor's
+    then the critic's parameters) on inputs normalised by ``o_norm`` and ``g_norm``; ``loss``
+    holds the losses' constants. ``grad_buffer(numel, device)`` makes the flat fp32 gradient
+    buffer (the trainer's ``GradReducer.flat_buffer``: its shared row); ``None``: a buffer of
+    its own. :meth:`mark_targets_stale` must follow every change of the target networks'
+    weights (the agent calls it after its Polyak update and after loading).
     """
 
-    def __init__(self, agent: UpdatedAgent, compile: bool = False):
-        self.agent = agent
-        dev = agent.device
-        n = sum(p.numel() for p in agent.params)
+    def __init__(self, actor: Actor, critic: Critic, actor_target: Actor, critic_target: Critic,
+                 opt: torch.optim.Optimizer, o_norm: Normalizer, g_norm: Normalizer, loss: LossSettings,
+                 grad_buffer: Callable[[int, torch.device], torch.Tensor] | None = None, compile: bool = False):
+        self.loss = loss
+        self.o_norm, self.g_norm = o_norm, g_norm
+        self.obs_dim, self.goal_dim, self.act_dim = o_norm.size, g_norm.size, actor.act_dim
+        self._actor_net, self._actor_t_net, self._critic_t_net = actor.net, actor_target.net, critic_target.net
+        dev = self.device = actor.net[-1].weight.device
+        n = sum(p.numel() for p in list(actor.parameters()) + list(critic.parameters()))
         self._w16 = torch.zeros(n + _SLACK, dtype=_BF16, device=dev)
         self._g16 = torch.zeros(n + _SLACK, dtype=_BF16, device=dev)
-        flat_buffer = getattr(agent.reduce_grads, "flat_buffer", None)  # (the shared row, where there is one)
-        self._g32 = flat_buffer(n, dev) if flat_buffer is not None else torch.zeros(n, dtype=torch.float32, device=dev)
-        self.actor = _Net(agent.actor.net, self._w16, self._g32, self._g16, 0)
-        self.critic = _Net(agent.critic.net, self._w16, self._g32, self._g16, self.actor.end)
-        assert self.actor.params + self.critic.params == agent.params
+        self._g32 = grad_buffer(n, dev) if grad_buffer is not None else torch.zeros(n, dtype=torch.float32, device=dev)
+        self.actor = _Net(actor.net, self._w16, self._g32, self._g16, 0)
+        self.critic = _Net(critic.net, self._w16, self._g32, self._g16, self.actor.end)
+        #: the actor's then the critic's parameters: the flat gradients' order, and the optimiser's
+        self.params = self.actor.params + self.critic.params
+        opt_params = [p for g in opt.param_groups for p in g["params"]]
+        assert len(opt_params) == len(self.params) and all(p is q for p, q in zip(self.params, opt_params))
         self._t16 = torch.zeros(n + _SLACK, dtype=_BF16, device=dev)
-        self._actor_t = _Net(agent.actor_target.net, self._t16, self._g32, self._g16, 0)
-        self._critic_t = _Net(agent.critic_target.net, self._t16, self._g32, self._g16, self.actor.end)
+        self._actor_t = _Net(actor_target.net, self._t16, self._g32, self._g16, 0)
+        self._critic_t = _Net(critic_target.net, self._t16, self._g32, self._g16, self.actor.end)
         self._targets_stale = True
         self._norm_key: tuple | None = None
         self._buf: dict[str, torch.Tensor] = {}
         self._B = -1
-        self._orient = agent.actor._orient
-        self._rot6d = tuple((h.start, h.stop) for h in agent.heads if h.kind == "rot6d")
-        self._adam = FusedAdamStep(agent.opt)
+        self._orient = actor._orient
+        self._rot6d = tuple((h.start, h.stop) for h in actor.heads if h.kind == "rot6d")
+        self._adam = FusedAdamStep(opt)
         self._compile = compile  # still to try (cleared after the first attempt)
         self._graph: Callable | None = None  # the compiled passes, for batches of _graph_B rows
         self._graph_B = -1
         # per network (actor, its target, critic, its target): the hidden layers' bf16 weights
         # (views, refreshed in place) and the output layer's fp32 ones
-        nets = ((self.actor, agent.actor), (self._actor_t, agent.actor_target), (self.critic, agent.critic),
-                (self._critic_t, agent.critic_target))
-        self._graph_weights = [a for half, net in nets for a in (half.w16[:-2], net.net[-1].weight, net.net[-1].bias)]
+        nets = ((self.actor, actor.net), (self._actor_t, actor_target.net), (self.critic, critic.net),
+                (self._critic_t, critic_target.net))
+        self._graph_weights = [a for half, net in nets for a in (half.w16[:-2], net[-1].weight, net[-1].bias)]
 
     def mark_targets_stale(self) -> None:
         self._targets_stale = True
@@ -320,14 +302,12 @@ class BF16Update:
         if not self._compile:
             return
         self._compile = False
-        ag, o = self.agent, self.agent.actor._orient
-        spec = StepSpec(ag.obs_dim, ag.goal_dim, self._rot6d,
-                        (o.start, o.stop) if o is not None else None, ag.cfg.gamma, ag.target_low, ag.target_high,
-                        ag.cfg.action_l2, ag.cfg.preact_reg)
-        dev = ag.device
-        z = lambda *shape: torch.zeros(shape, dtype=torch.float32, device=dev)  # noqa: E731
-        example = {"obs": z(B, ag.obs_dim), "obs_next": z(B, ag.obs_dim), "g": z(B, ag.goal_dim),
-                   "actions": z(B, ag.act_dim), "rewards": z(B)}
+        o = self._orient
+        spec = StepSpec(self.obs_dim, self.goal_dim, self._rot6d, (o.start, o.stop) if o is not None else None,
+                        self.loss)
+        z = lambda *shape: torch.zeros(shape, dtype=torch.float32, device=self.device)  # noqa: E731
+        example = {"obs": z(B, self.obs_dim), "obs_next": z(B, self.obs_dim), "g": z(B, self.goal_dim),
+                   "actions": z(B, self.act_dim), "rewards": z(B)}
         self._refresh()
         self._graph = compile_step(spec, self._graph_args(example))
         self._graph_B = B if self._graph is not None else -1
@@ -336,8 +316,8 @@ class BF16Update:
     def _buffers(self, B: int) -> dict[str, torch.Tensor]:
         if B == self._B:
             return self._buf
-        ag, dev = self.agent, self.agent.device
-        in_dim, act = ag.obs_dim + ag.goal_dim, ag.act_dim
+        dev = self.device
+        in_dim, act = self.obs_dim + self.goal_dim, self.act_dim
         e16 = functools.partial(_zeros, dtype=_BF16, device=dev)
         e32 = functools.partial(_zeros, dtype=torch.float32, device=dev)
         b = {
@@ -356,7 +336,7 @@ class BF16Update:
 
     def _norm_stats(self) -> tuple[torch.Tensor, ...]:
         """``(mean, std, lo, hi)`` over ``[obs, goal]``, rebuilt when a normaliser changes."""
-        ot, gt = self.agent.o_norm._t, self.agent.g_norm._t
+        ot, gt = self.o_norm._t, self.g_norm._t
         if self._norm_key is None or self._norm_key[0] is not ot or self._norm_key[1] is not gt:
             stats = tuple(torch.cat((ot[k], gt[k])) for k in ("mean", "std", "lo", "hi"))
             self._norm_key = (ot, gt, stats)
@@ -396,10 +376,11 @@ class BF16Update:
                 d = prev
         return d
 
-    def __call__(self, batch: dict[str, torch.Tensor], lap: Lap = no_lap) -> torch.Tensor:
+    def __call__(self, batch: dict[str, torch.Tensor], reduce_grads: GradReduce, lap: Lap = no_lap) -> torch.Tensor:
+        """One step on ``batch``; ``reduce_grads`` averages the gradients over the workers."""
         flush = torch.set_flush_denormal(True)  # subnormals as zero in this thread, during the update only
         try:
-            return self._update(batch, lap)
+            return self._update(batch, reduce_grads, lap)
         finally:
             if flush:
                 torch.set_flush_denormal(False)
@@ -411,7 +392,7 @@ class BF16Update:
                 *self._norm_stats(), *self._graph_weights)
 
     @torch.no_grad()
-    def _update(self, batch: dict[str, torch.Tensor], lap: Lap) -> torch.Tensor:
+    def _update(self, batch: dict[str, torch.Tensor], reduce_grads: GradReduce, lap: Lap) -> torch.Tensor:
         """The step in its passes: forward (actors, target, critic, losses), backward (critic,
         then actor), the gradient average and Adam; the statistics of
         :meth:`policies.ddpg.DDPGAgent.update`. The compiled graph does both passes at once
@@ -425,25 +406,26 @@ class BF16Update:
             self._g32.copy_(flat)
             self._point_grads()
             lap("update_forward")
-            reduce_and_step(self.agent.params, self.agent.reduce_grads, self._adam.step, lap)
+            reduce_and_step(self.params, reduce_grads, self._adam.step, lap)
             return stats
         b = self._buffers(B)
         self._refresh()
         self._normalise(batch, b["xin"])
         act = self._actor_forward(batch["actions"], b, B)
         hs_c, q_a, q_pi, y = self._critic_forward(batch["rewards"], b, B)
-        critic_loss, actor_loss, reg = self._losses(q_a, q_pi, y, act)
-        if n_demo and self.agent.cfg.bc_weight > 0:
-            bc, d_bc = self._bc(act.pi[-n_demo:], batch["actions"][-n_demo:], q_a[-n_demo:], q_pi[-n_demo:])
-            actor_loss = actor_loss + bc
+        c_loss, a_loss, reg = self._losses(q_a, q_pi, y, act)
+        bc_rows = n_demo if self.loss.bc_weight > 0 else 0
+        if bc_rows:
+            bc, d_bc = self._bc(act.pi[-bc_rows:], batch["actions"][-bc_rows:], q_a[-bc_rows:], q_pi[-bc_rows:])
+            a_loss = a_loss + bc
         lap("update_forward")
-        d_pi = self._critic_backward(q_a, y, hs_c, b, B)
-        if n_demo and self.agent.cfg.bc_weight > 0:
-            d_pi[-n_demo:] += d_bc
+        d_pi = self._critic_backward(q_a, q_pi, y, hs_c, b, B)
+        if bc_rows:
+            d_pi[-bc_rows:] += d_bc
         self._actor_backward(act, d_pi, b, B)
         self._set_grads()
-        reduce_and_step(self.agent.params, self.agent.reduce_grads, self._adam.step, lap)
-        return torch.stack((critic_loss, actor_loss, q_a.mean(), reg))
+        reduce_and_step(self.params, reduce_grads, self._adam.step, lap)
+        return torch.stack((c_loss, a_loss, q_a.mean(), reg))
 
     def _refresh(self) -> None:
         """The bf16 copies of the weights (of the targets only after they changed)."""
@@ -456,7 +438,7 @@ class BF16Update:
 
     def _normalise(self, batch: dict[str, torch.Tensor], xin: torch.Tensor) -> None:
         """Normalised ``[obs, g]`` (``xin[0]``) and ``[obs_next, g]`` (``xin[1]``), as the fp32 update."""
-        od = self.agent.obs_dim
+        od = self.obs_dim
         mean, std, lo, hi = self._norm_stats()
         xin[0, :, :od].copy_(batch["obs"])
         xin[1, :, :od].copy_(batch["obs_next"])
@@ -466,13 +448,13 @@ class BF16Update:
     def _actor_forward(self, actions: torch.Tensor, b: dict, B: int) -> _ActorPass:
         """The target actor on ``x2`` (rows ``:B`` of the heads) and the actor on ``x`` (rows
         ``B:``); fills the critics' inputs ``xt = [x2, pi'(x2)]`` and ``xc = [x, a], [x, pi]``."""
-        A, in_dim = self.actor, self.agent.obs_dim + self.agent.goal_dim
+        A, in_dim = self.actor, self.obs_dim + self.goal_dim
         xin, xt, xc, pre2, top_a = b["xin"], b["xt"], b["xc"], b["pre"], b["atop"]
         xt[:, :in_dim].copy_(xin[1])
         xc.view(2, B, -1)[:, :, :in_dim].copy_(xin[0])
         xc[:B, in_dim:].copy_(actions)
         self._hidden_forward(self._actor_t.w16, xt[:, :in_dim], top_a)
-        last = self.agent.actor_target.net[-1]
+        last = self._actor_t_net[-1]
         torch.addmm(last.bias, top_a, last.weight.t(), out=pre2[:B])
         hs_a = self._hidden_forward(A.w16, xc[:B, :in_dim], top_a)
         torch.addmm(A.params[-1], top_a, A.params[-2].t(), out=pre2[B:])
@@ -486,46 +468,45 @@ class BF16Update:
                         B: int) -> tuple[list[torch.Tensor], torch.Tensor, torch.Tensor, torch.Tensor]:
         """The target ``y = r + gamma Q'(x2, pi'(x2))``, clipped, and the critic on ``[x, a]``
         (rows ``:B``) and ``[x, pi]`` (rows ``B:``) at once: ``(hidden outputs, q_a, q_pi, y)``."""
-        ag, C = self.agent, self.critic
+        C, L = self.critic, self.loss
         top = b["ctop"][:B]
         self._hidden_forward(self._critic_t.w16, b["xt"], top)
-        last = ag.critic_target.net[-1]
+        last = self._critic_t_net[-1]
         q2 = torch.addmm(last.bias, top, last.weight.t()).squeeze_(-1)
-        y = (rewards + ag.cfg.gamma * q2).clamp_(ag.target_low, ag.target_high)
+        y = td_target(rewards, q2, L.gamma, L.target_low, L.target_high)
         top_c = b["ctop"]
         hs_c = self._hidden_forward(C.w16, b["xc"], top_c)
         q = torch.addmm(C.params[-1], top_c, C.params[-2].t())
         return hs_c, q[:B, 0], q[B:, 0], y
 
+    def _orient_pre(self, pre: torch.Tensor) -> torch.Tensor | None:
+        """The orientation head's columns of the pre-activations ``pre`` (``None``: no such head)."""
+        o = self._orient
+        return pre[:, o.start : o.stop] if o is not None else None
+
     def _losses(self, q_a: torch.Tensor, q_pi: torch.Tensor, y: torch.Tensor,
                 act: _ActorPass) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """``(critic_loss, actor_loss, regulariser)``, as :meth:`policies.ddpg.DDPGAgent.actor_loss` defines them."""
-        cfg, o = self.agent.cfg, self._orient
-        critic_loss = (q_a - y).square().mean()
-        reg = cfg.action_l2 * act.pi.square().mean()
-        if o is not None and cfg.preact_reg:
-            reg = reg + cfg.preact_reg * act.pre[:, o.start : o.stop].square().mean()
-        return critic_loss, -q_pi.mean() + reg, reg
+        """``(critic_loss, actor_loss, regulariser)`` (:mod:`policies.ddpg_loss`)."""
+        L = self.loss
+        reg = regulariser(act.pi, self._orient_pre(act.pre), L.action_l2, L.preact_reg)
+        return critic_loss(q_a, y), actor_loss(q_pi, reg), reg
 
     def _bc(self, pi: torch.Tensor, a_demo: torch.Tensor, q_demo: torch.Tensor,
             q_pi: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """The behaviour-cloning term on the demonstration rows and its gradient in ``pi``:
-        ``bc_weight * mean(|pi - a|^2 * [q_demo > q_pi])``, as :func:`policies.ddpg.bc_loss`."""
-        cfg = self.agent.cfg
-        diff = pi.float() - a_demo.float()
-        keep = (q_demo.float() > q_pi.float()).float() if cfg.q_filter else torch.ones_like(q_demo, dtype=torch.float32)
-        n = pi.shape[0]
-        loss = cfg.bc_weight * (diff.square().sum(-1) * keep).mean()
-        return loss, (2.0 * cfg.bc_weight / n) * diff * keep[:, None]
+        """The behaviour-cloning term on the demonstration rows and its gradient in ``pi``
+        (:func:`policies.ddpg_loss.bc_loss`, weighted by ``bc_weight``)."""
+        L = self.loss
+        return (bc_loss(pi, a_demo, q_demo, q_pi, L.q_filter, L.bc_weight),
+                bc_loss_grad(pi, a_demo, q_demo, q_pi, L.q_filter, L.bc_weight))
 
-    def _critic_backward(self, q_a: torch.Tensor, y: torch.Tensor, hs_c: list[torch.Tensor], b: dict,
-                         B: int) -> torch.Tensor:
-        """Back through the critic from d/dq of the critic loss (rows ``:B``) and of
-        ``-mean(q_pi)`` (rows ``B:``); returns the actor loss's gradient in ``pi`` (fp32)."""
-        C, in_dim = self.critic, self.agent.obs_dim + self.agent.goal_dim
+    def _critic_backward(self, q_a: torch.Tensor, q_pi: torch.Tensor, y: torch.Tensor, hs_c: list[torch.Tensor],
+                         b: dict, B: int) -> torch.Tensor:
+        """Back through the critic from d/dq of the critic loss (rows ``:B``) and of the actor
+        loss (rows ``B:``); returns the actor loss's gradient in ``pi`` (fp32)."""
+        C, in_dim = self.critic, self.obs_dim + self.goal_dim
         dq, top_c = b["dq"], b["ctop"]
-        torch.mul(q_a - y, 2.0 / B, out=dq[:B, 0])
-        dq[B:].fill_(-1.0 / B)
+        dq[:B, 0] = critic_loss_grad(q_a, y)
+        dq[B:, 0] = actor_loss_grad(q_pi)
         torch.mm(dq[:B].t(), top_c[:B], out=C.g32[-2])
         torch.sum(dq[:B], 0, out=C.g32[-1])
         d_top = torch.mm(dq, C.params[-2])
@@ -534,13 +515,14 @@ class BF16Update:
 
     def _actor_backward(self, act: _ActorPass, d_pi: torch.Tensor, b: dict, B: int) -> None:
         """Back through the heads in fp32 (the regulariser, Gram–Schmidt, tanh), then the trunk."""
-        cfg, A, o = self.agent.cfg, self.actor, self._orient
-        in_dim, pi, pre, top_a = self.agent.obs_dim + self.agent.goal_dim, act.pi, act.pre, b["atop"]
-        if cfg.action_l2:
-            d_pi += (2.0 * cfg.action_l2 / pi.numel()) * pi
+        L, A, o = self.loss, self.actor, self._orient
+        in_dim, top_a = self.obs_dim + self.goal_dim, b["atop"]
+        d_pi_reg, d_pre_reg = regulariser_grad(act.pi, self._orient_pre(act.pre), L.action_l2, L.preact_reg)
+        if d_pi_reg is not None:
+            d_pi += d_pi_reg
         d_pre = heads_backward(d_pi, self._rot6d, act.saved) * (1.0 - act.t * act.t)
-        if o is not None and cfg.preact_reg:
-            d_pre[:, o.start : o.stop] += (2.0 * cfg.preact_reg / (B * (o.stop - o.start))) * pre[:, o.start : o.stop]
+        if d_pre_reg is not None:
+            d_pre[:, o.start : o.stop] += d_pre_reg
         torch.mm(d_pre.t(), top_a, out=A.g32[-2])
         torch.sum(d_pre, 0, out=A.g32[-1])
         self._hidden_backward(A, b["xc"][:B, :in_dim], act.hs, top_a, torch.mm(d_pre, A.params[-2]), b, "a", B)
@@ -553,6 +535,6 @@ class BF16Update:
 
     def _point_grads(self) -> None:
         """The parameters' ``.grad`` as their views of the flat fp32 gradients."""
-        for p, g in zip(self.agent.params, self.actor.g32 + self.critic.g32):
+        for p, g in zip(self.params, self.actor.g32 + self.critic.g32):
             if p.grad is not g:
                 p.grad = g

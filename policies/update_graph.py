@@ -7,7 +7,9 @@ bf16 with the output layers, heads and losses in fp32) as a function without ``o
 data-dependent branches, so that inductor can trace it whole, fuse the element-wise work
 around the products into C++ loops and call it from a C++ wrapper. It returns the flat fp32
 gradients of both networks in the optimiser's order and the step's statistics; the caller
-averages them over the workers and takes the Adam step, as for the hand-written step.
+averages them over the workers and takes the Adam step, as for the hand-written step. The
+losses and the gradients its backward pass starts from are :mod:`policies.ddpg_loss`'s
+functions, traced into the graph.
 
 :func:`compile_step` compiles it once per agent and batch size (the first call traces and
 builds it: seconds with inductor's on-disk cache, about half a minute without) and returns
@@ -25,6 +27,8 @@ from typing import Callable, NamedTuple, Sequence
 
 import torch
 
+from .ddpg_loss import (LossSettings, actor_loss, actor_loss_grad, critic_loss, critic_loss_grad, regulariser,
+                        regulariser_grad, td_target)
 from .rotations import _EPS, _gs_backward, _gs_forward
 
 __all__ = ["StepSpec", "heads_forward", "heads_backward", "make_step", "compile_step", "can_compile"]
@@ -34,17 +38,13 @@ _STEP_IDS = itertools.count()
 
 
 class StepSpec(NamedTuple):
-    """The constants of one agent's step (shapes, head slices, loss hyper-parameters)."""
+    """The constants of one agent's step (shapes, head slices, the losses' constants)."""
 
     obs_dim: int
     goal_dim: int
     rot6d: tuple[tuple[int, int], ...]  # the 6D parts of the action, (start, stop)
     orient: tuple[int, int] | None  # the orientation head (its pre-activations are regularised)
-    gamma: float
-    tlo: float  # bounds of the TD target
-    thi: float
-    action_l2: float
-    preact_reg: float
+    loss: LossSettings  # (its BC settings unused: batches with demonstrations take the hand-written passes)
 
 
 def _hidden(ws: Sequence[torch.Tensor], h: torch.Tensor) -> list[torch.Tensor]:
@@ -114,7 +114,9 @@ def make_step(spec: StepSpec) -> Callable[..., tuple[torch.Tensor, torch.Tensor]
     ``(flat fp32 gradients, [critic_loss, actor_loss, mean Q, regulariser])``. Call it with
     grad mode off."""
     in_dim = spec.obs_dim + spec.goal_dim
-    orient = spec.orient if spec.preact_reg else None
+    L = spec.loss
+    gamma, tlo, thi, action_l2, preact_reg = L.gamma, L.target_low, L.target_high, L.action_l2, L.preact_reg
+    orient = spec.orient
 
     def step(obs, obs_next, g, actions, rewards, mean, std, lo, hi,
              aw, a_out_w, a_out_b, atw, at_out_w, at_out_b, cw, c_out_w, c_out_b, ctw, ct_out_w, ct_out_b):
@@ -132,35 +134,32 @@ def make_step(spec: StepSpec) -> Callable[..., tuple[torch.Tensor, torch.Tensor]
         saved = [tuple(s[B:] for s in sv) for sv in saved2]
         # the target y, then the critic on [x, a] (rows :B) and [x, pi] (rows B:) at once
         q2 = torch.addmm(ct_out_b, _hidden(ctw, torch.cat((x2, pi_t), -1).to(_BF16))[-1].float(), ct_out_w.t())
-        y = (rewards + spec.gamma * q2.squeeze(-1)).clamp(spec.tlo, spec.thi)
+        y = td_target(rewards, q2.squeeze(-1), gamma, tlo, thi)
         xc = torch.cat((torch.cat((x, actions), -1), torch.cat((x, pi), -1))).to(_BF16)
         hs_c = _hidden(cw, xc)
         top_c = hs_c[-1].float()
         q = torch.addmm(c_out_b, top_c, c_out_w.t())
         q_a, q_pi = q[:B, 0], q[B:, 0]
-        td = q_a - y
-        critic_loss = td.square().mean()
-        reg = spec.action_l2 * pi.square().mean()
-        if orient is not None:
-            reg = reg + spec.preact_reg * pre[:, orient[0]:orient[1]].square().mean()
-        actor_loss = -q_pi.mean() + reg
-        # back through the critic: d/dq of the critic loss (rows :B) and of -mean(q_pi) (rows B:)
-        dq = torch.cat((td * (2.0 / B), torch.full_like(td, -1.0 / B))).unsqueeze(-1)
+        pre_o = pre[:, orient[0]:orient[1]] if orient is not None else None
+        reg = regulariser(pi, pre_o, action_l2, preact_reg)
+        c_loss, a_loss = critic_loss(q_a, y), actor_loss(q_pi, reg)
+        # back through the critic: d/dq of the critic loss (rows :B) and of the actor loss (rows B:)
+        dq = torch.cat((critic_loss_grad(q_a, y), actor_loss_grad(q_pi))).unsqueeze(-1)
         gc_out_w, gc_out_b = dq[:B].t() @ top_c[:B], dq[:B].sum(0)
         gc, d_first = _hidden_backward(cw, xc, hs_c, ((dq * c_out_w) * (top_c > 0)).to(_BF16), B)
         d_pi = torch.mm(d_first[B:], cw[0][:, in_dim:]).float()
         # back through the actor's heads in fp32 (the regulariser, Gram–Schmidt, tanh), then its trunk
-        if spec.action_l2:
-            d_pi = d_pi + (2.0 * spec.action_l2 / pi.numel()) * pi
+        d_pi_reg, d_pre_reg = regulariser_grad(pi, pre_o, action_l2, preact_reg)
+        if d_pi_reg is not None:
+            d_pi = d_pi + d_pi_reg
         d_pre = heads_backward(d_pi, spec.rot6d, saved) * (1.0 - t * t)
-        if orient is not None:
+        if d_pre_reg is not None:
             o0, o1 = orient
-            d_o = d_pre[:, o0:o1] + (2.0 * spec.preact_reg / (B * (o1 - o0))) * pre[:, o0:o1]
-            d_pre = torch.cat((d_pre[:, :o0], d_o, d_pre[:, o1:]), -1)
+            d_pre = torch.cat((d_pre[:, :o0], d_pre[:, o0:o1] + d_pre_reg, d_pre[:, o1:]), -1)
         ga_out_w, ga_out_b = d_pre.t() @ top_a, d_pre.sum(0)
         ga, _ = _hidden_backward(aw, x16, hs_a, ((d_pre @ a_out_w) * (top_a > 0)).to(_BF16), B)
         flat = torch.cat([gr.reshape(-1) for gr in ga + [ga_out_w, ga_out_b] + gc + [gc_out_w, gc_out_b]])
-        return flat, torch.stack((critic_loss, actor_loss, q_a.mean(), reg))
+        return flat, torch.stack((c_loss, a_loss, q_a.mean(), reg))
 
     # torch.compile keeps its graphs on the function's code object, at most
     # ``recompile_limit`` of them, shared by every step this function makes: each step gets a

@@ -4,7 +4,8 @@
 (hand-written bf16) both end the same way: the gradients are averaged over the workers (one
 call of the agent's gradient reducer for both networks), then the optimiser steps, and each of
 the two is one timed phase (:data:`policies.timing.UPDATE_PHASES`). Both modules import this
-one, so that neither imports the other's internals.
+one, so that neither imports the other's internals; their losses come from
+:mod:`policies.ddpg_loss`.
 """
 
 from __future__ import annotations

@@ -28,8 +28,7 @@ print([k for k in vars(agent) if 'upd' in k.lower() or 'fast' in k.lower() or 'b
 f = agent._fast
 ag = agent
 o = ag.actor._orient
-spec = ug.StepSpec(ag.obs_dim, ag.goal_dim, f._rot6d, (o.start, o.stop) if o is not None else None,
-                   ag.cfg.gamma, ag.target_low, ag.target_high, ag.cfg.action_l2, ag.cfg.preact_reg)
+spec = ug.StepSpec(ag.obs_dim, ag.goal_dim, f._rot6d, (o.start, o.stop) if o is not None else None, ag.loss)
 f._refresh()
 args = f._graph_args(batch)
 fn = torch.compile(ug.make_step(spec), fullgraph=True, dynamic=False)
