@@ -8,11 +8,12 @@ joint targets for the arm's position servos, once per control period (0.04 s):
    ``max_rotation`` (rad) per period (rate limits), and stops advancing while it is more than
    ``target_leash`` away from what the IK has reached (no wind-up on unreachable targets);
 3. one differential-IK QP on a kinematic copy of the scene
-   (:func:`build_ik_model`): a :class:`mink.FrameTask` on site ``palm``, a
+   (:func:`.ik_model.build_ik_model`): a :class:`mink.FrameTask` on site ``palm``, a
    :class:`mink.PostureTask` toward a neutral arm posture, :class:`mink.ConfigurationLimit`,
    :class:`mink.VelocityLimit` (the Panda's joint velocity limits) and a
    :class:`mink.CollisionAvoidanceLimit` between the table and the hand geoms and arm links
-   (from ``panda_link2``: far targets folded the arm onto the table). With
+   (from ``panda_link2``: far targets fold the arm onto the table;
+   :class:`.table_limit.TableCollisionLimit`). With
    ``qp="mink"`` it is :func:`mink.solve_ik` with solver ``daqp``. The default ``qp="bounds"``
    builds the same QP in compiled code (:mod:`.ik_kernel`, tested equal to mink's) with the
    two limits as box bounds; near the table (table rows) daqp solves it; otherwise the box-only
@@ -30,6 +31,10 @@ The hand's joints are not IK variables: the IK model has the hand as rigid bodie
 each solve their poses are copied from the simulation (so the ShadowHand's wrist joints and the
 current finger posture are accounted for in the palm pose and in the table clearance).
 
+The tuning and input checks are :mod:`.controller_params`, the IK model :mod:`.ik_model`, the
+table limit :mod:`.table_limit`; this module re-exports their public names. The Pink backend
+(:mod:`.pink_controller`) has the same public methods (:class:`.controller_protocol.PalmController`).
+
 Example::
 
     model = load_scene("parallel_jaw", "cube")
@@ -44,14 +49,8 @@ Example::
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
-import copy
 import ctypes
 import math
-import numbers
-from functools import lru_cache
-from typing import NamedTuple
 
 import daqp
 import mink
@@ -59,186 +58,27 @@ import mujoco
 import numpy as np
 
 from . import ik_kernel as _k
-from .rotations import _numbers as _float_array  # (the one check: an array of numbers, or TypeError)
-from .rotations import matrix_from_rot6d
-from .scene import ARM_ACTUATORS, ARM_HOME, ARM_JOINTS, CONTROL_PERIOD, HAND_PREFIX, build_scene_spec, hand_info
+from .controller_params import (JOINT_RANGE_TOLERANCE, MIN_PALM_HEIGHT, PANDA_VELOCITY_LIMITS, ControllerParams,
+                                _ArmRange, _check_dt, _float_array, _is_rotation, _project_rotation)
+from .ik_model import (FINGER_SYNC_HEIGHT, _brake_table, _hand_bodies, _hand_sync_tables, _servo_gains,
+                       build_ik_model)
+from .scene import ARM_ACTUATORS, ARM_JOINTS, CONTROL_PERIOD, hand_info
+from .table_limit import TABLE_CLEAR_FROM, TableCollisionLimit, _make_table_limit, _table_broadphase
 
 __all__ = [
     "CONTROL_PERIOD",
+    "FINGER_SYNC_HEIGHT",
     "JOINT_RANGE_TOLERANCE",
     "MIN_PALM_HEIGHT",
     "PANDA_VELOCITY_LIMITS",
+    "TABLE_CLEAR_FROM",
     "ControllerParams",
     "PalmPoseController",
     "TableCollisionLimit",
     "build_ik_model",
 ]
 
-#: The Panda's joint velocity limits (rad/s), joints 1..7 (Franka datasheet).
-PANDA_VELOCITY_LIMITS = np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])
-#: Lowest palm-site height (m above the table) a target may ask for, per hand. The palm site of
-#: the parallel jaw is the point between the finger pads; those of the Barrett and Shadow hands
-#: are on the palm surface, so they never need to come closer to the table than this.
-MIN_PALM_HEIGHT = {"parallel_jaw": 0.012, "barrett": 0.03, "shadow": 0.03}
 _NO_ROWS = np.zeros((0, 7))
-#: The IK model's finger bodies are re-posed from the simulation while a hand geom's bounding
-#: sphere is less than this (m) above the table (they matter only for the table clearance).
-FINGER_SYNC_HEIGHT = 0.1
-#: The table limit keeps every collision geom of this body's subtree clear of the table (the
-#: arm links from the second, the mounts and the hand); links 0 and 1 turn about the vertical
-#: base axis: their height never changes.
-TABLE_CLEAR_FROM = "panda_link2"
-#: How far (rad) beyond its range an arm joint position given to a controller (``reset``, Pink's
-#: measured joints) may lie and still be taken, clipped to the range: a joint pressed into its
-#: end stop reads a little past it (``tests/test_joint_limits.py`` bounds that by 1 mrad).
-#: Farther is refused: the value is not a joint position of the arm.
-JOINT_RANGE_TOLERANCE = 0.01
-
-
-@dataclass(frozen=True)
-class ControllerParams:
-    """Tuning of :class:`PalmPoseController` (defaults are what the envs and scripts use)."""
-
-    max_translation: float = 0.05  #: rate limit of the tracked palm position, m per period
-    max_rotation: float = 0.3  #: rate limit of the tracked palm orientation, rad per period
-    target_leash: tuple[float, float] = (0.1, 0.6)  #: tracked target stops advancing beyond (m, rad)
-    position_cost: float = 1.0  #: FrameTask position cost (per m)
-    orientation_cost: float = 0.5  #: FrameTask orientation cost (per rad)
-    posture_cost: float = 1e-2  #: PostureTask cost (per rad): resolves the redundancy
-    lm_damping: float = 1e-2  #: FrameTask Levenberg-Marquardt damping (unreachable targets)
-    damping: float = 1e-6  #: global QP damping
-    limit_margin: float = 0.01  #: rad kept free from each joint limit by the IK
-    max_lead: float = 0.25  #: max |q_des - q_measured| (rad) per joint
-    #: Torque-limited arm servos: joint targets are pulled back so that each joint can stop this
-    #: far (rad) inside its range, given its measured velocity (:func:`.ik_kernel.brake`).
-    brake_margin: float = 0.008
-    velocity_feedforward: bool = True  #: ctrl = q_des + kv/kp * (IK joint velocity): no servo lag
-    collision_avoidance: bool = True  #: hand geoms vs the table (mink CollisionAvoidanceLimit)
-    table_clearance: float = 0.003  #: minimum hand-table distance (m) the IK keeps
-    collision_detection_distance: float = 0.03  #: distance (m) from which the limit is active
-    min_palm_height: float | None = None  #: None: :data:`MIN_PALM_HEIGHT` of the hand
-    neutral_posture: tuple[float, ...] = field(default_factory=lambda: tuple(ARM_HOME))
-    solver: str = "daqp"  #: QP solver (qpsolvers name) of the ``qp="mink"`` path
-    qp: str = "bounds"  #: ``"bounds"``: fast path of :meth:`PalmPoseController.solve`; ``"mink"``: mink.solve_ik
-
-    def __post_init__(self) -> None:
-        """Refuse values the controllers cannot use (TypeError for a wrong type, ValueError for
-        a wrong value, naming the field and the value): every number finite; the rate limits,
-        the leash, ``max_lead`` and the detection distance positive (the distance beyond
-        ``table_clearance``); costs, damping and margins not negative, the two frame-task costs
-        not both zero; ``neutral_posture`` 7 finite angles; the switches booleans; ``qp`` and
-        ``solver`` known names. The joint range checks (margins, posture) are the controllers'."""
-        for name in ("max_translation", "max_rotation", "max_lead", "collision_detection_distance"):
-            _param_number(name, getattr(self, name), positive=True)
-        for name in ("position_cost", "orientation_cost", "posture_cost", "lm_damping", "damping", "limit_margin",
-                     "brake_margin", "table_clearance"):
-            _param_number(name, getattr(self, name))
-        if self.position_cost == 0 and self.orientation_cost == 0:
-            raise ValueError("ControllerParams.position_cost and orientation_cost are both 0: the palm task "
-                             "would have no weight (the arm would never move toward the target)")
-        leash = self.target_leash
-        if isinstance(leash, (str, bytes)) or not hasattr(leash, "__len__") or len(leash) != 2:
-            raise TypeError(f"ControllerParams.target_leash must be 2 numbers (m, rad), got {leash!r}")
-        _param_number("target_leash[0]", leash[0], positive=True)
-        _param_number("target_leash[1]", leash[1], positive=True)
-        if not self.collision_detection_distance > self.table_clearance:
-            raise ValueError(f"ControllerParams.collision_detection_distance ({self.collision_detection_distance!r}) "
-                             f"must exceed table_clearance ({self.table_clearance!r})")
-        if self.min_palm_height is not None:
-            _param_number("min_palm_height", self.min_palm_height, low=-math.inf)
-        try:
-            posture = np.asarray(self.neutral_posture, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise TypeError(f"ControllerParams.neutral_posture must be 7 joint angles (rad), "
-                            f"got {self.neutral_posture!r}") from None
-        if posture.shape != (7,) or not np.all(np.isfinite(posture)):
-            raise ValueError(f"ControllerParams.neutral_posture must be 7 finite joint angles (rad), "
-                             f"got {self.neutral_posture!r}")
-        for name in ("velocity_feedforward", "collision_avoidance"):
-            if not isinstance(getattr(self, name), (bool, np.bool_)):
-                raise TypeError(f"ControllerParams.{name} must be True or False, got {getattr(self, name)!r}")
-        for name in ("qp", "solver"):
-            if not isinstance(getattr(self, name), str):
-                raise TypeError(f"ControllerParams.{name} must be a name (str), got {getattr(self, name)!r}")
-        if self.qp not in ("bounds", "mink"):
-            raise ValueError(f"ControllerParams.qp must be 'bounds' or 'mink', got {self.qp!r}")
-        if self.qp == "mink":  # (the solver of that path only; mink imports qpsolvers anyway)
-            import qpsolvers
-
-            if self.solver not in qpsolvers.available_solvers:
-                raise ValueError(f"ControllerParams.solver {self.solver!r} is not an installed qpsolvers solver "
-                                 f"(qp='mink'); expected one of {', '.join(sorted(qpsolvers.available_solvers))}")
-
-
-def _check_dt(dt: object) -> None:
-    """A solve's time step: a real number (TypeError), finite and ``> 0`` (ValueError). The
-    common case, a positive finite float, costs one type test and one comparison."""
-    if type(dt) is float and 0.0 < dt < math.inf:
-        return
-    if isinstance(dt, (bool, np.bool_)) or not isinstance(dt, numbers.Real):
-        raise TypeError(f"dt must be a time step in s (a number), got {dt!r}")
-    if not (0.0 < float(dt) < math.inf):
-        raise ValueError(f"dt must be a finite time step > 0 (s), got {dt!r}")
-
-
-def _param_number(name: str, value: object, positive: bool = False, low: float = 0.0) -> None:
-    """A :class:`ControllerParams` number: a real (not a bool), finite, ``>= low`` (``> 0``
-    with ``positive``); else TypeError / ValueError naming the field and the value."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        raise TypeError(f"ControllerParams.{name} must be a number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v) or (v <= 0.0 if positive else v < low):
-        want = "> 0" if positive else ("finite" if low == -math.inf else f">= {low:g}")
-        raise ValueError(f"ControllerParams.{name} must be a finite number{'' if want == 'finite' else ' ' + want}, "
-                         f"got {value!r}")
-
-
-class _ArmRange:
-    """The arm's joint range and the check of the joint positions a controller is given: 7
-    finite angles within the range to ``tol`` (:data:`JOINT_RANGE_TOLERANCE`), else a
-    ValueError naming the joint, its value and its range (TypeError for what is no array of
-    numbers). One comparison per bound when the values are good: cheap enough for every period."""
-
-    def __init__(self, lo: np.ndarray, hi: np.ndarray, tol: float = JOINT_RANGE_TOLERANCE) -> None:
-        self.lo, self.hi, self.tol = np.array(lo, dtype=np.float64), np.array(hi, dtype=np.float64), tol
-        self._lo_ok, self._hi_ok = self.lo - tol, self.hi + tol
-
-    def check(self, q: object, what: str, hint: str = "") -> np.ndarray:
-        """``q`` as a float64 array (7,) (not a copy when it is one), once checked."""
-        a = _float_array(q, what, "7 joint angles (rad)")
-        if a.shape != (7,):
-            raise ValueError(f"{what} must be 7 joint angles (rad), got shape {a.shape}: {q!r}")
-        if (a >= self._lo_ok).all() and (a <= self._hi_ok).all():
-            return a
-        i = int(np.flatnonzero(~((a >= self._lo_ok) & (a <= self._hi_ok)))[0])
-        v, joint = float(a[i]), ARM_JOINTS[i]
-        if not math.isfinite(v):
-            raise ValueError(f"{what}: {joint} (entry {i}) is {v}; joint angles must be finite{hint}")
-        raise ValueError(f"{what}: {joint} (entry {i}) = {v:.6g} rad is outside its range "
-                         f"[{self.lo[i]:.4f}, {self.hi[i]:.4f}] rad (by more than {self.tol:g} rad){hint}")
-
-    def check_params(self, p: ControllerParams) -> None:
-        """The parameters that depend on the range: ``limit_margin`` and ``brake_margin`` leave
-        room in every joint's range; ``neutral_posture`` lies within it."""
-        for name in ("limit_margin", "brake_margin"):
-            m = getattr(p, name)
-            tight = np.flatnonzero(self.lo + m >= self.hi - m)
-            if tight.size:
-                i = int(tight[0])
-                raise ValueError(f"ControllerParams.{name} = {m!r} leaves no room in the range of {ARM_JOINTS[i]} "
-                                 f"[{self.lo[i]:.4f}, {self.hi[i]:.4f}] rad")
-        _ArmRange(self.lo, self.hi, 0.0).check(p.neutral_posture, "ControllerParams.neutral_posture")
-
-
-def _project_rotation(rotation: np.ndarray) -> np.ndarray:
-    """``set_target``'s rotation (3, 3) that is not orthonormal, made one by Gram–Schmidt of its
-    first two columns (:func:`.rotations.matrix_from_rot6d`); ValueError where those columns
-    are zero or parallel (they span no plane: no palm orientation)."""
-    try:
-        return matrix_from_rot6d(np.concatenate((rotation[:, 0], rotation[:, 1])))
-    except ValueError:
-        raise ValueError("target rotation must be a rotation matrix, or a matrix whose first two columns are "
-                         f"non-zero and not parallel (the palm's x and y axes), got {rotation.tolist()!r}") from None
 
 
 def _check_data_of(model: mujoco.MjModel, data: mujoco.MjData) -> None:
@@ -269,300 +109,6 @@ def _check_scene(model: mujoco.MjModel) -> None:
             if mujoco.mj_name2id(model, getattr(mujoco.mjtObj, f"mjOBJ_{kind.upper()}"), name) < 0:
                 raise ValueError(f"model has no {kind} {name!r}: the controller needs a DextGen scene "
                                  "(dextgen_ctrl.scene.load_scene)")
-
-
-class _TableGeoms(NamedTuple):
-    """The compiled period's table broadphase (:func:`.ik_kernel.control_period`): the hand
-    geoms by their bounding spheres (also the finger sync's test), the arm links by their exact
-    lowest points (:func:`.ik_kernel.geoms_near`)."""
-
-    hand_geoms: np.ndarray  #: the table limit's hand geoms
-    hand_rbound: np.ndarray  #: their bounding-sphere radii
-    hand_lowest: np.ndarray  #: radius + detection distance
-    arm_i: np.ndarray  #: per arm geom: id, type, first mesh vertex, vertex count
-    arm_f: np.ndarray  #: per arm geom: bounding radius, size (3)
-    arm_vert: np.ndarray  #: the mesh vertices the arm geoms index
-
-
-class TableCollisionLimit(mink.CollisionAvoidanceLimit):
-    """mink's collision avoidance between the hand geoms and the table, made cheap.
-
-    Differences from :class:`mink.CollisionAvoidanceLimit` (its rows are tested equal):
-
-    * broadphase: a hand geom takes part only if its bounding sphere reaches below the table
-      top + ``collision_detection_distance`` (one compiled pass over the geom heights,
-      :func:`.ik_kernel.lowest`; mink's sphere test never culls anything against the large
-      table box); when none does, the limit is inactive;
-    * the distance of a hand geom to the table is the height of its lowest point over the
-      table top, and its row mink's contact normal Jacobian at that point, in closed form
-      (:func:`.ik_kernel.table_rows`: one compiled call for all geoms); only where that does
-      not hold (a lowest point not over the top face) ``mj_geomDistance`` measures, as mink
-      does, and the row comes from the hinges' anchors and axes (:func:`.ik_kernel.normal_row`).
-      The model must have hinge joints only (the IK model). Two departures from mink, both
-      where its rows are ambiguous or wrong: where a whole face or edge of a geom is level, the
-      witness point may be another point of it than ``mj_geomDistance``'s (the distance is the
-      same); a geom inside the table is always sent up through the top face (mink's shortest
-      way out can be down through the bottom face: see :func:`.ik_kernel.table_rows`);
-    * the bound is on the displacement (the QP variable of :func:`mink.solve_ik` is
-      ``dq = v dt``): ``-n^T J dq <= gain (d - d_min)``, so a geom never approaches the table
-      by more than ``gain`` times its free distance per solve (mink divides by ``dt``).
-    """
-
-    def __init__(self, model: mujoco.MjModel, hand_geoms: list[int], table: str = "table",
-                 gain: float = 0.85, minimum_distance_from_collisions: float = 0.003,
-                 collision_detection_distance: float = 0.03) -> None:
-        table_id = model.geom(table).id
-        super().__init__(model, [(hand_geoms, [table_id])], gain=gain,
-                         minimum_distance_from_collisions=minimum_distance_from_collisions,
-                         collision_detection_distance=collision_detection_distance)
-        if model.njnt != model.nv or np.any(model.jnt_type != mujoco.mjtJoint.mjJNT_HINGE):
-            raise NotImplementedError("TableCollisionLimit needs a model with hinge joints only")
-        pairs = np.array(self.geom_id_pairs, dtype=int).reshape(-1, 2)
-        self._g1, self._g2 = pairs[:, 0], pairs[:, 1]
-        self._hand_first = self._g1 != table_id  # the moving geom is geom 1 of the pair
-        self._hand = np.where(self._hand_first, self._g1, self._g2).astype(np.int64)
-        self._rbound = model.geom_rbound[self._hand].copy()
-        self._lowest = self._rbound + collision_detection_distance
-        self._table_top = float(model.geom_pos[table_id, 2] + model.geom_size[table_id, 2])
-        # which hinges move each hand geom (its body's ancestors)
-        self._ancestor = np.zeros((len(self._hand), model.nv), dtype=np.bool_)
-        for i, g in enumerate(self._hand):
-            b = int(model.geom_bodyid[g])
-            while b > 0:
-                self._ancestor[i, model.jnt_bodyid == b] = True
-                b = int(model.body_parentid[b])
-        # closed-form rows (ik_kernel.table_rows): geom shapes, mesh vertices, the table's top face
-        self._gtype = model.geom_type[self._hand].astype(np.int64)
-        self._gsize = model.geom_size[self._hand].copy()
-        mesh = np.where(self._gtype == int(mujoco.mjtGeom.mjGEOM_MESH), model.geom_dataid[self._hand], -1)
-        verts = [model.mesh_vert[model.mesh_vertadr[i]:model.mesh_vertadr[i] + model.mesh_vertnum[i]]
-                 for i in mesh if i >= 0]
-        self._mesh_vert = np.concatenate(verts).astype(np.float64) if verts else np.zeros((0, 3))
-        nums = np.array([model.mesh_vertnum[i] if i >= 0 else 0 for i in mesh], dtype=np.int64)
-        self._vert_num = nums
-        self._vert_adr = np.concatenate([[0], np.cumsum(nums)[:-1]]).astype(np.int64)
-        pos, size = model.geom_pos[table_id], model.geom_size[table_id]
-        self._table = _k.TL.fill(np.zeros(_k.TL.SIZE), complete=True, TOP=self._table_top,
-                                 XMIN=pos[0] - size[0], XMAX=pos[0] + size[0], YMIN=pos[1] - size[1],
-                                 YMAX=pos[1] + size[1], THICKNESS=2.0 * size[2], DETECT=collision_detection_distance,
-                                 MIN_DIST=minimum_distance_from_collisions, GAIN=gain)
-        # closed form only for a box table in the world body, axis-aligned
-        self._closed_form = (int(model.geom_type[table_id]) == int(mujoco.mjtGeom.mjGEOM_BOX)
-                             and int(model.geom_bodyid[table_id]) == 0
-                             and np.allclose(model.geom_quat[table_id], [1.0, 0.0, 0.0, 0.0]))
-        self._G = np.zeros((len(self._hand), model.nv))
-        self._h = np.zeros(len(self._hand))
-        self._witness = np.empty(6)  # mj_geomDistance's fromto (our own: not mink's private buffer)
-
-    @property
-    def table_top(self) -> float:
-        """Height of the table's top face (m)."""
-        return self._table_top
-
-    @property
-    def n_geoms(self) -> int:
-        """How many geoms the limit keeps off the table (hand and arm links): its most rows."""
-        return len(self._hand)
-
-    def rows(self, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """The first ``n`` rows ``(G, h)`` that :meth:`closed_form_rows` wrote (views)."""
-        return self._G[:n], self._h[:n]
-
-    def kernel_geoms(self) -> _TableGeoms:
-        """The geoms split into the hand's (bodies named ``hand/...``) and the arm links', in the
-        compiled period's form (:func:`.ik_kernel.control_period`)."""
-        ik = self.model
-        is_hand = np.array([ik.body(ik.geom_bodyid[g]).name.startswith(HAND_PREFIX) for g in self._hand], dtype=bool)
-        hand = (np.ascontiguousarray(self._hand[is_hand]), np.ascontiguousarray(self._rbound[is_hand]),
-                np.ascontiguousarray(self._lowest[is_hand]))
-        arm = ~is_hand
-        if not arm.any():
-            return _TableGeoms(*hand, np.zeros((0, 4), np.int64), np.zeros((0, 4)), np.zeros((0, 3)))
-        arm_i = np.stack([self._hand[arm], self._gtype[arm], self._vert_adr[arm], self._vert_num[arm]], axis=1)
-        arm_f = np.column_stack([self._rbound[arm], self._gsize[arm]])
-        return _TableGeoms(*hand, np.ascontiguousarray(arm_i.astype(np.int64)), np.ascontiguousarray(arm_f),
-                           self._mesh_vert)
-
-    def near(self, data: mujoco.MjData, height: float) -> bool:
-        """Whether a hand geom's bounding sphere is less than ``height`` above the table."""
-        return _k.lowest(data.geom_xpos, self._hand, self._rbound) < self._table_top + height
-
-    def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> mink.Constraint:
-        del dt  # the bound is on the displacement
-        data = configuration.data
-        if _k.lowest(data.geom_xpos, self._hand, self._lowest) >= self._table_top:
-            return mink.Constraint()
-        n = self.closed_form_rows(data)
-        if n >= 0:
-            return mink.Constraint(G=self._G[:n].copy(), h=self._h[:n].copy()) if n else mink.Constraint()
-        return self.measured_rows(data)
-
-    def closed_form_rows(self, data: mujoco.MjData) -> int:
-        """:func:`.ik_kernel.table_rows` into ``self._G``, ``self._h``: the number of rows, or
-        -1 where the closed form does not hold (then use :meth:`measured_rows`)."""
-        if not self._closed_form:
-            return -1
-        return _k.table_rows(data.geom_xpos, data.geom_xmat, self._hand, self._gtype, self._gsize, self._vert_adr,
-                             self._vert_num, self._mesh_vert, self._table, data.xanchor, data.xaxis,
-                             self._ancestor, self._G, self._h)
-
-    def measured_rows(self, data: mujoco.MjData) -> mink.Constraint:
-        """The rows from ``mj_geomDistance`` (mink's way), for every geom the broadphase keeps."""
-        top = self._table_top
-        z = data.geom_xpos[self._hand, 2] - self._lowest
-        rows, bounds = [], []
-        for idx in np.flatnonzero(z < top):
-            g1, g2 = int(self._g1[idx]), int(self._g2[idx])
-            dist = mujoco.mj_geomDistance(self.model, data, g1, g2, self.collision_detection_distance,
-                                          self._witness)
-            if dist >= self.collision_detection_distance:
-                continue
-            row = np.empty(self.model.nv)
-            _k.normal_row(self._witness, bool(self._hand_first[idx]), data.xanchor, data.xaxis,
-                          self._ancestor[idx], row)
-            rows.append(-row if dist >= 0 else row)
-            bounds.append(self.gain * max(dist - self.minimum_distance_from_collisions, 0.0))
-        if not rows:
-            return mink.Constraint()
-        return mink.Constraint(G=np.array(rows), h=np.array(bounds))
-
-
-def build_ik_model(hand: str) -> mujoco.MjModel:
-    """A fresh copy of :func:`_ik_model_template` (the controller edits its body poses)."""
-    return copy.deepcopy(_ik_model_template(hand))
-
-
-@lru_cache(maxsize=8)
-def _ik_model_template(hand: str) -> mujoco.MjModel:
-    """Kinematic copy of the scene for the IK: the arm's 7 joints are its only degrees of
-    freedom; the hand is a set of rigid bodies (their poses are set from the simulation by
-    :class:`PalmPoseController`); the world has the table and no object."""
-    spec = build_scene_spec(hand)
-    spec.compile()  # resolves the attached hand subtree, so its elements can be deleted
-    for group in (spec.actuators, spec.tendons, spec.equalities, spec.sensors, spec.pairs, spec.excludes):
-        for element in list(group):
-            spec.delete(element)
-    for joint in list(spec.joints):
-        if joint.name not in ARM_JOINTS:
-            spec.delete(joint)
-    model = spec.compile()
-    assert model.nv == len(ARM_JOINTS)
-    return model
-
-
-def _hand_bodies(model: mujoco.MjModel) -> list[str]:
-    return [model.body(b).name for b in range(model.nbody) if model.body(b).name.startswith(HAND_PREFIX)]
-
-
-def _make_table_limit(ik: mujoco.MjModel, p: ControllerParams) -> TableCollisionLimit | None:
-    """The table limit on the IK model (``None`` without ``collision_avoidance``): the hand's
-    collision geoms and those of the arm links that can swing down to the table."""
-    if not p.collision_avoidance:
-        return None
-    hand_geoms = [g for g in range(ik.ngeom) if ik.geom_contype[g] != 0
-                  and ik.body(ik.geom_bodyid[g]).name.startswith(HAND_PREFIX)]
-    # The arm links keep clear of the table too: far or absurd targets fold the arm onto the
-    # table, and the contact (kN against the stiff servos) pushed a joint past its limit
-    # (tests/test_joint_limits.py).
-    moving = _subtree(ik, ik.body(TABLE_CLEAR_FROM).id)
-    arm_geoms = [g for g in range(ik.ngeom) if ik.geom_contype[g] != 0 and g not in hand_geoms
-                 and int(ik.geom_bodyid[g]) in moving]
-    return TableCollisionLimit(ik, hand_geoms + arm_geoms, minimum_distance_from_collisions=p.table_clearance,
-                               collision_detection_distance=p.collision_detection_distance)
-
-
-class _HandSync(NamedTuple):
-    """What :func:`.ik_kernel.sync_hand` reads to pose the IK model's moving hand bodies."""
-
-    chain: list[tuple[int, int, int]]  #: (sim body, sim parent, IK body) between flange and palm site
-    chain_f: np.ndarray  #: per chain body: hinge axis, anchor, body pos and quat at angle 0
-    chain_i: np.ndarray  #: per chain body: its actuator, its IK body
-    fing_i: np.ndarray  #: per finger body: sim body, sim parent, IK body
-
-
-def _hand_sync_tables(model: mujoco.MjModel, ik: mujoco.MjModel) -> _HandSync:
-    """The hand bodies that move relative to their parent in the simulation (they carry
-    joints); their relative poses are set in the IK model before each solve. Those between the
-    flange and the palm site (the ShadowHand's wrist) at their actuators' targets; the fingers
-    as measured while the hand is within :data:`FINGER_SYNC_HEIGHT` of the table (their poses
-    only matter for the table clearance)."""
-    palm_chain: set[int] = set()
-    b = int(model.site_bodyid[model.site("palm").id])
-    while b > 0:
-        palm_chain.add(b)
-        b = int(model.body_parentid[b])
-    chain: list[tuple[int, int, int]] = []
-    fingers: list[tuple[int, int]] = []
-    for n in _hand_bodies(ik):
-        sid = model.body(n).id
-        if model.body_jntnum[sid] == 0:
-            continue
-        if sid in palm_chain:
-            chain.append((sid, int(model.body_parentid[sid]), ik.body(n).id))
-        else:
-            fingers.append((sid, ik.body(n).id))
-    fing_sim = np.array([f[0] for f in fingers], dtype=np.int64)
-    fing_i = np.stack([fing_sim, model.body_parentid[fing_sim], [f[1] for f in fingers]],
-                      axis=1).astype(np.int64).reshape(-1, 3)
-    chain_f, chain_i = _palm_chain_hinges(model, chain)
-    return _HandSync(chain, chain_f, chain_i, fing_i)
-
-
-def _palm_chain_hinges(model: mujoco.MjModel, chain: list[tuple[int, int, int]]) -> tuple[np.ndarray, np.ndarray]:
-    """Packed palm-chain bodies for :func:`.ik_kernel.sync_hand`: per body its hinge axis,
-    anchor and pose at angle 0, and its actuator and IK body. Each has one hinge driven by a
-    position actuator and is posed at the actuator's target (ctrl), not at the measured angle:
-    following a weak wrist servo's measured angle closes a loop (arm moves -> wrist swings ->
-    IK chases it) that oscillates."""
-    act_of_joint = {int(model.actuator_trnid[a, 0]): a for a in range(model.nu)
-                    if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT}
-    chain_act, axes, anchors = [], [], []
-    for sid, _, _ in chain:
-        j = int(model.body_jntadr[sid])
-        if (model.body_jntnum[sid] != 1 or model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE
-                or j not in act_of_joint):
-            raise NotImplementedError(f"palm-chain body {model.body(sid).name!r} needs one actuated hinge")
-        axes.append(model.jnt_axis[j])
-        anchors.append(model.jnt_pos[j])
-        chain_act.append(act_of_joint[j])
-    sim_ids = [c[0] for c in chain]
-    chain_f = np.hstack([np.array(axes, dtype=float).reshape(-1, 3), np.array(anchors, dtype=float).reshape(-1, 3),
-                         model.body_pos[sim_ids].reshape(-1, 3), model.body_quat[sim_ids].reshape(-1, 4)])
-    chain_i = np.array([(a, c[2]) for a, c in zip(chain_act, chain)], dtype=np.int64).reshape(-1, 2)
-    return chain_f, chain_i
-
-
-def _table_broadphase(tl: TableCollisionLimit | None) -> _TableGeoms:
-    """The table limit's geoms for the compiled period (empty without a limit)."""
-    if tl is None:
-        no_dq = np.zeros(0)
-        return _TableGeoms(np.zeros(0, dtype=np.int64), no_dq, no_dq, np.zeros((0, 4), np.int64),
-                           np.zeros((0, 4)), np.zeros((0, 3)))
-    return tl.kernel_geoms()
-
-
-def _servo_gains(model: mujoco.MjModel, act: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(kp, kv) of the arm's position servos: ``force = kp (ctrl - q) - kv qdot``."""
-    return model.actuator_gainprm[act, 0], -model.actuator_biasprm[act, 2]
-
-
-def _brake_table(model: mujoco.MjModel, jnt: np.ndarray, act: np.ndarray,
-                 margin: float) -> tuple[np.ndarray, bool]:
-    """The constants of :func:`.ik_kernel.brake` per arm joint (servo gains, torque limit,
-    physics step and steps per period, the range ``margin`` inside the joint limits, an
-    inertia floor), and whether any servo is torque-limited (only those are braked)."""
-    kp, kv = _servo_gains(model, act)
-    dof = model.jnt_dofadr[jnt]
-    limited = (model.actuator_forcelimited[act] == 1) | (
-        (model.actuator_forcelimited[act] == 2) & (model.actuator_forcerange[act, 1] > 0))
-    tau = np.where(limited, np.minimum(-model.actuator_forcerange[act, 0], model.actuator_forcerange[act, 1]), np.inf)
-    B = np.zeros((7, _k.BL.SIZE))
-    B[:, _k.BL.KP], B[:, _k.BL.KV], B[:, _k.BL.TAU] = kp, kv, tau
-    B[:, _k.BL.DT], B[:, _k.BL.NSUB] = model.opt.timestep, round(CONTROL_PERIOD / model.opt.timestep)
-    rng = model.jnt_range[jnt]
-    B[:, _k.BL.LO], B[:, _k.BL.HI] = rng[:, 0] + margin, rng[:, 1] - margin
-    B[:, _k.BL.MIN_INERTIA] = np.maximum(model.dof_armature[dof], 1e-3)
-    return B, bool(np.any(np.isfinite(tau)))
 
 
 class PalmPoseController:
@@ -1028,30 +574,9 @@ def _check_arguments(model: object, data: object, hand: object, params: object) 
     _check_scene(model)
 
 
-def _subtree(model: mujoco.MjModel, root: int) -> set[int]:
-    """The ids of body ``root`` and of all its descendants."""
-    out = {root}
-    for b in range(root + 1, model.nbody):  # (MuJoCo numbers a parent before its children)
-        if int(model.body_parentid[b]) in out:
-            out.add(b)
-    return out
-
-
 def _as_slice(idx: np.ndarray) -> slice | np.ndarray:
     """``idx`` as a slice when it is a contiguous increasing run (views instead of copies)."""
     idx = np.asarray(idx, dtype=int)
     if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
         return slice(int(idx[0]), int(idx[0]) + idx.size)
     return idx
-
-
-def _is_rotation(r: list[list[float]], tol: float = 1e-6) -> bool:
-    """``|det R - 1| <= tol`` and ``max |R^T R - I| <= tol`` (scalar arithmetic, R as nested lists)."""
-    (a, b, c), (d, e, f), (g, h, i) = r
-    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
-    if abs(det - 1.0) > tol:
-        return False
-    # columns u = (a, d, g), v = (b, e, h), w = (c, f, i)
-    return (abs(a * a + d * d + g * g - 1.0) <= tol and abs(b * b + e * e + h * h - 1.0) <= tol
-            and abs(c * c + f * f + i * i - 1.0) <= tol and abs(a * b + d * e + g * h) <= tol
-            and abs(a * c + d * f + g * i) <= tol and abs(b * c + e * f + h * i) <= tol)

@@ -2,7 +2,7 @@
 
 :class:`PinkPalmPoseController` is :class:`~dextgen_ctrl.controller.PalmPoseController` without
 MuJoCo: ``set_target(pos, R)``, ``step()``, ``reset(q_arm)``, ``anchor_to_palm()``, the same
-:class:`~dextgen_ctrl.controller.ControllerParams` (rate limits, leash, weights, limits, table
+:class:`~dextgen_ctrl.controller_params.ControllerParams` (rate limits, leash, weights, limits, table
 clearance) and the same period:
 
 1. the commanded palm height is clamped to ``min_palm_height``;
@@ -48,10 +48,12 @@ from pink.limits import ConfigurationLimit, Limit, VelocityLimit
 from pink.tasks import FrameTask, PostureTask
 
 from . import ik_kernel as _k
-from .controller import CONTROL_PERIOD, MIN_PALM_HEIGHT, PANDA_VELOCITY_LIMITS, ControllerParams, _ArmRange
-from .controller import _check_dt, _float_array, _project_rotation
+from .controller_params import MIN_PALM_HEIGHT, PANDA_VELOCITY_LIMITS, ControllerParams, _ArmRange
+from .controller_params import _check_dt, _float_array, _project_rotation
+from .controller_protocol import PalmController
 from .pin_model import PinRobot, build_pin_robot
-from .scene import hand_info
+from .scene import CONTROL_PERIOD, hand_info
+from .table_limit import TABLE_GAIN, _near_geoms, limit_block
 
 __all__ = ["BACKENDS", "ArmInterface", "PinkPalmPoseController", "TableClearanceLimit", "make_controller"]
 
@@ -73,7 +75,8 @@ class ArmInterface(Protocol):
 class TableClearanceLimit(Limit):
     """Keep the hand and arm-link geoms (:class:`.pin_model.TableGeometry`) above the table top.
 
-    The rows are those of the MuJoCo path's table limit in closed form (:func:`.ik_kernel.table_rows`):
+    The rows are those of the MuJoCo path's table limit in closed form (:func:`.ik_kernel.table_rows`,
+    with :mod:`.table_limit`'s table block, gain and broadphase of posed geoms):
     per geom whose lowest point is within ``detection_distance`` of the top,
     ``-dz/dq dq <= gain max(d - d_min, 0)`` on the displacement (Pink's QP variable). Geoms
     whose bounding sphere is above the detection distance are culled first. Where the closed
@@ -81,13 +84,11 @@ class TableClearanceLimit(Limit):
     measures with ``mj_geomDistance``; here that geom gets no row (there is no table there).
     """
 
-    def __init__(self, robot: PinRobot, gain: float = 0.85, minimum_distance: float = 0.003,
+    def __init__(self, robot: PinRobot, gain: float = TABLE_GAIN, minimum_distance: float = 0.003,
                  detection_distance: float = 0.03) -> None:
         g = robot.table
         self.geometry = g
-        self.table = g.table.copy()
-        self.table[_k.TL.DETECT], self.table[_k.TL.MIN_DIST], self.table[_k.TL.GAIN] = (
-            detection_distance, minimum_distance, gain)
+        self.table = limit_block(g.table, detection_distance, minimum_distance, gain)
         self._top = float(g.table[_k.TL.TOP])
         self._frames = np.unique(g.frame)
         # per frame: the farthest a geom's bounding sphere reaches from the frame origin
@@ -178,42 +179,17 @@ class TableClearanceLimit(Limit):
         return G, rows[1].copy()
 
 
-@njit(cache=True)
-def _near_geoms(fpose: np.ndarray, geom_row: np.ndarray, gpos: np.ndarray, grot: np.ndarray, rbound: np.ndarray,
-                limit: float, xpos: np.ndarray, xmat: np.ndarray, sel: np.ndarray) -> int:
-    """World poses (``xpos``, row-major ``xmat``) of the geoms whose frame pose is given (row
-    ``geom_row[k]`` of ``fpose``; NaN: the frame is far from the table) and whose bounding sphere
-    reaches below ``limit``; their indices into ``sel``. Returns how many."""
-    n = 0
-    for k in range(geom_row.shape[0]):
-        r = geom_row[k]
-        if fpose[r, 0] != fpose[r, 0]:
-            continue
-        for i in range(3):
-            xpos[k, i] = fpose[r, 9 + i] + (fpose[r, 3 * i] * gpos[k, 0] + fpose[r, 3 * i + 1] * gpos[k, 1]
-                                            + fpose[r, 3 * i + 2] * gpos[k, 2])
-        if xpos[k, 2] - rbound[k] >= limit:
-            continue
-        for i in range(3):
-            for j in range(3):
-                xmat[k, 3 * i + j] = (fpose[r, 3 * i] * grot[k, 0, j] + fpose[r, 3 * i + 1] * grot[k, 1, j]
-                                      + fpose[r, 3 * i + 2] * grot[k, 2, j])
-        sel[n] = k
-        n += 1
-    return n
-
-
 class PinkPalmPoseController:
     """Tracks a commanded palm pose (frame ``palm``) with the arm, by Pink differential IK.
 
     Args:
         hand: ``parallel_jaw``, ``barrett`` or ``shadow``.
-        params: tuning, the MuJoCo controller's :class:`~dextgen_ctrl.controller.ControllerParams`
+        params: tuning, the MuJoCo controller's :class:`~dextgen_ctrl.controller_params.ControllerParams`
             (``qp``, ``solver`` and ``brake_margin`` do not apply).
         arm: where ``step()`` reads the measured joints and sends the targets (optional).
             Each joint position read (as those given to :meth:`reset` and :meth:`set_measured`)
             must be finite and within the joint range to
-            :data:`~dextgen_ctrl.controller.JOINT_RANGE_TOLERANCE` (ValueError naming the joint).
+            :data:`~dextgen_ctrl.controller_params.JOINT_RANGE_TOLERANCE` (ValueError naming the joint).
         servo_lag: ``kv/kp`` (s) per arm joint of position servos, for the velocity
             feed-forward: 7 finite numbers ``>= 0``; ``None``: the targets are ``q_des``.
 
@@ -320,7 +296,7 @@ class PinkPalmPoseController:
     def set_measured(self, q_arm: np.ndarray) -> None:
         """The measured arm joints (rad, (7,)) the next period starts from (without an ``arm``):
         finite and within the joint range to
-        :data:`~dextgen_ctrl.controller.JOINT_RANGE_TOLERANCE`, else ValueError."""
+        :data:`~dextgen_ctrl.controller_params.JOINT_RANGE_TOLERANCE`, else ValueError."""
         self._q_meas[:] = self._range.check(q_arm, "q_arm")
 
     def set_hand_configuration(self, q_hand: np.ndarray) -> None:
@@ -341,7 +317,7 @@ class PinkPalmPoseController:
         """Restart from the arm configuration ``q_arm`` (rad, (7,); default: read from ``arm``).
 
         ``q_arm`` must be 7 finite angles within the joint ranges to
-        :data:`~dextgen_ctrl.controller.JOINT_RANGE_TOLERANCE` (ValueError naming the joint and
+        :data:`~dextgen_ctrl.controller_params.JOINT_RANGE_TOLERANCE` (ValueError naming the joint and
         its range, as the MuJoCo path), and the controller starts from it clipped to the ranges.
         ``q_des``, the tracked and the commanded pose are set to that configuration's palm pose;
         the measured joints are taken to be ``q_arm`` and, with an ``arm``, it is sent as the
@@ -461,7 +437,7 @@ class PinkPalmPoseController:
         _add_frame_objective(jlog, J, e, _weights(ft.cost, 6), float(ft.gain), float(ft.lm_damping), H, c)
 
     def _read_arm(self) -> np.ndarray:
-        """The arm's joint positions, checked (:class:`~dextgen_ctrl.controller._ArmRange`)."""
+        """The arm's joint positions, checked (:class:`~dextgen_ctrl.controller_params._ArmRange`)."""
         return self._range.check(self.arm.read_joint_positions(), "arm.read_joint_positions()")
 
     def _update(self, q_arm: np.ndarray) -> None:
@@ -582,11 +558,11 @@ def _quat_to_mat(q: np.ndarray) -> np.ndarray:
 
 
 def make_controller(hand: str, backend: str = "mink", *, model=None, data=None, params: ControllerParams | None = None,
-                    arm: ArmInterface | None = None, servo_lag: np.ndarray | None = None):
+                    arm: ArmInterface | None = None, servo_lag: np.ndarray | None = None) -> PalmController:
     """A palm-pose controller by backend name: ``"mink"`` (:class:`~dextgen_ctrl.controller.PalmPoseController`
     on the MuJoCo ``model`` and ``data``) or ``"pink"`` (:class:`PinkPalmPoseController`, with ``arm``
-    and ``servo_lag``). An argument the backend does not use is refused (ValueError), as are
-    bad arguments (each backend's checks)."""
+    and ``servo_lag``), either a :class:`.controller_protocol.PalmController`. An argument the
+    backend does not use is refused (ValueError), as are bad arguments (each backend's checks)."""
     if backend == "mink":
         if model is None or data is None:
             raise ValueError("backend 'mink' needs the MuJoCo model and data")
