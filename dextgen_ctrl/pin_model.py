@@ -30,7 +30,6 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from . import ik_kernel as _k
 from .assets import panda_urdf_path
 from .scene import ARM_JOINTS, HAND_PREFIX, hand_info, hand_spec, hand_xml, load_scene
 
@@ -171,19 +170,11 @@ def _pin_frame_of_body(model: pin.Model, mj_body: str) -> int:
 
 def _table_geometry(model: pin.Model, hand: str) -> TableGeometry:
     """The MuJoCo controller's table-limit geoms (same selection) on Pinocchio frames."""
-    from .controller import TABLE_CLEAR_FROM, build_ik_model
+    from .ik_model import build_ik_model
+    from .table_limit import table_box, table_limit_geoms
 
     ik = build_ik_model(hand)
-    hand_g = [g for g in range(ik.ngeom) if ik.geom_contype[g] != 0
-              and ik.body(ik.geom_bodyid[g]).name.startswith(HAND_PREFIX)]
-    root = ik.body(TABLE_CLEAR_FROM).id
-    moving = {root}
-    for b in range(root + 1, ik.nbody):
-        if int(ik.body_parentid[b]) in moving:
-            moving.add(b)
-    arm_g = [g for g in range(ik.ngeom) if ik.geom_contype[g] != 0 and g not in hand_g
-             and int(ik.geom_bodyid[g]) in moving]
-    geoms = hand_g + arm_g
+    geoms = table_limit_geoms(ik)
     frames = np.array([_pin_frame_of_body(model, ik.body(ik.geom_bodyid[g]).name) for g in geoms], dtype=np.int64)
     rot = np.zeros((len(geoms), 9))
     for i, g in enumerate(geoms):
@@ -203,12 +194,7 @@ def _table_geometry(model: pin.Model, hand: str) -> TableGeometry:
     if not (int(ik.geom_type[t]) == int(mujoco.mjtGeom.mjGEOM_BOX) and int(ik.geom_bodyid[t]) == 0
             and np.allclose(ik.geom_quat[t], [1, 0, 0, 0])):
         raise NotImplementedError("the table limit needs an axis-aligned box table in the world body")
-    table = np.zeros(_k.TL.SIZE)
-    pos, size = ik.geom_pos[t], ik.geom_size[t]
-    table[_k.TL.TOP] = pos[2] + size[2]
-    table[_k.TL.XMIN], table[_k.TL.XMAX] = pos[0] - size[0], pos[0] + size[0]
-    table[_k.TL.YMIN], table[_k.TL.YMAX] = pos[1] - size[1], pos[1] + size[1]
-    table[_k.TL.THICKNESS] = 2.0 * size[2]
+    table = table_box(ik, t)
     return TableGeometry(
         frame=frames, pos=ik.geom_pos[geoms].copy(), rot=rot.reshape(-1, 3, 3), gtype=gtype,
         size=ik.geom_size[geoms].copy(), rbound=ik.geom_rbound[geoms].copy(),
