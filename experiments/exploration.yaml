@@ -34,6 +34,10 @@ arms:
     config: configs/parallel_jaw_cube.yaml
     env_id: DextGen/BarrettSphere-v2
     set: {noise_type: uniform}
+  - name: parameter_noise
+    config: configs/parallel_jaw_cube.yaml
+    env_id: DextGen/BarrettSphere-v2
+    set: {noise_type: parameter}
   - name: grasped_start_demos_bc
     config: configs/parallel_jaw_cube.yaml
     env_id: DextGen/BarrettSphere-v2

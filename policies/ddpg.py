@@ -55,7 +55,7 @@ from . import distributed as D
 from .checks import FieldChecks
 from .ddpg_loss import LossSettings, actor_loss, bc_loss, critic_loss, regulariser, td_target
 from .fast_update import PRECISIONS, BF16Update, resolve_precision
-from .noise import NOISE_TYPES, make_noise
+from .noise import NOISE_TYPES, ParameterNoise, make_noise
 from .host_actor import HostActor
 from .networks import Actor, Critic, HeadSpec
 from .normalizer import Normalizer
@@ -225,6 +225,10 @@ class DDPGAgent:
         self.g_norm = Normalizer(goal_dim, self.cfg.norm_eps, self.cfg.clip_obs, goal_raw_indices, self.device)
         self._host = HostActor(self.actor, self.o_norm, self.g_norm) if self.device.type == "cpu" else None
         self.noise = make_noise(self.cfg.noise_type, self.cfg.noise_eps, self.cfg.ou_theta)
+        if isinstance(self.noise, ParameterNoise) and self._host is None:
+            raise ValueError("noise_type 'parameter' perturbs the numpy actor of CPU rollouts: it needs device 'cpu', "
+                             f"got {self.device.type!r}")
+        self._perturbed: list | None = None  #: this episode's perturbed actor weights (noise_type 'parameter')
         self.noise_scale = head_noise_scale(self.heads, self.cfg.head_noise)
         self._set_action_bounds(action_low, action_high)
         #: the losses' constants (both updates read these, not ``cfg``)
@@ -279,7 +283,14 @@ class DDPGAgent:
             a = self._host(obs, goal)
             if not explore:
                 return a
-            noise = self.noise.sample(rng, a.shape[0], self.act_dim)
+            if isinstance(self.noise, ParameterNoise):
+                if self._perturbed is None:
+                    raise RuntimeError("noise_type 'parameter': call reset_noise(n, rng) at each episode start")
+                a_pert = self._host(obs, goal, self._perturbed)
+                self.noise.observe(a, a_pert)
+                noise = a_pert - a  # the perturbed actor's actions, as a noise head_noise can scale
+            else:
+                noise = self.noise.sample(rng, a.shape[0], self.act_dim)
             return self._host.explore(a, self.cfg.noise_eps, self.cfg.random_eps, rng, noise=noise,
                                       scale=self.noise_scale)
         o = torch.as_tensor(np.asarray(obs, np.float32), device=self.device)
@@ -297,9 +308,17 @@ class DDPGAgent:
             a = self.actor.project(a)
         return a.cpu().numpy()
 
-    def reset_noise(self, n: int) -> None:
-        """New episodes in ``n`` envs: correlated noise (``noise_type: ou``) starts afresh."""
-        self.noise.reset(n, self.act_dim)
+    def reset_noise(self, n: int, rng: np.random.Generator | None = None) -> None:
+        """New episodes in ``n`` envs: correlated noise (``noise_type: ou``) starts afresh; the
+        parameter noise adapts its scale to the last episodes and perturbs the actor anew
+        (drawn from ``rng``, which it needs)."""
+        if isinstance(self.noise, ParameterNoise):
+            if rng is None:
+                raise ValueError("noise_type 'parameter': reset_noise needs the rollout's rng")
+            self.noise.adapt()
+            self._perturbed = self.noise.perturb(self._host.layers(), rng)
+        else:
+            self.noise.reset(n, self.act_dim)
 
     # -- learning ---------------------------------------------------------------------
     def batch_to_torch(self, batch: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:

@@ -48,12 +48,19 @@ class HostActor:
         self._linears = list(actor.net[::2])
         self._rot6d = [(h.start, h.stop) for h in actor.heads if h.kind == "rot6d"]
 
-    def __call__(self, obs: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        """Greedy actions ``(n, act_dim)`` (normalised units) for ``obs (n, .)``, ``goal (n, .)``."""
+    def layers(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The actor's ``(weight, bias)`` per linear layer, as numpy views of its parameters."""
+        return [(lin.weight.detach().numpy(), lin.bias.detach().numpy()) for lin in self._linears]
+
+    def __call__(self, obs: np.ndarray, goal: np.ndarray,
+                 layers: list[tuple[np.ndarray, np.ndarray]] | None = None) -> np.ndarray:
+        """Greedy actions ``(n, act_dim)`` (normalised units) for ``obs (n, .)``, ``goal (n, .)``;
+        with ``layers`` (:meth:`layers`' shapes), those weights in place of the actor's."""
         h = np.concatenate((self.o_norm.normalize(obs), self.g_norm.normalize(goal)), axis=-1)
-        last = len(self._linears) - 1
-        for i, lin in enumerate(self._linears):
-            h = h @ lin.weight.detach().numpy().T + lin.bias.detach().numpy()
+        layers = self.layers() if layers is None else layers
+        last = len(layers) - 1
+        for i, (w, b) in enumerate(layers):
+            h = h @ w.T + b
             if i < last:
                 np.maximum(h, 0.0, out=h)
         return self._orthonormalise(np.tanh(h))

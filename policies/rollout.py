@@ -191,7 +191,7 @@ def rollout(
     seeds = seeds or [None] * n
     first = [e.reset(seed=s)[0] for e, s in zip(envs, seeds)]
     if explore:
-        agent.reset_noise(n)  # correlated noise starts afresh with the episodes
+        agent.reset_noise(n, rng)  # correlated noise starts afresh, the parameter noise draws anew
     od, gd = first[0]["observation"].size, first[0]["desired_goal"].size
     obs = np.zeros((n, T + 1, od), np.float32)
     ag = np.zeros((n, T + 1, gd), np.float32)

@@ -100,3 +100,59 @@ def test_head_noise_names_a_head_of_the_action() -> None:
         validate_config(TrainConfig.from_dict({"head_noise": {"hand": 1.5}}))
     with pytest.raises(ValueError, match="head_noise"):
         validate_config(TrainConfig.from_dict({"head_noise": {"hand": True}}))
+
+
+def _param_agent(noise_eps: float = 0.2, head_noise: dict | None = None) -> DDPGAgent:
+    heads = [HeadSpec("translation", 0, 3, "tanh"), HeadSpec("hand", 3, 5, "tanh")]
+    return DDPGAgent(4, 3, heads, -np.ones(5), np.ones(5),
+                     AgentConfig(hidden=[16, 16], noise_type="parameter", noise_eps=noise_eps, random_eps=0.0,
+                                 head_noise=head_noise or {}), device="cpu")
+
+
+def test_parameter_noise_is_one_perturbed_policy_per_episode() -> None:
+    a = _param_agent()
+    obs = np.random.default_rng(0).normal(size=(32, 4)).astype(np.float32)
+    goal = np.zeros((32, 3), np.float32)
+    rng = np.random.default_rng(3)
+    with pytest.raises(RuntimeError, match="reset_noise"):
+        a.act(obs, goal, explore=True, rng=rng)
+    with pytest.raises(ValueError, match="rng"):
+        a.reset_noise(32)
+    greedy = a.act(obs, goal)
+    a.reset_noise(32, rng)
+    first = a.act(obs, goal, explore=True, rng=rng)
+    again = a.act(obs, goal, explore=True, rng=rng)
+    np.testing.assert_array_equal(first, again)  # the same state, the same action within an episode
+    assert np.abs(first - greedy).mean() > 1e-3  # ... which is not the greedy one
+    a.reset_noise(32, rng)
+    assert np.abs(a.act(obs, goal, explore=True, rng=rng) - first).mean() > 1e-3  # a new policy each episode
+    np.testing.assert_array_equal(a.act(obs, goal), greedy)  # the actor's own weights are untouched
+
+
+def test_parameter_noise_adapts_its_scale_to_the_target_distance() -> None:
+    for target in (0.05, 0.3):
+        a = _param_agent(noise_eps=target)
+        rng = np.random.default_rng(0)
+        obs = rng.normal(size=(64, 4)).astype(np.float32)
+        goal = np.zeros((64, 3), np.float32)
+        dists = []
+        for _ in range(600):
+            a.reset_noise(64, rng)
+            a.act(obs, goal, explore=True, rng=rng)
+            dists.append(a.noise.distance())
+        assert np.median(dists[-200:]) == pytest.approx(target, rel=0.35), target
+
+
+def test_parameter_noise_respects_head_noise_and_needs_the_cpu() -> None:
+    a = _param_agent(head_noise={"hand": 0.0})
+    obs = np.random.default_rng(0).normal(size=(32, 4)).astype(np.float32)
+    goal = np.zeros((32, 3), np.float32)
+    rng = np.random.default_rng(1)
+    greedy = a.act(obs, goal)
+    a.reset_noise(32, rng)
+    noisy = a.act(obs, goal, explore=True, rng=rng)
+    np.testing.assert_allclose(noisy[:, 3:], greedy[:, 3:], atol=1e-6)
+    assert np.abs(noisy[:, :3] - greedy[:, :3]).mean() > 1e-3
+    validate_config(TrainConfig.from_dict({"noise_type": "parameter"}))
+    with pytest.raises(ValueError, match="noise_eps"):
+        validate_config(TrainConfig.from_dict({"noise_type": "parameter", "noise_eps": -0.1}))
