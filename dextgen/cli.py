@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
-import dextgen_ctrl  # noqa: F401  (as before the move: registers the DextGen/... envs, chooses MUJOCO_GL)
+import dextgen_ctrl  # noqa: F401  (registers the DextGen/... envs, chooses MUJOCO_GL before mujoco is imported)
 from policies.jsonout import dumps as finite_json  # (no NaN in printed JSON)
 from dextgen_common.flags import json_dict
 

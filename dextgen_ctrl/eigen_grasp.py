@@ -85,13 +85,14 @@ class EigenGrasp:
 #: clipped to ``[-1, 1]``. The closed weights and the palm's offsets (``palm_offset``,
 #: ``palm_normal_offset``, ``grasp_height``) are the mean of :func:`~dextgen_ctrl.eigen_grasp_search.search_closed_weights` with
 #: the hold objective (8 iterations of 10 candidates, 6 high-goal seeds from ``[10**6, 2 * 10**6)``
-#: each, ``seed=1``, started from the earlier lift-scored grasp): the palm 1.7 cm lower; the
-#: thumb and index distal phalanges still pinch the sphere, but it stays 3.0-3.4 cm under the palm
-#: through the carry, where the earlier grasp let it sink from 4.4 to 6 cm and fall within ~7
-#: carry steps (``docs/results/shadow_eigen_grasp.md``). Set by hand after the search: ``lift_height`` 0.07 m (the sphere
-#: sinks ~2 cm in the hand while the palm rises, so a 5 cm palm lift left it short of 3 cm before
-#: a carry to a goal on the table), and the carry and hold at 0.02 m a period (at the pinch's 0.03
-#: the sphere slid out of the fingers when the carry stopped at a high goal).
+#: each, ``seed=1``, started from the grasp the lift objective scores best): the palm 1.7 cm lower
+#: than that one's; the thumb and index distal phalanges pinch the sphere and it stays 3.0-3.4 cm
+#: under the palm through the carry, where the lift-scored grasp lets it sink from 4.4 to 6 cm and
+#: fall within ~7 carry steps (``docs/results/shadow_eigen_grasp.md``). Set by hand on top of the
+#: search: ``lift_height`` 0.07 m (the sphere sinks ~2 cm in the hand while the palm rises, so a
+#: 5 cm palm lift leaves it short of 3 cm before a carry to a goal on the table), and the carry and
+#: hold at 0.02 m a period (at the pinch's 0.03 the sphere slides out of the fingers when the carry
+#: stops at a high goal).
 _SHADOW_SPHERE_EIG7 = EigenGrasp(
     spec=dataclasses.replace(env_grasp_spec("shadow", "sphere"), palm_offset=(-0.076, 0.031),
                              palm_normal_offset=-0.049, grasp_height=-0.029, lift_height=0.07,

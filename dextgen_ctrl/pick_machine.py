@@ -105,8 +105,9 @@ class PhaseRules:
     still_speed: float = 0.05  #: the hand is still below this joint speed (rad/s)
 
 
-#: The controller-level runner (:mod:`dextgen_ctrl.scripted`; its success rates were measured
-#: with the fixed palm-object offset in the carry, so it does not track the object).
+#: The controller-level runner (:mod:`dextgen_ctrl.scripted`): it carries with the palm-object offset
+#: fixed at the end of the lift, not tracking the object (its success rates in docs/results/README.md
+#: are those of the fixed offset).
 CONTROLLER_RULES = PhaseRules(pregrasp_tolerance=0.01, pregrasp_min_periods=3, pregrasp_max_periods=40,
                               descend_max_periods=20, track_object=False)
 #: The env runner (:mod:`dextgen_ctrl.scripted_env`).

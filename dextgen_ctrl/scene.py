@@ -96,7 +96,7 @@ END_STOP_MARGIN = 0.004
 #: Hands whose scenes give the arm servos the Panda's joint torque limits (87 N m joints 1-4,
 #: 12 N m joints 5-7, the URDF's effort). The Franka Hand: with a rigid arm, every period's
 #: joint-target step kicked the palm at 150-280 m/s^2 and threw the 2 kg cube out of the grip.
-#: Not (yet) the Barrett and Shadow hands: their scripted grasps were tuned on the rigid arm and
+#: Not the Barrett and Shadow hands: their scripted grasps are tuned on the rigid arm and
 #: lean on it (the Barrett's closing fingers push on the table with more than joint 2's 87 N m).
 ARM_TORQUE_LIMITED = ("parallel_jaw",)
 #: Hands whose scenes use elliptic friction cones with ``impratio`` 10 (friction constraints ten

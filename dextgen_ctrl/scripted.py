@@ -44,14 +44,16 @@ __all__ = [
     "PickAndPlace",
     "env_grasp_spec",
     "evaluate_scripted",
+    "grasp_spec",
+    "place_object",
     "run_episode",
     "sample_episode",
 ]
 
 GOAL_TOLERANCE = DISTANCE_THRESHOLD  #: success: object centre within this distance of the goal (m)
 #: Object and goal x, y ranges on the table (m). Wider than the env's (layout.TABLE_CENTER +-
-#: layout.OBJECT_RANGE / GOAL_RANGE), which has no constant for this box; kept so that the
-#: controller-level success rates stay comparable with those measured before.
+#: layout.OBJECT_RANGE / GOAL_RANGE), which has no constant for this box; the controller-level
+#: success rates (docs/results/README.md) are measured on this box.
 OBJECT_RANGE = ((0.4, 0.7), (-0.2, 0.2))
 PHYSICS_STEPS = N_SUBSTEPS  #: physics steps per control period, as the env's
 
@@ -64,15 +66,15 @@ _PJ = GraspSpec(open={"finger_act": 0.04}, closed={"finger_act": 0.0}, grasp_hei
 _SLOW = {"pregrasp": 0.05, "descend": 0.02, "close": 0.0, "lift": 0.005, "carry": 0.01, "hold": 0.01}
 #: BarrettHand sphere: a squeeze of the lower half of the sphere up against the palm's knuckles.
 #:
-#: Why not the old cage (palm 5 mm above the sphere, fingers flat, closed to prox 1.7, 0.005 m per
+#: Why not a cage (palm 5 mm above the sphere, fingers flat, closed to prox 1.7, 0.005 m per
 #: period): closing from flat, each fingertip sweeps ~10 cm below the flex axis (deepest at prox
-#: ~1.05), more than the palm's height allowed, so the tips hit the table and stalled at prox
-#: 0.6-0.8 (the knuckle boxes, which stand 12 mm proud of the palm, also pressed the sphere into
-#: the table with ~150 N). The fingers only wrapped the sphere while the palm rose, which is why
-#: the lift had to creep at 0.005 m per period, and why 20+ periods went by in the close.
+#: ~1.05), more than the palm's height allows, so the tips hit the table and stall at prox
+#: 0.6-0.8 (the knuckle boxes, which stand 12 mm proud of the palm, also press the sphere into
+#: the table with ~150 N). The fingers then wrap the sphere only while the palm rises, so the
+#: lift has to creep at 0.005 m per period, and the close takes 20+ periods.
 #:
-#: Now: the fingers are pre-curled to prox 0.8 on the way down (tips ~9 cm out, ~10 cm below the
-#: flex axis), the palm stops 6.6 cm above the sphere centre, where the sweep clears the table,
+#: The squeeze: the fingers are pre-curled to prox 0.8 on the way down (tips ~9 cm out, ~10 cm
+#: below the flex axis), the palm stops 6.6 cm above the sphere centre, where the sweep clears the table,
 #: and the fingers are commanded past contact (prox 2.2): the torque-limited servos (5 N m) press
 #: the distal links on the lower hemisphere (~30 N at each tip), which lifts the sphere 1.5 cm up
 #: against the F1/F2 knuckles and squeezes it there (~80 N on the knuckle boxes). Spread 0.3 rad:
@@ -80,11 +82,11 @@ _SLOW = {"pregrasp": 0.05, "descend": 0.02, "close": 0.0, "lift": 0.005, "carry"
 #: of the episodes; at 0.45 and more F3, closer to the palm centre, pushes the sphere out between
 #: F1 and F2); the palm 1.5 cm toward F3, so the three fingers reach the sphere together. The grasp
 #: holds the lift at 0.03 and the carry at the env's full 0.05 m per period. Goals on the table are
-#: approached 2 cm above it (carry_clearance): the tips under the sphere hit the table when it is
-#: 1.1 cm above its rest height, were pushed open and the sphere slid out. Through the env the
-#: carry steers by the observed sphere (carry_track_object): it still creeps 2-3 cm in the hand
-#: during a full-speed carry, which left final distances up to 4.1 cm with the fixed offset
-#: (2.1 cm tracked). 100 % through the env over 100 episodes (seeds 0 and 100).
+#: approached 2 cm above it (carry_clearance): with the sphere less than 1.1 cm above its rest
+#: height the tips under it hit the table, are pushed open and the sphere slides out. Through the
+#: env the carry steers by the observed sphere (carry_track_object): the sphere creeps 2-3 cm in
+#: the hand during a full-speed carry, which leaves final distances up to 4.1 cm with a fixed
+#: offset (2.1 cm tracked). Success rates: ``docs/results/README.md``.
 _BARRETT_SPHERE = GraspSpec(open={"spread": 0.3, "f1_prox": 0.8, "f2_prox": 0.8, "f3_prox": 0.8},
                             closed={"spread": 0.3, "f1_prox": 2.2, "f2_prox": 2.2, "f3_prox": 2.2},
                             grasp_height=0.066, palm_offset=(0.0, 0.015), yaw_symmetry=0.0,
@@ -143,17 +145,17 @@ GRASPS: dict[str, dict[str, GraspSpec]] = {
 
 
 #: ShadowHand sphere through the env (:class:`~dextgen_ctrl.scripted_env.EnvPickPolicy`): the same
-#: pinch, fitted to the env's 50 steps and its re-anchored command. Causes, from the phases per step:
-#: the close took 24 periods (kp-1 fingers never read as still, so it ran to ``close_max_steps``)
-#: and the lift crept at 0.002 m per period, so the episode ended in the lift; and a zero
-#: translation action holds the *measured* palm, so during the close (speed 0) the contact forces
-#: pushed the palm up 1-3 mm a step (3 cm over the close), away from the sphere. Here: the close
-#: keeps servoing to the grasp pose (0.02 m per period), ends after 14 periods, the index and
-#: middle fingers are commanded past contact (J2 0.8, J1 1.0 instead of 0.63, 0.81: they press
-#: the sphere harder into the thumb, which at the old values let go in the first carry periods),
-#: a 5 cm lift at 0.01 and the carry at 0.03 m per period. On the controller it does worse (the
-#: harder squeeze), so the controller-level script keeps :data:`_SHADOW_PINCH`. Success rates:
-#: ``docs/results/README.md``.
+#: pinch, fitted to the env's 50 steps and its re-anchored command. Why it differs, from the phases
+#: per step of :data:`_SHADOW_PINCH` through the env: its close takes 24 periods (kp-1 fingers never
+#: read as still, so it runs to ``close_max_steps``) and its lift creeps at 0.002 m per period, so
+#: the episode ends in the lift; and a zero translation action holds the *measured* palm, so during
+#: the close (speed 0) the contact forces push the palm up 1-3 mm a step (3 cm over the close), away
+#: from the sphere. Here: the close keeps servoing to the grasp pose (0.02 m per period), ends after
+#: 14 periods, the index and middle fingers are commanded past contact (J2 0.8, J1 1.0 instead of
+#: 0.63, 0.81: they press the sphere harder into the thumb, which at 0.63, 0.81 lets go in the first
+#: carry periods), a 5 cm lift at 0.01 and the carry at 0.03 m per period. On the controller it
+#: does worse (the harder squeeze), so the controller-level script keeps :data:`_SHADOW_PINCH`.
+#: Success rates: ``docs/results/README.md``.
 _SHADOW_PINCH_ENV = replace(
     _SHADOW_PINCH,
     closed={**_SHADOW_PINCH.closed, "robot0:A_FFJ2": 0.8, "robot0:A_MFJ2": 0.8,
@@ -168,6 +170,8 @@ ENV_GRASPS: dict[str, dict[str, GraspSpec]] = {
 
 
 def grasp_spec(hand: str, obj: str) -> GraspSpec:
+    """The grasp of the controller-level script for ``hand`` and ``obj``: :data:`GRASPS`, the
+    hand's ``default`` where the object has none of its own."""
     table = GRASPS[hand]
     return table.get(obj, table["default"])
 
@@ -248,7 +252,10 @@ class PickAndPlace:
         return finished(self.state, self.params.rules)
 
 
-def _place_object(model: mujoco.MjModel, data: mujoco.MjData, ep: Episode) -> None:
+def place_object(model: mujoco.MjModel, data: mujoco.MjData, ep: Episode) -> None:
+    """Put the scene's free ``object`` at the episode's start: position ``ep.object_pos``, yaw
+    ``ep.object_yaw`` about world z, at rest. Sets ``data.qpos`` and ``data.qvel`` only; call
+    :func:`mujoco.mj_forward` before reading poses."""
     adr = model.joint("object_joint").qposadr[0]
     data.qpos[adr:adr + 3] = ep.object_pos
     data.qpos[adr + 3:adr + 7] = [math.cos(ep.object_yaw / 2), 0.0, 0.0, math.sin(ep.object_yaw / 2)]
@@ -262,7 +269,7 @@ def run_episode(model: mujoco.MjModel, data: mujoco.MjData, controller: PalmPose
                 frames: list | None = None) -> dict:
     """One scripted episode from the home keyframe; returns its outcome."""
     mujoco.mj_resetDataKeyframe(model, data, 0)
-    _place_object(model, data, ep)
+    place_object(model, data, ep)
     mujoco.mj_forward(model, data)
     controller.reset()
     machine = PickAndPlace(controller, hand_map, spec, ep.goal)

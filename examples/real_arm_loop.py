@@ -22,11 +22,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from dextgen_ctrl.controller import CONTROL_PERIOD, PANDA_VELOCITY_LIMITS, ControllerParams
-from dextgen_ctrl.envs import layout as L
-from dextgen_ctrl.pink_controller import ArmInterface, PinkPalmPoseController, make_controller
-from dextgen_ctrl.rotations import rot6d_from_matrix
-from dextgen_ctrl.scene import ARM_HOME
+from dextgen_ctrl import (ARM_HOME, CONTROL_PERIOD, PANDA_VELOCITY_LIMITS, ArmInterface, ControllerParams,
+                          PinkPalmPoseController, make_controller, rot6d_from_matrix)
+from dextgen_ctrl.envs import layout as L  # the Reach env's boxes, action scale and success radius
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_POLICY = ROOT / "docs" / "results" / "parallel_jaw_reach_s0"

@@ -3,8 +3,9 @@
     python examples/scripted_grasp.py --hand parallel_jaw --object cube --episodes 10 --video pick.mp4
 
 Builds the scene, the :class:`~dextgen_ctrl.controller.PalmPoseController` and the
-:class:`~dextgen_ctrl.hand_maps.HandCommandMap` explicitly, runs one episode step by step
-(printing the state machine's phases), then evaluates a few seeded episodes.
+:class:`~dextgen_ctrl.hand_maps.HandCommandMap` explicitly, from the public API (``dextgen_ctrl``),
+runs one episode step by step (printing the state machine's phases), then evaluates a few seeded
+episodes.
 """
 
 from __future__ import annotations
@@ -12,15 +13,12 @@ from __future__ import annotations
 import argparse
 import json
 
-import dextgen_ctrl  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
+# dextgen_ctrl first: importing it sets MUJOCO_GL (offscreen rendering) before mujoco is imported
+from dextgen_ctrl import (GOAL_TOLERANCE, HandCommandMap, PalmPoseController, PickAndPlace, evaluate_scripted,
+                          grasp_spec, load_scene, object_info, place_object, sample_episode)
+
 import mujoco
 import numpy as np
-
-from dextgen_ctrl.controller import PalmPoseController
-from dextgen_ctrl.hand_maps import HandCommandMap
-from dextgen_ctrl.scene import load_scene, object_info
-from dextgen_ctrl.scripted import PickAndPlace, evaluate_scripted, grasp_spec, sample_episode
-from dextgen_ctrl.scripted import _place_object  # noqa: PLC2701  (the example places the object itself)
 
 
 def one_episode(hand: str, obj: str, seed: int) -> None:
@@ -28,7 +26,7 @@ def one_episode(hand: str, obj: str, seed: int) -> None:
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, 0)
     episode = sample_episode(np.random.default_rng(seed), object_info(obj, hand).half_height)
-    _place_object(model, data, episode)
+    place_object(model, data, episode)
     mujoco.mj_forward(model, data)
 
     controller = PalmPoseController(model, data, hand)  # mink differential IK on the arm
@@ -43,7 +41,7 @@ def one_episode(hand: str, obj: str, seed: int) -> None:
         if machine.done:
             break
     dist = np.linalg.norm(data.body("object").xpos - episode.goal)
-    print(f"object {dist * 100:.1f} cm from the goal ({'success' if dist < 0.05 else 'failure'})")
+    print(f"object {dist * 100:.1f} cm from the goal ({'success' if dist < GOAL_TOLERANCE else 'failure'})")
 
 
 def main() -> None:

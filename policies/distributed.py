@@ -11,7 +11,7 @@ pass) and :func:`all_reduce_sum` (normaliser sums, success counts, statistics).
 
 The reducer's mode picks how it averages: ``"collective"``
 (``dist.all_reduce`` of the process group, gloo or nccl), ``"shm"`` (workers on one machine,
-CPU: :class:`~policies.shm_reduce.SharedMemoryAllReduce`, ~10x cheaper than gloo here) or
+CPU: :class:`~policies.shm_reduce.SharedMemoryAllReduce`: memory copies, no sockets or system calls) or
 ``"auto"`` (the trainer's default): ``"shm"`` when every worker runs on this machine (torchrun's
 ``LOCAL_WORLD_SIZE == WORLD_SIZE``) on an x86-64 CPU, else ``"collective"``. Gradients on a
 GPU always use the collective (nccl). The reducer is an object, not module state: each run

@@ -2,7 +2,7 @@
 
 The trainer averages the gradients of every backward pass over its workers. With gloo (the
 default on CPU) one all_reduce of the ~1.7 MB of DDPG gradients is a large fraction of an update
-(``dextgen bench allreduce``; ``docs/results``): it is what kept a 2-worker run from scaling. Workers on the same machine can instead
+(``dextgen bench allreduce``; ``docs/results``): it keeps a 2-worker run from scaling. Workers on the same machine can instead
 add their gradients in a shared file mapping (``/dev/shm``):
 
 1. each worker copies its flat gradient into its row of a shared ``(world, n)`` array;
@@ -155,7 +155,9 @@ class SharedMemoryAllReduce:
         self._gen = self._gen % 16_000_000 + 1
         self._barrier(0)
         blk = self._rows[:, self._block]
-        if self.world == 2:  # (a + b) / 2 as a / 2 + b / 2: the same rounding, 2x faster here than the general path (bench allreduce)
+        # (a + b) / 2 as a / 2 + b / 2: the same rounding, in place in row 0 and one copy, where the
+        # general path sums into the result, scales it and copies it back to every row
+        if self.world == 2:
             blk[0].mul_(0.5).add_(blk[1], alpha=0.5)
             blk[1].copy_(blk[0])
         else:

@@ -12,7 +12,7 @@ losses and the gradients its backward pass starts from are :mod:`policies.ddpg_l
 functions, traced into the graph.
 
 :func:`compile_step` compiles it once per agent and batch size (the first call traces and
-builds it: seconds with inductor's on-disk cache, about half a minute without) and returns
+builds it; inductor's on-disk cache shortens the builds after the first) and returns
 ``None`` where it cannot (no C++ compiler, or a compile error), so that the caller keeps the
 hand-written step.
 """

@@ -9,8 +9,8 @@ Keyword arguments of ``gymnasium.make``: ``orientation_repr`` (``"6d"`` / ``"eul
 ``orientation_control``, ``eigengrasps``, ``n_eigengrasps``, ``render_mode``, ``width``,
 ``height``, ``camera``. Registration is cheap (no model is built) and idempotent; importing
 :mod:`dextgen_ctrl` does it. Without that import, ``gymnasium.make("dextgen_ctrl:DextGen/ParallelJawCube-v2")``
-imports it first (Gymnasium >= 1.0 no longer loads the ``gymnasium.envs`` entry point that
-``pyproject.toml`` declares; it is kept for older versions).
+imports it first (Gymnasium >= 1.0 does not load the ``gymnasium.envs`` entry point that
+``pyproject.toml`` declares; it is there for versions before 1.0).
 
 ``start_grasped`` (an exploration aid, see :class:`~.grasp_env.GraspEnv`) runs a start policy
 that the env takes as its ``start_policy`` argument; the default is the one installed here with

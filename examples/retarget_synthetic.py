@@ -1,6 +1,8 @@
 """Retarget a few synthetic human grasps to the ShadowHand and print what came out.
 
-Run: ``.venv/bin/python -m retargeting.examples.retarget_synthetic``
+    python examples/retarget_synthetic.py
+
+Uses the public API of :mod:`retargeting` only.
 """
 
 import numpy as np
