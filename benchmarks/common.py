@@ -1,4 +1,4 @@
-"""What the benchmarks share: a median timer, and the command line that prints one result."""
+"""What the benchmarks share: median timers, and the command line that prints one result."""
 
 from __future__ import annotations
 
@@ -11,19 +11,27 @@ import numpy as np
 
 from policies.jsonout import dumps
 
-__all__ = ["median_ms", "run_cli"]
+__all__ = ["interleaved_ms", "median_ms", "run_cli"]
 
 
 def median_ms(fn: Callable[[], object], iters: int, warmup: int) -> float:
     """Median wall time of ``fn()`` in milliseconds."""
+    return interleaved_ms((fn,), iters, warmup)[0]
+
+
+def interleaved_ms(fns: Sequence[Callable[[], object]], iters: int, warmup: int) -> tuple[float, ...]:
+    """Median wall time of each of ``fns`` in milliseconds, called in turn (``warmup`` rounds,
+    then ``iters`` timed ones) so that all see the same machine load."""
     for _ in range(warmup):
-        fn()
-    times = []
+        for fn in fns:
+            fn()
+    times: list[list[float]] = [[] for _ in fns]
     for _ in range(iters):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return 1000.0 * float(np.median(times))
+        for fn, t_fn in zip(fns, times):
+            t = time.perf_counter()
+            fn()
+            t_fn.append(time.perf_counter() - t)
+    return tuple(1000.0 * float(np.median(t_fn)) for t_fn in times)
 
 
 def run_cli(parser: argparse.ArgumentParser, argv: Sequence[str] | None,

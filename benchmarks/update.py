@@ -18,7 +18,7 @@ from policies.ddpg import AgentConfig, DDPGAgent
 from policies.fast_update import PRECISIONS, FusedAdamStep
 from policies.networks import parse_action_layout
 
-from .common import median_ms, run_cli
+from .common import interleaved_ms, median_ms, run_cli
 
 __all__ = ["matmul_shapes", "bench_update", "main"]
 
@@ -75,23 +75,6 @@ def _random_batch(agent: DDPGAgent, rng: np.random.Generator, batch: int, obs: i
         "actions": a,
         "rewards": -(rng.random(batch) < 0.5).astype(np.float32),
     })
-
-
-def _interleaved_ms(step, floor, iters: int, warmup: int) -> tuple[float, float]:
-    """Median milliseconds of ``step()`` and ``floor()``, called in turn so that both see the
-    same machine load."""
-    for _ in range(warmup):
-        step()
-        floor()
-    t_up, t_fl = [], []
-    for _ in range(iters):
-        t = time.perf_counter()
-        step()
-        t_up.append(time.perf_counter() - t)
-        t = time.perf_counter()
-        floor()
-        t_fl.append(time.perf_counter() - t)
-    return 1000.0 * float(np.median(t_up)), 1000.0 * float(np.median(t_fl))
 
 
 def _blocks_ms(step, fast_step, iters: int) -> tuple[float, float]:
@@ -153,7 +136,7 @@ def bench_update(obs: int = 40, goal: int = 3, act_layout: dict | None = None, h
         sync()
 
     step = lambda: (agent.update(tb), sync())  # noqa: E731
-    update_ms, floor_ms = _interleaved_ms(step, floor, iters, warmup)
+    update_ms, floor_ms = interleaved_ms((step, floor), iters, warmup)
     fp32_ms, fast_ms = _blocks_ms(step, lambda: (fast.update(tb), sync()), iters)
     floor_hot_ms = median_ms(floor, iters, warmup)  # back to back: caches hot, optimistic
     adam_ms = median_ms(lambda: (agent.opt.step(), sync()), iters, warmup)

@@ -20,18 +20,12 @@ import dextgen_ctrl  # noqa: F401  (registers the DextGen/... envs, chooses MUJO
 from policies.jsonout import dumps as finite_json  # (no NaN in printed JSON)
 from dextgen_common.flags import json_dict
 
+from .output import print_result
+
 __all__ = ["main", "scene_summary", "record_demos"]
 
 _FORWARDED = {"train": "train_main", "eval": "eval_main", "plot": "plot_main", "experiment": "experiment_main"}
 _FORWARDED_BENCH = ("update", "allreduce", "train", "checkpoint")  # dextgen bench <name>: they parse their own options
-
-
-def _print(result: dict[str, Any], as_json: bool) -> None:
-    if as_json:
-        print(finite_json(result))
-    else:
-        for k, v in result.items():
-            print(f"{k}: {v}")
 
 
 # --------------------------------------------------------------------------- demos
@@ -326,7 +320,7 @@ def _dispatch(args: argparse.Namespace) -> int:
             kwargs = json_dict(args.env_kwargs, "--env-kwargs")
             check_env_request(args.env, kwargs)
             result = evaluate_env_scripted(args.env, args.episodes, args.seed, kwargs, progress=not args.json)
-            _print(result, args.json)
+            print_result(result, args.json)
             return 0
         if args.hand is None or args.object is None:
             raise ValueError("give --env ID, or both --hand and --object")
@@ -334,7 +328,7 @@ def _dispatch(args: argparse.Namespace) -> int:
 
         result = evaluate_scripted(args.hand, args.object, args.episodes, args.seed, video=args.video,
                                    max_steps=args.max_steps, progress=not args.json)
-        _print(result, args.json)
+        print_result(result, args.json)
         return 0
     if args.command == "demos":
         from dextgen_ctrl.envs import check_env_request
@@ -345,7 +339,7 @@ def _dispatch(args: argparse.Namespace) -> int:
             raise ValueError(f"--episodes: expected an integer >= 1, got {args.episodes}")
         if args.out.exists() and not args.force:
             raise ValueError(f"--out {args.out}: exists; pass --force to overwrite it")
-        _print(record_demos(args.env, kwargs, args.episodes, args.seed, args.out, args.keep_failures,
+        print_result(record_demos(args.env, kwargs, args.episodes, args.seed, args.out, args.keep_failures,
                             progress=not args.json), args.json)
         return 0
     if args.command == "render":
@@ -373,17 +367,17 @@ def _dispatch(args: argparse.Namespace) -> int:
         if args.bench == "physics":
             from benchmarks.physics import bench_physics
 
-            _print(bench_physics(args.hand, args.object, args.steps), args.json)
+            print_result(bench_physics(args.hand, args.object, args.steps), args.json)
         elif args.bench == "ik":
             from benchmarks.ik import bench_ik
 
-            _print(bench_ik(args.hand, n_targets=args.targets, seed=args.seed, backend=args.backend), args.json)
+            print_result(bench_ik(args.hand, n_targets=args.targets, seed=args.seed, backend=args.backend), args.json)
         elif args.bench == "env":
             from dextgen_ctrl.envs import check_env_request
             from benchmarks.env import bench_env
 
             check_env_request(args.env)
-            _print(bench_env(args.env, steps=args.steps, seed=args.seed), args.json)
+            print_result(bench_env(args.env, steps=args.steps, seed=args.seed), args.json)
         return 0
     raise AssertionError(args.command)
 

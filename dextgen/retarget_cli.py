@@ -35,11 +35,11 @@ from typing import Any
 
 import numpy as np
 
-from policies.jsonout import dumps as finite_json  # (no NaN in printed JSON)
 from retargeting.hand_source import hand_names
 from retargeting.files import sha256_of_array, sha256_of_files
 from retargeting.pca import Eigengrasps, fit_pca, variance_explained
 
+from .output import print_result
 from .retarget_args import SEQUENCE_MAX_STEP, build_parser, ik_options, sequence_options  # noqa: F401
 # main calls the staging steps by these names, through this module (where a test may replace one)
 from .retarget_staging import Stopped, StopOnSignals as _StopOnSignals
@@ -99,6 +99,12 @@ def _summary(result, e: Eigengrasps | None, extra: dict[str, Any]) -> dict[str, 
     }
     out.update(extra)
     return out
+
+
+def _joint_fit_fields(e: Eigengrasps) -> dict[str, Any]:
+    """The summary's fields of a fit to joint data (no IK: no residuals, no time per grasp)."""
+    return {"residual_mm_median": None, "residual_mm_p95": None, "ms_per_grasp": None,
+            "variance_2": variance_explained(e, 2), "variance_7": variance_explained(e, 7)}
 
 
 def _retarget_and_fit(args, points: np.ndarray, skipped: Counter, source: dict[str, Any],
@@ -252,11 +258,7 @@ def _cmd_sh_eigen(args) -> dict[str, Any]:
         "clipped": mapped.clipped,
         "clipped_max_rad": {k: round(v, 4) for k, v in mapped.clipped_max_rad.items()},
         "wrist": args.wrist,
-        "residual_mm_median": None,
-        "residual_mm_p95": None,
-        "ms_per_grasp": None,
-        "variance_2": variance_explained(e, 2),
-        "variance_7": variance_explained(e, 7),
+        **_joint_fit_fields(e),
         "variance_2_data_radians": variance_explained(e_rad, 2),
         "variance_7_data_radians": variance_explained(e_rad, 7),
         **info,
@@ -311,11 +313,7 @@ def _cmd_joints(args) -> dict[str, Any]:
         "hand": args.hand,
         "kept": int(len(U)),
         "rejected": {},
-        "residual_mm_median": None,
-        "residual_mm_p95": None,
-        "ms_per_grasp": None,
-        "variance_2": variance_explained(e, 2),
-        "variance_7": variance_explained(e, 7),
+        **_joint_fit_fields(e),
         **info,
     }
 
@@ -329,8 +327,7 @@ def _cmd_designed(args) -> dict[str, Any]:
     _, U = posture_commands(robot, POSTURES[args.hand])
     os.makedirs(args.out, exist_ok=True)
     info = _write_outputs(args, e, U, robot)
-    return {"hand": args.hand, "kept": len(U), "rejected": {}, "residual_mm_median": None, "residual_mm_p95": None,
-            "ms_per_grasp": None, "variance_2": variance_explained(e, 2), "variance_7": variance_explained(e, 7), **info}
+    return {"hand": args.hand, "kept": len(U), "rejected": {}, **_joint_fit_fields(e), **info}
 
 
 def _cmd_bench(args) -> dict[str, Any]:
@@ -380,11 +377,7 @@ def main(argv: list[str] | None = None) -> int:
             text = str(e) if staging is None else str(e).replace(staging, os.path.normpath(out))  # (the user's path)
             print(f"dextgen-retarget: error: {text}", file=sys.stderr)
             return 2
-    if args.json:
-        print(finite_json(summary))
-    else:
-        for k, v in summary.items():
-            print(f"{k}: {v}")
+    print_result(summary, args.json)
     return 0
 
 

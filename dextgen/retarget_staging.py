@@ -17,6 +17,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
+from dextgen_common.signals import STOP_SIGNALS, signal_handlers
+
 __all__ = ["StopOnSignals", "Stopped", "publish", "stage_out", "staged_files", "unstage"]
 
 
@@ -82,9 +84,6 @@ class Stopped(BaseException):
         self.signum = signum
 
 
-_STOP_SIGNALS = tuple(s for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None)
-
-
 class StopOnSignals:
     """While installed (:meth:`installed`), SIGINT, SIGTERM and SIGHUP raise :class:`Stopped` in
     the main thread, so that the run unwinds: the pool's workers are ended
@@ -98,7 +97,7 @@ class StopOnSignals:
         self._pending: int | None = None
 
     def _handle(self, signum: int, _frame: Any) -> None:
-        for s in _STOP_SIGNALS:
+        for s in STOP_SIGNALS:
             signal.signal(s, signal.SIG_IGN)
         if self._held:
             self._pending = signum
@@ -112,12 +111,8 @@ class StopOnSignals:
         if threading.current_thread() is not threading.main_thread():
             yield
             return
-        old = {s: signal.signal(s, self._handle) for s in _STOP_SIGNALS}
-        try:
+        with signal_handlers(dict.fromkeys(STOP_SIGNALS, self._handle)):
             yield
-        finally:
-            for s, h in old.items():
-                signal.signal(s, h)
 
     @contextmanager
     def held(self) -> Iterator[None]:

@@ -20,9 +20,11 @@ import time
 import urllib.request
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Callable, TypeVar
 
 from dextgen_common.files import atomic_write_bytes
+
+_T = TypeVar("_T")
 
 __all__ = ["CHROMIUM_NAMES", "PageReport", "find_chromium", "screenshot_page"]
 
@@ -148,17 +150,25 @@ def screenshot_page(url: str, out: str | Path, *, width: int = 1280, height: int
                       load_seconds=load_seconds)
 
 
-def _wait(check: Callable[[], object], deadline: float, what: str) -> None:
-    while not check():
+def _poll(probe: Callable[[], _T | None], deadline: float, what: str, interval: float) -> _T:
+    """The first answer of ``probe()`` that is not ``None``, asked every ``interval`` s; a
+    RuntimeError "``what`` before the timeout" once ``deadline`` (``time.monotonic``) has passed."""
+    while (answer := probe()) is None:
         if time.monotonic() > deadline:
             raise RuntimeError(f"{what} before the timeout")
-        time.sleep(0.2)
+        time.sleep(interval)
+    return answer
+
+
+def _wait(check: Callable[[], object], deadline: float, what: str) -> None:
+    _poll(lambda: True if check() else None, deadline, what, 0.2)
 
 
 def _devtools_port(profile: Path, proc: subprocess.Popen, log: Path, deadline: float) -> int:
     """The DevTools port Chromium chose (it writes ``DevToolsActivePort`` in its profile)."""
     f = profile / "DevToolsActivePort"
-    while True:
+
+    def port() -> int | None:
         if proc.poll() is not None:
             err = log.read_bytes().decode(errors="replace")[-800:]
             raise RuntimeError(f"chromium exited with code {proc.returncode} before it listened: {err}")
@@ -168,14 +178,14 @@ def _devtools_port(profile: Path, proc: subprocess.Popen, log: Path, deadline: f
                 return int(first)
         except (FileNotFoundError, ValueError):
             pass
-        if time.monotonic() > deadline:
-            raise RuntimeError("chromium did not open its DevTools port before the timeout")
-        time.sleep(0.05)
+        return None
+
+    return _poll(port, deadline, "chromium did not open its DevTools port", 0.05)
 
 
 def _page_socket(port: int, deadline: float) -> str:
     """The websocket of Chromium's first page (the ``about:blank`` it opened)."""
-    while True:
+    def first_page() -> str | None:
         try:
             with urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=5) as r:
                 pages = [t for t in json.loads(r.read()) if t.get("type") == "page"]
@@ -183,6 +193,6 @@ def _page_socket(port: int, deadline: float) -> str:
                 return pages[0]["webSocketDebuggerUrl"]
         except OSError:
             pass
-        if time.monotonic() > deadline:
-            raise RuntimeError("chromium showed no page on its DevTools port before the timeout")
-        time.sleep(0.1)
+        return None
+
+    return _poll(first_page, deadline, "chromium showed no page on its DevTools port", 0.1)

@@ -59,10 +59,11 @@ import numpy as np
 
 from . import ik_kernel as _k
 from .controller_params import (JOINT_RANGE_TOLERANCE, MIN_PALM_HEIGHT, PANDA_VELOCITY_LIMITS, ControllerParams,
-                                _ArmRange, _check_dt, _float_array, _is_rotation, _project_rotation)
+                                _ArmRange, _check_dt, _check_hand_params, _float_array, _is_rotation,
+                                _project_rotation)
 from .ik_model import (FINGER_SYNC_HEIGHT, _brake_table, _hand_bodies, _hand_sync_tables, _servo_gains,
                        build_ik_model)
-from .scene import ARM_ACTUATORS, ARM_JOINTS, CONTROL_PERIOD, hand_info
+from .scene import ARM_ACTUATORS, ARM_JOINTS, CONTROL_PERIOD
 from .table_limit import TABLE_CLEAR_FROM, TableCollisionLimit, _make_table_limit, _table_broadphase
 
 __all__ = [
@@ -269,16 +270,12 @@ class PalmPoseController:
     @property
     def tracked_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """(position (3,), rotation (3, 3)) of the rate-limited target the IK tracks now."""
-        mat = np.empty(9)
-        mujoco.mju_quat2Mat(mat, self._tracked_quat)
-        return self._tracked_pos.copy(), mat.reshape(3, 3)
+        return self._tracked_pos.copy(), _quat_to_mat(self._tracked_quat)
 
     @property
     def target_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """(position, rotation) of the commanded target, after the table clamp."""
-        mat = np.empty(9)
-        mujoco.mju_quat2Mat(mat, self._target_quat)
-        return self._target_pos.copy(), mat.reshape(3, 3)
+        return self._target_pos.copy(), _quat_to_mat(self._target_quat)
 
     def palm_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Measured palm site pose in the simulation (``data`` must be forwarded)."""
@@ -565,13 +562,16 @@ def _check_arguments(model: object, data: object, hand: object, params: object) 
         raise TypeError(f"model must be a mujoco.MjModel (dextgen_ctrl.scene.load_scene), got {type(model).__name__}")
     if not isinstance(data, mujoco.MjData):
         raise TypeError(f"data must be a mujoco.MjData of the model, got {type(data).__name__}")
-    if not isinstance(hand, str):
-        raise TypeError(f"hand must be a hand name (str), got {hand!r}")
-    hand_info(hand)
-    if params is not None and not isinstance(params, ControllerParams):
-        raise TypeError(f"params must be a ControllerParams or None, got {type(params).__name__}")
+    _check_hand_params(hand, params)
     _check_data_of(model, data)
     _check_scene(model)
+
+
+def _quat_to_mat(quat: np.ndarray) -> np.ndarray:
+    """The rotation matrix (3, 3) of the unit quaternion ``quat`` (wxyz, ``mju_quat2Mat``)."""
+    mat = np.empty(9)
+    mujoco.mju_quat2Mat(mat, quat)
+    return mat.reshape(3, 3)
 
 
 def _as_slice(idx: np.ndarray) -> slice | np.ndarray:

@@ -3,7 +3,7 @@
 :class:`ControllerParams` is the one set of weights, rate limits and switches that the mink
 controller (:mod:`.controller`) and the Pink controller (:mod:`.pink_controller`) read; the
 Panda's joint velocity limits and the lowest palm height per hand are theirs too. The checks
-(:func:`_check_dt`, :class:`_ArmRange`, the target rotation's :func:`_is_rotation` and
+(:func:`_check_hand_params`, :func:`_check_dt`, :class:`_ArmRange`, the target rotation's :func:`_is_rotation` and
 :func:`_project_rotation`) refuse bad input with a message naming the field, the value and
 what was expected, the same in both controllers.
 """
@@ -18,7 +18,7 @@ import numpy as np
 
 from .rotations import _numbers as _float_array  # (the one check: an array of numbers, or TypeError)
 from .rotations import matrix_from_rot6d
-from .scene import ARM_HOME, ARM_JOINTS
+from .scene import ARM_HOME, ARM_JOINTS, hand_info
 
 __all__ = ["JOINT_RANGE_TOLERANCE", "MIN_PALM_HEIGHT", "PANDA_VELOCITY_LIMITS", "ControllerParams"]
 
@@ -109,6 +109,16 @@ class ControllerParams:
             if self.solver not in qpsolvers.available_solvers:
                 raise ValueError(f"ControllerParams.solver {self.solver!r} is not an installed qpsolvers solver "
                                  f"(qp='mink'); expected one of {', '.join(sorted(qpsolvers.available_solvers))}")
+
+
+def _check_hand_params(hand: object, params: object) -> None:
+    """A controller's ``hand`` (a hand's name: TypeError, or ``hand_info``'s error for an unknown
+    one) and ``params`` (a :class:`ControllerParams` or ``None``: TypeError)."""
+    if not isinstance(hand, str):
+        raise TypeError(f"hand must be a hand name (str), got {hand!r}")
+    hand_info(hand)
+    if params is not None and not isinstance(params, ControllerParams):
+        raise TypeError(f"params must be a ControllerParams or None, got {type(params).__name__}")
 
 
 def _check_dt(dt: object) -> None:

@@ -49,10 +49,10 @@ from pink.tasks import FrameTask, PostureTask
 
 from . import ik_kernel as _k
 from .controller_params import MIN_PALM_HEIGHT, PANDA_VELOCITY_LIMITS, ControllerParams, _ArmRange
-from .controller_params import _check_dt, _float_array, _project_rotation
+from .controller_params import _check_dt, _check_hand_params, _float_array, _project_rotation
 from .controller_protocol import PalmController
 from .pin_model import PinRobot, build_pin_robot
-from .scene import CONTROL_PERIOD, hand_info
+from .scene import CONTROL_PERIOD
 from .table_limit import TABLE_GAIN, _near_geoms, limit_block
 
 __all__ = ["BACKENDS", "ArmInterface", "PinkPalmPoseController", "TableClearanceLimit", "make_controller"]
@@ -537,11 +537,7 @@ def _posture_target(p: ControllerParams, q_full: np.ndarray) -> np.ndarray:
 def _check_arguments(hand: object, params: object, arm: object, servo_lag: object) -> np.ndarray:
     """:class:`PinkPalmPoseController`'s arguments (TypeError for a wrong type, ValueError for a
     wrong value, each naming the argument); returns the servo lag (7,) (zeros for ``None``)."""
-    if not isinstance(hand, str):
-        raise TypeError(f"hand must be a hand name (str), got {hand!r}")
-    hand_info(hand)
-    if params is not None and not isinstance(params, ControllerParams):
-        raise TypeError(f"params must be a ControllerParams or None, got {type(params).__name__}")
+    _check_hand_params(hand, params)
     if arm is not None and not isinstance(arm, ArmInterface):
         raise TypeError(f"arm must have read_joint_positions() and send_joint_targets(q) (ArmInterface), "
                         f"got {type(arm).__name__}")

@@ -90,10 +90,8 @@ def matrix_from_rot6d(r6: np.ndarray) -> np.ndarray:
     if r6.ndim == 0 or r6.shape[-1] != 6:
         raise ValueError(f"6D rotation needs a last dimension of 6, got shape {r6.shape}")
     mat, regular = _gram_schmidt(r6[..., 0:3], r6[..., 3:6])
-    if not regular.all():
-        i = _first(~regular)
-        raise ValueError(f"6D rotation r6{list(i) if i else ''} = {r6[i].tolist()} describes no rotation: "
-                         "expected finite numbers whose two 3-vectors are non-zero and not parallel")
+    _refuse_irregular(regular, r6, "6D rotation r6",
+                      "finite numbers whose two 3-vectors are non-zero and not parallel")
     return mat
 
 
@@ -114,10 +112,7 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
         raise ValueError(f"quaternion needs a last dimension of 4 (wxyz), got shape {q.shape}")
     norm = np.linalg.norm(q, axis=-1, keepdims=True)
     regular = np.isfinite(q).all(axis=-1) & (norm[..., 0] > EPS)
-    if not regular.all():
-        i = _first(~regular)
-        raise ValueError(f"quaternion q{list(i) if i else ''} = {q[i].tolist()} describes no rotation: "
-                         "expected 4 finite numbers (wxyz) of non-zero length")
+    _refuse_irregular(regular, q, "quaternion q", "4 finite numbers (wxyz) of non-zero length")
     q = q / np.maximum(norm, EPS)
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     m = np.stack(
@@ -220,6 +215,15 @@ def _numbers(value: object, what: str, expected: str) -> np.ndarray:
         return np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
         raise TypeError(f"{what} must be {expected}, got {value!r}") from None
+
+
+def _refuse_irregular(regular: np.ndarray, values: np.ndarray, name: str, expected: str) -> None:
+    """ValueError naming the first entry of ``values`` (``name`` and its index) that is not
+    ``regular`` (describes no rotation), and what was ``expected``; nothing when all are."""
+    if not regular.all():
+        i = _first(~regular)
+        raise ValueError(f"{name}{list(i) if i else ''} = {values[i].tolist()} describes no rotation: "
+                         f"expected {expected}")
 
 
 def _first(mask: np.ndarray) -> tuple[int, ...]:

@@ -296,6 +296,15 @@ def run_episode(model: mujoco.MjModel, data: mujoco.MjData, controller: PalmPose
             "phase": machine.phase}
 
 
+def _episode_range(episodes: int, progress: bool, desc: str):
+    """``range(episodes)``; with ``progress`` behind a tqdm bar ``desc`` on stderr, gone when done."""
+    if not progress:
+        return range(episodes)
+    from tqdm import tqdm
+
+    return tqdm(range(episodes), desc=desc, file=sys.stderr, leave=False)
+
+
 def evaluate_scripted(hand: str, obj: str, episodes: int, seed: int, video: str | None = None,
                       max_steps: int = 150, progress: bool = True, *, camera: str = "front",
                       video_episodes: int = 5) -> dict:
@@ -316,12 +325,7 @@ def evaluate_scripted(hand: str, obj: str, episodes: int, seed: int, video: str 
     renderer = make_renderer(model, 480, 640) if video else None
     frames: list = []
     results = []
-    iterator = range(episodes)
-    if progress:
-        from tqdm import tqdm
-
-        iterator = tqdm(iterator, desc=f"scripted {hand}/{obj}", file=sys.stderr, leave=False)
-    for i in iterator:
+    for i in _episode_range(episodes, progress, f"scripted {hand}/{obj}"):
         ep = sample_episode(rng, rest)
         rec = renderer is not None and i < video_episodes
         results.append(run_episode(model, data, controller, hand_map, spec, ep, max_steps,

@@ -13,7 +13,6 @@ where the env's 50 steps and its re-anchored command need another grasp).
 
 from __future__ import annotations
 
-import sys
 from typing import Any
 
 import gymnasium as gym
@@ -27,7 +26,7 @@ from .pick_machine import ENV_RULES, LIFTED_HEIGHT, GraspSpec, PickInput, PickPa
 from .pick_machine import count_failures, failure_reason
 from .rotations import matrix_from_rot6d
 from .scene import N_SUBSTEPS
-from .scripted import env_grasp_spec
+from .scripted import _episode_range, env_grasp_spec
 
 __all__ = ["EnvPickPolicy", "evaluate_env_scripted", "make_env_policy", "reach_policy"]
 
@@ -178,11 +177,7 @@ def evaluate_env_scripted(env_id: str, episodes: int, seed: int, env_kwargs: dic
     u = env.unwrapped
     ol = u.observation_layout
     results = []
-    it = range(episodes)
-    if progress:
-        from tqdm import tqdm
-
-        it = tqdm(it, desc=f"scripted {env_id}", file=sys.stderr, leave=False)
+    it = _episode_range(episodes, progress, f"scripted {env_id}")
     try:
         for ep in it:
             obs, info = env.reset(seed=seed + ep)

@@ -112,15 +112,23 @@ class Policy:
     def make_env(self, **kwargs):
         """The env this policy was trained on (``kwargs`` override its env kwargs), with the
         curriculum's final ``angle_threshold`` applied when the env has one."""
-        env = make_env(self.env_id, {**self.env_kwargs, **kwargs})
-        try:
-            self.check_env(env)
-        except ValueError:
-            env.close()
-            raise
-        if self.angle_threshold is not None and hasattr(env.unwrapped, "angle_threshold"):
-            env.unwrapped.angle_threshold = float(self.angle_threshold)
-        return env
+        return _policy_env(self, self.env_id, {**self.env_kwargs, **kwargs}, self.angle_threshold)[0]
+
+
+def _policy_env(policy: Policy, env_id: str, kwargs: dict, angle_threshold: float | None):
+    """``(env, threshold)``: the env ``env_id`` made with ``kwargs``, refused (closed, ValueError)
+    where it does not fit ``policy``, and ``angle_threshold`` set on it when given and the env
+    has one (the threshold set, else ``None``)."""
+    env = make_env(env_id, kwargs)
+    try:
+        policy.check_env(env)
+    except ValueError:
+        env.close()
+        raise
+    if angle_threshold is None or not hasattr(env.unwrapped, "angle_threshold"):
+        return env, None
+    env.unwrapped.angle_threshold = float(angle_threshold)
+    return env, angle_threshold
 
 
 def _env_name(env) -> str:
@@ -153,17 +161,8 @@ def evaluate(
         raise ValueError(f"--episodes: expected an integer >= 1, got {episodes!r}")
     env_id = env_id or policy.env_id
     kwargs = {**policy.env_kwargs, **(env_kwargs or {})}
-    env = make_env(env_id, kwargs)
-    try:
-        policy.check_env(env)
-    except ValueError:
-        env.close()
-        raise
-    thr = angle_threshold if angle_threshold is not None else policy.angle_threshold
-    if thr is not None and hasattr(env.unwrapped, "angle_threshold"):
-        env.unwrapped.angle_threshold = float(thr)
-    else:
-        thr = None
+    env, thr = _policy_env(policy, env_id, kwargs,
+                           angle_threshold if angle_threshold is not None else policy.angle_threshold)
     T = policy.episode_length or (env.spec.max_episode_steps if env.spec else 0) or 10**9
     successes, returns, lengths = [], [], []
     probe, counts = height_probe(env), GraspCounts()

@@ -9,6 +9,8 @@ import sys
 import time
 from typing import Sequence
 
+from dextgen_common.signals import STOP_SIGNALS, signal_handlers
+
 __all__ = ["split_workers", "launch_workers"]
 
 
@@ -54,22 +56,19 @@ def wait_forwarding_signals(proc: subprocess.Popen, kill_after_s: float | None =
         except OSError:
             pass
 
-    sigs = [s for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None]
-    old = {s: signal.signal(s, forward) for s in sigs}
     deadline = None
     try:
-        while True:
-            try:
-                rc = proc.wait(timeout=0.5)
-                break
-            except subprocess.TimeoutExpired:
-                if received and deadline is None and kill_after_s is not None:
-                    deadline = time.monotonic() + kill_after_s
-                if deadline is not None and time.monotonic() > deadline:  # it did not stop in time
-                    proc.kill()
+        with signal_handlers(dict.fromkeys(STOP_SIGNALS, forward)):
+            while True:
+                try:
+                    rc = proc.wait(timeout=0.5)
+                    break
+                except subprocess.TimeoutExpired:
+                    if received and deadline is None and kill_after_s is not None:
+                        deadline = time.monotonic() + kill_after_s
+                    if deadline is not None and time.monotonic() > deadline:  # it did not stop in time
+                        proc.kill()
     finally:
-        for s, h in old.items():
-            signal.signal(s, h)
         if proc.poll() is None:
             proc.kill()
             proc.wait()

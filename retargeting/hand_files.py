@@ -28,6 +28,7 @@ import os
 from typing import Any
 
 from retargeting.correspondence import Correspondence, Link
+from retargeting.files import read_data_file
 from retargeting.keypoints import N_KEYPOINTS
 
 FORMAT_VERSION = 1
@@ -115,15 +116,7 @@ def read_correspondence(path: str, robot=None) -> Correspondence:
     :class:`~retargeting.robot_hand.RobotHand`) its frames are checked against the model."""
     import yaml
 
-    if not os.path.isfile(path):
-        raise FileNotFoundError(f"{path}: no such correspondence file")
-    try:
-        with open(path, encoding="utf-8") as f:
-            data = yaml.safe_load(f)
-    except yaml.YAMLError as e:
-        raise ValueError(f"{path}: not valid YAML ({e})") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise ValueError(f"{path}: cannot be read ({e})") from None
+    data = read_data_file(path, yaml.safe_load, yaml.YAMLError, "YAML", "no such correspondence file")
     table = parse_correspondence(data, path)
     if robot is not None:
         check_frames(table, robot, path)

@@ -21,10 +21,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from dextgen_common.signals import STOP_SIGNALS, signal_handlers
 from retargeting.correspondence import Correspondence
 from retargeting.hand_files import correspondence
 from retargeting.ik import IKOptions, Retargeter
-from retargeting.preprocess import TargetMaker, check_hand
+from retargeting.preprocess import TargetMaker, check_hand, keypoint_array
 from retargeting.robot_hand import RobotHand
 
 
@@ -42,6 +43,29 @@ class RetargetResult:
     rejected: Counter = field(default_factory=Counter)
     n_input: int = 0
     seconds_ik: float = 0.0  # total IK time (summed over workers)
+
+    @classmethod
+    def of_rows(cls, hand: str, robot: RobotHand, frame_ids, rows: dict[str, list], rejected: Counter,
+                n_input: int, seconds_ik: float) -> RetargetResult:
+        """The result of ``robot``'s kept grasps ``rows`` (per field ``idx``, ``q``, ``u``, ``res``,
+        ``conv`` a list, a row a grasp), with residuals at its frames ``frame_ids``."""
+        def stacked(key: str, shape: tuple[int, ...], dtype=float) -> np.ndarray:
+            return np.array(rows[key], dtype=dtype).reshape((len(rows[key]),) + shape)
+
+        return cls(
+            hand=hand,
+            joint_names=list(robot.joint_names),
+            actuator_names=list(robot.actuator_names),
+            link_names=[robot.model.frames[f].name for f in frame_ids],
+            joints=stacked("q", (robot.nq,)),
+            commands=stacked("u", (robot.nu,)),
+            residuals=stacked("res", (len(frame_ids),)),
+            source_index=stacked("idx", (), int),
+            converged=stacked("conv", (), bool),
+            rejected=rejected,
+            n_input=n_input,
+            seconds_ik=seconds_ik,
+        )
 
     @property
     def kept(self) -> int:
@@ -121,9 +145,6 @@ def _run_chunk(args: tuple[_Job, np.ndarray, np.ndarray]) -> dict:
     return out
 
 
-_STOP_SIGNALS = tuple(s for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None)
-
-
 def _worker_init() -> None:
     """A pool worker ignores SIGINT (a Ctrl-C reaches the whole process group: the parent
     alone handles it and ends its workers) and dies on SIGTERM and SIGHUP (the defaults,
@@ -131,11 +152,11 @@ def _worker_init() -> None:
     blocked (:func:`_worker_pool`) and unblocks them once its own handlers are set, so that
     one arriving while it starts never runs the parent's handler in it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    for s in _STOP_SIGNALS:
+    for s in STOP_SIGNALS:
         if s != signal.SIGINT:
             signal.signal(s, signal.SIG_DFL)
     if hasattr(signal, "pthread_sigmask"):
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
 
 
 @contextmanager
@@ -147,17 +168,16 @@ def _stop_signals_held() -> Iterator[None]:
     so that none raises half-way through the pool's start (a worker started and not yet
     known to the pool would outlive it)."""
     pending: list[int] = []
-    old: dict[int, object] = {}
+    defer: dict[int, object] = {}
     if threading.current_thread() is threading.main_thread():
-        for s in _STOP_SIGNALS:
-            if callable(signal.getsignal(s)):  # (an ignored or default signal stays so)
-                old[s] = signal.signal(s, lambda signum, _frame: pending.append(signum))
-    mask = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS) if hasattr(signal, "pthread_sigmask") else None
+        defer = {s: lambda signum, _frame: pending.append(signum) for s in STOP_SIGNALS
+                 if callable(signal.getsignal(s))}  # (an ignored or default signal stays so)
+    mask = None
     try:
-        yield
+        with signal_handlers(defer):  # (given back before the mask: a blocked one runs its own handler)
+            mask = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS) if hasattr(signal, "pthread_sigmask") else None
+            yield
     finally:
-        for s, h in old.items():
-            signal.signal(s, h)
         if mask is not None:
             signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # (one blocked meanwhile runs its handler now)
         if pending:
@@ -206,9 +226,7 @@ def retarget(
     chunk: int = 64,
 ) -> RetargetResult:
     """Retarget (N, 21, 3) human keypoints to ``hand`` (see module docstring)."""
-    points = np.asarray(points, dtype=float)
-    if points.ndim != 3 or points.shape[1:] != (21, 3):
-        raise ValueError(f"keypoints must have shape (N, 21, 3), got {points.shape}")
+    points = keypoint_array(points)
     robot = robot or RobotHand.from_hand(hand)
     table = table or correspondence(hand)
     job = _Job(robot.mjcf, hand, table, options or IKOptions(), residual_threshold)
@@ -237,26 +255,9 @@ def retarget(
         if bar:
             bar.close()
     maker = TargetMaker(robot, table)
-    L = len(maker.frame_ids)
     rejected: Counter = Counter()
     for r in results:
         rejected.update(r["rejected"])
-
-    def cat(key: str, shape: tuple[int, ...], dtype=float) -> np.ndarray:
-        rows = [x for r in results for x in r[key]]
-        return np.array(rows, dtype=dtype).reshape((len(rows),) + shape)
-
-    return RetargetResult(
-        hand=hand,
-        joint_names=list(robot.joint_names),
-        actuator_names=list(robot.actuator_names),
-        link_names=[robot.model.frames[f].name for f in maker.frame_ids],
-        joints=cat("q", (robot.nq,)),
-        commands=cat("u", (robot.nu,)),
-        residuals=cat("res", (L,)),
-        source_index=cat("idx", (), int),
-        converged=cat("conv", (), bool),
-        rejected=rejected,
-        n_input=n,
-        seconds_ik=float(sum(r["seconds"] for r in results)),
-    )
+    rows = {key: [x for r in results for x in r[key]] for key in ("idx", "q", "u", "res", "conv")}
+    return RetargetResult.of_rows(hand, robot, maker.frame_ids, rows, rejected, n,
+                                  float(sum(r["seconds"] for r in results)))

@@ -48,6 +48,14 @@ def _reference_ratios() -> np.ndarray:
 _REF_RATIOS = _reference_ratios()
 
 
+def keypoint_array(points: np.ndarray) -> np.ndarray:
+    """``points`` as an (N, 21, 3) float array of hands (a ValueError naming its shape otherwise)."""
+    points = np.asarray(points, dtype=float)
+    if points.ndim != 3 or points.shape[1:] != (N_KEYPOINTS, 3):
+        raise ValueError(f"keypoints must have shape (N, {N_KEYPOINTS}, 3), got {points.shape}")
+    return points
+
+
 def check_hand(points: np.ndarray) -> str | None:
     """Reason to reject a (21, 3) hand, or ``None`` when it looks like a human hand (metres)."""
     p = np.asarray(points, dtype=float)

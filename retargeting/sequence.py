@@ -75,12 +75,10 @@ def retarget_sequence(
     from retargeting.hand_files import correspondence
     from retargeting.ik import IKOptions, Retargeter
     from retargeting.pipeline import RetargetResult
-    from retargeting.preprocess import TargetMaker, check_hand
+    from retargeting.preprocess import TargetMaker, check_hand, keypoint_array
     from retargeting.robot_hand import RobotHand
 
-    points = np.asarray(points, dtype=float)
-    if points.ndim != 3 or points.shape[1:] != (21, 3):
-        raise ValueError(f"keypoints must have shape (N, 21, 3), got {points.shape}")
+    points = keypoint_array(points)
     seq = sequence or SequenceOptions()
     robot = robot or RobotHand.from_hand(hand)
     table = table or correspondence(hand)
@@ -133,22 +131,7 @@ def retarget_sequence(
     finally:
         if bar:
             bar.close()
-    L = len(maker.frame_ids)
-    k = len(rows["idx"])
-    return RetargetResult(
-        hand=hand,
-        joint_names=list(robot.joint_names),
-        actuator_names=list(robot.actuator_names),
-        link_names=[robot.model.frames[f].name for f in maker.frame_ids],
-        joints=np.array(rows["q"], dtype=float).reshape(k, robot.nq),
-        commands=np.array(rows["u"], dtype=float).reshape(k, robot.nu),
-        residuals=np.array(rows["res"], dtype=float).reshape(k, L),
-        source_index=np.array(rows["idx"], dtype=int),
-        converged=np.array(rows["conv"], dtype=bool),
-        rejected=rejected,
-        n_input=len(points),
-        seconds_ik=seconds,
-    )
+    return RetargetResult.of_rows(hand, robot, maker.frame_ids, rows, rejected, len(points), seconds)
 
 
 def joint_jumps(result: RetargetResult, limit: float = 0.3) -> dict:

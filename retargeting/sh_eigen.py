@@ -47,6 +47,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from retargeting.files import read_data_file
+
 #: The 20 joint columns of ``theta[3:23]``, in the file's order (spec names and numbering).
 SH_EIGEN_NAMES: tuple[str, ...] = (
     "wr2", "wr1", "th5", "th4", "th3", "th2", "th1", "ff4", "ff3", "ff2",
@@ -119,15 +121,8 @@ class ShEigenSet:
 
 
 def _load_json(path: str, what: str):
-    if not os.path.isfile(path):
-        raise FileNotFoundError(f"{path}: no such file (the sh_eigen format needs {what})")
-    try:
-        with open(path, encoding="utf-8") as f:
-            return json.load(f)
-    except json.JSONDecodeError as e:
-        raise ValueError(f"{path}: not valid JSON ({e})") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise ValueError(f"{path}: cannot be read ({e})") from None
+    return read_data_file(path, json.load, json.JSONDecodeError, "JSON",
+                          f"no such file (the sh_eigen format needs {what})")
 
 
 def _number(x, where: str) -> float:

@@ -9,7 +9,7 @@ ROOT = Path(__file__).parents[1]
 
 #: package -> the top-level packages of this project it must not import (not even lazily)
 FORBIDDEN = {
-    # the leaf every layer may use: atomic writes, the process-alive check, JSON flags
+    # the leaf every layer may use: atomic writes, the process-alive check, JSON flags, the stop signals
     "dextgen_common": {"dextgen", "benchmarks", "policies", "dextgen_ctrl", "retargeting", "dextgen_robots"},
     "dextgen_ctrl": {"dextgen", "benchmarks", "policies"},
     "retargeting": {"dextgen", "benchmarks", "policies"},
