@@ -21,7 +21,7 @@ __all__ = ["TL", "configuration_limit", "geoms_near", "lowest", "lowest_point", 
            "velocity_limit"]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def configuration_limit(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, gain: float, lb: np.ndarray,
                         ub: np.ndarray) -> None:
     """mink's ``ConfigurationLimit`` at ``q`` as a box on ``dq``:
@@ -31,7 +31,7 @@ def configuration_limit(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, gai
         lb[a] = gain * (lower[a] - q[a])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def velocity_limit(step_max: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
     """mink's ``VelocityLimit`` ``|dq| <= step_max`` (``vmax dt``) intersected with the box
     ``lb``, ``ub`` (in place): ``ub = min(step_max, ub)``, ``lb = min(max(-step_max, lb), ub)``

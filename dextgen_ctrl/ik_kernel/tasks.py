@@ -30,7 +30,7 @@ def _mm_to(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
             out[i, j] = v
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def frame_error(site_xpos: np.ndarray, site_xmat: np.ndarray, target: np.ndarray, xi: np.ndarray,
                 jlog: np.ndarray, ws: np.ndarray) -> None:
     """The frame task's error ``xi = log(T_tb)`` ([translation, rotation]) and the log's
@@ -52,7 +52,7 @@ def frame_error(site_xpos: np.ndarray, site_xmat: np.ndarray, target: np.ndarray
     se3_log_jlog(qtb, ptb, xi, jlog)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def site_jacobian(site_xpos: np.ndarray, site_xmat: np.ndarray, xanchor: np.ndarray, xaxis: np.ndarray,
                   J: np.ndarray) -> None:
     """``J`` (6, n): the site's Jacobian over the hinges ``xanchor``, ``xaxis`` (>= n, 3; world
@@ -69,7 +69,7 @@ def site_jacobian(site_xpos: np.ndarray, site_xmat: np.ndarray, xanchor: np.ndar
             J[3 + i, k] = R[0, i] * ax + R[1, i] * ay + R[2, i] * az
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def frame_task(site_xpos: np.ndarray, site_xmat: np.ndarray, xanchor: np.ndarray, xaxis: np.ndarray,
                target: np.ndarray, cost: np.ndarray, gain: float, lm: float, W: np.ndarray, e: np.ndarray,
                ws: np.ndarray) -> float:
@@ -91,7 +91,7 @@ def frame_task(site_xpos: np.ndarray, site_xmat: np.ndarray, xanchor: np.ndarray
     return mu * lm
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def posture_task(q: np.ndarray, cost: np.ndarray, gain: float, lm: float, target: np.ndarray,
                  e: np.ndarray) -> float:
     """The posture task: rows ``W = diag(cost)`` (kept as ``cost``) and
@@ -103,7 +103,7 @@ def posture_task(q: np.ndarray, cost: np.ndarray, gain: float, lm: float, target
     return lm * mu
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def qp_objective(W: np.ndarray, e: np.ndarray, posture_cost: np.ndarray, posture_e: np.ndarray,
                  damping: float, mu: float, H: np.ndarray, c: np.ndarray) -> None:
     """The objective of the frame task's rows (``W``, ``e``: :func:`frame_task`) and the posture
