@@ -88,6 +88,17 @@ def _cholesky(H: np.ndarray, L: np.ndarray, n: int) -> bool:
     return True
 
 
+@njit(cache=True, inline="always")
+def _back_substitute(L: np.ndarray, y: np.ndarray, out: np.ndarray, n: int) -> None:
+    """``out = L^-T y`` for the first ``n`` entries (``L`` from :func:`_cholesky`: reciprocal
+    diagonal); ``out`` may be ``y`` (each entry is read before it is written)."""
+    for i in range(n - 1, -1, -1):
+        v = y[i]
+        for k in range(i + 1, n):
+            v -= L[k, i] * out[k]
+        out[i] = v * L[i, i]
+
+
 @njit(cache=True)
 def _solve_spd(H: np.ndarray, c: np.ndarray, x: np.ndarray, L: np.ndarray) -> bool:
     """``x = -H^-1 c`` by Cholesky (``L``: (>= n, >= n) scratch, :func:`_cholesky`); False when
@@ -100,11 +111,7 @@ def _solve_spd(H: np.ndarray, c: np.ndarray, x: np.ndarray, L: np.ndarray) -> bo
         for k in range(i):
             v -= L[i, k] * x[k]
         x[i] = v * L[i, i]
-    for i in range(n - 1, -1, -1):  # L^T x = y
-        v = x[i]
-        for k in range(i + 1, n):
-            v -= L[k, i] * x[k]
-        x[i] = v * L[i, i]
+    _back_substitute(L, x, x, n)  # L^T x = y
     return True
 
 
@@ -174,11 +181,7 @@ def box_qp(H: np.ndarray, c: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.n
             for k in range(a):
                 v -= L[a, k] * rhs[k]
             rhs[a] = v * L[a, a]
-        for a in range(m - 1, -1, -1):
-            v = rhs[a]
-            for k in range(a + 1, m):
-                v -= L[k, a] * lam[k]
-            lam[a] = v * L[a, a]
+        _back_substitute(L, rhs, lam, m)
         for i in range(n):
             if free[i]:
                 v = u[i]
