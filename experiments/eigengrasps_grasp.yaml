@@ -30,6 +30,11 @@ arms:
     config: configs/parallel_jaw_cube.yaml
     env_id: DextGen/ShadowSphere-v2
     set: {train_env_kwargs: {start_grasped: 0.5}, demos: experiments/demos/shadow_sphere_joints.npz, precision: fp32}
+  # the 20-joint arm with the same gentle noise as eigengrasps_7_gentle (the pair of claim 3 with that option)
+  - name: full_joints_gentle
+    config: configs/parallel_jaw_cube.yaml
+    env_id: DextGen/ShadowSphere-v2
+    set: {train_env_kwargs: {start_grasped: 0.5}, demos: experiments/demos/shadow_sphere_joints.npz, head_noise: {hand: 0.0}, noise_eps: 0.05, random_eps: 0.0}
 scales:
   reduced:
     workers: 2
