@@ -15,6 +15,7 @@ import csv
 import io
 import itertools
 import math
+import textwrap
 import warnings
 from pathlib import Path
 from typing import Sequence
@@ -172,7 +173,7 @@ def _draw_panel(ax, exp: Experiment, arms: Sequence[Arm], rows: list[dict], runs
                 ax_t.plot(grid, np.nanmean(_band(rs, "threshold", grid, done), 0), ls="--", color=colour)
     ax.set_xlabel("env steps")
     ax.xaxis.set_major_formatter(lambda x, _pos: f"{x / 1e6:g}M" if x else "0")  # readable at any budget
-    ax.set_ylabel("test success (mean, min-max over seeds); dotted: high goals")
+    ax.set_ylabel("test success (mean, min-max over seeds)\ndotted: high goals")
     ax.set_ylim(-0.02, 1.02)
     ax.grid(alpha=0.3)
     # with the tolerance drawn, its line runs along the top from the start: the legend goes below it
@@ -216,10 +217,11 @@ def write_outputs(exp: Experiment, scale: str, runs: Sequence[ArmRun]) -> dict:
         _draw_panel(ax, exp, [a for a in exp.arms if a.env_id == env_id], rows, runs, colours)
         if len(envs) > 1:
             ax.set_title(env_id, fontsize=9)
-    fig.suptitle(f"{exp.title} ({scale})", fontsize=10)
+    width_chars = int(13 * fig.get_figwidth())  # a title line that fits the figure at this font size
+    fig.suptitle(textwrap.fill(f"{exp.title} ({scale})", width_chars), fontsize=10)
     fig.tight_layout()
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120)
+    fig.savefig(buf, format="png", dpi=120, bbox_inches="tight")
     plt.close(fig)
     atomic_write_bytes(base / "figure.png", buf.getvalue())
     return {"curves": str(base / "curves.csv"), "summary": str(base / "summary.csv"), "figure": str(base / "figure.png"),
