@@ -18,6 +18,7 @@ the reference implementations in ``tests/test_envs.py``):
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 from numba import njit
@@ -26,6 +27,15 @@ from .. import rotations
 from ..hand_maps import ActuatorMap
 from ..ik_kernel import mat2quat
 from ..kernel_layout import layout
+from ..numba_cache import drop_stale
+
+# this module's compiled code holds mat2quat (ik_kernel/lie.py) and the layouts: its cache goes
+# when any of them changes, not only this file
+_HERE = Path(__file__)
+_PKG = _HERE.parents[1]
+drop_stale(_HERE.parent / "__pycache__", ["step_kernel"],
+           [_HERE, _HERE.parent / "layout.py", _PKG / "ik_kernel" / "lie.py", _PKG / "kernel_layout.py", _PKG / "rotations.py"],
+           stamp_name="step_kernel.sources.sha256")
 from .layout import ORIENTATION_SIZES, check_orientation_repr
 
 __all__ = ["AFL", "AIL", "GPL", "OIL", "ACTION_OK", "ACTION_DEGENERATE_6D", "ACTION_NOT_FINITE", "ACTION_ZERO_QUAT",

@@ -17,44 +17,18 @@ Quaternions are ``wxyz`` like MuJoCo's and mink's. The first call compiles the f
 machine code is cached under ``__pycache__`` (numba ``cache=True``). Numba checks a cached
 function against its own file only, while a function here holds the compiled code of the
 functions it calls in the sibling modules (and the layouts it read): so the package's cache is
-dropped whenever one of its files changes (:func:`_drop_stale_cache`).
+dropped whenever one of its files changes (:func:`dextgen_ctrl.numba_cache.drop_stale`).
 """
 
 from __future__ import annotations
 
-import hashlib
-import os
 from pathlib import Path
 
+from ..numba_cache import drop_stale
 
-def _drop_stale_cache() -> None:
-    """Delete this package's numba cache files (``__pycache__/<module>.*.nbi``, ``.nbc``) when
-    the package's sources (and the layout helper's) differ from those the stamp
-    ``__pycache__/sources.sha256`` records, then record them. Only the in-tree cache is
-    checked; where it cannot be read or written, nothing is done."""
-    here = Path(__file__).parent
-    sources = sorted(here.glob("*.py")) + [here.parent / "kernel_layout.py"]
-    cache = here / "__pycache__"
-    stamp = cache / "sources.sha256"
-    try:
-        digest = hashlib.sha256()
-        for f in sources:
-            digest.update(f.name.encode() + b"\0" + f.read_bytes())
-        if stamp.is_file() and stamp.read_text() == digest.hexdigest():
-            return
-        modules = {f.stem for f in sources if f.parent == here}
-        cache.mkdir(exist_ok=True)
-        for f in cache.iterdir():
-            if f.suffix in (".nbi", ".nbc") and f.name.split(".", 1)[0] in modules:
-                f.unlink(missing_ok=True)
-        tmp = cache / f"sources.sha256.{os.getpid()}.tmp"
-        tmp.write_text(digest.hexdigest())
-        os.replace(tmp, stamp)
-    except OSError:
-        pass
-
-
-_drop_stale_cache()
+_HERE = Path(__file__).parent
+drop_stale(_HERE / "__pycache__", [f.stem for f in _HERE.glob("*.py")],
+           list(_HERE.glob("*.py")) + [_HERE.parent / "kernel_layout.py"])
 
 from .lie import mat2quat, se3_log_jlog  # noqa: E402
 from .limits import TL, geoms_near, lowest, lowest_point, normal_row, table_rows  # noqa: E402
