@@ -21,7 +21,9 @@ import gymnasium as gym
 import numpy as np
 
 import dextgen_ctrl  # noqa: F401  (registers the envs, installs the grasped-start policy)
+from policies.ddpg import head_noise_scale
 from policies.grasp_metrics import LIFT_M
+from policies.networks import parse_action_layout
 
 ENVS = {"barrett": ("DextGen/BarrettSphere-v2", {}),
         "shadow_eig7": ("DextGen/ShadowSphere-v2", {"n_eigengrasps": 7})}
@@ -55,9 +57,9 @@ def probe(name: str, episodes: int, seed: int, noise_eps: float, random_eps: flo
     env = gym.make(env_id, **kw, start_grasped=1.0)
     u = env.unwrapped
     script = u._start_script  # (after a reset: in its carry phase, holding the grasp)
-    scale = np.ones(env.action_space.shape, np.float32)
-    for part, sl in u.action_layout.items():
-        scale[sl] = shares.get(part, 1.0)
+    heads = parse_action_layout(u.action_layout, env.action_space.shape[0], getattr(u, "orientation_repr", None))
+    scale = head_noise_scale(heads, shares)  # the trainer's per-entry shares (None: all 1)
+    scale = np.ones(env.action_space.shape, np.float32) if scale is None else scale
     rng = np.random.default_rng(seed)
     high = high_held = high_wins = wins = 0
     for i in range(episodes):
