@@ -26,6 +26,9 @@ replay_k: 4
 hidden: [256, 256, 256, 256]
 lr_actor: 0.001
 lr_critic: 0.001
+lr_schedule: constant   # or cosine: both rates fall to lr_final times theirs by the last epoch
+lr_final: 0.1
+lr_decay_start: 0.0   # the share of the epochs before the cosine begins
 gamma: 0.98
 polyak_tau: 0.05
 target_clip: auto           # [-1/(1-gamma), 0]; the paper's alternative: [-200, 200]

@@ -26,6 +26,13 @@ arms:
     env_id: DextGen/ShadowSphere-v2
     env_kwargs: {n_eigengrasps: 7}
     set: {train_env_kwargs: {start_grasped: 0.5}, demos: experiments/demos/shadow_sphere_eig7.npz, head_noise: {hand: 0.0}, noise_eps: 0.05, random_eps: 0.0}
+  # the same, its learning rates held for half the epochs, then cosine down to 0.1x (as exploration.yaml's
+  # grasped_start_demos_bc_gentle_cosine)
+  - name: eigengrasps_7_gentle_cosine
+    config: configs/parallel_jaw_cube.yaml
+    env_id: DextGen/ShadowSphere-v2
+    env_kwargs: {n_eigengrasps: 7}
+    set: {train_env_kwargs: {start_grasped: 0.5}, demos: experiments/demos/shadow_sphere_eig7.npz, head_noise: {hand: 0.0}, noise_eps: 0.05, random_eps: 0.0, lr_schedule: cosine, lr_decay_start: 0.5, lr_final: 0.1}
   - name: full_joints
     config: configs/parallel_jaw_cube.yaml
     env_id: DextGen/ShadowSphere-v2

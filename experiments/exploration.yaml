@@ -55,6 +55,12 @@ arms:
     config: configs/parallel_jaw_cube.yaml
     env_id: DextGen/BarrettSphere-v2
     set: {train_env_kwargs: {start_grasped: 0.5}, demos: experiments/demos/barrett_sphere_100.npz, head_noise: {hand: 0.0}, noise_eps: 0.1, random_eps: 0.1}
+  # the same, its learning rates held for the first half of the epochs, then cosine down to 0.1x:
+  # the gentle arm's test success swings by 0.2 between neighbouring epochs late in its runs
+  - name: grasped_start_demos_bc_gentle_cosine
+    config: configs/parallel_jaw_cube.yaml
+    env_id: DextGen/BarrettSphere-v2
+    set: {train_env_kwargs: {start_grasped: 0.5}, demos: experiments/demos/barrett_sphere_100.npz, head_noise: {hand: 0.0}, noise_eps: 0.1, random_eps: 0.1, lr_schedule: cosine, lr_decay_start: 0.5, lr_final: 0.1}
 scales:
   reduced:
     workers: 2

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import os
 import warnings
 from dataclasses import dataclass, field
@@ -52,6 +53,7 @@ __all__ = [
     "FORMAT_VERSION",
     "CHECKPOINT_NAME",
     "POLICY_NAME",
+    "BEST_POLICY_NAME",
     "atomic_write_bytes",
     "atomic_write_text",
     "file_mode",
@@ -71,6 +73,8 @@ __all__ = [
 FORMAT_VERSION = 1
 CHECKPOINT_NAME = "checkpoint.pt"
 POLICY_NAME = "policy.pt"
+#: the policy of the epoch with the highest test success so far (the first of equals)
+BEST_POLICY_NAME = "policy_best.pt"
 
 
 def atomic_torch_save(obj: dict[str, Any], path: str | os.PathLike, kind: str) -> None:
@@ -139,7 +143,7 @@ def _run_files(out_dir: Path) -> list[str]:
     """The files of a training run already in ``out_dir`` (what a fresh run would overwrite)."""
     if not out_dir.is_dir():
         return []
-    names = [n for n in (CHECKPOINT_NAME, POLICY_NAME, "metrics.csv") if (out_dir / n).exists()]
+    names = [n for n in (CHECKPOINT_NAME, POLICY_NAME, BEST_POLICY_NAME, "metrics.csv") if (out_dir / n).exists()]
     names += sorted(p.name for p in out_dir.glob("worker_*.pt"))
     return names
 
@@ -332,10 +336,13 @@ class RunFiles:
     stored episodes then)."""
 
     def __init__(self, out_dir: Path | None, rank: int, world: int, replay: bool, chain: Sequence = (),
-                 stored: int = 0):
+                 stored: int = 0, rows: Sequence[dict] = ()):
         self.out_dir, self.rank, self.world, self.replay = out_dir, rank, world, replay
         self.writes = out_dir is not None and rank == 0  # rank 0's files
         self._chain, self._stored = [tuple(c) for c in chain], int(stored)
+        #: the best test success of the epochs so far (``rows``: a resumed run's metrics)
+        self.best = max((float(r["success_rate"]) for r in rows if math.isfinite(float(r["success_rate"]))),
+                        default=-math.inf)
 
     @staticmethod
     def _committed(epoch: int) -> str | None:
@@ -371,9 +378,15 @@ class RunFiles:
         return [_worker_name(r, epoch) for r in range(self.world)]
 
     def save_policy(self, payload: dict, epoch: int) -> None:
-        """``policy.pt`` (rank 0)."""
-        if self.writes:
-            save_file(payload, self.out_dir / POLICY_NAME, "policy", self._committed(epoch))
+        """``policy.pt`` (rank 0), and ``policy_best.pt`` too where this epoch's test success
+        (``payload["success_rate"]``) beats every earlier epoch's: the swing of a policy between
+        epochs leaves the best one on disk."""
+        if not self.writes:
+            return
+        save_file(payload, self.out_dir / POLICY_NAME, "policy", self._committed(epoch))
+        if float(payload["success_rate"]) > self.best:
+            save_file(payload, self.out_dir / BEST_POLICY_NAME, "policy", self._committed(epoch))
+            self.best = float(payload["success_rate"])
 
     def save_checkpoint(self, agent: DDPGAgent, progress: Progress, config: dict, stopped_early: bool,
                         worker_files: list[str] | None) -> None:

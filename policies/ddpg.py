@@ -61,7 +61,20 @@ from .networks import Actor, Critic, HeadSpec
 from .normalizer import Normalizer
 from .update_step import GradReduce, no_lap, reduce_and_step
 
-__all__ = ["AgentConfig", "DDPGAgent"]
+__all__ = ["AgentConfig", "DDPGAgent", "LR_SCHEDULES", "lr_scale"]
+
+LR_SCHEDULES = ("constant", "cosine")
+
+
+def lr_scale(schedule: str, final: float, epoch: int, epochs: int, start: float = 0.0) -> float:
+    """The factor on both learning rates in ``epoch`` (0-based) of ``epochs``: 1 throughout for
+    ``"constant"``; for ``"cosine"`` 1 up to the share ``start`` of the epochs, ``final`` at the
+    last, half a cosine between."""
+    if schedule == "constant" or epochs <= 1:
+        return 1.0
+    first = start * (epochs - 1)
+    t = min(max((epoch - first) / (epochs - 1 - first), 0.0), 1.0)
+    return final + (1.0 - final) * 0.5 * (1.0 + math.cos(math.pi * t))
 
 
 @dataclass
@@ -72,6 +85,12 @@ class AgentConfig:
     hidden: Sequence[int] = field(default_factory=lambda: [256, 256, 256, 256])
     lr_actor: float = 1e-3
     lr_critic: float = 1e-3
+    #: ``"constant"`` (the paper's) or ``"cosine"``: both learning rates fall along half a cosine
+    #: from their value at the share ``lr_decay_start`` of the epochs to ``lr_final`` times it at
+    #: the last (``epochs``), so late updates move the policy less (:func:`lr_scale`)
+    lr_schedule: str = "constant"
+    lr_final: float = 0.1
+    lr_decay_start: float = 0.0
     gamma: float = 0.98
     polyak_tau: float = 0.05
     target_clip: Sequence[float] | str | None = "auto"  # "auto" = [-1/(1-gamma), 0]
@@ -112,6 +131,9 @@ class AgentConfig:
         c.numbers(["polyak_tau"], lambda v: 0 < v <= 1, "a number with 0 < polyak_tau <= 1")
         c.numbers(["ou_theta"], lambda v: 0 < v <= 1, "a number with 0 < ou_theta <= 1")
         c.probability("random_eps")
+        c.one_of("lr_schedule", LR_SCHEDULES)
+        c.numbers(["lr_final"], lambda v: 0 < v <= 1, "a number with 0 < lr_final <= 1")
+        c.numbers(["lr_decay_start"], lambda v: 0 <= v < 1, "a number with 0 <= lr_decay_start < 1")
         hn = self.head_noise
         if not isinstance(hn, dict) or any(
                 not isinstance(k, str) or isinstance(v, bool) or not isinstance(v, (int, float))
@@ -399,6 +421,13 @@ class DDPGAgent:
             n = a_demo.shape[0]
             loss = loss + bc_loss(pi[-n:], a_demo, q_demo, q_pi[-n:].detach(), L.q_filter, L.bc_weight)
         return loss, reg
+
+    def set_lr_scale(self, scale: float) -> None:
+        """Both learning rates at ``scale`` times the config's (the trainer's schedule, once an
+        epoch); every Adam step, fused or not, reads them from the optimiser's groups."""
+        actor_group, critic_group = self.opt.param_groups
+        actor_group["lr"] = self.cfg.lr_actor * scale
+        critic_group["lr"] = self.cfg.lr_critic * scale
 
     @torch.no_grad()
     def soft_update(self, tau: float | None = None) -> None:

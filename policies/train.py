@@ -15,8 +15,8 @@ lock (:mod:`policies.runlock`; a fresh run refuses a folder that holds run files
 ``envs_per_worker`` envs; normaliser sync; ``n_batches`` updates of ``batch_size``; Polyak
 update), then ``test_episodes`` greedy episodes split over the workers, then its checkpoint:
 each worker's ``worker_<rank>.e<epoch>.pt`` (its new episodes and RNG states, so that
-``--resume`` continues exactly), rank 0's ``policy.pt`` (:mod:`policies.policy_file`), then
-``checkpoint.pt``, which commits them (:mod:`policies.checkpoint`), ``metrics.csv`` and
+``--resume`` continues exactly), rank 0's ``policy.pt`` (and ``policy_best.pt`` on a new best
+test success; :mod:`policies.policy_file`), then ``checkpoint.pt``, which commits them (:mod:`policies.checkpoint`), ``metrics.csv`` and
 TensorBoard (:mod:`policies.reports`). A failed write (a full disk) ends the run with a message
 and leaves the previous checkpoint intact. The curriculum and the early stop are
 :class:`policies.curriculum.Curriculum`'s; ``time_limit_s`` ends a run after the epoch in which
@@ -43,7 +43,7 @@ from . import distributed as D
 from .checkpoint import Progress, RunFiles, folder_problem, init_networks, restore
 from .config import TrainConfig, load_config, validate_config
 from .curriculum import Curriculum
-from .ddpg import DDPGAgent
+from .ddpg import DDPGAgent, lr_scale
 from .demos import Demos, load_demos
 from .grasp_metrics import GraspCounts, count_episodes, height_probe
 from .her import EnergyPriority, HERReplayBuffer, future_p_from_k
@@ -249,7 +249,8 @@ def _set_up(cfg: TrainConfig, out, resume, init_from, lock: RunLock | None, envs
     curriculum = Curriculum.from_config(cfg, progress.threshold)
     curriculum.apply(all_envs)  # before the first seeded reset: goals follow the threshold
     _seed_envs(cfg, all_envs, rank, progress)
-    files = RunFiles(out_dir, rank, world, cfg.outputs.checkpoint_replay, progress.replay_chain, buffer.stored)
+    files = RunFiles(out_dir, rank, world, cfg.outputs.checkpoint_replay, progress.replay_chain, buffer.stored,
+                     progress.rows)
     if is_main:
         print(f"precision {precision_reason(cfg.agent.precision, agent.precision, device)}", file=sys.stderr,
               flush=True)
@@ -383,6 +384,8 @@ def _train(cfg: TrainConfig, out, resume, init_from, stop_after_epochs, lock: Ru
     stopped_early, out_of_time, epoch, epochs_this_process = False, False, start_epoch, 0
     for epoch in range(start_epoch, cfg.loop.epochs):
         eta = eta_printer(cfg, world, start_epoch) if is_main and epoch == start_epoch else None
+        a = cfg.agent
+        agent.set_lr_scale(lr_scale(a.lr_schedule, a.lr_final, epoch, cfg.loop.epochs, a.lr_decay_start))
         stats, n_upd, steps, out_of_time = _train_cycles(cfg, agent, run.buffer, run.train_envs, spec.T,
                                                          run.explore_rng, reward_fn, timer, started, eta,
                                                          run.demo_buffer)

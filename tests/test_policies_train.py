@@ -240,3 +240,43 @@ def test_train_env_kwargs_reach_the_rollout_envs_only(tmp_path):
     assert load_policy(tmp_path / "r").env_kwargs == {}
     with pytest.raises(ValueError, match="field 'train_env_kwargs' expected a"):
         load_config("configs/toy_point.yaml", {"train_env_kwargs": [1]})
+
+
+def test_lr_schedule_reaches_the_optimiser_and_best_policy_is_kept(tmp_path, monkeypatch):
+    """``lr_schedule: cosine`` sets both Adam rates each epoch (1x at the first, ``lr_final`` at the
+    last); ``policy_best.pt`` holds the epoch of the highest test success, ``policy.pt`` the last."""
+    from policies import ddpg, train as train_mod
+
+    assert ddpg.lr_scale("cosine", 0.1, 0, 5) == 1.0 and ddpg.lr_scale("cosine", 0.1, 4, 5) == pytest.approx(0.1)
+    assert ddpg.lr_scale("cosine", 0.1, 2, 5) == pytest.approx(0.55) and ddpg.lr_scale("constant", 0.1, 4, 5) == 1.0
+    late = [ddpg.lr_scale("cosine", 0.1, e, 5, start=0.5) for e in range(5)]  # held for half the epochs
+    assert late == pytest.approx([1.0, 1.0, 1.0, 0.55, 0.1])
+    seen: list[tuple[float, float]] = []
+    real = ddpg.DDPGAgent.set_lr_scale
+
+    def spy(self, scale):
+        real(self, scale)
+        seen.append(tuple(g["lr"] for g in self.opt.param_groups))
+
+    monkeypatch.setattr(ddpg.DDPGAgent, "set_lr_scale", spy)
+    successes = iter([0.25, 0.75, 0.5])  # the test success of epochs 1..3
+    real_row = train_mod.metrics_row
+
+    def row(*a, **k):
+        r = real_row(*a, **k)
+        r["success_rate"] = next(successes)
+        return r
+
+    monkeypatch.setattr(train_mod, "metrics_row", row)
+    train(_tiny(epochs=3, lr_schedule="cosine", lr_final=0.2, lr_actor=1e-3, lr_critic=2e-3), tmp_path / "r")
+    assert seen == [pytest.approx((1e-3, 2e-3)), pytest.approx((6e-4, 1.2e-3)), pytest.approx((2e-4, 4e-4))]
+    best = torch.load(tmp_path / "r" / "policy_best.pt", weights_only=True)
+    last = torch.load(tmp_path / "r" / "policy.pt", weights_only=True)
+    assert (best["epoch"], best["success_rate"]) == (2, 0.75) and last["epoch"] == 3
+    assert any(not torch.equal(best["actor"][k], last["actor"][k]) for k in best["actor"])
+    with pytest.raises(ValueError, match="lr_schedule"):
+        train(_tiny(lr_schedule="step"), tmp_path / "bad")
+    with pytest.raises(ValueError, match="lr_final"):
+        train(_tiny(lr_final=0.0), tmp_path / "bad")
+    with pytest.raises(ValueError, match="lr_decay_start"):
+        train(_tiny(lr_decay_start=1.0), tmp_path / "bad")
