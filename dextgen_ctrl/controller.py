@@ -63,6 +63,7 @@ from .controller_params import (JOINT_RANGE_TOLERANCE, MIN_PALM_HEIGHT, PANDA_VE
                                 _project_rotation)
 from .ik_model import (FINGER_SYNC_HEIGHT, _brake_table, _hand_bodies, _hand_sync_tables, _servo_gains,
                        build_ik_model)
+from .period_arrays import PeriodArrays
 from .scene import ARM_ACTUATORS, ARM_JOINTS, CONTROL_PERIOD
 from .table_limit import TABLE_CLEAR_FROM, TableCollisionLimit, _make_table_limit, _table_broadphase
 
@@ -124,6 +125,10 @@ class PalmPoseController:
     Attributes:
         configuration: the mink :class:`~mink.Configuration` the IK runs on (its ``q`` is
             ``q_des``, the joint targets last sent to the servos).
+        frame_task, posture_task, tasks, limits: the mink objects of the IK problem, made from
+            ``params``; the compiled period packs their constants once (:mod:`.period_arrays`),
+            so ``params`` are fixed for the controller's life (new tuning: a new controller).
+            ``frame_task``'s target is the tracked pose, read every period.
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, hand: str,
@@ -131,7 +136,7 @@ class PalmPoseController:
         _check_arguments(model, data, hand, params)
         _k.warm_up()
         self.model, self.data, self.hand = model, data, hand
-        self.params = p = ControllerParams() if params is None else params
+        self._params = p = ControllerParams() if params is None else params
         self.min_palm_height = MIN_PALM_HEIGHT[hand] if p.min_palm_height is None else p.min_palm_height
         self._index_arm()
         self._build_ik()
@@ -149,7 +154,16 @@ class PalmPoseController:
          self._arm_i, self._arm_f, self._arm_vert) = _table_broadphase(self._table_limit)
         self._view_measured()
         self._B, self._brake_on = _brake_table(model, self._jnt, self._act, p.brake_margin)
+        tl = self._table_limit
+        self._arrays.load_params(p, self.frame_task, self.posture_task, self.limits[0], self.limits[1],
+                                 None if tl is None else tl.table_top, FINGER_SYNC_HEIGHT)
+        self._arrays.step_max_for(CONTROL_PERIOD)
         self.reset()
+
+    @property
+    def params(self) -> ControllerParams:
+        """The tuning the controller was made with (fixed: the compiled period packed it)."""
+        return self._params
 
     # ------------------------------------------------------------------ set-up steps
 
@@ -199,9 +213,11 @@ class PalmPoseController:
     def _pack_command_state(self) -> None:
         """The commanded and the tracked palm pose as views into the packed scalars ``P`` of
         the compiled period (:func:`.ik_kernel.control_period`), both at the identity rotation
-        until :meth:`reset`; ``S`` holds the packed parameters (:meth:`_pack`)."""
-        self._P = P = np.zeros(_k.PL.SIZE)
-        self._S = np.zeros(_k.SL.SIZE)
+        until :meth:`reset`; ``S`` holds the period's constants (:class:`.period_arrays.PeriodArrays`
+        owns the three arrays)."""
+        self._arrays = PeriodArrays()
+        self._P = P = self._arrays.P
+        self._S = self._arrays.S
         self._target_pos = P[_k.PL.TARGET_POS]
         self._target_quat = P[_k.PL.TARGET_QUAT]
         self._target_quat[0] = 1.0
@@ -214,25 +230,21 @@ class PalmPoseController:
         """The per-joint rows ``V`` of the compiled period and the attributes that view them:
         the joint ranges (with and without ``limit_margin``), the servo constants (velocity
         feed-forward ``kv/kp`` per period, ctrl range), the configuration ``q`` and its start
-        ``q0``, and the QP's vectors; plus the cache of ``vmax dt`` (:meth:`_check_step_max`)
-        and of what :meth:`_pack` copied."""
+        ``q0``, and the QP's vectors (``vmax dt``: :meth:`.period_arrays.PeriodArrays.step_max_for`)."""
         p, model, ik = self.params, self.model, self.ik_model
-        self._V = V = np.zeros((_k.VL.SIZE, 7))
+        V = self._V = self._arrays.V
         # Servo velocity feed-forward: a position servo (kp, kv) lags a ramp by kv/kp * velocity.
         kp, kv = _servo_gains(model, self._act)
         self._ff = np.where(kp > 0, kv / np.maximum(kp, 1e-12), 0.0)
-        V[_k.VL.RANGE_LO], V[_k.VL.RANGE_HI] = ik.jnt_range[:, 0], ik.jnt_range[:, 1]
-        V[_k.VL.LO], V[_k.VL.HI] = ik.jnt_range[:, 0] + p.limit_margin, ik.jnt_range[:, 1] - p.limit_margin
-        V[_k.VL.FF] = self._ff / CONTROL_PERIOD
-        V[_k.VL.CTRL_LO], V[_k.VL.CTRL_HI] = model.actuator_ctrlrange[self._act].T
+        self._arrays.load_joints(ik.jnt_range, p.limit_margin, self._ff / CONTROL_PERIOD,
+                                 model.actuator_ctrlrange[self._act])
         self._rlo, self._rhi = V[_k.VL.RANGE_LO], V[_k.VL.RANGE_HI]
         self._lo, self._hi, self._ff_per_period = V[_k.VL.LO], V[_k.VL.HI], V[_k.VL.FF]
         self._ctrl_lo, self._ctrl_hi = V[_k.VL.CTRL_LO], V[_k.VL.CTRL_HI]
         self._q, self._q0 = V[_k.VL.Q], V[_k.VL.Q0]
         self._H, self._c = np.zeros((7, 7)), V[_k.VL.C]
         self._ub, self._lb, self._x = V[_k.VL.UB], V[_k.VL.LB], V[_k.VL.X]
-        self._step_dt, self._step_vlim, self._step_max = None, None, V[_k.VL.STEP_MAX]
-        self._packed: tuple = ()  # what _pack() last copied (identity of mink's arrays, scalars)
+        self._step_max = V[_k.VL.STEP_MAX]
 
     def _view_buffers(self) -> None:
         """Views into the IK data (qpos, the palm site's pose, the 7 arm hinges' anchors and
@@ -397,8 +409,7 @@ class PalmPoseController:
         model's kinematics (:func:`.ik_kernel.sync_prepare`, :func:`.ik_kernel.control_period`),
         and daqp only when a constraint is active."""
         self._prepare()
-        if self._step_dt != CONTROL_PERIOD:  # (solve() with another dt changed it)
-            self._check_step_max(CONTROL_PERIOD)
+        self._arrays.step_max_for(CONTROL_PERIOD)  # (solve() with another dt changes it)
         d, ikd = self.data, self._ikd
         V, S, ctrl = self._V, self._S, self._ctrl_view
         mujoco.mj_kinematics(self.ik_model, ikd)
@@ -422,47 +433,14 @@ class PalmPoseController:
         return ctrl.copy()
 
     def _prepare(self) -> None:
-        """The start of a period (:func:`.ik_kernel.sync_prepare`): the parameters packed, the
-        hand's moving bodies posed in the IK model, ``q = q_start = q_des`` clipped to
-        ``max_lead`` of the measured joints and to the joint range (= ``configuration.update``:
-        the IK model has no equality constraints)."""
-        self._pack()
+        """The start of a period (:func:`.ik_kernel.sync_prepare`): the hand's moving bodies
+        posed in the IK model, ``q = q_start = q_des`` clipped to ``max_lead`` of the measured
+        joints and to the joint range (= ``configuration.update``: the IK model has no equality
+        constraints)."""
         d, ik = self.data, self.ik_model
         _k.sync_prepare(self._V, self._S, self._q_meas, d.ctrl, d.xpos, d.xquat, self._chain_f, self._chain_i,
                         self._fing_i, ik.body_pos, ik.body_quat, self._ik_qpos, self._ikd.geom_xpos, self._hand_geoms,
                         self._hand_rbound)
-
-    def _pack(self) -> None:
-        """Copy the tasks' and limits' parameters into the packed state when any changed (mink
-        replaces its arrays when a target or cost is set; a limit's arrays are set when it is
-        made): checked by identity, every period."""
-        ft, pt, lims, k = self.frame_task, self.posture_task, self.limits, self._packed
-        if (k and ft.cost is k[0] and pt.cost is k[1] and pt.target_q is k[2] and self.params is k[3]
-                and lims[0] is k[4] and lims[1] is k[5] and lims[1].limit is k[6] and ft.gain == k[7]
-                and ft.lm_damping == k[8] and pt.gain == k[9] and pt.lm_damping == k[10]):
-            return
-        p, cl, vl = self.params, lims[0], lims[1]
-        key = (ft.cost, pt.cost, pt.target_q, p, cl, vl, vl.limit, ft.gain, ft.lm_damping, pt.gain, pt.lm_damping)
-        self._check_step_max(CONTROL_PERIOD)
-        V, P, S = self._V, self._P, self._S
-        P[_k.PL.FRAME_COST] = ft.cost
-        V[_k.VL.POSTURE_COST], V[_k.VL.POSTURE_TARGET] = pt.cost, pt.target_q
-        V[_k.VL.LOWER], V[_k.VL.UPPER] = cl.lower, cl.upper
-        tl = self._table_limit
-        _k.SL.fill(S, complete=True, MAX_TRANSLATION=p.max_translation, MAX_ROTATION=p.max_rotation,
-                   LEASH_POS=p.target_leash[0], LEASH_ROT=p.target_leash[1], FRAME_GAIN=ft.gain,
-                   FRAME_LM=ft.lm_damping, POSTURE_GAIN=pt.gain, POSTURE_LM=pt.lm_damping, DAMPING=p.damping,
-                   LIMIT_GAIN=cl.gain, TABLE_TOP=-math.inf if tl is None else tl.table_top,
-                   FEEDFORWARD=float(p.velocity_feedforward), MAX_LEAD=p.max_lead, FINGER_SYNC=FINGER_SYNC_HEIGHT,
-                   DETECT=p.collision_detection_distance)
-        self._packed = key
-
-    def _check_step_max(self, dt: float) -> None:
-        """``vmax dt`` of the VelocityLimit, cached per ``dt`` (in the packed state)."""
-        vl = self.limits[1]
-        if dt != self._step_dt or vl.limit is not self._step_vlim:
-            self._step_dt, self._step_vlim = dt, vl.limit
-            self._step_max[:] = vl.limit * dt
 
     def solve(self, dt: float = CONTROL_PERIOD) -> np.ndarray | None:
         """One differential-IK solve at the current :attr:`configuration`: joint velocities
@@ -506,7 +484,7 @@ class PalmPoseController:
         if not skip_problem:
             if ft.transform_target_to_world is None:
                 raise mink.TargetNotSet("the palm frame task has no target: call set_target first")
-            self._check_step_max(dt)
+            self._arrays.step_max_for(dt)
             interior = _k.qp_problem(self._ik_qpos, self._site_xpos, self._site_xmat, self._xanchor, self._xaxis,
                                      ft.transform_target_to_world.wxyz_xyz, ft.cost, float(ft.gain),
                                      float(ft.lm_damping), pt.cost, float(pt.gain), float(pt.lm_damping),

@@ -503,3 +503,30 @@ def test_se3_log_jlog_equals_mink() -> None:
         ik_kernel.se3_log_jlog(T.wxyz_xyz[:4].copy(), T.wxyz_xyz[4:].copy(), xi, jlog)
         np.testing.assert_allclose(xi, T.log(), atol=1e-9, err_msg=str(i))
         np.testing.assert_allclose(jlog, T.jlog(), atol=1e-7, err_msg=str(i))
+
+
+def test_period_arrays_are_packed_from_the_params_once_and_the_params_are_fixed() -> None:
+    """The compiled period's constants come from the controller's params (one owner,
+    :class:`dextgen_ctrl.period_arrays.PeriodArrays`); ``params`` cannot be swapped afterwards,
+    and ``vmax dt`` follows the ``dt`` a solve asks for."""
+    from dextgen_ctrl import ik_kernel as k
+    from dextgen_ctrl.controller_params import PANDA_VELOCITY_LIMITS
+
+    model, data, base = make("barrett")
+    tuned = PalmPoseController(model, data, "barrett",
+                               dataclasses.replace(base.params, posture_cost=0.05, max_translation=0.02,
+                                                   limit_margin=0.05))
+    for c in (base, tuned):
+        S, V = c._arrays.S, c._arrays.V
+        assert S[k.SL.MAX_TRANSLATION] == c.params.max_translation
+        np.testing.assert_array_equal(V[k.VL.POSTURE_COST], c.posture_task.cost)
+        np.testing.assert_allclose(V[k.VL.LO], c.ik_model.jnt_range[:, 0] + c.params.limit_margin)
+    assert tuned._arrays.V[k.VL.POSTURE_COST][0] == pytest.approx(0.05) != base._arrays.V[k.VL.POSTURE_COST][0]
+    with pytest.raises(AttributeError):
+        tuned.params = base.params
+    np.testing.assert_allclose(tuned._arrays.step_max, PANDA_VELOCITY_LIMITS * 0.04)
+    tuned.set_target([0.5, 0.0, 0.3], np.diag([1.0, -1.0, -1.0]))
+    assert tuned.solve(0.01) is not None
+    np.testing.assert_allclose(tuned._arrays.step_max, PANDA_VELOCITY_LIMITS * 0.01)
+    tuned.step()  # the period takes its own dt back
+    np.testing.assert_allclose(tuned._arrays.step_max, PANDA_VELOCITY_LIMITS * 0.04)
