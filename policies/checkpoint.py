@@ -244,6 +244,7 @@ class Progress:
     threshold: float | None = None
     envs_seeded: bool = False
     replay_chain: list = field(default_factory=list)  # this worker's (file, episodes) the buffer is built from
+    demo_rng: dict | None = None  # the demonstration buffer's sampling RNG (its state), where it continues
 
 
 def read_checkpoint(run: str | os.PathLike) -> dict[str, Any]:
@@ -268,8 +269,8 @@ def restore(run: str | os.PathLike, agent: DDPGAgent, buffer: HERReplayBuffer, e
     # the worker files the checkpoint names (written before it); older runs: worker_<rank>.pt
     named = ck.get("worker_files")
     wname = named[rank] if isinstance(named, list) and len(named) == world else f"worker_{rank}.pt"
-    progress.envs_seeded, progress.replay_chain = _restore_worker(Path(run), wname, progress.epoch, buffer,
-                                                                   explore_rng, envs, rank, world)
+    progress.envs_seeded, progress.replay_chain, progress.demo_rng = _restore_worker(
+        Path(run), wname, progress.epoch, buffer, explore_rng, envs, rank, world)
     return progress
 
 
@@ -290,7 +291,8 @@ def _restore_worker(run: Path, name: str, epoch: int, buffer: HERReplayBuffer, e
                     envs: Sequence, rank: int, world: int) -> tuple[bool, list]:
     """Load one worker file if it belongs to ``epoch`` and this world size, and the replay of
     the earlier files it names (else warn: the run goes on with an empty replay buffer).
-    Returns whether the envs' RNGs were restored, and the replay chain to continue."""
+    Returns whether the envs' RNGs were restored, the replay chain to continue and the state of
+    the demonstration buffer's RNG (``None``: none saved)."""
     ws, why = _read_worker(run, name, world, rank, epoch)
     chain = [tuple(c) for c in ws.get("replay_chain", [])] if ws is not None else []
     earlier = []
@@ -303,14 +305,14 @@ def _restore_worker(run: Path, name: str, epoch: int, buffer: HERReplayBuffer, e
     if ws is None:
         if rank == 0:
             warnings.warn(f"{why}; resuming epoch {epoch} with an empty replay buffer")
-        return False, []
+        return False, [], None
     for cs in earlier:  # oldest first: later episodes overwrite the slots of older ones
         buffer.load_state_dict(cs["replay"])
     buffer.load_state_dict(ws["replay"])
     explore_rng.bit_generator.state = ws["explore_rng"]
     for e, s in zip(envs, ws["env_rng"]):
         _set_env_rng_state(e, s)
-    return bool(ws["envs_seeded"]), chain + [(name, len(ws["replay"]["lengths"]))]
+    return bool(ws["envs_seeded"]), chain + [(name, len(ws["replay"]["lengths"]))], ws.get("demo_rng")
 
 
 def init_networks(run: str | os.PathLike, agent: DDPGAgent, rank: int) -> None:
@@ -350,9 +352,10 @@ class RunFiles:
         return f"the previous checkpoint (epoch {epoch - 1}) is intact" if epoch > 1 else None
 
     def save_worker(self, epoch: int, buffer: HERReplayBuffer, explore_rng: np.random.Generator, envs: Sequence,
-                    envs_seeded: bool) -> list[str] | None:
-        """This worker's replay and RNG states as ``worker_<rank>.e<epoch>.pt``; waits until every
-        worker has written its file. Returns the names for the checkpoint (``None``: no files)."""
+                    envs_seeded: bool, demo_rng: np.random.Generator | None = None) -> list[str] | None:
+        """This worker's replay and RNG states (``demo_rng``: the demonstration buffer's) as
+        ``worker_<rank>.e<epoch>.pt``; waits until every worker has written its file. Returns
+        the names for the checkpoint (``None``: no files)."""
         if self.out_dir is None or not self.replay:
             return None
         name = _worker_name(self.rank, epoch)
@@ -366,6 +369,7 @@ class RunFiles:
                 "explore_rng": explore_rng.bit_generator.state,
                 "env_rng": [_env_rng_state(e) for e in envs],
                 "envs_seeded": envs_seeded,
+                "demo_rng": None if demo_rng is None else demo_rng.bit_generator.state,
             },
             self.out_dir / name, "worker", self._committed(epoch),
         )

@@ -246,6 +246,8 @@ def _set_up(cfg: TrainConfig, out, resume, init_from, lock: RunLock | None, envs
         progress = Progress(threshold=cfg.curriculum.curriculum_start if spec.has_curriculum else None)
     # (a resumed run's normalisers hold the demonstrations already)
     demo_buffer = _demo_buffer(cfg, spec, demos, agent, rank, count=resume is None)
+    if demo_buffer is not None and progress.demo_rng is not None:  # its sampling continues
+        demo_buffer.rng.bit_generator.state = progress.demo_rng
     curriculum = Curriculum.from_config(cfg, progress.threshold)
     curriculum.apply(all_envs)  # before the first seeded reset: goals follow the threshold
     _seed_envs(cfg, all_envs, rank, progress)
@@ -402,7 +404,7 @@ def _train(cfg: TrainConfig, out, resume, init_from, stop_after_epochs, lock: Ru
         progress.epoch, progress.threshold = epoch + 1, curriculum.threshold
         with timer("checkpoint"):  # worker files, then policy.pt
             worker_files = files.save_worker(epoch + 1, run.buffer, run.explore_rng, run.all_envs,
-                                             progress.envs_seeded)
+                                             progress.envs_seeded, getattr(run.demo_buffer, "rng", None))
             files.save_policy(policy_payload(agent, spec, cfg, curriculum.threshold, epoch + 1, success_rate),
                               epoch + 1)
         progress.wall_s = time.perf_counter() - t0  # the row ends here: its time split is complete

@@ -111,3 +111,23 @@ def test_recorded_scripted_demos_replay_to_success(tmp_path) -> None:
         assert info["is_success"] == 1.0
         assert d.ag[i, :, 2].max() > d.ag[i, 0, 2] + 0.03  # it lifted
     assert main(["demos", "--env", "DextGen/BarrettSphere-v2", "--episodes", "1", "--out", str(out)]) == 2
+
+
+def test_resume_with_demos_continues_exactly(tmp_path) -> None:
+    """A run with demonstrations resumed after epoch 1 gives the rows and the weights of the run
+    that was never stopped: the demonstration buffer's sampling continues, it does not restart."""
+    import csv
+
+    demo_file = save_demos(tmp_path / "d.npz", _point_demos(10, np.array([0.7, -0.7])))
+    cfg = _cfg(demos=str(demo_file), epochs=3, seed=4)
+    train(cfg, tmp_path / "full")
+    train(cfg, tmp_path / "part", stop_after_epochs=1)
+    train(cfg, tmp_path / "part", resume=tmp_path / "part")
+
+    def rows(run):
+        with (tmp_path / run / "metrics.csv").open() as f:
+            return [{k: v for k, v in r.items() if k != "wall_s" and not k.startswith("t_")} for r in csv.DictReader(f)]
+
+    assert rows("full") == rows("part")
+    for x, y in zip(load_policy(tmp_path / "full").actor.parameters(), load_policy(tmp_path / "part").actor.parameters()):
+        assert torch.equal(x, y)
