@@ -151,6 +151,10 @@ def _band(rows: list[dict], key: str, grid: np.ndarray, carried: set[int] = froz
     return np.array(curves)
 
 
+#: the colours of arms 11 and on (after matplotlib's default ten)
+_MORE_COLOURS = ["black", "darkgoldenrod", "navy", "darkgreen", "darkred", "teal", "indigo", "saddlebrown"]
+
+
 def _draw_panel(ax, exp: Experiment, arms: Sequence[Arm], rows: list[dict], runs: Sequence[ArmRun], colours) -> None:
     """Success against env steps for ``arms`` on ``ax``: each arm's mean over seeds and its
     min-max band; with ``exp.threshold`` the curriculum tolerance, dashed, on a second axis."""
@@ -212,7 +216,8 @@ def write_outputs(exp: Experiment, scale: str, runs: Sequence[ArmRun]) -> dict:
     # one panel per env (pre-training: the sphere, then both cylinder arms), each on its own steps
     envs = list(dict.fromkeys(a.env_id for a in exp.arms if any(r["arm"] == a.name for r in rows))) or [exp.arms[0].env_id]
     fig, axes = plt.subplots(1, len(envs), figsize=(7 if len(envs) == 1 else 5.2 * len(envs), 4.2), squeeze=False)
-    colours = itertools.cycle(plt.rcParams["axes.prop_cycle"].by_key()["color"])  # one colour per arm, across panels
+    # one colour per arm, across panels: the default cycle's ten, then dark ones, so no two arms share one
+    colours = itertools.cycle(plt.rcParams["axes.prop_cycle"].by_key()["color"] + _MORE_COLOURS)
     for ax, env_id in zip(axes[0], envs):
         _draw_panel(ax, exp, [a for a in exp.arms if a.env_id == env_id], rows, runs, colours)
         if len(envs) > 1:
