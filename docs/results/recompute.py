@@ -245,6 +245,10 @@ MESH = Run(E + "shadow_mesh_reduced/eigengrasps_7_s0")
 PAIR = Run(E + "exploration_reduced/grasped_start_demos_bc_s0")
 PAIR_EVAL = E + "exploration_reduced/grasped_start_demos_bc_s0/eval_200.json"
 PAIR1_EVAL = E + "exploration_reduced/grasped_start_demos_bc_s1/eval_200.json"
+COSINE = Run(E + "exploration_reduced/grasped_start_demos_bc_gentle_cosine_s0")
+COSINE_DIR = E + "exploration_reduced/grasped_start_demos_bc_gentle_cosine_s0/"
+GENTLE_EVAL = E + "exploration_reduced/grasped_start_demos_bc_gentle_s0/eval_200.json"
+GENTLE1_EVAL = E + "exploration_reduced/grasped_start_demos_bc_gentle_s1/eval_200.json"
 DIAG = E + "pretraining_reduced/diagnosis.txt"
 PROBE = E + "orientation_reduced_anyyaw/goal_probe.jsonl"
 PROBE_RUN = "/work/runs/experiments/orientation/reduced/"  # where the probe found the runs then
@@ -359,13 +363,22 @@ CLAIMS: list[Claim] = [
           CUBE_S0.final(), CUBE_S0.final_steps(), json_field("parallel_jaw_cube_s0/eval_200.json", "success_rate")),
     claim(README, "| the same, seed 1 | {0.54} at 1.6M, 0.75 at {1.84M} |",
           CUBE_S1.at(1.6e6), CUBE_S1.first_reach(0.75)),
-    claim(README, "lifts: {2.4M} env steps; 200 eval episodes on the plain task: success {0.685}, high goals {0.59}, "
-                  "lifted in {57 %}",
-          PAIR.final_steps(), json_field(PAIR_EVAL, "success_rate"), json_field(PAIR_EVAL, "success_high"),
-          json_field(PAIR_EVAL, "lift_rate")),
-    claim(README, "seed 1 at 1.6M: success {0.295}, high goals {0.26}, lifted in {61 %}",
-          json_field(PAIR1_EVAL, "success_rate"), json_field(PAIR1_EVAL, "success_high"),
-          json_field(PAIR1_EVAL, "lift_rate")),
+    claim(README, "**{0.90}, high goals {0.90} at {2.32M} env steps** (the target 0.9 / 0.75); 200 eval episodes on "
+                  "the plain task: that epoch's `policy_best.pt` {0.875} / {0.84}, the final policy {0.84} / {0.84}, "
+                  "lifted in {52.5 %}; the same without the lowered rate {0.71} / {0.63} (seed 1: {0.61} / {0.45})",
+          COSINE.best(), COSINE.best("success_high"), COSINE.best_steps(),
+          json_field(COSINE_DIR + "eval_200_best.json", "success_rate"),
+          json_field(COSINE_DIR + "eval_200_best.json", "success_high"),
+          json_field(COSINE_DIR + "eval_200.json", "success_rate"), json_field(COSINE_DIR + "eval_200.json", "success_high"),
+          json_field(COSINE_DIR + "eval_200.json", "lift_rate"),
+          json_field(GENTLE_EVAL, "success_rate"), json_field(GENTLE_EVAL, "success_high"),
+          json_field(GENTLE1_EVAL, "success_rate"), json_field(GENTLE1_EVAL, "success_high")),
+    claim(README, "(seed 1: best epoch {0.74} / {0.64} at {2.08M}, 200 episodes {0.60} / {0.40})",
+          Run(E + "eigengrasps_grasp_reduced/eigengrasps_7_gentle_s1").best(),
+          Run(E + "eigengrasps_grasp_reduced/eigengrasps_7_gentle_s1").best("success_high"),
+          Run(E + "eigengrasps_grasp_reduced/eigengrasps_7_gentle_s1").best_steps(),
+          json_field(E + "eigengrasps_grasp_reduced/eigengrasps_7_gentle_s1/eval_200.json", "success_rate"),
+          json_field(E + "eigengrasps_grasp_reduced/eigengrasps_7_gentle_s1/eval_200.json", "success_high")),
     claim(README, "(the paper's recipe: high goals {0.00} at 4.8M;", diag("pretraining_reduced/sphere_s0", "", "high")),
     claim(README, "`configs/small_machine.yaml` (batch 512): **{42} min** ({2.36M} env steps at {954}/s); the "
                   "paper's config: {83} min ({1.6M} at {325}/s); batch 256: a pusher at {1.92M}",
