@@ -245,6 +245,9 @@ MESH = Run(E + "shadow_mesh_reduced/eigengrasps_7_s0")
 PAIR = Run(E + "exploration_reduced/grasped_start_demos_bc_s0")
 PAIR_EVAL = E + "exploration_reduced/grasped_start_demos_bc_s0/eval_200.json"
 PAIR1_EVAL = E + "exploration_reduced/grasped_start_demos_bc_s1/eval_200.json"
+GS_DIR = "time_to_grasp/"
+GS_S0 = Run(GS_DIR + "cube_gs_b512_s0")
+GS_S1 = Run(GS_DIR + "cube_gs_b512_s1")
 COSINE = Run(E + "exploration_reduced/grasped_start_demos_bc_gentle_cosine_s0")
 COSINE_DIR = E + "exploration_reduced/grasped_start_demos_bc_gentle_cosine_s0/"
 GENTLE_EVAL = E + "exploration_reduced/grasped_start_demos_bc_gentle_s0/eval_200.json"
@@ -379,6 +382,20 @@ CLAIMS: list[Claim] = [
           Run(E + "eigengrasps_grasp_reduced/eigengrasps_7_gentle_s1").best_steps(),
           json_field(E + "eigengrasps_grasp_reduced/eigengrasps_7_gentle_s1/eval_200.json", "success_rate"),
           json_field(E + "eigengrasps_grasp_reduced/eigengrasps_7_gentle_s1/eval_200.json", "success_high")),
+    claim(README, "0.75 after **{9.8} and {7.2} min** of their own clocks ({1.12M} and {0.96M} env steps), "
+                  "{0.96} after {12.2} and {10.3} min (early stops); 200 eval episodes {0.915} and {0.955}, high "
+                  "goals {0.93} and {0.98}; without native bf16 about {22} and {19} min (estimated)",
+          ttg("batch 512 + grasped starts", 0, "zen5_own_min_to_0.75"), ttg("batch 512 + grasped starts", 1, "zen5_own_min_to_0.75"),
+          GS_S0.first_reach(0.75), GS_S1.first_reach(0.75), GS_S0.final(), GS_S0.wall_min(), GS_S1.wall_min(),
+          json_field(GS_DIR + "cube_gs_b512_s0/eval_200.json", "success_rate"),
+          json_field(GS_DIR + "cube_gs_b512_s1/eval_200.json", "success_rate"),
+          json_field(GS_DIR + "cube_gs_b512_s0/eval_200.json", "success_high"),
+          json_field(GS_DIR + "cube_gs_b512_s1/eval_200.json", "success_high"),
+          ttg("batch 512 + grasped starts", 0, "amd_min_to_0.75"), ttg("batch 512 + grasped starts", 1, "amd_min_to_0.75")),
+    claim(README, "the cube reached\n0.75 in {9.8} and {7.2} minutes by its own clock (seeds 0 and 1; {0.96} after {12.2} and "
+                  "{10.3}), without\nnative bf16 in {22} and {19} (estimated)",
+          ttg("batch 512 + grasped starts", 0, "zen5_own_min_to_0.75"), ttg("batch 512 + grasped starts", 1, "zen5_own_min_to_0.75"), GS_S1.final(),
+          GS_S0.wall_min(), GS_S1.wall_min(), ttg("batch 512 + grasped starts", 0, "amd_min_to_0.75"), ttg("batch 512 + grasped starts", 1, "amd_min_to_0.75")),
     claim(README, "(the paper's recipe: high goals {0.00} at 4.8M;", diag("pretraining_reduced/sphere_s0", "", "high")),
     claim(README, "`configs/small_machine.yaml` (batch 512): **{42} min** ({2.36M} env steps at {954}/s); the "
                   "paper's config: {83} min ({1.6M} at {325}/s); batch 256: a pusher at {1.92M}",
@@ -678,9 +695,7 @@ CLAIMS: list[Claim] = [
     claim(TIME, "So with bf16 batch 512 is still {2.1}× the paper config's speed a step",
           ratio(bench_json("time_to_grasp/bench_zen5_b512_bf16.json", "env_steps_per_s"),
                 bench_json("time_to_grasp/bench_zen5_b2048_bf16.json", "env_steps_per_s"))),
-    claim(TIME, "seed 0's env steps give\n  {23.9} there; the paper's config {34.2} (estimated)",
-          ttg("batch 512", 0, "zen5_min_to_0.75"), ttg("batch 2048 (paper)", 0, "zen5_min_to_0.75")),
-    claim(TIME, "(on Zen 5 with bf16 too: {23.9} against {34.2} minutes)",
+    claim(TIME, "seed 0's env steps give {23.9} there; the paper's\n  config {34.2}, estimated",
           ttg("batch 512", 0, "zen5_min_to_0.75"), ttg("batch 2048 (paper)", 0, "zen5_min_to_0.75")),
     claim(TIME, "- **Batch 256 is {4.36}× faster a step",
             ratio(bench_json("time_to_grasp/bench_b256.json", "env_steps_per_s"),
@@ -726,14 +741,36 @@ CLAIMS: list[Claim] = [
           B512_S1.value_first_reach(0.75), B512_S1.first_reach(0.75), ttg("batch 512", 1, "zen5_own_min_to_0.75"),
           B512_S1.at(2.64e6), B512_S1.first_reach(0.9), ttg("batch 512", 1, "zen5_own_min_to_0.9"),
           B512_S1.final(), B512_S1.final_steps(), B512_S1.wall_min_at(2.96e6), B512_S1.at(2.4e6)),
-    claim(TIME, "**met by batch 512 on both seeds** ({42.2} min seed 0,\n  {38.5} min seed 1",
+    claim(TIME, "**met** by batch 512 on both seeds ({42.2} and {38.5} min:",
           ttg("batch 512", 0, "amd_min_to_0.75"), ttg("batch 512", 1, "amd_min_to_0.75")),
-    claim(TIME, "- 0.9 in ≤ 75 min without native bf16: **met by seed 1** ({47.1} min",
-          ttg("batch 512", 1, "amd_min_to_0.9")),
-    claim(TIME, "batch 512 seed 1 reached {0.79} after\n  {20.6} minutes of its own clock on the Zen 5 host ({0.675} at {18.0})",
-          B512_S1.at(2.16e6), ttg("batch 512", 1, "zen5_own_min_to_0.75"), B512_S1.at(1.92e6), B512_S1.wall_min_at(1.92e6)),
-    claim(TIME, "**not met** ({0.81} at {2.36M} and {0.82} at 2.4M,\n  seeds 0 and 1); seed 1 passes 0.95 at {2.96M}.",
-          B512.best(), B512.best_steps(), B512_S1.at(2.4e6), B512_S1.final_steps()),
+    claim(TIME, "and, estimated, by the grasped-start winner\n  ({21.6} and {18.5} min).",
+          ttg("batch 512 + grasped starts", 0, "amd_min_to_0.75"), ttg("batch 512 + grasped starts", 1, "amd_min_to_0.75")),
+    claim(TIME, "**met** by batch 512 seed 1 ({47.1} min) and, estimated,\n  by the winner ({23.2} and {21.6} min).",
+          ttg("batch 512", 1, "amd_min_to_0.9"), ttg("batch 512 + grasped starts", 0, "amd_min_to_0.9"), ttg("batch 512 + grasped starts", 1, "amd_min_to_0.9")),
+    claim(TIME, "(0.75 after {9.8} and {7.2} min; 0.9 after {10.4} and {8.5}). Batch 512 alone missed it by a\n"
+                "  minute ({20.6},",
+          ttg("batch 512 + grasped starts", 0, "zen5_own_min_to_0.75"), ttg("batch 512 + grasped starts", 1, "zen5_own_min_to_0.75"), ttg("batch 512 + grasped starts", 0, "zen5_own_min_to_0.9"),
+          ttg("batch 512 + grasped starts", 1, "zen5_own_min_to_0.9"), ttg("batch 512", 1, "zen5_own_min_to_0.75")),
+    claim(TIME, "**met** ({0.96} at {1.44M} and {1.36M},\n  early stops; 200 episodes {0.915} and {0.955})",
+          GS_S0.final(), GS_S0.final_steps(), GS_S1.final_steps(),
+          json_field(GS_DIR + "cube_gs_b512_s0/eval_200.json", "success_rate"),
+          json_field(GS_DIR + "cube_gs_b512_s1/eval_200.json", "success_rate")),
+    claim(TIME, "| 0 | {1.12M} | {1.20M} | **{9.8}** | **{10.4}** | {21.6} | {23.2} | {0.96} at {1.44M} ({12.2} min) | "
+                "{0.915} | {0.93} | {73 %} |",
+          GS_S0.first_reach(0.75), GS_S0.first_reach(0.9), ttg("batch 512 + grasped starts", 0, "zen5_own_min_to_0.75"),
+          ttg("batch 512 + grasped starts", 0, "zen5_own_min_to_0.9"), ttg("batch 512 + grasped starts", 0, "amd_min_to_0.75"), ttg("batch 512 + grasped starts", 0, "amd_min_to_0.9"),
+          GS_S0.final(), GS_S0.final_steps(), GS_S0.wall_min(),
+          json_field(GS_DIR + "cube_gs_b512_s0/eval_200.json", "success_rate"),
+          json_field(GS_DIR + "cube_gs_b512_s0/eval_200.json", "success_high"),
+          json_field(GS_DIR + "cube_gs_b512_s0/eval_200.json", "lift_rate")),
+    claim(TIME, "| 1 | {0.96M} | {1.12M} | **{7.2}** | **{8.5}** | {18.5} | {21.6} | {0.96} at {1.36M} ({10.3} min) | "
+                "{0.955} | {0.98} | {68.5 %} |",
+          GS_S1.first_reach(0.75), GS_S1.first_reach(0.9), ttg("batch 512 + grasped starts", 1, "zen5_own_min_to_0.75"),
+          ttg("batch 512 + grasped starts", 1, "zen5_own_min_to_0.9"), ttg("batch 512 + grasped starts", 1, "amd_min_to_0.75"), ttg("batch 512 + grasped starts", 1, "amd_min_to_0.9"),
+          GS_S1.final(), GS_S1.final_steps(), GS_S1.wall_min(),
+          json_field(GS_DIR + "cube_gs_b512_s1/eval_200.json", "success_rate"),
+          json_field(GS_DIR + "cube_gs_b512_s1/eval_200.json", "success_high"),
+          json_field(GS_DIR + "cube_gs_b512_s1/eval_200.json", "lift_rate")),
     claim(TIME, "| batch 256 (`cube_b256_s0/`, the same session, stopped at {1.92M}) | — | — | — | — | not measured | — | not measured | "
                 "{0.39} at {1.92M} | {0.03} | {0.39} |",
           B256.final_steps(), B256.final(), B256.final_steps(), B256.final("success_high"), B256.final("lift_rate")),

@@ -36,7 +36,15 @@ RUNS = [("batch 2048 (paper)", 0, RESULTS / "parallel_jaw_cube_s0", "intel"),
         ("batch 2048 (paper)", 1, RESULTS / "parallel_jaw_cube_s1", "intel"),
         ("batch 512", 0, HERE / "cube_b512_s0", "amd"),
         ("batch 256", 0, HERE / "cube_b256_s0", "amd"),
-        ("batch 512", 1, HERE / "cube_b512_s1", "zen5")]
+        ("batch 512", 1, HERE / "cube_b512_s1", "zen5"),
+        ("batch 512 + grasped starts", 0, HERE / "cube_gs_b512_s0", "zen5"),
+        ("batch 512 + grasped starts", 1, HERE / "cube_gs_b512_s1", "zen5")]
+#: the grasped starts' resets (a scripted grasp) cost rollout time that the training env steps do not
+#: count. This session's quiet Zen 5 pair (2026-12-24; batch 512 with and without start_grasped 0.5,
+#: fp32) gives that cost per env step; on the Zen 3 host it is scaled by the two hosts' rollout time
+#: per env step (batch 512 fp32 benches) and added to batch 512's seconds a step there: an estimate.
+PAIR_ZEN5_FP32 = ("bench_zen5_b512_plain_fp32.json", "bench_zen5_b512_grasped_fp32.json")
+GRASPED = "batch 512 + grasped starts"
 LEVELS = (0.75, 0.9)
 
 
@@ -53,8 +61,28 @@ def _rate(bench_file: str) -> tuple[float, float]:
     return b["env_steps"] / (b["loop_s"] - extra), extra / max(1, b["epochs"])
 
 
+def _rollout_per_step(bench_file: str) -> float:
+    """Seconds of rollout per training env step in a bench run."""
+    b = json.loads((HERE / bench_file).read_text())
+    return b["phase_s"]["rollout"] / b["env_steps"]
+
+
+def _grasped_on_zen3(rates: dict) -> tuple[float, float] | None:
+    """The estimated (train env steps/s, test s/epoch) of batch 512 with grasped starts on the Zen 3
+    host: batch 512's there plus the grasped starts' extra rollout time a step (Zen 5 pair, scaled)."""
+    if "batch 512" not in rates or not all((HERE / f).is_file() for f in PAIR_ZEN5_FP32):
+        return None
+    plain, grasped = (_rollout_per_step(f) for f in PAIR_ZEN5_FP32)
+    scale = _rollout_per_step(BENCH_AMD["batch 512"]) / plain
+    r, extra = rates["batch 512"]
+    return 1.0 / (1.0 / r + (grasped - plain) * scale), extra
+
+
 def main() -> int:
     rates = {k: _rate(v) for k, v in BENCH_AMD.items() if (HERE / v).is_file()}
+    est = _grasped_on_zen3(rates)
+    if est is not None:
+        rates[GRASPED] = est
     zen5 = {k: _rate(v) for k, v in BENCH_ZEN5.items() if (HERE / v).is_file()}
     table, curves = [], []
     for label, seed, folder, ran_on in RUNS:
@@ -116,9 +144,10 @@ def main() -> int:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(15, 4), sharey=True)
-    titles = {"amd": "AMD EPYC, no native bf16 (fp32): run env steps x bench s/step",
+    titles = {"amd": "AMD EPYC, no native bf16 (fp32): run env steps x bench s/step;\n"
+                     "grasped starts: batch 512's plus their resets' cost (estimated)",
               "zen5": "AMD EPYC Zen 5, AVX-512 BF16 (bf16): run env steps x bench s/step;\n"
-                      "batch 512 seed 1 ran there: its own clock",
+                      "the runs that trained there: their own clocks",
               "intel": "Intel with AMX-BF16 (bf16): the run's own clock"}
     colours = {}
     for ax, host in zip(axes, ("amd", "zen5", "intel")):
