@@ -280,3 +280,28 @@ def test_lr_schedule_reaches_the_optimiser_and_best_policy_is_kept(tmp_path, mon
         train(_tiny(lr_final=0.0), tmp_path / "bad")
     with pytest.raises(ValueError, match="lr_decay_start"):
         train(_tiny(lr_decay_start=1.0), tmp_path / "bad")
+
+
+@pytest.mark.parametrize("precision", ["fp32", "bf16"])
+def test_lr_scale_reaches_every_precisions_adam_step(precision):
+    """``set_lr_scale`` changes the step the update takes, on the fp32 and the bf16 path alike:
+    from the same weights and batch, a scale of 0.1 moves every network a tenth as far."""
+    from policies.ddpg import AgentConfig, DDPGAgent
+    from policies.networks import HeadSpec
+
+    rng = np.random.default_rng(0)
+    n = 64
+    batch = {"obs": rng.normal(size=(n, 4)), "obs_next": rng.normal(size=(n, 4)), "g": rng.normal(size=(n, 3)),
+             "actions": rng.uniform(-1, 1, size=(n, 2)), "rewards": -rng.integers(0, 2, size=n)}
+    batch = {k: v.astype(np.float32) for k, v in batch.items()}
+    moved = {}
+    for scale in (1.0, 0.1):
+        torch.manual_seed(0)
+        a = DDPGAgent(4, 3, [HeadSpec("translation", 0, 2, "tanh")], -np.ones(2), np.ones(2),
+                      AgentConfig(hidden=[16], precision=precision, compile=False), device="cpu")
+        before = [p.detach().clone() for p in a.params]
+        a.set_lr_scale(scale)
+        a.update(a.batch_to_torch(batch))  # (Adam's first step moves each weight by about lr)
+        moved[scale] = torch.stack([(p.detach() - b).abs().max() for p, b in zip(a.params, before)])
+    assert torch.all(moved[1.0] > 0)
+    torch.testing.assert_close(moved[0.1], 0.1 * moved[1.0], rtol=0.05, atol=1e-7)
