@@ -250,6 +250,8 @@ GS_S0 = Run(GS_DIR + "cube_gs_b512_s0")
 GS_S1 = Run(GS_DIR + "cube_gs_b512_s1")
 COSINE = Run(E + "exploration_reduced/grasped_start_demos_bc_gentle_cosine_s0")
 COSINE_DIR = E + "exploration_reduced/grasped_start_demos_bc_gentle_cosine_s0/"
+COSINE1 = Run(E + "exploration_reduced/grasped_start_demos_bc_gentle_cosine_s1")
+COSINE1_DIR = E + "exploration_reduced/grasped_start_demos_bc_gentle_cosine_s1/"
 GENTLE_EVAL = E + "exploration_reduced/grasped_start_demos_bc_gentle_s0/eval_200.json"
 GENTLE1_EVAL = E + "exploration_reduced/grasped_start_demos_bc_gentle_s1/eval_200.json"
 DIAG = E + "pretraining_reduced/diagnosis.txt"
@@ -368,12 +370,16 @@ CLAIMS: list[Claim] = [
           CUBE_S1.at(1.6e6), CUBE_S1.first_reach(0.75)),
     claim(README, "**{0.90}, high goals {0.90} at {2.32M} env steps** (the target 0.9 / 0.75); 200 eval episodes on "
                   "the plain task: that epoch's `policy_best.pt` {0.875} / {0.84}, the final policy {0.84} / {0.84}, "
-                  "lifted in {52.5 %}; the same without the lowered rate {0.71} / {0.63} (seed 1: {0.61} / {0.45})",
+                  "lifted in {52.5 %};",
           COSINE.best(), COSINE.best("success_high"), COSINE.best_steps(),
           json_field(COSINE_DIR + "eval_200_best.json", "success_rate"),
           json_field(COSINE_DIR + "eval_200_best.json", "success_high"),
           json_field(COSINE_DIR + "eval_200.json", "success_rate"), json_field(COSINE_DIR + "eval_200.json", "success_high"),
-          json_field(COSINE_DIR + "eval_200.json", "lift_rate"),
+          json_field(COSINE_DIR + "eval_200.json", "lift_rate")),
+    claim(README, "seed 1: best test epoch {0.88} / {0.83}, 200 episodes {0.845} / {0.79}; the same without the lowered "
+                  "rate {0.71} / {0.63} (seed 1: {0.61} / {0.45})",
+          COSINE1.best(), Run(COSINE1_DIR[:-1]).at(2.24e6, "success_high"),
+          json_field(COSINE1_DIR + "eval_200.json", "success_rate"), json_field(COSINE1_DIR + "eval_200.json", "success_high"),
           json_field(GENTLE_EVAL, "success_rate"), json_field(GENTLE_EVAL, "success_high"),
           json_field(GENTLE1_EVAL, "success_rate"), json_field(GENTLE1_EVAL, "success_high")),
     claim(README, "(seed 1: best epoch {0.74} / {0.64} at {2.08M}, 200 episodes {0.60} / {0.40})",
