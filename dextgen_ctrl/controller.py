@@ -409,7 +409,8 @@ class PalmPoseController:
         model's kinematics (:func:`.ik_kernel.sync_prepare`, :func:`.ik_kernel.control_period`),
         and daqp only when a constraint is active."""
         self._prepare()
-        self._arrays.step_max_for(CONTROL_PERIOD)  # (solve() with another dt changes it)
+        if self._arrays.step_dt != CONTROL_PERIOD:  # (solve() with another dt changed it)
+            self._arrays.step_max_for(CONTROL_PERIOD)
         d, ikd = self.data, self._ikd
         V, S, ctrl = self._V, self._S, self._ctrl_view
         mujoco.mj_kinematics(self.ik_model, ikd)

@@ -31,7 +31,8 @@ class PeriodArrays:
         self.S = np.zeros(_k.SL.SIZE)
         self.V = np.zeros((_k.VL.SIZE, 7))
         self._vmax = np.zeros(7)
-        self._dt: float | None = None
+        #: the ``dt`` of the ``vmax dt`` in ``V`` (``None``: none yet)
+        self.step_dt: float | None = None
 
     def load_joints(self, jnt_range: np.ndarray, limit_margin: float, ff_per_period: np.ndarray,
                     ctrl_range: np.ndarray) -> None:
@@ -54,7 +55,7 @@ class PeriodArrays:
         V[_k.VL.POSTURE_COST], V[_k.VL.POSTURE_TARGET] = posture_task.cost, posture_task.target_q
         V[_k.VL.LOWER], V[_k.VL.UPPER] = config_limit.lower, config_limit.upper
         self._vmax[:] = velocity_limit.limit
-        self._dt = None
+        self.step_dt = None
         _k.SL.fill(self.S, complete=True, MAX_TRANSLATION=p.max_translation, MAX_ROTATION=p.max_rotation,
                    LEASH_POS=p.target_leash[0], LEASH_ROT=p.target_leash[1], FRAME_GAIN=frame_task.gain,
                    FRAME_LM=frame_task.lm_damping, POSTURE_GAIN=posture_task.gain,
@@ -70,7 +71,7 @@ class PeriodArrays:
 
     def step_max_for(self, dt: float) -> np.ndarray:
         """``vmax dt`` for this ``dt`` in ``V`` (recomputed only when ``dt`` changes)."""
-        if dt != self._dt:
-            self._dt = dt
+        if dt != self.step_dt:
+            self.step_dt = dt
             self.V[_k.VL.STEP_MAX] = self._vmax * dt
         return self.V[_k.VL.STEP_MAX]

@@ -288,7 +288,7 @@ def _read_worker(run: Path, name: str, world: int, rank: int, epoch: int | None 
 
 
 def _restore_worker(run: Path, name: str, epoch: int, buffer: HERReplayBuffer, explore_rng: np.random.Generator,
-                    envs: Sequence, rank: int, world: int) -> tuple[bool, list]:
+                    envs: Sequence, rank: int, world: int) -> tuple[bool, list, dict | None]:
     """Load one worker file if it belongs to ``epoch`` and this world size, and the replay of
     the earlier files it names (else warn: the run goes on with an empty replay buffer).
     Returns whether the envs' RNGs were restored, the replay chain to continue and the state of

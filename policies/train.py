@@ -404,7 +404,8 @@ def _train(cfg: TrainConfig, out, resume, init_from, stop_after_epochs, lock: Ru
         progress.epoch, progress.threshold = epoch + 1, curriculum.threshold
         with timer("checkpoint"):  # worker files, then policy.pt
             worker_files = files.save_worker(epoch + 1, run.buffer, run.explore_rng, run.all_envs,
-                                             progress.envs_seeded, getattr(run.demo_buffer, "rng", None))
+                                             progress.envs_seeded,
+                                             None if run.demo_buffer is None else run.demo_buffer.rng)
             files.save_policy(policy_payload(agent, spec, cfg, curriculum.threshold, epoch + 1, success_rate),
                               epoch + 1)
         progress.wall_s = time.perf_counter() - t0  # the row ends here: its time split is complete
