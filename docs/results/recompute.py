@@ -361,6 +361,16 @@ def bench_compiled(stat: str, key: str) -> Quantity:
     return Quantity(f"{BENCH} pairs {COMPILED_6}: {stat} of {key}", fn)
 
 
+def grasped_row(seed: int, text: str) -> Claim:
+    """A row of time_to_grasp/README.md's grasped-start table: env steps to 0.75 and 0.9, the
+    minutes to them (Zen 5 own clock, Zen 3 estimate), the end, and the 200-episode eval."""
+    run, label = Run(f"{GS_DIR}cube_gs_b512_s{seed}"), "batch 512 + grasped starts"
+    ev = f"{GS_DIR}cube_gs_b512_s{seed}/eval_200.json"
+    minutes = [ttg(label, seed, f"{host}_min_to_{lv}") for host in ("zen5_own", "amd") for lv in (0.75, 0.9)]
+    return claim(TIME, text, run.first_reach(0.75), run.first_reach(0.9), *minutes, run.final(), run.final_steps(),
+                 run.wall_min(), *(json_field(ev, k) for k in ("success_rate", "success_high", "lift_rate")))
+
+
 CLAIMS: list[Claim] = [
     # ---- README.md, the results section
     claim(README, "**{0.83} at 1.6M env steps** (paper: 0.75)", CUBE_S0.at(1.6e6)),
@@ -761,22 +771,10 @@ CLAIMS: list[Claim] = [
           GS_S0.final(), GS_S0.final_steps(), GS_S1.final_steps(),
           json_field(GS_DIR + "cube_gs_b512_s0/eval_200.json", "success_rate"),
           json_field(GS_DIR + "cube_gs_b512_s1/eval_200.json", "success_rate")),
-    claim(TIME, "| 0 | {1.12M} | {1.20M} | **{9.8}** | **{10.4}** | {21.6} | {23.2} | {0.96} at {1.44M} ({12.2} min) | "
-                "{0.915} | {0.93} | {73 %} |",
-          GS_S0.first_reach(0.75), GS_S0.first_reach(0.9), ttg("batch 512 + grasped starts", 0, "zen5_own_min_to_0.75"),
-          ttg("batch 512 + grasped starts", 0, "zen5_own_min_to_0.9"), ttg("batch 512 + grasped starts", 0, "amd_min_to_0.75"), ttg("batch 512 + grasped starts", 0, "amd_min_to_0.9"),
-          GS_S0.final(), GS_S0.final_steps(), GS_S0.wall_min(),
-          json_field(GS_DIR + "cube_gs_b512_s0/eval_200.json", "success_rate"),
-          json_field(GS_DIR + "cube_gs_b512_s0/eval_200.json", "success_high"),
-          json_field(GS_DIR + "cube_gs_b512_s0/eval_200.json", "lift_rate")),
-    claim(TIME, "| 1 | {0.96M} | {1.12M} | **{7.2}** | **{8.5}** | {18.5} | {21.6} | {0.96} at {1.36M} ({10.3} min) | "
-                "{0.955} | {0.98} | {68.5 %} |",
-          GS_S1.first_reach(0.75), GS_S1.first_reach(0.9), ttg("batch 512 + grasped starts", 1, "zen5_own_min_to_0.75"),
-          ttg("batch 512 + grasped starts", 1, "zen5_own_min_to_0.9"), ttg("batch 512 + grasped starts", 1, "amd_min_to_0.75"), ttg("batch 512 + grasped starts", 1, "amd_min_to_0.9"),
-          GS_S1.final(), GS_S1.final_steps(), GS_S1.wall_min(),
-          json_field(GS_DIR + "cube_gs_b512_s1/eval_200.json", "success_rate"),
-          json_field(GS_DIR + "cube_gs_b512_s1/eval_200.json", "success_high"),
-          json_field(GS_DIR + "cube_gs_b512_s1/eval_200.json", "lift_rate")),
+    grasped_row(0, "| 0 | {1.12M} | {1.20M} | **{9.8}** | **{10.4}** | {21.6} | {23.2} | {0.96} at {1.44M} ({12.2} min) | "
+                   "{0.915} | {0.93} | {73 %} |"),
+    grasped_row(1, "| 1 | {0.96M} | {1.12M} | **{7.2}** | **{8.5}** | {18.5} | {21.6} | {0.96} at {1.36M} ({10.3} min) | "
+                   "{0.955} | {0.98} | {68.5 %} |"),
     claim(TIME, "| batch 256 (`cube_b256_s0/`, the same session, stopped at {1.92M}) | — | — | — | — | not measured | — | not measured | "
                 "{0.39} at {1.92M} | {0.03} | {0.39} |",
           B256.final_steps(), B256.final(), B256.final_steps(), B256.final("success_high"), B256.final("lift_rate")),
